@@ -1,0 +1,64 @@
+"""The Typer application and the error policy of the command line."""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import click
+import typer
+
+app = typer.Typer(
+    name="frozenlab",
+    help="Tabular reinforcement learning on the Frozen Lake: learners, studies, reports.",
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+)
+
+
+class CLIError(Exception):
+    """An error to show the user as one line, with exit status ``code``."""
+
+    def __init__(self, message: str, code: int = 1):
+        super().__init__(message)
+        self.code = code
+
+
+def _fail(message: str, code: int) -> int:
+    message = " ".join(str(message).split())  # one line, whatever the exception held
+    print(f"frozenlab: error: {message}", file=sys.stderr)
+    return code
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; return (and, as a script, exit with) its status."""
+    args = sys.argv[1:] if argv is None else list(argv)
+    try:
+        rv = app(args=args, prog_name="frozenlab", standalone_mode=False)
+        code = rv if isinstance(rv, int) else 0
+    except click.exceptions.Exit as exc:
+        code = exc.exit_code
+    except click.exceptions.UsageError as exc:
+        hint = f" (see 'frozenlab {exc.ctx.command_path.partition(' ')[2]} --help')".replace(
+            "  ", " ") if exc.ctx is not None else ""
+        code = _fail(f"{exc.format_message()}{hint}", 2)
+    except click.exceptions.Abort:
+        code = _fail("interrupted", 130)
+    except KeyboardInterrupt:
+        code = _fail("interrupted", 130)
+    except CLIError as exc:
+        code = _fail(str(exc), exc.code)
+    except (ValueError, TypeError, OSError, KeyError, LookupError) as exc:
+        if os.environ.get("FROZENLAB_DEBUG"):
+            raise
+        code = _fail(str(exc) or exc.__class__.__name__, 1)
+    except Exception as exc:  # a bug: still one line, with a way to see more
+        if os.environ.get("FROZENLAB_DEBUG"):
+            raise
+        code = _fail(f"internal error: {exc.__class__.__name__}: {exc} "
+                     "(rerun with FROZENLAB_DEBUG=1 for the traceback)", 3)
+    if argv is None:
+        sys.exit(code)
+    return code
