@@ -1,0 +1,247 @@
+"""Compiled pieces every learner shares: the random generator, ε-greedy and greedy choices, one
+environment step, and the greedy-policy checks recorded after each episode.
+
+Everything is a plain ``njit`` function over arrays; state (the generator's four words, the
+visit stamps) is passed explicitly and never kept in a global.
+
+The model arrives flattened (see ``TabularModel.kernel_arrays``): outcome ``k`` of action ``a`` in
+state ``s`` sits at index ``(s * nA + a) * K + k``; ``valid`` is indexed by ``s * nA + a``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+CONTINUE, GOAL, FAIL = 0, 1, 2
+TIMEOUT = 0  # per-episode outcome code: the step limit cut the episode (not terminal)
+
+_U5, _U7, _U9, _U17, _U45, _U11 = (np.uint64(5), np.uint64(7), np.uint64(9), np.uint64(17),
+                                   np.uint64(45), np.uint64(11))
+_U57, _U19, _U53 = np.uint64(57), np.uint64(19), np.uint64(53)
+_INV_2_53 = 1.0 / 9007199254740992.0
+
+
+# --------------------------------------------------------------------------- random numbers
+@njit(cache=True)
+def rng_next(st):
+    """xoshiro256** (Blackman & Vigna): the next 64 random bits; ``st`` holds four uint64."""
+    s0, s1, s2, s3 = st[0], st[1], st[2], st[3]
+    x = s1 * _U5
+    result = ((x << _U7) | (x >> _U57)) * _U9
+    t = s1 << _U17
+    s2 ^= s0
+    s3 ^= s1
+    s1 ^= s2
+    s0 ^= s3
+    s2 ^= t
+    s3 = (s3 << _U45) | (s3 >> _U19)
+    st[0], st[1], st[2], st[3] = s0, s1, s2, s3
+    return result
+
+
+@njit(cache=True)
+def rng_uniform(st):
+    """A float uniform on [0, 1) from the top 53 bits."""
+    return float(rng_next(st) >> _U11) * _INV_2_53
+
+
+@njit(cache=True)
+def rng_below(st, n):
+    """An integer uniform on {0, ..., n - 1} (n is tiny here, so flooring u·n is unbiased to
+    within 2⁻⁵³ · n)."""
+    return int(rng_uniform(st) * n)
+
+
+# --------------------------------------------------------------------------- choosing actions
+@njit(cache=True)
+def greedy_random_tie(Q, s, nA, valid, st):
+    """An action maximising Q(s, ·) over the valid actions, ties broken uniformly at random.
+
+    One pass finds the maximum and counts how many valid actions attain it (exact float
+    equality: ties are real ties, e.g. the all-zero initial table). With one maximiser no random
+    number is drawn; with ``count`` of them we draw j uniform in {0..count-1} and return the
+    j-th maximiser in action order.
+    """
+    base = s * nA
+    best = -np.inf
+    best_a = -1
+    count = 0
+    for a in range(nA):
+        if valid[base + a]:
+            q = Q[s, a]
+            if q > best:
+                best, best_a, count = q, a, 1
+            elif q == best:
+                count += 1
+    if count == 1:
+        return best_a
+    j = rng_below(st, count)
+    for a in range(nA):
+        if valid[base + a] and Q[s, a] == best:
+            if j == 0:
+                return a
+            j -= 1
+    return best_a  # not reached
+
+
+@njit(cache=True)
+def greedy_first(Q, s, nA, valid):
+    """The greedy action with ties broken towards the lowest action number (np.argmax's rule),
+    over valid actions. Used by every *check* of the greedy policy so checks are deterministic
+    and agree with ``TrainingResult.greedy_policy()``."""
+    base = s * nA
+    best = -np.inf
+    best_a = 0
+    for a in range(nA):
+        if valid[base + a] and Q[s, a] > best:
+            best, best_a = Q[s, a], a
+    return best_a
+
+
+@njit(cache=True)
+def epsilon_greedy(Q, s, nA, valid, epsilon, st):
+    """With probability ε an exploratory action, uniform over the valid actions (so the greedy
+    action too may be drawn, as in the report's eq. 1); otherwise the greedy action with random
+    tie-breaking. A uniform u is drawn only when ε > 0; u < ε means explore."""
+    if epsilon > 0.0 and rng_uniform(st) < epsilon:
+        base = s * nA
+        n_valid = 0
+        for a in range(nA):
+            if valid[base + a]:
+                n_valid += 1
+        j = rng_below(st, n_valid)
+        for a in range(nA):
+            if valid[base + a]:
+                if j == 0:
+                    return a
+                j -= 1
+    return greedy_random_tie(Q, s, nA, valid, st)
+
+
+@njit(cache=True)
+def max_valid(Q, s, nA, valid):
+    """max over valid actions of Q(s, ·): the Q-learning bootstrap."""
+    base = s * nA
+    best = -np.inf
+    for a in range(nA):
+        if valid[base + a] and Q[s, a] > best:
+            best = Q[s, a]
+    return best
+
+
+# --------------------------------------------------------------------------- the environment
+@njit(cache=True)
+def reset_state(start_state, start_cum, st):
+    """The start state: fixed on a lake; drawn from the start distribution otherwise (Taxi)."""
+    if start_state >= 0:
+        return start_state
+    u = rng_uniform(st)
+    s = 0
+    while u >= start_cum[s]:
+        s += 1
+    return s
+
+
+@njit(cache=True)
+def env_step(s, a, nA, K, next_state, cum_prob, reward, outcome, st):
+    """Sample one outcome of action a in state s. With one outcome slot (a deterministic lake)
+    no random number is drawn; otherwise u ~ U[0, 1) picks the first slot whose cumulative
+    probability exceeds u (the last used slot holds +inf, so one always does)."""
+    i = (s * nA + a) * K
+    if K > 1:
+        u = rng_uniform(st)
+        while u >= cum_prob[i]:
+            i += 1
+    return next_state[i], reward[i], outcome[i]
+
+
+# --------------------------------------------------------------------------- greedy checks
+@njit(cache=True)
+def greedy_path_length(Q, nA, K, valid, next_state, outcome, start_state, stamp, stamp_id):
+    """Follow the greedy policy (lowest-action ties) from the start on a deterministic model:
+    the number of moves to the goal, or -1 if it falls in a hole or loops. A loop is detected
+    by stamping each visited state with ``stamp_id``: meeting a stamped state again means the
+    deterministic walk cycles forever. At most n_states moves, so the check is cheap."""
+    s = start_state
+    steps = 0
+    while True:
+        if stamp[s] == stamp_id:
+            return -1
+        stamp[s] = stamp_id
+        a = greedy_first(Q, s, nA, valid)
+        i = (s * nA + a) * K
+        steps += 1
+        o = outcome[i]
+        if o == GOAL:
+            return steps
+        if o == FAIL:
+            return -1
+        s = next_state[i]
+
+
+@njit(cache=True)
+def greedy_success_probability(Q, nA, K, valid, next_state, cum_prob, outcome, start_cum, x, y,
+                               tol, max_sweeps):
+    """Exact-to-``tol`` probability that the greedy policy reaches the goal, from the start
+    distribution, on a stochastic model: iterate x(s) ← Σ_k p_k · [GOAL] + p_k · x(s'_k)·[CONTINUE]
+    from x = 0, which rises monotonically to the absorption probability."""
+    nS = x.shape[0]
+    for s in range(nS):
+        x[s] = 0.0
+    for _ in range(max_sweeps):
+        delta = 0.0
+        for s in range(nS):
+            a = greedy_first(Q, s, nA, valid)
+            base = (s * nA + a) * K
+            v = 0.0
+            prev_c = 0.0
+            for k in range(K):
+                c = cum_prob[base + k]
+                p = (1.0 if c == np.inf else c) - prev_c
+                if p > 0.0:
+                    o = outcome[base + k]
+                    if o == GOAL:
+                        v += p
+                    elif o == CONTINUE:
+                        v += p * x[next_state[base + k]]
+                if c == np.inf:
+                    break
+                prev_c = c
+            y[s] = v
+            d = abs(v - x[s])
+            if d > delta:
+                delta = d
+        for s in range(nS):
+            x[s] = y[s]
+        if delta < tol:
+            break
+    total = 0.0
+    prev = 0.0
+    for s in range(nS):
+        c = start_cum[s]
+        p = (1.0 if c == np.inf else c) - prev
+        if p > 0.0:
+            total += p * x[s]
+        if c == np.inf:
+            break
+        prev = c
+    return total
+
+
+@njit(cache=True)
+def record_greedy(ep, Q, nA, K, valid, next_state, cum_prob, outcome, start_state, start_cum,
+                  stamp, check_every, greedy_len, greedy_success, x, y):
+    """After episode ``ep``: the greedy path length (deterministic model), or every
+    ``check_every`` episodes the greedy success probability (stochastic model; in between the
+    last value is carried forward)."""
+    if greedy_success.shape[0] == 0:
+        greedy_len[ep] = greedy_path_length(Q, nA, K, valid, next_state, outcome, start_state,
+                                            stamp, ep + 1)
+    else:
+        greedy_len[ep] = -1
+        if ep % check_every == 0 or ep == greedy_success.shape[0] - 1:
+            greedy_success[ep] = greedy_success_probability(
+                Q, nA, K, valid, next_state, cum_prob, outcome, start_cum, x, y, 1e-10, 100000)
+        else:
+            greedy_success[ep] = greedy_success[ep - 1]

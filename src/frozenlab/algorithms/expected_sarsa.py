@@ -1,0 +1,65 @@
+"""Expected SARSA (Sutton & Barto, section 6.6): the SARSA target with Q(S',A') replaced by its
+expectation under the ε-greedy policy,
+
+    Q(S,A) ← Q(S,A) + α [R + γ Σ_a π(a|S') Q(S',a) − Q(S,A)].
+
+Under ε-greedy with uniform tie-breaking over the m valid actions, every maximiser has value
+max Q(S',·), so Σ_a π(a|S') Q(S',a) = ε · mean_valid Q(S',·) + (1 − ε) · max_valid Q(S',·).
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from ._core import CONTINUE, TIMEOUT, env_step, epsilon_greedy, max_valid, record_greedy, \
+    reset_state
+from ._schedule import episode_value, step_size
+
+
+@njit(cache=True)
+def expected_value(Q, s, nA, valid, epsilon):
+    base = s * nA
+    total = 0.0
+    m = 0
+    for a in range(nA):
+        if valid[base + a]:
+            total += Q[s, a]
+            m += 1
+    return epsilon * (total / m) + (1.0 - epsilon) * max_valid(Q, s, nA, valid)
+
+
+@njit(cache=True)
+def expected_sarsa_kernel(env, nA, K, start_state, Q, episodes, max_steps, gamma, eps_sched,
+                          alpha_sched, visits, st, check_every, trace, work):
+    next_state, cum_prob, reward, outcome, valid, start_cum = env
+    t_outcome, t_length, t_return, t_greedy_len, t_greedy_success, t_alpha = trace
+    stamp, x, y = work
+    for ep in range(episodes):
+        epsilon = episode_value(eps_sched, ep)
+        alpha_ep = episode_value(alpha_sched, ep)
+        alpha_sum = 0.0
+        S = reset_state(start_state, start_cum, st)
+        G = 0.0
+        end = TIMEOUT
+        T = 0
+        while T < max_steps:
+            A = epsilon_greedy(Q, S, nA, valid, epsilon, st)
+            S2, R, o = env_step(S, A, nA, K, next_state, cum_prob, reward, outcome, st)
+            T += 1
+            G += R
+            alpha = step_size(alpha_sched, alpha_ep, visits, S * nA + A)
+            alpha_sum += alpha
+            if o == CONTINUE:
+                target = R + gamma * expected_value(Q, S2, nA, valid, epsilon)
+            else:
+                target = R  # terminal: no bootstrap
+            Q[S, A] += alpha * (target - Q[S, A])
+            if o != CONTINUE:
+                end = o
+                break
+            S = S2
+        t_outcome[ep], t_length[ep], t_return[ep] = end, T, G
+        if t_alpha.shape[0] > 0:
+            t_alpha[ep] = alpha_sum / T
+        record_greedy(ep, Q, nA, K, valid, next_state, cum_prob, outcome, start_state, start_cum,
+                      stamp, check_every, t_greedy_len, t_greedy_success, x, y)

@@ -1,0 +1,85 @@
+"""First-visit Monte Carlo control without exploring starts, for ε-soft policies
+(Sutton & Barto, section 5.4; the report's Figure 3 without the exploring start).
+
+    Loop for each episode:
+        Generate an episode from the start following π (ε-greedy in Q):
+            S0, A0, R1, S1, A1, R2, ..., S_{T-1}, A_{T-1}, R_T
+        G ← 0
+        Loop for each step of episode, t = T-1, T-2, ..., 0:
+            G ← γ G + R_{t+1}
+            Unless the pair (S_t, A_t) appears in S0, A0, ..., S_{t-1}, A_{t-1}:
+                Append G to Returns(S_t, A_t)
+                Q(S_t, A_t) ← average(Returns(S_t, A_t))
+        (π improves implicitly: it is ε-greedy in the updated Q.)
+
+Departures from the box, and why:
+- The average is kept incrementally, Q ← Q + (G − Q)/n: the same number without storing the
+  returns. A constant α (or any α schedule) may replace 1/n.
+- An episode cut by the step limit has no final return. By default MC still learns from it,
+  using the discounted sum of the rewards it did see (a truncated return: biased, but it is how
+  the report's MC met long episodes); with ``learn_truncated = False`` such episodes are dropped.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from ._core import CONTINUE, TIMEOUT, env_step, epsilon_greedy, record_greedy, reset_state
+from ._schedule import episode_value, step_size
+
+
+@njit(cache=True)
+def mc_kernel(env, nA, K, start_state, Q, episodes, max_steps, gamma, eps_sched, alpha_sched,
+              visits, st, check_every, trace, work, learn_truncated, first_visit, ep_states,
+              ep_actions, ep_rewards, first_time):
+    next_state, cum_prob, reward, outcome, valid, start_cum = env
+    t_outcome, t_length, t_return, t_greedy_len, t_greedy_success, t_alpha = trace
+    stamp, x, y = work
+    for ep in range(episodes):
+        epsilon = episode_value(eps_sched, ep)
+        alpha_ep = episode_value(alpha_sched, ep)
+        # ---- generate one episode with the current ε-greedy policy
+        S = reset_state(start_state, start_cum, st)
+        end = TIMEOUT
+        T = 0
+        G = 0.0
+        while T < max_steps:
+            A = epsilon_greedy(Q, S, nA, valid, epsilon, st)
+            S2, R, o = env_step(S, A, nA, K, next_state, cum_prob, reward, outcome, st)
+            ep_states[T], ep_actions[T], ep_rewards[T] = S, A, R
+            # First-visit detection: first_time[s*nA + a] holds the time step of the first
+            # occurrence of (s, a) in this episode, or -1 if it has not occurred yet. It is set
+            # here, on the way forward, so the backward pass can tell in O(1) whether step t is
+            # the first visit (t == first_time) instead of scanning S0..S_{t-1}.
+            idx = S * nA + A
+            if first_time[idx] < 0:
+                first_time[idx] = T
+            T += 1
+            G += R
+            if o != CONTINUE:
+                end = o
+                break
+            S = S2
+        # ---- one backward pass: G ← γG + R, update only at first visits
+        alpha_sum = 0.0
+        n_updates = 0
+        if end != TIMEOUT or learn_truncated:
+            Gt = 0.0
+            for t in range(T - 1, -1, -1):
+                Gt = gamma * Gt + ep_rewards[t]
+                idx = ep_states[t] * nA + ep_actions[t]
+                if first_visit and first_time[idx] != t:
+                    continue  # (S_t, A_t) also occurs earlier: not its first visit
+                alpha = step_size(alpha_sched, alpha_ep, visits, idx)
+                alpha_sum += alpha
+                n_updates += 1
+                s, a = ep_states[t], ep_actions[t]
+                Q[s, a] += alpha * (Gt - Q[s, a])
+        # reset the first-visit marks of this episode only: O(T), not O(states × actions)
+        for t in range(T):
+            first_time[ep_states[t] * nA + ep_actions[t]] = -1
+        t_outcome[ep], t_length[ep], t_return[ep] = end, T, G
+        if t_alpha.shape[0] > 0:
+            t_alpha[ep] = alpha_sum / n_updates if n_updates > 0 else 0.0
+        record_greedy(ep, Q, nA, K, valid, next_state, cum_prob, outcome, start_state, start_cum,
+                      stamp, check_every, t_greedy_len, t_greedy_success, x, y)

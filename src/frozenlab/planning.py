@@ -1,0 +1,233 @@
+"""Ground truth: value iteration and exact policy evaluation on a :class:`TabularModel`.
+
+"Optimal path", "correct policy" and "% of optimum" are measured against these numbers. Policy
+evaluation is a sparse linear solve, so it is exact (to floating point) and scales to lakes of
+tens of thousands of states.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .model import CONTINUE, GOAL, TabularModel
+
+__all__ = ["value_iteration", "evaluate_policy", "optimal_success_probability", "Solution",
+           "PolicyEvaluation", "as_model"]
+
+
+def as_model(model_or_env) -> TabularModel:
+    """A :class:`TabularModel` from a model, a frozenlab env, a Gymnasium env with ``P``, a
+    :class:`~frozenlab.LakeMap` or a map name."""
+    if isinstance(model_or_env, TabularModel):
+        return model_or_env
+    base = getattr(model_or_env, "unwrapped", model_or_env)
+    model = getattr(base, "model", None)
+    if isinstance(model, TabularModel):
+        return model
+    if hasattr(base, "P"):
+        return TabularModel.from_gymnasium(base)
+    from .maps import LakeMap
+
+    if isinstance(model_or_env, LakeMap | str | list | tuple):
+        return TabularModel.from_lake(model_or_env)
+    raise ValueError(f"env: expected a TabularModel, a frozenlab env, a Gymnasium env with P or a "
+                     f"map, got {type(model_or_env).__name__}")
+
+
+def _check_gamma(gamma) -> float:
+    if isinstance(gamma, bool) or not isinstance(gamma, int | float) or not 0.0 <= gamma <= 1.0:
+        raise ValueError(f"gamma: expected a number in [0, 1], got {gamma!r}")
+    return float(gamma)
+
+
+@dataclass(frozen=True)
+class Solution:
+    """The result of value iteration."""
+
+    q: np.ndarray  # (S, A) optimal action values; invalid actions hold -inf
+    v: np.ndarray  # (S,) optimal state values (0 at terminal states)
+    optimal_actions: np.ndarray  # (S, A) bool: actions within tol of the best (valid only)
+    iterations: int
+    gamma: float
+
+    @property
+    def policy(self) -> np.ndarray:
+        """A deterministic optimal policy (lowest optimal action in each state)."""
+        return np.argmax(self.optimal_actions, axis=1)
+
+
+def _bellman_q(model: TabularModel, v: np.ndarray, gamma: float) -> np.ndarray:
+    cont = model.outcome == CONTINUE
+    future = np.where(cont, v[model.next_state], 0.0)
+    q = (model.prob * (model.reward + gamma * future)).sum(axis=2)
+    return np.where(model.valid, q, -np.inf)
+
+
+def value_iteration(model_or_env, gamma: float = 0.95, *, tol: float = 1e-12,
+                    max_iterations: int = 1_000_000, action_tol: float = 1e-9) -> Solution:
+    """Q*, V* and the set of optimal actions per state.
+
+    Sweeps V ← max_a Σ p (r + γ V(s')·[not terminal]) until the largest change is below ``tol``
+    (with γ = 1 this converges when every policy that matters terminates, as on a lake whose
+    step reward is negative; ``max_iterations`` bounds it otherwise).
+    """
+    model = as_model(model_or_env)
+    gamma = _check_gamma(gamma)
+    v = np.zeros(model.n_states)
+    terminal = model.terminal
+    it = 0
+    for it in range(1, max_iterations + 1):  # noqa: B007
+        q = _bellman_q(model, v, gamma)
+        v_new = np.where(terminal, 0.0, q.max(axis=1))
+        delta = np.max(np.abs(v_new - v))
+        v = v_new
+        if delta < tol:
+            break
+    q = _bellman_q(model, v, gamma)
+    q[terminal] = np.where(model.valid[terminal], 0.0, -np.inf)
+    best = q.max(axis=1, keepdims=True)
+    optimal = model.valid & (q >= best - action_tol * np.maximum(1.0, np.abs(best)))
+    return Solution(q=q, v=v, optimal_actions=optimal, iterations=it, gamma=gamma)
+
+
+@dataclass(frozen=True)
+class PolicyEvaluation:
+    """Exact properties of a policy on a model."""
+
+    value: np.ndarray  # (S,) discounted value of each state
+    success: np.ndarray  # (S,) probability of reaching the goal from each state
+    expected_steps: np.ndarray  # (S,) expected moves to the goal given that it is reached (inf if not)
+    value_start: float
+    success_start: float
+    expected_steps_start: float
+
+
+def _policy_matrix(model: TabularModel, policy: np.ndarray):
+    """Sparse P_π restricted to continuing moves, plus the goal and reward vectors under π."""
+    S = model.n_states
+    idx = np.arange(S)
+    ns = model.next_state[idx, policy]  # (S, K)
+    p = model.prob[idx, policy]
+    out = model.outcome[idx, policy]
+    rew = model.reward[idx, policy]
+    live = ~model.terminal
+    cont = (out == CONTINUE) & (p > 0) & live[:, None]
+    rows = np.repeat(idx, model.max_outcomes).reshape(S, -1)
+    P = sp.csr_matrix((p[cont], (rows[cont], ns[cont])), shape=(S, S))
+    p_goal = np.where(live, (p * (out == GOAL)).sum(axis=1), 0.0)
+    r_pi = np.where(live, (p * rew).sum(axis=1), 0.0)
+    return P, p_goal, r_pi
+
+
+def _reaches(P: sp.csr_matrix, targets: np.ndarray) -> np.ndarray:
+    """States from which a state in ``targets`` (bool) can be reached along P's edges."""
+    reach = targets.copy()
+    PT = P.T.tocsr()
+    frontier = np.flatnonzero(reach)
+    while frontier.size:
+        nxt = np.unique(PT[frontier].indices)
+        nxt = nxt[~reach[nxt]]
+        reach[nxt] = True
+        frontier = nxt
+    return reach
+
+
+def evaluate_policy(model_or_env, policy, gamma: float = 0.95) -> PolicyEvaluation:
+    """Exact value, success probability and expected steps to the goal of a deterministic policy
+    (an action per state), on deterministic and slippery lakes alike.
+
+    - success x solves x = p_goal + P_π x on the states that can reach the goal (the chain
+      restricted to them is transient, so I − P is invertible); elsewhere x = 0;
+    - expected steps given success come from the h-transformed chain P'_ij = P_ij x_j / x_i:
+      t = 1 + P' t on the states with x > 0;
+    - the value solves v = r_π + γ P_π v (γ < 1; with γ = 1 on the states that terminate almost
+      surely, the others get NaN).
+    """
+    model = as_model(model_or_env)
+    gamma = _check_gamma(gamma)
+    policy = np.asarray(policy)
+    if policy.shape != (model.n_states,) or not np.issubdtype(policy.dtype, np.integer):
+        raise ValueError(f"policy: expected {model.n_states} integer actions, got shape "
+                         f"{policy.shape} of {policy.dtype}")
+    if policy.min() < 0 or policy.max() >= model.n_actions:
+        raise ValueError(f"policy: actions must be in 0..{model.n_actions - 1}")
+    P, p_goal, r_pi = _policy_matrix(model, policy)
+    S = model.n_states
+    eye = sp.identity(S, format="csr")
+
+    # success probability
+    can = _reaches(P, p_goal > 0)
+    success = np.zeros(S)
+    ids = np.flatnonzero(can)
+    if ids.size:
+        A = (eye - P)[ids][:, ids].tocsc()
+        success[ids] = np.atleast_1d(spla.spsolve(A, p_goal[ids]))
+    success = np.clip(success, 0.0, 1.0)
+
+    # expected steps given success (Doob h-transform)
+    steps = np.full(S, np.inf)
+    pos = np.flatnonzero(success > 1e-15)
+    if pos.size:
+        Pp = P[pos][:, pos].tocoo()
+        xs = success[pos]
+        Ph = sp.csr_matrix((Pp.data * xs[Pp.col] / xs[Pp.row], (Pp.row, Pp.col)),
+                           shape=(pos.size, pos.size))
+        A = (sp.identity(pos.size, format="csr") - Ph).tocsc()
+        steps[pos] = np.atleast_1d(spla.spsolve(A, np.ones(pos.size)))
+
+    # discounted value
+    value = np.zeros(S)
+    live = ~model.terminal
+    if gamma < 1.0:
+        ids = np.flatnonzero(live)
+        A = (eye - gamma * P)[ids][:, ids].tocsc()
+        value[ids] = np.atleast_1d(spla.spsolve(A, r_pi[ids]))
+    else:
+        p_term = np.where(live, 1.0 - np.asarray(P.sum(axis=1)).ravel(), 0.0)
+        ends = _reaches(P, p_term > 1e-15) & live
+        # a state ends surely if no closed class avoids termination; check by absorption prob
+        ids = np.flatnonzero(ends)
+        if ids.size:
+            A = (eye - P)[ids][:, ids].tocsc()
+            absorb = np.atleast_1d(spla.spsolve(A, p_term[ids]))
+            sure = ids[absorb > 1 - 1e-9]
+            value[live] = np.nan
+            if sure.size:
+                A = (eye - P)[sure][:, sure].tocsc()
+                value[sure] = np.atleast_1d(spla.spsolve(A, r_pi[sure]))
+        else:
+            value[live] = np.nan
+    start = model.start
+    on = start > 0
+    return PolicyEvaluation(
+        value=value, success=success, expected_steps=steps,
+        value_start=float(start[on] @ value[on]),
+        success_start=float(start[on] @ success[on]),
+        expected_steps_start=float(start[on] @ steps[on]) if np.all(np.isfinite(steps[on]))
+        else float("inf"),
+    )
+
+
+def optimal_success_probability(model_or_env, *, tol: float = 1e-12,
+                                max_iterations: int = 1_000_000) -> tuple[float, np.ndarray]:
+    """The largest probability of reaching the goal any policy achieves from the start, and per
+    state: value iteration on x(s) = max_a Σ p·([goal] + [continue]·x(s')) from x = 0."""
+    model = as_model(model_or_env)
+    x = np.zeros(model.n_states)
+    cont = model.outcome == CONTINUE
+    goal = (model.outcome == GOAL).astype(float)
+    terminal = model.terminal
+    for _ in range(max_iterations):
+        future = np.where(cont, x[model.next_state], 0.0)
+        q = (model.prob * (goal + future)).sum(axis=2)
+        q = np.where(model.valid, q, -np.inf)
+        new = np.where(terminal, 0.0, q.max(axis=1))
+        delta = np.max(np.abs(new - x))
+        x = new
+        if delta < tol:
+            break
+    return float(model.start @ x), x

@@ -1,0 +1,197 @@
+"""Schedules for ε and α, one value per episode, as the report anneals them.
+
+A :class:`Schedule` is a small, validated value object. Kernels never see the object: they get
+``Schedule.encode()`` (a kind code and four numbers) and call :func:`schedule_value`, the same
+compiled function that :meth:`Schedule.values` uses, so the value a kernel used in episode ``k``
+can be recomputed exactly afterwards without being stored.
+
+Kinds:
+    constant(v)                      v
+    linear(start, end, episodes)     start → end linearly over ``episodes`` episodes, then end
+    exponential(start, decay, floor) max(floor, start · decayᵏ)
+    visit_count(power=1)             α only: 1 / n(s, a)^power, n = updates of (s, a) so far
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+__all__ = ["Schedule", "schedule_value", "CONSTANT", "LINEAR", "EXPONENTIAL", "VISIT_COUNT"]
+
+CONSTANT, LINEAR, EXPONENTIAL, VISIT_COUNT = 0, 1, 2, 3
+KIND_NAMES = {"constant": CONSTANT, "linear": LINEAR, "exponential": EXPONENTIAL,
+              "visit_count": VISIT_COUNT}
+
+
+@njit(cache=True)
+def schedule_value(kind, a, b, c, k):
+    """The value of an encoded schedule at episode ``k`` (0-based). ``VISIT_COUNT`` returns the
+    power; the kernel applies 1/n(s, a)^power itself."""
+    if kind == CONSTANT:
+        return a
+    if kind == LINEAR:  # a = start, b = end, c = episodes over which to anneal
+        if k >= c:
+            return b
+        return a + (b - a) * (k / c)
+    if kind == EXPONENTIAL:  # a = start, b = decay per episode, c = floor
+        v = a * b**k
+        return v if v > c else c
+    return a  # VISIT_COUNT: the power
+
+
+@dataclass(frozen=True)
+class Schedule:
+    kind: str
+    start: float
+    end: float | None = None
+    episodes: int | None = None
+    decay: float | None = None
+    floor: float | None = None
+    power: float | None = None
+
+    # ----------------------------------------------------------------- constructors
+    @classmethod
+    def constant(cls, value: float) -> Schedule:
+        return cls("constant", float(value))
+
+    @classmethod
+    def linear(cls, start: float, end: float, episodes: int) -> Schedule:
+        return cls("linear", float(start), end=float(end), episodes=int(episodes))
+
+    @classmethod
+    def exponential(cls, start: float, decay: float, floor: float = 0.0) -> Schedule:
+        return cls("exponential", float(start), decay=float(decay), floor=float(floor))
+
+    @classmethod
+    def visit_count(cls, power: float = 1.0) -> Schedule:
+        return cls("visit_count", 1.0, power=float(power))
+
+    @classmethod
+    def coerce(cls, spec, name: str) -> Schedule:
+        """A schedule from a number (constant), a :class:`Schedule`, a mapping such as
+        ``{"kind": "linear", "start": 1, "end": 0.01, "episodes": 5000}``, or a string
+        ``"linear:1:0.01:5000"``, ``"exponential:1:0.999:0.01"``, ``"visit_count"``, ``"0.1"``."""
+        if isinstance(spec, Schedule):
+            return spec
+        if isinstance(spec, bool):
+            raise ValueError(f"{name}: expected a number or a schedule, got {spec!r}")
+        if isinstance(spec, int | float | np.floating | np.integer):
+            return cls.constant(float(spec))
+        if isinstance(spec, str):
+            parts = spec.strip().split(":")
+            kind = parts[0].strip().replace("-", "_")
+            try:
+                if len(parts) == 1 and kind not in KIND_NAMES:
+                    return cls.constant(float(kind))
+                nums = [float(p) for p in parts[1:]]
+            except ValueError:
+                raise ValueError(
+                    f"{name}: cannot read schedule {spec!r}; expected e.g. '0.1', "
+                    "'linear:1:0.01:5000', 'exponential:1:0.999:0.01' or 'visit_count'"
+                ) from None
+            fields = {"constant": ("start",), "linear": ("start", "end", "episodes"),
+                      "exponential": ("start", "decay", "floor"), "visit_count": ("power",)}
+            if kind not in fields:
+                raise ValueError(f"{name}: unknown schedule kind {kind!r}, expected one of "
+                                 f"{', '.join(fields)}")
+            if len(nums) > len(fields[kind]):
+                raise ValueError(f"{name}: schedule {spec!r} has too many numbers for {kind} "
+                                 f"({', '.join(fields[kind])})")
+            spec = {"kind": kind, **dict(zip(fields[kind], nums, strict=False))}
+        if isinstance(spec, dict):
+            spec = dict(spec)
+            kind = str(spec.pop("kind", "constant")).replace("-", "_")
+            try:
+                if kind == "constant":
+                    sched = cls.constant(spec.pop("value", spec.pop("start", None)))
+                elif kind == "linear":
+                    sched = cls.linear(spec.pop("start"), spec.pop("end"), spec.pop("episodes"))
+                elif kind == "exponential":
+                    sched = cls.exponential(spec.pop("start"), spec.pop("decay"),
+                                            spec.pop("floor", 0.0))
+                elif kind == "visit_count":
+                    sched = cls.visit_count(spec.pop("power", 1.0))
+                else:
+                    raise ValueError(f"{name}: unknown schedule kind {kind!r}, expected one of "
+                                     f"{', '.join(KIND_NAMES)}")
+            except KeyError as exc:
+                raise ValueError(f"{name}: a {kind} schedule needs {exc.args[0]!r}") from None
+            except TypeError:
+                raise ValueError(f"{name}: schedule values must be numbers, got {spec!r}") from None
+            if spec:
+                raise ValueError(f"{name}: unknown schedule field(s) {', '.join(map(repr, spec))} "
+                                 f"for a {kind} schedule")
+            return sched
+        raise ValueError(f"{name}: expected a number or a schedule, got {spec!r}")
+
+    # ----------------------------------------------------------------- checks
+    def validate(self, name: str, low: float, high: float, low_open: bool = False) -> Schedule:
+        """Check every value the schedule can take lies in [low, high] (or (low, high])."""
+        def check(v, what):
+            if not isinstance(v, float) or not math.isfinite(v):
+                raise ValueError(f"{name}: {what} must be a finite number, got {v!r}")
+            bad = v <= low if low_open else v < low
+            if bad or v > high:
+                lo = "(" if low_open else "["
+                raise ValueError(f"{name}: {what} = {v:g} is outside {lo}{low:g}, {high:g}]")
+
+        if self.kind == "visit_count":
+            if name != "alpha":
+                raise ValueError(f"{name}: a visit_count schedule is for alpha only")
+            if not (isinstance(self.power, float) and 0.5 < self.power <= 1.0):
+                raise ValueError(f"{name}: visit_count power must be in (0.5, 1], "
+                                 f"got {self.power!r}")
+            return self
+        check(self.start, "start" if self.kind != "constant" else "value")
+        if self.kind == "linear":
+            check(self.end, "end")
+            if not isinstance(self.episodes, int) or self.episodes < 1:
+                raise ValueError(f"{name}: linear episodes must be an integer >= 1, "
+                                 f"got {self.episodes!r}")
+        elif self.kind == "exponential":
+            if not (isinstance(self.decay, float) and 0.0 < self.decay <= 1.0):
+                raise ValueError(f"{name}: exponential decay must be in (0, 1], got {self.decay!r}")
+            check(self.floor, "floor")
+        return self
+
+    # ----------------------------------------------------------------- use
+    def encode(self) -> tuple[int, float, float, float]:
+        """(kind code, a, b, c) for :func:`schedule_value`."""
+        if self.kind == "constant":
+            return CONSTANT, self.start, 0.0, 0.0
+        if self.kind == "linear":
+            return LINEAR, self.start, float(self.end), float(self.episodes)
+        if self.kind == "exponential":
+            return EXPONENTIAL, self.start, float(self.decay), float(self.floor)
+        return VISIT_COUNT, float(self.power), 0.0, 0.0
+
+    def values(self, episodes: int) -> np.ndarray:
+        """The value in each of the first ``episodes`` episodes (NaN for ``visit_count``, whose
+        value depends on the state-action pair)."""
+        if self.kind == "visit_count":
+            return np.full(episodes, np.nan)
+        return _values(*self.encode(), episodes)
+
+    def to_dict(self) -> dict:
+        return {k: v for k, v in self.__dict__.items() if v is not None}
+
+    def __str__(self) -> str:
+        if self.kind == "constant":
+            return f"{self.start:g}"
+        if self.kind == "linear":
+            return f"linear {self.start:g}→{self.end:g} over {self.episodes}"
+        if self.kind == "exponential":
+            return f"{self.start:g}·{self.decay:g}^k, floor {self.floor:g}"
+        return "1/n" if self.power == 1.0 else f"1/n^{self.power:g}"
+
+
+@njit(cache=True)
+def _values(kind, a, b, c, episodes):
+    out = np.empty(episodes)
+    for k in range(episodes):
+        out[k] = schedule_value(kind, a, b, c, k)
+    return out

@@ -1,0 +1,450 @@
+"""``train()``: one training run, a pure function of (model, algorithm, hyperparameters, seed).
+
+Python does the bookkeeping (resolve the environment, validate and encode the schedules, seed the
+generator through ``numpy.random.SeedSequence``, allocate the trace); one compiled kernel does the
+work and fills the trace; :class:`TrainingResult` reads it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from . import metrics
+from .algorithms import LABELS, canonical
+from .maps import LakeMap
+from .model import CONTINUE, GOAL, TabularModel, default_max_steps
+from .schedules import Schedule
+
+__all__ = ["train", "TrainingResult", "resolve_model", "default_hyperparameters",
+           "shortest_path_moves", "TRACE_BYTES_PER_EPISODE"]
+
+#: Bytes the trace keeps per episode: outcome (int8) + length (int32) + return (float32) +
+#: greedy path length (int32). Stochastic models add 4 (greedy success, float32); a visit-count
+#: α adds 4 (mean α of the episode, float32). ε and α of a schedule are recomputed, not stored.
+TRACE_BYTES_PER_EPISODE = 1 + 4 + 4 + 4
+
+
+def default_hyperparameters(algorithm: str, episodes: int) -> dict:
+    """The defaults of :func:`train`, as the report tuned them: ε decays linearly from 1 to
+    0.01 over the first half of training then holds (exploration first, exploitation later);
+    TD learners anneal α linearly from 0.5 to 0.05 over all episodes; Monte Carlo averages its
+    returns (α = 1/n, the sample average of the box)."""
+    algorithm = canonical(algorithm)
+    epsilon = Schedule.linear(1.0, 0.01, max(1, episodes // 2))
+    if algorithm == "mc":
+        alpha = Schedule.visit_count()
+    else:
+        alpha = Schedule.linear(0.5, 0.05, max(1, episodes))
+    return {"gamma": 0.95, "epsilon": epsilon, "alpha": alpha}
+
+
+def resolve_model(env, rewards="original", actions: str = "all", slip: float = 0.0
+                  ) -> tuple[TabularModel, int | None]:
+    """The model behind ``env`` and the env's own step limit if it has one.
+
+    ``env`` may be a map name or file, rows, a :class:`LakeMap`, a :class:`TabularModel`, a
+    frozenlab env, or any Gymnasium env with ``unwrapped.P``. ``rewards``, ``actions`` and
+    ``slip`` apply only when a lake is given (a ready model or env carries its own).
+    """
+    if isinstance(env, TabularModel):
+        return env, None
+    if isinstance(env, LakeMap | str | list | tuple):
+        return TabularModel.from_lake(env, rewards=rewards, actions=actions, slip=slip), None
+    base = getattr(env, "unwrapped", None)
+    if base is None:
+        raise ValueError(f"env: expected a map name, a LakeMap, a TabularModel or a Gymnasium env, "
+                         f"got {type(env).__name__}")
+    model = getattr(base, "model", None)
+    limit = None
+    spec = getattr(env, "spec", None)
+    if spec is not None and spec.max_episode_steps:
+        limit = int(spec.max_episode_steps)
+    own = getattr(base, "max_steps", None)
+    if isinstance(own, int):
+        limit = own if limit is None else min(limit, own)
+    if isinstance(model, TabularModel):
+        return model, limit
+    return TabularModel.from_gymnasium(base), limit
+
+
+def shortest_path_moves(model: TabularModel) -> int | None:
+    """Fewest moves from the start to the goal on a deterministic model (breadth-first search
+    over the moves that neither fail nor stay put); None if unreachable or stochastic."""
+    if not model.is_deterministic:
+        return None
+    from collections import deque
+
+    start = model.start_state
+    dist = {start: 0}
+    queue = deque([start])
+    while queue:
+        s = queue.popleft()
+        for a in np.flatnonzero(model.valid[s]):
+            o = model.outcome[s, a, 0]
+            if o == GOAL:
+                return dist[s] + 1
+            s2 = int(model.next_state[s, a, 0])
+            if o == CONTINUE and s2 not in dist:
+                dist[s2] = dist[s] + 1
+                queue.append(s2)
+    return None
+
+
+def _check_int(name, value, low):
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
+        raise ValueError(f"{name}: expected an integer >= {low}, got {value!r}")
+    return int(value)
+
+
+def _check_unit(name, value):
+    if isinstance(value, bool) or not isinstance(value, int | float) or not (
+        math.isfinite(value) and 0.0 <= value <= 1.0
+    ):
+        raise ValueError(f"{name}: expected a number in [0, 1], got {value!r}")
+    return float(value)
+
+
+def train(
+    algorithm: str,
+    env="4x4",
+    *,
+    episodes: int,
+    seed: int = 0,
+    gamma: float | None = None,
+    alpha=None,
+    epsilon=None,
+    max_steps: int | None = None,
+    rewards="original",
+    actions: str = "all",
+    slip: float = 0.0,
+    q_init: float = 0.0,
+    first_visit: bool = True,
+    learn_truncated: bool = True,
+    check_every: int | None = None,
+) -> TrainingResult:
+    """Train one learner and return its :class:`TrainingResult`.
+
+    Args:
+        algorithm: ``"mc"``, ``"sarsa"``, ``"q_learning"``, ``"expected_sarsa"`` or
+            ``"double_q"`` (``"q-learning"`` etc. accepted).
+        env: a map name (``"4x4"``, ``"10x10"``) or file, a :class:`LakeMap`, a
+            :class:`TabularModel`, a frozenlab env, or a Gymnasium env with ``unwrapped.P``.
+        episodes: number of training episodes (>= 1).
+        seed: the run's seed (an int >= 0); the same seed gives bit-identical results.
+        gamma: discount in [0, 1] (default 0.95).
+        alpha: step size: a number in (0, 1], a :class:`Schedule` or its string/dict form
+            (default: see :func:`default_hyperparameters`). For MC, ``"visit_count"`` is the
+            sample average.
+        epsilon: exploration rate in [0, 1], a number or a schedule.
+        max_steps: step limit per episode (default: the env's, else ``max(100, 2·states)``).
+        rewards, actions, slip: the lake variant when ``env`` is a map (see
+            :meth:`TabularModel.from_lake`).
+        q_init: initial value of every Q(s, a) of a non-terminal state.
+        first_visit: MC only; False gives every-visit MC.
+        learn_truncated: MC only; whether episodes cut by the step limit are learned from.
+        check_every: on stochastic models, compute the greedy policy's exact success
+            probability every this many episodes (default: 1000 checks per run).
+    """
+    from .algorithms import double_q, expected_sarsa, monte_carlo, q_learning, sarsa
+
+    algorithm = canonical(algorithm)
+    episodes = _check_int("episodes", episodes, 1)
+    if isinstance(seed, np.random.SeedSequence):
+        seq = seed
+        seed_value = seed.entropy
+    else:
+        seed_value = _check_int("seed", seed, 0)
+        seq = np.random.SeedSequence(seed_value)
+    model, env_limit = resolve_model(env, rewards, actions, slip)
+    defaults = default_hyperparameters(algorithm, episodes)
+    gamma = _check_unit("gamma", defaults["gamma"] if gamma is None else gamma)
+    eps_s = Schedule.coerce(defaults["epsilon"] if epsilon is None else epsilon, "epsilon")
+    eps_s.validate("epsilon", 0.0, 1.0)
+    alpha_s = Schedule.coerce(defaults["alpha"] if alpha is None else alpha, "alpha")
+    alpha_s.validate("alpha", 0.0, 1.0, low_open=True)
+    if max_steps is None:
+        max_steps = env_limit if env_limit is not None else default_max_steps(model.n_states)
+    max_steps = _check_int("max_steps", max_steps, 1)
+    if isinstance(q_init, bool) or not isinstance(q_init, int | float) or not math.isfinite(q_init):
+        raise ValueError(f"q_init: expected a finite number, got {q_init!r}")
+    deterministic = model.is_deterministic
+    if check_every is None:
+        check_every = 1 if deterministic else max(1, episodes // 1000)
+    check_every = _check_int("check_every", check_every, 1)
+
+    S, A, K = model.n_states, model.n_actions, model.max_outcomes
+    env_arrays = model.kernel_arrays
+    env_tuple = (env_arrays[0], env_arrays[1], env_arrays[2], env_arrays[3], env_arrays[5],
+                 env_arrays[6])
+    start_state = model.start_state if deterministic else -1
+    Q = np.zeros((S, A))
+    Q[~model.terminal] = float(q_init)
+    visit_slots = S * A * (2 if algorithm == "double_q" else 1)
+    visits = np.zeros(visit_slots, dtype=np.int64)
+    st = seq.generate_state(4, np.uint64)
+    if not st.any():  # xoshiro's one forbidden state; SeedSequence never yields it in practice
+        st[0] = np.uint64(1)
+    trace = (
+        np.zeros(episodes, dtype=np.int8),
+        np.zeros(episodes, dtype=np.int32),
+        np.zeros(episodes, dtype=np.float32),
+        np.zeros(episodes, dtype=np.int32),
+        np.zeros(0 if deterministic else episodes, dtype=np.float32),
+        np.zeros(episodes if alpha_s.kind == "visit_count" else 0, dtype=np.float32),
+    )
+    work = (np.zeros(S, dtype=np.int64), np.zeros(S), np.zeros(S))
+    eps_code = tuple(float(v) if i else int(v) for i, v in enumerate(eps_s.encode()))
+    alpha_code = tuple(float(v) if i else int(v) for i, v in enumerate(alpha_s.encode()))
+    common = (episodes, max_steps, gamma, eps_code, alpha_code, visits, st, check_every, trace,
+              work)
+    t0 = time.perf_counter()
+    if algorithm == "mc":
+        monte_carlo.mc_kernel(
+            env_tuple, A, K, start_state, Q, *common, bool(learn_truncated), bool(first_visit),
+            np.zeros(max_steps, dtype=np.int64), np.zeros(max_steps, dtype=np.int64),
+            np.zeros(max_steps), np.full(S * A, -1, dtype=np.int64))
+    elif algorithm == "double_q":
+        Q1, Q2 = Q.copy() / 2, Q.copy() / 2
+        double_q.double_q_kernel(env_tuple, A, K, start_state, Q, Q1, Q2, *common)
+    else:
+        kernel = {"sarsa": sarsa.sarsa_kernel, "q_learning": q_learning.q_learning_kernel,
+                  "expected_sarsa": expected_sarsa.expected_sarsa_kernel}[algorithm]
+        kernel(env_tuple, A, K, start_state, Q, *common)
+    elapsed = time.perf_counter() - t0
+    if algorithm == "double_q":
+        Q = Q / 2  # (Q1 + Q2) / 2
+    config = {
+        "algorithm": algorithm, "episodes": episodes, "seed": seed_value, "gamma": gamma,
+        "alpha": alpha_s.to_dict(), "epsilon": eps_s.to_dict(), "max_steps": max_steps,
+        "q_init": float(q_init), "first_visit": bool(first_visit),
+        "learn_truncated": bool(learn_truncated), "check_every": check_every,
+        "model": model.name, "rewards": list(model.rewards) if model.rewards else None,
+        "actions": model.actions, "slip": model.slip,
+        "map": list(model.lake.rows) if model.lake is not None else None,
+    }
+    return TrainingResult(
+        config=config, model=model, q=Q, outcomes=trace[0], lengths=trace[1], returns=trace[2],
+        greedy_lengths=trace[3], greedy_success=trace[4] if trace[4].size else None,
+        alpha_means=trace[5] if trace[5].size else None, elapsed=elapsed,
+    )
+
+
+@dataclass(eq=False)
+class TrainingResult:
+    """What one training run produced: the final Q table and the per-episode trace.
+
+    Per-episode arrays (index k = episode k + 1): ``outcomes`` (0 step limit, 1 goal, 2 hole),
+    ``lengths`` (moves), ``returns`` (undiscounted), ``greedy_lengths`` (moves the greedy policy
+    after this episode takes to the goal, -1 if it does not get there; deterministic models),
+    ``greedy_success`` (its exact success probability; stochastic models, else None),
+    ``epsilons`` and ``alphas`` (the values used).
+    """
+
+    config: dict
+    model: TabularModel
+    q: np.ndarray
+    outcomes: np.ndarray
+    lengths: np.ndarray
+    returns: np.ndarray
+    greedy_lengths: np.ndarray
+    greedy_success: np.ndarray | None = None
+    alpha_means: np.ndarray | None = None
+    elapsed: float = math.nan
+    _summary: dict | None = field(default=None, repr=False)
+
+    # ----------------------------------------------------------------- views
+    @property
+    def algorithm(self) -> str:
+        return self.config["algorithm"]
+
+    @property
+    def episodes(self) -> int:
+        return self.config["episodes"]
+
+    @property
+    def lake(self) -> LakeMap | None:
+        return self.model.lake
+
+    @property
+    def steps(self) -> int:
+        """Environment steps taken in training."""
+        return int(self.lengths.sum(dtype=np.int64))
+
+    @property
+    def epsilon_schedule(self) -> Schedule:
+        return Schedule.coerce(dict(self.config["epsilon"]), "epsilon")
+
+    @property
+    def alpha_schedule(self) -> Schedule:
+        return Schedule.coerce(dict(self.config["alpha"]), "alpha")
+
+    @property
+    def epsilons(self) -> np.ndarray:
+        """ε used in each episode (recomputed by the kernel's own schedule function)."""
+        return self.epsilon_schedule.values(self.episodes)
+
+    @property
+    def alphas(self) -> np.ndarray:
+        """α used in each episode; for a visit-count α, the mean α of the episode's updates."""
+        if self.alpha_means is not None:
+            return self.alpha_means.astype(float)
+        return self.alpha_schedule.values(self.episodes)
+
+    def greedy_policy(self) -> np.ndarray:
+        """The greedy action in every state over the valid actions, ties to the lowest action
+        (the rule of every greedy check)."""
+        q = np.where(self.model.valid, self.q, -np.inf)
+        return np.argmax(q, axis=1)
+
+    def greedy_path(self) -> list[int]:
+        """States visited by the final greedy policy from the start (deterministic models),
+        ending at the goal, a hole, or just before the first repeated state."""
+        policy = self.greedy_policy()
+        m = self.model
+        s = m.start_state
+        path = [s]
+        seen = {s}
+        while not m.terminal[s]:
+            s2 = int(m.next_state[s, policy[s], int(np.argmax(m.prob[s, policy[s]]))])
+            if s2 in seen:
+                break
+            path.append(s2)
+            seen.add(s2)
+            s = s2
+        return path
+
+    # ----------------------------------------------------------------- summary
+    @cached_property
+    def _truth(self):
+        from .planning import evaluate_policy, optimal_success_probability, value_iteration
+
+        gamma = self.config["gamma"]
+        solution = value_iteration(self.model, gamma) if gamma < 1 or self.model.n_states else None
+        evaluation = evaluate_policy(self.model, self.greedy_policy(), gamma)
+        opt_success, _ = optimal_success_probability(self.model)
+        return solution, evaluation, opt_success
+
+    def summary(self) -> dict:
+        """Every metric of DESIGN.md, as plain Python values (JSON-ready)."""
+        if self._summary is not None:
+            return dict(self._summary)
+        solution, evaluation, opt_success = self._truth
+        out = {"algorithm": self.algorithm, "label": LABELS[self.algorithm],
+               "model": self.model.name, "episodes": self.episodes, "seed": self.config["seed"],
+               "steps": self.steps}
+        out.update({k: float(v) for k, v in metrics.outcome_ratios(self.outcomes).items()})
+        out["first_success"] = metrics.first_success(self.outcomes)
+        shortest = shortest_path_moves(self.model)
+        if self.greedy_success is None:  # deterministic: read the per-episode path lengths
+            ok = self.greedy_lengths >= 0
+            out["episodes_to_correct"] = metrics.episodes_until_always(ok)
+            out["episodes_to_optimal"] = (
+                metrics.episodes_until_always(self.greedy_lengths == shortest)
+                if shortest is not None else None)
+            final = int(self.greedy_lengths[-1])
+            out["final_path_length"] = final if final >= 0 else None
+        else:  # stochastic: success probability within a tolerance of the optimum
+            tol = 0.01
+            out["episodes_to_correct"] = metrics.episodes_until_always(
+                self.greedy_success >= opt_success - tol)
+            out["episodes_to_optimal"] = metrics.episodes_until_always(
+                self.greedy_success >= opt_success - 1e-6)
+            steps = evaluation.expected_steps_start
+            out["final_path_length"] = steps if math.isfinite(steps) else None
+        out["shortest_path_length"] = shortest
+        out["found_correct"] = out["episodes_to_correct"] is not None
+        out["found_optimal"] = out["episodes_to_optimal"] is not None
+        out["success_probability"] = evaluation.success_start
+        out["optimal_success_probability"] = opt_success
+        out["pct_of_optimum"] = (100.0 * evaluation.success_start / opt_success
+                                 if opt_success > 0 else None)
+        out["value_start"] = evaluation.value_start
+        out["optimal_value_start"] = float(self.model.start @ solution.v)
+        out["pct_of_optimal_value"] = (
+            100.0 * evaluation.value_start / out["optimal_value_start"]
+            if out["optimal_value_start"] > 0 else None)
+        out["mean_return"] = float(self.returns.mean(dtype=np.float64))
+        out["mean_length"] = float(self.lengths.mean(dtype=np.float64))
+        out["elapsed_seconds"] = float(self.elapsed)
+        out["steps_per_second"] = (self.steps / self.elapsed
+                                   if self.elapsed and self.elapsed > 0 else None)
+        for k, v in list(out.items()):
+            if isinstance(v, float) and not math.isfinite(v):
+                out[k] = None
+        self._summary = out
+        return dict(out)
+
+    # ----------------------------------------------------------------- persistence
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the result to an ``.npz`` file (atomically: a temporary file, then rename)."""
+        path = Path(path)
+        if path.suffix != ".npz":
+            path = path.with_suffix(path.suffix + ".npz") if path.suffix else path.with_suffix(
+                ".npz")
+        arrays = {
+            "q": self.q, "outcomes": self.outcomes, "lengths": self.lengths,
+            "returns": self.returns, "greedy_lengths": self.greedy_lengths,
+            "model_next_state": self.model.next_state, "model_prob": self.model.prob,
+            "model_reward": self.model.reward, "model_outcome": self.model.outcome,
+            "model_n_outcomes": self.model.n_outcomes, "model_valid": self.model.valid,
+            "model_start": self.model.start, "model_state_kind": self.model.state_kind,
+        }
+        if self.greedy_success is not None:
+            arrays["greedy_success"] = self.greedy_success
+        if self.alpha_means is not None:
+            arrays["alpha_means"] = self.alpha_means
+        meta = {"format": "frozenlab.TrainingResult/1", "config": self.config,
+                "elapsed": self.elapsed,
+                "model": {"name": self.model.name, "rewards": self.model.rewards,
+                          "actions": self.model.actions, "slip": self.model.slip,
+                          "shape": self.model.shape,
+                          "lake": list(self.model.lake.rows) if self.model.lake else None}}
+        arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        try:
+            with open(tmp, "wb") as fh:
+                np.savez_compressed(fh, **arrays)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, path)
+        finally:
+            tmp.unlink(missing_ok=True)
+        return path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> TrainingResult:
+        """Read a result written by :meth:`save`."""
+        path = Path(path)
+        if not path.is_file():
+            raise ValueError(f"result file {str(path)!r}: no such file")
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                arrays = {k: data[k] for k in data.files}
+            meta = json.loads(arrays.pop("meta").tobytes().decode())
+        except Exception as exc:  # zip, npy or JSON damage
+            raise ValueError(f"result file {str(path)!r}: not a readable frozenlab result "
+                             f"({exc.__class__.__name__})") from None
+        if meta.get("format") != "frozenlab.TrainingResult/1":
+            raise ValueError(f"result file {str(path)!r}: not a frozenlab training result")
+        m = meta["model"]
+        model = TabularModel(
+            arrays["model_next_state"], arrays["model_prob"], arrays["model_reward"],
+            arrays["model_outcome"], arrays["model_n_outcomes"], arrays["model_valid"],
+            arrays["model_start"], arrays["model_state_kind"],
+            lake=LakeMap.parse(m["lake"]) if m["lake"] else None,
+            rewards=tuple(m["rewards"]) if m["rewards"] else None, actions=m["actions"],
+            slip=m["slip"], name=m["name"], shape=tuple(m["shape"]) if m["shape"] else None)
+        return cls(config=meta["config"], model=model, q=arrays["q"],
+                   outcomes=arrays["outcomes"], lengths=arrays["lengths"],
+                   returns=arrays["returns"], greedy_lengths=arrays["greedy_lengths"],
+                   greedy_success=arrays.get("greedy_success"),
+                   alpha_means=arrays.get("alpha_means"), elapsed=meta.get("elapsed", math.nan))
