@@ -8,7 +8,7 @@ from . import _app
 from ._app import app, main  # noqa: F401
 
 # Importing a command module registers its commands on `app`.
-for _name in ("lake", "train", "study"):
+for _name in ("lake", "train", "study", "report", "bench"):
     try:
         __import__(f"{__name__}.{_name}")
     except ModuleNotFoundError as exc:  # a command module not written yet
