@@ -1,0 +1,331 @@
+"""FrozenLakeEnv: Gymnasium's checker on every variant and registered id, the contract of
+reset/step, valid actions, determinism, pickling."""
+
+from __future__ import annotations
+
+import itertools
+import pickle
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.error import ResetNeeded
+from gymnasium.utils import env_checker
+from gymnasium.utils.env_checker import check_env, data_equivalence
+from gymnasium.utils.passive_env_checker import env_render_passive_checker
+
+import frozenlab
+from frozenlab import FrozenLakeEnv, LakeMap, TabularModel
+from frozenlab.env import VARIANTS, register_envs
+from frozenlab.model import default_max_steps
+
+REWARDS = ["original", "reshaped", (2.0, -3.0, -0.5)]
+ACTIONS = ["all", "valid"]
+MAPS = ["4x4", "10x10"]
+SLIPS = [0.0, 2.0 / 3.0]
+VARIANT_GRID = list(itertools.product(REWARDS, ACTIONS, MAPS, SLIPS))
+FROZENLAB_IDS = sorted(k for k in gym.registry if k.startswith("frozenlab/"))
+
+
+def _check_step_determinism_after_reset(env, seed: int = 123) -> None:
+    """Gymnasium's check_step_determinism with its first two lines swapped: it samples the
+    action *before* resetting, so with actions="valid" the action may be one that is masked
+    out at the start (the env then rightly raises). Here the action is sampled after the
+    seeded reset; the rest of the check is Gymnasium's."""
+    env.action_space.seed(seed)
+    env.reset(seed=seed)
+    action = env.action_space.sample()
+    obs_0, rew_0, term_0, trunc_0, info_0 = env.step(action)
+    rng_0 = env.unwrapped.np_random.bit_generator.state
+    env.reset(seed=seed)
+    obs_1, rew_1, term_1, trunc_1, info_1 = env.step(action)
+    assert env.unwrapped.np_random.bit_generator.state == rng_0
+    assert data_equivalence(obs_0, obs_1, exact=True)
+    assert data_equivalence(rew_0, rew_1, exact=True)
+    assert term_0 == term_1 and trunc_0 is False and trunc_1 is False
+    assert data_equivalence(info_0, info_1, exact=True)
+
+
+def _check(env, monkeypatch, **kwargs) -> None:
+    """check_env on the unwrapped env (see _check_step_determinism_after_reset for valid)."""
+    if env.unwrapped.masked:
+        monkeypatch.setattr(env_checker, "check_step_determinism",
+                            _check_step_determinism_after_reset)
+    check_env(env.unwrapped, **kwargs)
+
+
+@pytest.mark.parametrize(("rewards", "actions", "map_name", "slip"), VARIANT_GRID,
+                         ids=lambda v: str(v).replace(" ", ""))
+def test_check_env_every_variant(rewards, actions, map_name, slip, monkeypatch):
+    env = gym.make("frozenlab/FrozenLake-v0", map=map_name, rewards=rewards, actions=actions,
+                   slip=slip)
+    with _no_warnings():
+        _check(env, monkeypatch, skip_render_check=True)
+    for mode in ("rgb_array", "ansi"):
+        drawn = FrozenLakeEnv(map=map_name, rewards=rewards, actions=actions, slip=slip,
+                              render_mode=mode)
+        drawn.reset(seed=0)
+        env_render_passive_checker(drawn)
+
+
+class _no_warnings:
+    """Fail on any warning Gymnasium's checker emits (it warns rather than fails on many)."""
+
+    def __enter__(self):
+        import warnings
+
+        self._ctx = warnings.catch_warnings(record=True)
+        self._log = self._ctx.__enter__()
+        warnings.simplefilter("always")
+        return self
+
+    def __exit__(self, *exc):
+        self._ctx.__exit__(*exc)
+        messages = [str(w.message) for w in self._log]
+        assert not messages, messages
+
+
+def test_every_variant_is_registered():
+    assert set(VARIANTS) <= set(FROZENLAB_IDS)
+    assert "frozenlab/FrozenLake-v0" in FROZENLAB_IDS
+
+
+@pytest.mark.parametrize("env_id", FROZENLAB_IDS)
+@pytest.mark.parametrize("render_mode", ["rgb_array", "ansi"])
+def test_check_env_every_registered_spec(env_id, render_mode, display, monkeypatch):
+    """The full checker, render modes included (it opens each spec in "human" mode too)."""
+    env = gym.make(env_id, render_mode=render_mode)
+    with _no_warnings():
+        _check(env, monkeypatch)
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", FROZENLAB_IDS)
+def test_registered_spec_has_no_time_limit_and_env_truncates_itself(env_id):
+    spec = gym.spec(env_id)
+    assert spec.max_episode_steps is None
+    env = gym.make(env_id)
+    n = env.observation_space.n
+    assert env.unwrapped.max_steps == default_max_steps(n)
+    assert env.unwrapped.max_steps == {16: 100, 100: 200}[n]
+
+
+def test_register_envs_is_idempotent():
+    before = dict(gym.registry)
+    assert register_envs() == []
+    import importlib
+
+    importlib.reload(frozenlab)
+    assert dict(gym.registry).keys() == before.keys()
+
+
+@pytest.mark.parametrize("env_id", FROZENLAB_IDS)
+def test_same_seed_same_episodes(env_id):
+    def rollout(seed):
+        env = gym.make(env_id)
+        env.action_space.seed(seed)
+        out = []
+        obs, _ = env.reset(seed=seed)
+        for _ in range(300):
+            obs, r, term, trunc, info = env.step(env.action_space.sample())
+            out.append((obs, r, term, trunc, info["prob"]))
+            if term or trunc:
+                obs, _ = env.reset()
+                out.append(("reset", obs))
+        return out
+
+    assert rollout(7) == rollout(7)
+    if "Slippery" in env_id:
+        assert rollout(7) != rollout(8)
+
+
+@pytest.mark.parametrize("env_id", FROZENLAB_IDS)
+def test_pickle_mid_episode(env_id):
+    env = gym.make(env_id).unwrapped
+    env.reset(seed=3)
+    env.step(int(env.valid_actions()[0]))
+    copy = pickle.loads(pickle.dumps(env))
+    assert (copy.s, copy.steps, copy.lake, copy.trajectory) == (
+        env.s, env.steps, env.lake, env.trajectory)
+    for _ in range(5):
+        if env.done:
+            break
+        a = int(env.valid_actions()[-1])
+        assert data_equivalence(env.step(a), copy.step(a), exact=True)
+
+
+def test_pickle_round_trip_steps_identically():
+    env = FrozenLakeEnv(map="10x10", slip=2 / 3)
+    env.reset(seed=11)
+    for a in (1, 2, 1):
+        env.step(a)
+    copy = pickle.loads(pickle.dumps(env))
+    for a in (2, 2, 1, 1, 0, 3):
+        if env.done:
+            break
+        assert env.step(a) == copy.step(a)
+
+
+def test_reset_and_step_contract():
+    env = FrozenLakeEnv()
+    assert env.observation_space == gym.spaces.Discrete(16)
+    assert env.action_space == gym.spaces.Discrete(4)
+    obs, info = env.reset(seed=0)
+    assert obs == 0 and info == {"prob": 1.0}
+    obs, reward, term, trunc, info = env.step(1)  # down onto ice
+    assert (obs, reward, term, trunc, info) == (4, 0.0, False, False, {"prob": 1.0})
+    assert isinstance(obs, int) and isinstance(reward, float)
+    obs, reward, term, trunc, _ = env.step(2)  # right into the hole at (1, 1)
+    assert (obs, reward, term, trunc) == (5, -1.0, True, False)
+    assert env.outcome == "hole"
+    with pytest.raises(ResetNeeded, match="after the episode ended in state 5"):
+        env.step(0)
+    env.reset()
+    for a in (1, 1, 2, 1, 2, 2):
+        obs, reward, term, trunc, _ = env.step(a)
+    assert (obs, reward, term, trunc) == (15, 1.0, True, False)
+    assert env.outcome == "goal"
+
+
+def test_step_before_reset_is_an_error():
+    with pytest.raises(ResetNeeded, match="before reset"):
+        FrozenLakeEnv().step(0)
+
+
+def test_truncates_at_its_own_limit():
+    env = FrozenLakeEnv(max_steps=3)
+    env.reset(seed=0)
+    assert env.step(0)[2:4] == (False, False)
+    assert env.step(0)[2:4] == (False, False)
+    assert env.step(0)[2:4] == (False, True)
+    assert env.outcome == "timeout"
+    with pytest.raises(ResetNeeded):
+        env.step(0)
+    # A TimeLimit from make() sits on top; the shorter limit wins.
+    wrapped = gym.make("frozenlab/FrozenLake-v0", max_episode_steps=2)
+    wrapped.reset(seed=0)
+    wrapped.step(0)
+    assert wrapped.step(0)[3] is True
+
+
+def test_terminating_step_at_the_limit_is_not_truncated():
+    env = FrozenLakeEnv(max_steps=2)
+    env.reset(seed=0)
+    env.step(1)
+    assert env.step(2)[2:4] == (True, False)
+
+
+@pytest.mark.parametrize("bad", [4, -1, 1.0, "1", None, True, np.array([1])])
+def test_action_outside_the_space(bad):
+    env = FrozenLakeEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"not in the action space Discrete\(4\).*state 0"):
+        env.step(bad)
+
+
+def test_numpy_integer_actions_are_accepted():
+    env = FrozenLakeEnv()
+    env.reset(seed=0)
+    assert env.step(np.int64(1))[0] == 4
+    assert env.step(np.array(1))[0] == 8
+
+
+def test_valid_actions_mode():
+    env = FrozenLakeEnv(actions="valid")
+    obs, info = env.reset(seed=0)
+    np.testing.assert_array_equal(info["action_mask"], [0, 1, 1, 0])
+    assert info["action_mask"].dtype == np.int8
+    np.testing.assert_array_equal(env.valid_actions(), [1, 2])
+    np.testing.assert_array_equal(env.valid_actions(5), [0, 1, 2, 3])
+    np.testing.assert_array_equal(env.valid_actions(15), [0, 3])
+    with pytest.raises(ValueError) as err:
+        env.step(0)
+    message = str(err.value)
+    assert "action 0 (left)" in message and "state 0" in message
+    assert "[1 down, 2 right]" in message
+    obs, _, _, _, info2 = env.step(2)
+    assert obs == 1
+    np.testing.assert_array_equal(info2["action_mask"], [1, 1, 1, 0])
+    assert info2["action_mask"] is not info["action_mask"]
+    info2["action_mask"][:] = 0  # the caller may write to it: the env's mask is unharmed
+    np.testing.assert_array_equal(env.action_mask(), [1, 1, 1, 0])
+
+
+def test_valid_mode_sampler_only_draws_valid_actions():
+    env = FrozenLakeEnv(map="10x10", actions="valid")
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    for _ in range(500):
+        a = env.action_space.sample()
+        assert env.model.valid[env.s, a]
+        _, _, term, trunc, _ = env.step(a)
+        if term or trunc:
+            env.reset()
+    # An explicit mask is honoured as given.
+    assert env.action_space.sample(mask=np.array([1, 0, 0, 0], dtype=np.int8)) == 0
+
+
+def test_all_actions_mode_has_no_mask_and_bumps_stay_put():
+    env = FrozenLakeEnv()
+    _, info = env.reset(seed=0)
+    assert "action_mask" not in info
+    np.testing.assert_array_equal(env.valid_actions(), [0, 1, 2, 3])
+    assert env.step(0)[0] == 0 and env.step(3)[0] == 0
+
+
+def test_map_forms_and_model_argument(tmp_path):
+    rows = ["SFFF", "FHFH", "FFFH", "HFFG"]
+    f = tmp_path / "lake.txt"
+    f.write_text("\n".join(rows))
+    for spec in ("4x4", rows, LakeMap.parse(rows), str(f), "\n".join(rows)):
+        assert FrozenLakeEnv(map=spec).lake == LakeMap.builtin("4x4")
+    model = TabularModel.from_lake("10x10", rewards="reshaped")
+    env = FrozenLakeEnv(model=model)
+    assert env.model is model and env.observation_space.n == 100
+    with pytest.raises(ValueError, match="either model= or map=, rewards="):
+        FrozenLakeEnv(map="10x10", rewards="reshaped", model=model)
+
+
+def test_model_from_another_gymnasium_env():
+    taxi = TabularModel.from_gymnasium(gym.make("Taxi-v4"))
+    env = FrozenLakeEnv(model=taxi)
+    assert env.action_space.n == 6 and env.observation_space.n == 500
+    check_env(env, skip_render_check=True)
+    with pytest.raises(ValueError, match="no lake map to draw"):
+        FrozenLakeEnv(model=taxi, render_mode="rgb_array")
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"map": "5x5"}, "not a built-in map"),
+        ({"rewards": "big"}, "rewards"),
+        ({"actions": "some"}, "actions"),
+        ({"slip": 1.5}, "slip"),
+        ({"render_mode": "rgb"}, "render_mode"),
+        ({"max_steps": 0}, "max_steps"),
+        ({"cell": 2}, "cell"),
+    ],
+)
+def test_bad_arguments(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        FrozenLakeEnv(**kwargs)
+
+
+def test_trajectory_follows_the_episode():
+    env = FrozenLakeEnv()
+    env.reset(seed=0)
+    env.step(1)
+    env.step(1)
+    assert env.trajectory == [0, 4, 8]
+    env.reset()
+    assert env.trajectory == [0]
+
+
+def test_docstring_has_gymnasium_sections():
+    doc = FrozenLakeEnv.__doc__
+    for section in ("Description", "Action Space", "Observation Space", "Starting State",
+                    "Rewards", "Episode End", "Information", "Arguments", "Version History"):
+        assert f"## {section}" in doc
+    assert FrozenLakeEnv.metadata == {"render_modes": ["human", "ansi", "rgb_array"],
+                                      "render_fps": 4}
