@@ -1,0 +1,73 @@
+"""The report's own numbers: Tables 1-6 and its claims, read from the shipped
+``frozenlab/data/report_tables.json`` (a copy of ``shared/reference/report_tables.json``).
+
+Each table cell of the report is one training run with unstated hyperparameters; these numbers
+are shown beside ours, never mixed into them.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from functools import lru_cache
+from importlib import resources
+
+__all__ = [
+    "ALGORITHMS",
+    "LAKES",
+    "ENVIRONMENTS",
+    "ROW_LABELS",
+    "TABLE_COLUMNS",
+    "table_number",
+    "load_reference",
+    "reference_cell",
+    "claims",
+]
+
+#: The report's algorithms, lakes and environments, in its order.
+ALGORITHMS = ("mc", "sarsa", "q_learning")
+LAKES = ("4x4", "10x10")
+ENVIRONMENTS = ("original", "reshaped", "valid")
+#: Row names as the report's tables print them.
+ROW_LABELS = {"original": "original", "reshaped": "reshape reward", "valid": "valid action"}
+#: The report's four columns and the summary key each one is.
+TABLE_COLUMNS = {
+    "ratio_reaching": "ratio of reaching",
+    "ratio_falling": "ratio of falling",
+    "episodes_to_correct": "episode number",
+    "final_path_length": "episode length",
+}
+_JSON_COLUMNS = {"ratio_reaching": "ratio_reaching", "ratio_falling": "ratio_falling",
+                 "episode_number": "episodes_to_correct", "episode_length": "final_path_length"}
+
+
+def table_number(algorithm: str, lake: str) -> int | None:
+    """The report's table number (mc 4x4 = 1 ... q_learning 10x10 = 6), None if not in it."""
+    if algorithm not in ALGORITHMS or lake not in LAKES:
+        return None
+    return 1 + 2 * ALGORITHMS.index(algorithm) + LAKES.index(lake)
+
+
+@lru_cache(maxsize=1)
+def load_reference() -> dict:
+    """The parsed JSON: ``source``, ``columns``, ``notes``, ``tables``, ``claims``."""
+    text = resources.files("frozenlab").joinpath("data/report_tables.json").read_text("utf-8")
+    return json.loads(text)
+
+
+def reference_cell(algorithm: str, lake: str, environment: str) -> dict[str, float]:
+    """The report's numbers for one row, keyed by summary key (``ratio_reaching``,
+    ``ratio_falling``, ``episodes_to_correct``, ``final_path_length``); NaN where the report
+    says None (never) or has no such cell."""
+    ref = load_reference()
+    row = ref["tables"].get(algorithm, {}).get(lake, {}).get(environment)
+    out = {}
+    for i, name in enumerate(ref["columns"]):
+        value = None if row is None else row[i]
+        out[_JSON_COLUMNS[name]] = math.nan if value is None else float(value)
+    return out
+
+
+def claims() -> list[str]:
+    """The report's claims, in order (claim 1 is the first)."""
+    return list(load_reference()["claims"])

@@ -1,0 +1,147 @@
+"""Where the report reads its results from: a small protocol over a study directory.
+
+The report needs four things from a study: the table of finished runs (one row per run: ``run_id``,
+``lake``, ``environment``, ``algorithm``, ``seed``, the hyperparameters and every key of
+``TrainingResult.summary()``), each run's per-episode trace, its final Q table and its model.
+:class:`StoreSource` reads them from a results store written by ``frozenlab run``;
+:class:`MemorySource` holds :class:`~frozenlab.TrainingResult` objects in memory (for notebooks and
+tests).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+import pandas as pd
+
+__all__ = ["ResultsSource", "StoreSource", "MemorySource", "trace_frame", "open_source"]
+
+#: Columns of a trace, as ``load_trace`` returns them.
+TRACE_COLUMNS = ("episode", "outcome", "length", "return", "greedy_length", "greedy_success",
+                 "epsilon", "alpha")
+
+
+@runtime_checkable
+class ResultsSource(Protocol):
+    """The four reads the report makes (the contract of ``frozenlab.study.store``)."""
+
+    def load_results(self, directory) -> pd.DataFrame: ...
+
+    def load_trace(self, directory, run_id) -> pd.DataFrame: ...
+
+    def load_q(self, directory, run_id) -> np.ndarray: ...
+
+    def run_model(self, directory, run_id): ...
+
+
+class StoreSource:
+    """The results store of ``frozenlab run`` (``frozenlab.study.store``), imported on use."""
+
+    @staticmethod
+    def _store():
+        try:
+            from ..study import store
+        except ModuleNotFoundError as exc:  # pragma: no cover - only while the store is missing
+            raise ValueError("no results store: frozenlab.study.store is not installed") from exc
+        return store
+
+    def load_results(self, directory) -> pd.DataFrame:
+        return self._store().load_results(directory)
+
+    def load_trace(self, directory, run_id) -> pd.DataFrame:
+        return self._store().load_trace(directory, run_id)
+
+    def load_q(self, directory, run_id) -> np.ndarray:
+        return np.asarray(self._store().load_q(directory, run_id))
+
+    def run_model(self, directory, run_id):
+        return self._store().run_model(directory, run_id)
+
+
+def trace_frame(result) -> pd.DataFrame:
+    """A :class:`~frozenlab.TrainingResult`'s per-episode arrays as a trace table."""
+    n = result.episodes
+    greedy_success = (result.greedy_success.astype(float) if result.greedy_success is not None
+                      else np.full(n, math.nan))
+    return pd.DataFrame({
+        "episode": np.arange(1, n + 1),
+        "outcome": result.outcomes.astype(np.int8),
+        "length": result.lengths.astype(np.int32),
+        "return": result.returns.astype(float),
+        "greedy_length": result.greedy_lengths.astype(np.int32),
+        "greedy_success": greedy_success,
+        "epsilon": result.epsilons.astype(float),
+        "alpha": result.alphas.astype(float),
+    })
+
+
+class MemorySource:
+    """Results held in memory: ``add(result, lake=, environment=)`` for each training run.
+
+    The directory argument of the reads is ignored; one source is one study.
+    """
+
+    def __init__(self):
+        self._runs: dict[str, object] = {}
+        self._rows: list[dict] = []
+
+    def add(self, result, *, lake: str, environment: str, run_id: str | None = None) -> str:
+        run_id = run_id or f"{result.algorithm}-{lake}-{environment}-{result.config['seed']}"
+        if run_id in self._runs:
+            raise ValueError(f"run_id {run_id!r}: already added")
+        self._runs[run_id] = result
+        row = {"run_id": run_id, "lake": lake, "environment": environment}
+        summary = result.summary()
+        row.update(summary)
+        row.update({"algorithm": result.algorithm, "seed": int(result.config["seed"]),
+                    "episodes": result.episodes, "gamma": result.config["gamma"],
+                    "max_steps": result.config["max_steps"], "slip": result.config["slip"]})
+        self._rows.append(row)
+        return run_id
+
+    def load_results(self, directory=None) -> pd.DataFrame:
+        return pd.DataFrame(self._rows)
+
+    def _run(self, run_id):
+        try:
+            return self._runs[run_id]
+        except KeyError:
+            raise ValueError(f"run_id {run_id!r}: no such run") from None
+
+    def load_trace(self, directory, run_id) -> pd.DataFrame:
+        return trace_frame(self._run(run_id))
+
+    def load_q(self, directory, run_id) -> np.ndarray:
+        return np.asarray(self._run(run_id).q)
+
+    def run_model(self, directory, run_id):
+        return self._run(run_id).model
+
+
+def open_source(directory, source: ResultsSource | None = None) -> tuple[pd.DataFrame, object]:
+    """The results table of ``directory`` and the source to read its runs from, or a
+    ``ValueError`` a user can act on (missing directory, not a study, no finished runs)."""
+    if source is None:
+        source = StoreSource()
+        path = Path(directory)
+        if not path.exists():
+            raise ValueError(f"study directory {str(path)!r} does not exist")
+        if not path.is_dir():
+            raise ValueError(f"study directory {str(path)!r} is not a directory")
+    try:
+        results = source.load_results(directory)
+    except (ValueError, OSError, KeyError, LookupError) as exc:
+        raise ValueError(f"study directory {str(directory)!r}: cannot read results "
+                         f"({exc})") from None
+    if results is None or len(results) == 0:
+        raise ValueError(f"study directory {str(directory)!r} holds no finished runs "
+                         "(run 'frozenlab run STUDY.toml --out DIR' first)")
+    missing = [c for c in ("run_id", "lake", "environment", "algorithm", "seed",
+                           "ratio_reaching") if c not in results.columns]
+    if missing:
+        raise ValueError(f"study directory {str(directory)!r}: results lack the column(s) "
+                         f"{', '.join(missing)}")
+    return results.reset_index(drop=True), source
