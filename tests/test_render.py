@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import time
 
 import gymnasium as gym
@@ -128,6 +129,13 @@ def test_save_png_is_atomic(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["lake.png"]  # no temp file left
     with pytest.raises(OSError, match="does not exist"):
         R.save_png(img, tmp_path / "missing" / "lake.png")
+    # The file gets the mode of an ordinary new file, not the temporary file's 0600.
+    umask = os.umask(0o022)
+    try:
+        R.save_png(img, tmp_path / "new.png")
+    finally:
+        os.umask(umask)
+    assert (tmp_path / "new.png").stat().st_mode & 0o777 == 0o644
 
 
 def test_save_gif_from_frames(tmp_path):
