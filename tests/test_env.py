@@ -91,10 +91,22 @@ def test_every_variant_is_registered():
 
 
 @pytest.mark.parametrize("env_id", FROZENLAB_IDS)
-@pytest.mark.parametrize("render_mode", ["rgb_array", "ansi"])
-def test_check_env_every_registered_spec(env_id, render_mode, display, monkeypatch):
-    """The full checker, render modes included (it opens each spec in "human" mode too)."""
+@pytest.mark.parametrize("render_mode", [None, "rgb_array", "ansi"])
+def test_check_env_every_registered_spec(env_id, render_mode, monkeypatch):
     env = gym.make(env_id, render_mode=render_mode)
+    with _no_warnings():
+        _check(env, monkeypatch, skip_render_check=True)
+        if render_mode is not None:
+            env.reset(seed=0)
+            env_render_passive_checker(env.unwrapped)
+
+
+@pytest.mark.display
+@pytest.mark.parametrize("env_id", FROZENLAB_IDS)
+def test_check_env_every_registered_spec_all_render_modes(env_id, display, monkeypatch):
+    """The full checker: it also makes each spec in every declared render mode, "human" (the
+    tkinter window) included."""
+    env = gym.make(env_id, render_mode="rgb_array")
     with _no_warnings():
         _check(env, monkeypatch)
     env.close()
@@ -113,10 +125,9 @@ def test_registered_spec_has_no_time_limit_and_env_truncates_itself(env_id):
 def test_register_envs_is_idempotent():
     before = dict(gym.registry)
     assert register_envs() == []
-    import importlib
-
-    importlib.reload(frozenlab)
+    assert register_envs() == []
     assert dict(gym.registry).keys() == before.keys()
+    assert frozenlab.FrozenLakeEnv is FrozenLakeEnv
 
 
 @pytest.mark.parametrize("env_id", FROZENLAB_IDS)
@@ -185,6 +196,14 @@ def test_reset_and_step_contract():
         obs, reward, term, trunc, _ = env.step(a)
     assert (obs, reward, term, trunc) == (15, 1.0, True, False)
     assert env.outcome == "goal"
+
+
+def test_outcome_of_a_model_without_a_lake():
+    env = FrozenLakeEnv(model=TabularModel.from_gymnasium(gym.make("CliffWalking-v1")))
+    env.reset(seed=0)
+    assert env.outcome is None
+    assert env.step(2)[2] is False  # from the start, right steps into the cliff: back to start
+    assert env.s == 36 and env.outcome is None
 
 
 def test_step_before_reset_is_an_error():

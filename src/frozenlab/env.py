@@ -12,7 +12,7 @@ from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
 from .maps import LakeMap
-from .model import ACTION_NAMES, CONTINUE, GOAL_STATE, TabularModel, default_max_steps
+from .model import ACTION_NAMES, CONTINUE, FAIL, GOAL, TabularModel, default_max_steps
 
 __all__ = ["FrozenLakeEnv", "register_envs", "VARIANTS", "ENTRY_POINT"]
 
@@ -195,6 +195,7 @@ class FrozenLakeEnv(gym.Env):
         self.lastaction: int | None = None
         self.steps = 0
         self.done = False
+        self._last_outcome = CONTINUE
         self.trajectory: list[int] = []  # states of the current episode, for GIFs
         self._window = None
 
@@ -229,6 +230,7 @@ class FrozenLakeEnv(gym.Env):
         self.lastaction = None
         self.steps = 0
         self.done = False
+        self._last_outcome = CONTINUE
         self.trajectory = [self.s]
         if self.render_mode == "human":
             self.render()
@@ -248,7 +250,8 @@ class FrozenLakeEnv(gym.Env):
         m = self.model
         p = float(m.prob[s, a, k])
         reward = float(m.reward[s, a, k])
-        terminated = bool(m.outcome[s, a, k] != CONTINUE)
+        self._last_outcome = int(m.outcome[s, a, k])
+        terminated = self._last_outcome != CONTINUE
         self.s = int(m.next_state[s, a, k])
         self.lastaction = a
         self.steps += 1
@@ -296,12 +299,14 @@ class FrozenLakeEnv(gym.Env):
 
     @property
     def outcome(self) -> str | None:
-        """How the episode stands: ``None`` while running, ``"goal"``, ``"hole"`` (or another
-        terminal failure) or ``"timeout"``."""
+        """How the episode stands: ``None`` while running, then ``"goal"``, ``"hole"`` (a
+        terminal failure: ``"fail"`` on a model without a lake) or ``"timeout"``."""
         if not self.done:
             return None
-        if self.model.terminal[self.s]:
-            return "goal" if self.model.state_kind[self.s] == GOAL_STATE else "hole"
+        if self._last_outcome == GOAL:
+            return "goal"
+        if self._last_outcome == FAIL:
+            return "hole" if self.lake is not None else "fail"
         return "timeout"
 
     # ------------------------------------------------------------------ pictures

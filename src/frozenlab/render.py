@@ -15,7 +15,7 @@ import contextlib
 import os
 import tempfile
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Sequence
 from functools import lru_cache
 from pathlib import Path
 
@@ -586,8 +586,3 @@ class LakeWindow:
     def __exit__(self, *exc) -> None:
         self.close()
 
-
-def frames_of_states(lake, states: Iterable[int], cell: int = 64) -> list[np.ndarray]:
-    """One frame per state of ``states``."""
-    lake = _as_lake(lake)
-    return [lake_frame(lake, robot=int(s), cell=cell) for s in states]
