@@ -33,17 +33,18 @@ TRACE_BYTES_PER_EPISODE = 1 + 4 + 4 + 4
 
 
 def default_hyperparameters(algorithm: str, episodes: int) -> dict:
-    """The defaults of :func:`train`, as the report tuned them: ε decays linearly from 1 to
-    0.01 over the first half of training then holds (exploration first, exploitation later);
-    TD learners anneal α linearly from 0.5 to 0.05 over all episodes; Monte Carlo averages its
-    returns (α = 1/n, the sample average of the box)."""
-    algorithm = canonical(algorithm)
-    epsilon = Schedule.linear(1.0, 0.01, max(1, episodes // 2))
-    if algorithm == "mc":
-        alpha = Schedule.visit_count()
-    else:
-        alpha = Schedule.linear(0.5, 0.05, max(1, episodes))
-    return {"gamma": 0.95, "epsilon": epsilon, "alpha": alpha}
+    """The defaults of :func:`train`, the same for every learner (the report kept its
+    hyperparameters unchanged across methods): γ = 0.99; ε decays linearly from 1 to 0.01 over
+    the first half of training, then holds (explore first, exploit later); α anneals linearly
+    from 0.5 to 0.05 over all episodes. For Monte Carlo this is constant-α MC; the box's sample
+    average is ``alpha="visit_count"`` (on the 4x4 lake it fails on about a third of seeds
+    within 3000 episodes: early returns of a poor policy weigh on the average forever)."""
+    canonical(algorithm)
+    return {
+        "gamma": 0.99,
+        "epsilon": Schedule.linear(1.0, 0.01, max(1, episodes // 2)),
+        "alpha": Schedule.linear(0.5, 0.05, max(1, episodes)),
+    }
 
 
 def resolve_model(env, rewards="original", actions: str = "all", slip: float = 0.0
@@ -139,7 +140,7 @@ def train(
             :class:`TabularModel`, a frozenlab env, or a Gymnasium env with ``unwrapped.P``.
         episodes: number of training episodes (>= 1).
         seed: the run's seed (an int >= 0); the same seed gives bit-identical results.
-        gamma: discount in [0, 1] (default 0.95).
+        gamma: discount in [0, 1] (default 0.99).
         alpha: step size: a number in (0, 1], a :class:`Schedule` or its string/dict form
             (default: see :func:`default_hyperparameters`). For MC, ``"visit_count"`` is the
             sample average.
