@@ -24,7 +24,8 @@ def _register_optional():
         try:
             mod = importlib.import_module(f"{__name__}.{module}")
         except ModuleNotFoundError as exc:
-            if exc.name != f"{__name__}.{module}":
+            target = f"{__name__}.{module}"
+            if exc.name is None or not target.startswith(exc.name):
                 raise
             continue
         for name in names:

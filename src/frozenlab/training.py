@@ -185,7 +185,8 @@ def train(
     env_arrays = model.kernel_arrays
     env_tuple = (env_arrays[0], env_arrays[1], env_arrays[2], env_arrays[3], env_arrays[5],
                  env_arrays[6])
-    start_state = model.start_state if deterministic else -1
+    # A fixed start (every lake) is passed as a state; only a start distribution is sampled.
+    start_state = model.start_state if np.count_nonzero(model.start) == 1 else -1
     Q = np.zeros((S, A))
     Q[~model.terminal] = float(q_init)
     visit_slots = S * A * (2 if algorithm == "double_q" else 1)

@@ -8,6 +8,16 @@ import sys
 import click
 import typer
 
+try:  # typer >= 0.20 ships its own copy of click; catch both
+    from typer._click import exceptions as _tclick
+except ImportError:  # pragma: no cover - older typer uses click itself
+    _tclick = click.exceptions
+
+_EXIT = (click.exceptions.Exit, typer.Exit)
+_USAGE = (click.exceptions.UsageError, _tclick.UsageError)
+_ABORT = (click.exceptions.Abort, typer.Abort)
+_CLICK = (click.exceptions.ClickException, _tclick.ClickException)
+
 app = typer.Typer(
     name="frozenlab",
     help="Tabular reinforcement learning on the Frozen Lake: learners, studies, reports.",
@@ -35,19 +45,23 @@ def _fail(message: str, code: int) -> int:
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; return (and, as a script, exit with) its status."""
     args = sys.argv[1:] if argv is None else list(argv)
+    if not args:
+        args = ["--help"]
     try:
         rv = app(args=args, prog_name="frozenlab", standalone_mode=False)
         code = rv if isinstance(rv, int) else 0
-    except click.exceptions.Exit as exc:
+    except _EXIT as exc:
         code = exc.exit_code
-    except click.exceptions.UsageError as exc:
+    except _USAGE as exc:
         hint = f" (see 'frozenlab {exc.ctx.command_path.partition(' ')[2]} --help')".replace(
             "  ", " ") if exc.ctx is not None else ""
         code = _fail(f"{exc.format_message()}{hint}", 2)
-    except click.exceptions.Abort:
+    except _ABORT:
         code = _fail("interrupted", 130)
     except KeyboardInterrupt:
         code = _fail("interrupted", 130)
+    except _CLICK as exc:  # file errors and the like raised by the parser
+        code = _fail(exc.format_message(), 2)
     except CLIError as exc:
         code = _fail(str(exc), exc.code)
     except (ValueError, TypeError, OSError, KeyError, LookupError) as exc:
