@@ -1,0 +1,137 @@
+"""``frozenlab run`` and ``frozenlab reproduce``: compute a study into a results directory.
+
+A bad study file is refused whole (every mistake on one line, separated by ``; ``) before
+anything is written; a directory of another study, or one another run is using, is refused;
+Ctrl-C keeps the finished runs and exits with status 130.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from ._app import CLIError, app
+
+WorkersOpt = Annotated[
+    int | None, typer.Option("--workers", help="Worker processes (or Ray CPUs). [default: all cores]")]
+BackendOpt = Annotated[str, typer.Option("--backend", help="local (processes) or ray.")]
+AddressOpt = Annotated[
+    str | None, typer.Option("--address", help="Ray cluster address (with --backend ray); "
+                             "default: start a local Ray.")]
+SeedsOpt = Annotated[
+    int | None, typer.Option("--seeds", help="Use seeds 0..N-1 instead of the study's.")]
+QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar, no summary line.")]
+JsonOpt = Annotated[bool, typer.Option("--json", help="Print a JSON summary on stdout at the end.")]
+
+
+def _options(workers, backend, address, seeds) -> None:
+    from ..study.runner import BACKENDS
+
+    if backend not in BACKENDS:
+        raise CLIError(f"--backend {backend!r}: expected one of {', '.join(BACKENDS)}", 2)
+    if address is not None and backend != "ray":
+        raise CLIError("--address: only with --backend ray", 2)
+    if workers is not None and workers < 1:
+        raise CLIError(f"--workers {workers}: expected an integer >= 1", 2)
+    if seeds is not None and not 1 <= seeds <= 1_000_000:
+        raise CLIError(f"--seeds {seeds}: expected an integer from 1 to 1000000", 2)
+
+
+def _execute(study_path, out: Path, workers, backend, address, seeds, quiet, json_out):
+    """Validate, run, and report; returns the :class:`RunReport`."""
+    from ..study.config import StudyError, read_study
+    from ..study.runner import StudyInterrupted, run_study
+    from ..study.store import StoreError
+
+    _options(workers, backend, address, seeds)
+    try:
+        study = read_study(study_path, seeds=seeds)
+    except StudyError as exc:
+        raise CLIError(str(exc)) from None
+    try:
+        report = run_study(study, out, workers=workers, backend=backend, address=address,
+                           progress=False if (quiet or json_out) else None)
+    except StoreError as exc:
+        raise CLIError(str(exc)) from None
+    except StudyInterrupted as exc:
+        raise CLIError(str(exc), 130) from None
+    if not quiet and not json_out:
+        typer.echo(report.text())
+    return report
+
+
+@app.command()
+def run(
+    study: Annotated[Path, typer.Argument(help="The study file (TOML).", show_default=False)],
+    out: Annotated[Path, typer.Option("--out", help="The results directory (created; rerun the "
+                                      "same command to resume).", show_default=False)],
+    workers: WorkersOpt = None,
+    backend: BackendOpt = "local",
+    address: AddressOpt = None,
+    seeds: SeedsOpt = None,
+    quiet: QuietOpt = False,
+    json_out: JsonOpt = False,
+) -> int:
+    """Run a study: every (lake, environment, algorithm, seed), one Parquet file per run.
+
+    Finished runs are skipped, so rerunning the same command resumes an interrupted study."""
+    report = _execute(study, out, workers, backend, address, seeds, quiet, json_out)
+    if json_out:
+        typer.echo(json.dumps(report.to_dict()))
+    return 0
+
+
+@app.command()
+def reproduce(
+    out: Annotated[Path, typer.Option("--out", help="The results directory.")] = Path(
+        "frozenlab-report"),
+    seeds: SeedsOpt = None,
+    workers: WorkersOpt = None,
+    backend: BackendOpt = "local",
+    address: AddressOpt = None,
+    no_report: Annotated[bool, typer.Option("--no-report", help="Only run the study.")] = False,
+    quiet: QuietOpt = False,
+    json_out: JsonOpt = False,
+) -> int:
+    """Rerun the report's experiments (the built-in study report.toml), then build the report."""
+    from ..study import builtin_study_path
+
+    with _builtin(builtin_study_path()) as path:
+        report = _execute(path, out, workers, backend, address, seeds, quiet, json_out)
+    result = report.to_dict()
+    result["report"] = None
+    if not no_report:
+        try:
+            from ..report import build_report
+        except ImportError as exc:
+            if exc.name not in ("frozenlab.report", f"{__package__.rpartition('.')[0]}.report"):
+                raise
+            print(f"frozenlab: the report builder (frozenlab.report) is not available; the "
+                  f"results are in {out}", file=sys.stderr)
+        else:
+            written = build_report(out)
+            result["report"] = str(written) if written is not None else str(out)
+            if not quiet and not json_out:
+                typer.echo(f"report: {result['report']}")
+    if json_out:
+        typer.echo(json.dumps(result))
+    return 0
+
+
+class _builtin:
+    """The built-in study as a real file path (``importlib.resources.as_file``)."""
+
+    def __init__(self, resource):
+        from importlib import resources
+
+        self._ctx = resources.as_file(resource)
+
+    def __enter__(self) -> Path:
+        return self._ctx.__enter__()
+
+    def __exit__(self, *exc):
+        return self._ctx.__exit__(*exc)
