@@ -21,9 +21,20 @@ _U5, _U7, _U9, _U17, _U45, _U11 = (np.uint64(5), np.uint64(7), np.uint64(9), np.
 _U57, _U19, _U53 = np.uint64(57), np.uint64(19), np.uint64(53)
 _INV_2_53 = 1.0 / 9007199254740992.0
 
+#: Options of every helper: compiled into the kernel that calls it (numba IR inlining), so the
+#: whole step loop is one function that LLVM optimises as a unit.
+HELPER = {"cache": True, "inline": "always", "error_model": "numpy"}
+
+#: Options of the five kernels. ``_nrt=False`` turns numba's reference counting off inside the
+#: kernel: kernels allocate nothing (every array comes from ``train()``, which keeps it alive for
+#: the call), yet with the runtime on, each inlined helper call increfs and decrefs its array
+#: arguments with atomic instructions, which took about three quarters of the run time.
+#: ``error_model="numpy"`` drops the ZeroDivisionError checks (no division here can be by zero).
+KERNEL = {"cache": True, "error_model": "numpy", "_nrt": False}
+
 
 # --------------------------------------------------------------------------- random numbers
-@njit(cache=True)
+@njit(**HELPER)
 def rng_next(st):
     """xoshiro256** (Blackman & Vigna): the next 64 random bits; ``st`` holds four uint64."""
     s0, s1, s2, s3 = st[0], st[1], st[2], st[3]
@@ -40,13 +51,13 @@ def rng_next(st):
     return result
 
 
-@njit(cache=True)
+@njit(**HELPER)
 def rng_uniform(st):
     """A float uniform on [0, 1) from the top 53 bits."""
-    return float(rng_next(st) >> _U11) * _INV_2_53
+    return float(np.int64(rng_next(st) >> _U11)) * _INV_2_53
 
 
-@njit(cache=True)
+@njit(**HELPER)
 def rng_below(st, n):
     """An integer uniform on {0, ..., n - 1} (n is tiny here, so flooring u·n is unbiased to
     within 2⁻⁵³ · n)."""
@@ -54,7 +65,7 @@ def rng_below(st, n):
 
 
 # --------------------------------------------------------------------------- choosing actions
-@njit(cache=True)
+@njit(**HELPER)
 def greedy_random_tie(Q, s, nA, valid, st):
     """An action maximising Q(s, ·) over the valid actions, ties broken uniformly at random.
 
@@ -85,7 +96,7 @@ def greedy_random_tie(Q, s, nA, valid, st):
     return best_a  # not reached
 
 
-@njit(cache=True)
+@njit(**HELPER)
 def greedy_first(Q, s, nA, valid):
     """The greedy action with ties broken towards the lowest action number (np.argmax's rule),
     over valid actions. Used by every *check* of the greedy policy so checks are deterministic
@@ -99,7 +110,7 @@ def greedy_first(Q, s, nA, valid):
     return best_a
 
 
-@njit(cache=True)
+@njit(**HELPER)
 def epsilon_greedy(Q, s, nA, valid, epsilon, st):
     """With probability ε an exploratory action, uniform over the valid actions (so the greedy
     action too may be drawn, as in the report's eq. 1); otherwise the greedy action with random
@@ -119,7 +130,7 @@ def epsilon_greedy(Q, s, nA, valid, epsilon, st):
     return greedy_random_tie(Q, s, nA, valid, st)
 
 
-@njit(cache=True)
+@njit(**HELPER)
 def max_valid(Q, s, nA, valid):
     """max over valid actions of Q(s, ·): the Q-learning bootstrap."""
     base = s * nA
@@ -131,7 +142,7 @@ def max_valid(Q, s, nA, valid):
 
 
 # --------------------------------------------------------------------------- the environment
-@njit(cache=True)
+@njit(**HELPER)
 def reset_state(start_state, start_cum, st):
     """The start state: fixed on a lake; drawn from the start distribution otherwise (Taxi)."""
     if start_state >= 0:
@@ -143,7 +154,7 @@ def reset_state(start_state, start_cum, st):
     return s
 
 
-@njit(cache=True)
+@njit(**HELPER)
 def env_step(s, a, nA, K, next_state, cum_prob, reward, outcome, st):
     """Sample one outcome of action a in state s. With one outcome slot (a deterministic lake)
     no random number is drawn; otherwise u ~ U[0, 1) picks the first slot whose cumulative
@@ -157,7 +168,7 @@ def env_step(s, a, nA, K, next_state, cum_prob, reward, outcome, st):
 
 
 # --------------------------------------------------------------------------- greedy checks
-@njit(cache=True)
+@njit(**HELPER)
 def greedy_path_length(Q, nA, K, valid, next_state, outcome, start_state, stamp, stamp_id):
     """Follow the greedy policy (lowest-action ties) from the start on a deterministic model:
     the number of moves to the goal, or -1 if it falls in a hole or loops. A loop is detected
@@ -180,7 +191,7 @@ def greedy_path_length(Q, nA, K, valid, next_state, outcome, start_state, stamp,
         s = next_state[i]
 
 
-@njit(cache=True)
+@njit(**HELPER)
 def greedy_success_probability(Q, nA, K, valid, next_state, cum_prob, outcome, start_cum, x, y,
                                tol, max_sweeps):
     """Exact-to-``tol`` probability that the greedy policy reaches the goal, from the start
@@ -229,7 +240,7 @@ def greedy_success_probability(Q, nA, K, valid, next_state, cum_prob, outcome, s
     return total
 
 
-@njit(cache=True)
+@njit(**HELPER)
 def record_greedy(ep, Q, nA, K, valid, next_state, cum_prob, outcome, start_state, start_cum,
                   stamp, check_every, greedy_len, greedy_success, x, y):
     """After episode ``ep``: the greedy path length (deterministic model), or every

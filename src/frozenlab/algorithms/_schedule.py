@@ -5,15 +5,16 @@ from __future__ import annotations
 from numba import njit
 
 from ..schedules import VISIT_COUNT, schedule_value
+from ._core import HELPER
 
 
-@njit(cache=True)
+@njit(**HELPER)
 def episode_value(sched, ep):
     """ε or α for episode ``ep`` from an encoded schedule ``(kind, a, b, c)``."""
     return schedule_value(sched[0], sched[1], sched[2], sched[3], ep)
 
 
-@njit(cache=True)
+@njit(**HELPER)
 def step_size(alpha_sched, alpha_ep, visits, idx):
     """The α of one update of pair ``idx``: the episode's α, or for a visit-count schedule
     1/n^power where n counts the updates of that pair including this one (so the first is 1,

@@ -17,12 +17,21 @@ from __future__ import annotations
 
 from numba import njit
 
-from ._core import CONTINUE, TIMEOUT, env_step, epsilon_greedy, greedy_random_tie, \
-    record_greedy, rng_uniform, reset_state
+from ._core import (
+    CONTINUE,
+    KERNEL,
+    TIMEOUT,
+    env_step,
+    epsilon_greedy,
+    greedy_random_tie,
+    record_greedy,
+    reset_state,
+    rng_uniform,
+)
 from ._schedule import episode_value, step_size
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def double_q_kernel(env, nA, K, start_state, Q, Q1, Q2, episodes, max_steps, gamma, eps_sched,
                     alpha_sched, visits, st, check_every, trace, work):
     next_state, cum_prob, reward, outcome, valid, start_cum = env
@@ -37,7 +46,7 @@ def double_q_kernel(env, nA, K, start_state, Q, Q1, Q2, episodes, max_steps, gam
         G = 0.0
         end = TIMEOUT
         T = 0
-        while T < max_steps:
+        while max_steps > T:
             A = epsilon_greedy(Q, S, nA, valid, epsilon, st)
             S2, R, o = env_step(S, A, nA, K, next_state, cum_prob, reward, outcome, st)
             T += 1

@@ -11,12 +11,21 @@ from __future__ import annotations
 
 from numba import njit
 
-from ._core import CONTINUE, TIMEOUT, env_step, epsilon_greedy, max_valid, record_greedy, \
-    reset_state
+from ._core import (
+    CONTINUE,
+    HELPER,
+    KERNEL,
+    TIMEOUT,
+    env_step,
+    epsilon_greedy,
+    max_valid,
+    record_greedy,
+    reset_state,
+)
 from ._schedule import episode_value, step_size
 
 
-@njit(cache=True)
+@njit(**HELPER)
 def expected_value(Q, s, nA, valid, epsilon):
     base = s * nA
     total = 0.0
@@ -28,7 +37,7 @@ def expected_value(Q, s, nA, valid, epsilon):
     return epsilon * (total / m) + (1.0 - epsilon) * max_valid(Q, s, nA, valid)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def expected_sarsa_kernel(env, nA, K, start_state, Q, episodes, max_steps, gamma, eps_sched,
                           alpha_sched, visits, st, check_every, trace, work):
     next_state, cum_prob, reward, outcome, valid, start_cum = env
@@ -42,7 +51,7 @@ def expected_sarsa_kernel(env, nA, K, start_state, Q, episodes, max_steps, gamma
         G = 0.0
         end = TIMEOUT
         T = 0
-        while T < max_steps:
+        while max_steps > T:
             A = epsilon_greedy(Q, S, nA, valid, epsilon, st)
             S2, R, o = env_step(S, A, nA, K, next_state, cum_prob, reward, outcome, st)
             T += 1

@@ -24,11 +24,11 @@ from __future__ import annotations
 
 from numba import njit
 
-from ._core import CONTINUE, TIMEOUT, env_step, epsilon_greedy, record_greedy, reset_state
+from ._core import CONTINUE, KERNEL, TIMEOUT, env_step, epsilon_greedy, record_greedy, reset_state
 from ._schedule import episode_value, step_size
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def mc_kernel(env, nA, K, start_state, Q, episodes, max_steps, gamma, eps_sched, alpha_sched,
               visits, st, check_every, trace, work, learn_truncated, first_visit, ep_states,
               ep_actions, ep_rewards, first_time):
@@ -43,7 +43,7 @@ def mc_kernel(env, nA, K, start_state, Q, episodes, max_steps, gamma, eps_sched,
         end = TIMEOUT
         T = 0
         G = 0.0
-        while T < max_steps:
+        while max_steps > T:
             A = epsilon_greedy(Q, S, nA, valid, epsilon, st)
             S2, R, o = env_step(S, A, nA, K, next_state, cum_prob, reward, outcome, st)
             ep_states[T], ep_actions[T], ep_rewards[T] = S, A, R

@@ -14,12 +14,20 @@ from __future__ import annotations
 
 from numba import njit
 
-from ._core import CONTINUE, TIMEOUT, env_step, epsilon_greedy, max_valid, record_greedy, \
-    reset_state
+from ._core import (
+    CONTINUE,
+    KERNEL,
+    TIMEOUT,
+    env_step,
+    epsilon_greedy,
+    max_valid,
+    record_greedy,
+    reset_state,
+)
 from ._schedule import episode_value, step_size
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def q_learning_kernel(env, nA, K, start_state, Q, episodes, max_steps, gamma, eps_sched,
                       alpha_sched, visits, st, check_every, trace, work):
     next_state, cum_prob, reward, outcome, valid, start_cum = env
@@ -33,7 +41,7 @@ def q_learning_kernel(env, nA, K, start_state, Q, episodes, max_steps, gamma, ep
         G = 0.0  # undiscounted return of the episode, for the trace
         end = TIMEOUT
         T = 0
-        while T < max_steps:
+        while max_steps > T:
             A = epsilon_greedy(Q, S, nA, valid, epsilon, st)
             S2, R, o = env_step(S, A, nA, K, next_state, cum_prob, reward, outcome, st)
             T += 1
