@@ -111,7 +111,7 @@ def run(algorithm, model, *, episodes, seed, gamma, eps, alpha, max_steps, first
         T, end = 0, 0
         if algorithm == "sarsa":
             a = lake.eps_greedy(Q, s, e, rng)
-            while T < max_steps:
+            while max_steps > T:
                 s2, r, o = lake.step(s, a, rng)
                 T += 1
                 if o:
@@ -122,7 +122,7 @@ def run(algorithm, model, *, episodes, seed, gamma, eps, alpha, max_steps, first
                 Q[s, a] += al * (r + gamma * Q[s2, a2] - Q[s, a])
                 s, a = s2, a2
         elif algorithm in ("q_learning", "expected_sarsa"):
-            while T < max_steps:
+            while max_steps > T:
                 a = lake.eps_greedy(Q, s, e, rng)
                 s2, r, o = lake.step(s, a, rng)
                 T += 1
@@ -140,7 +140,7 @@ def run(algorithm, model, *, episodes, seed, gamma, eps, alpha, max_steps, first
                     break
                 s = s2
         elif algorithm == "double_q":
-            while T < max_steps:
+            while max_steps > T:
                 a = lake.eps_greedy(Q, s, e, rng)
                 s2, r, o = lake.step(s, a, rng)
                 T += 1
@@ -157,7 +157,7 @@ def run(algorithm, model, *, episodes, seed, gamma, eps, alpha, max_steps, first
                 s = s2
         elif algorithm == "mc":
             episode = []
-            while T < max_steps:
+            while max_steps > T:
                 a = lake.eps_greedy(Q, s, e, rng)
                 s2, r, o = lake.step(s, a, rng)
                 episode.append((s, a, r))

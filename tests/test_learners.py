@@ -9,13 +9,12 @@ import numpy as np
 import pytest
 
 import frozenlab
+import reference
 from frozenlab import TabularModel, train
 from frozenlab.algorithms import _core
 from frozenlab.model import CONTINUE, GOAL
 from frozenlab.planning import value_iteration
 from frozenlab.schedules import Schedule
-
-import reference
 
 ALGOS = ["mc", "sarsa", "q_learning", "expected_sarsa", "double_q"]
 

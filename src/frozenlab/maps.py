@@ -92,7 +92,8 @@ class LakeMap:
         except FileNotFoundError:
             raise MapError(f"map file {str(p)!r}: no such file") from None
         except (IsADirectoryError, PermissionError, UnicodeDecodeError) as exc:
-            raise MapError(f"map file {str(p)!r}: cannot read it ({exc.__class__.__name__})") from None
+            why = exc.__class__.__name__
+            raise MapError(f"map file {str(p)!r}: cannot read it ({why})") from None
         try:
             return cls.parse(text)
         except MapError as exc:
@@ -119,7 +120,8 @@ class LakeMap:
             if os.path.exists(spec):
                 return cls.load(spec)
             raise MapError(
-                f"map {spec!r}: not a built-in map ({', '.join(BUILTIN_NAMES)}) nor an existing file"
+                f"map {spec!r}: not a built-in map ({', '.join(BUILTIN_NAMES)}) "
+                "nor an existing file"
             )
         return cls.parse(spec)
 
@@ -264,7 +266,8 @@ def _validate(rows: tuple[str, ...]) -> None:
             raise MapError(f"map row {i}: has {len(row)} columns, row 0 has {width} (ragged map)")
         for j, ch in enumerate(row):
             if ch not in TILES:
-                raise MapError(f"map row {i}, column {j}: unknown tile {ch!r}, expected S, F, H or G")
+                raise MapError(
+                    f"map row {i}, column {j}: unknown tile {ch!r}, expected S, F, H or G")
     if len(rows) < 2 or width < 2:
         raise MapError(f"map is {len(rows)}x{width}: each side must be at least 2")
     for tile, name in (("S", "start"), ("G", "goal")):

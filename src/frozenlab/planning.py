@@ -100,7 +100,7 @@ class PolicyEvaluation:
 
     value: np.ndarray  # (S,) discounted value of each state
     success: np.ndarray  # (S,) probability of reaching the goal from each state
-    expected_steps: np.ndarray  # (S,) expected moves to the goal given that it is reached (inf if not)
+    expected_steps: np.ndarray  # (S,) expected moves to the goal given it is reached (else inf)
     value_start: float
     success_start: float
     expected_steps_start: float

@@ -99,6 +99,22 @@ def shortest_path_moves(model: TabularModel) -> int | None:
     return None
 
 
+def _run_kernel(algorithm, env_tuple, A, K, start_state, Q, common, learn_truncated,
+                first_visit, mc_buffers):
+    from .algorithms import double_q, expected_sarsa, monte_carlo, q_learning, sarsa
+
+    if algorithm == "mc":
+        monte_carlo.mc_kernel(env_tuple, A, K, start_state, Q, *common, bool(learn_truncated),
+                              bool(first_visit), *mc_buffers)
+    elif algorithm == "double_q":
+        Q1, Q2 = Q / 2, Q / 2  # each table starts at half of q_init; Q holds Q1 + Q2
+        double_q.double_q_kernel(env_tuple, A, K, start_state, Q, Q1, Q2, *common)
+    else:
+        kernel = {"sarsa": sarsa.sarsa_kernel, "q_learning": q_learning.q_learning_kernel,
+                  "expected_sarsa": expected_sarsa.expected_sarsa_kernel}[algorithm]
+        kernel(env_tuple, A, K, start_state, Q, *common)
+
+
 def _check_int(name, value, low):
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
         raise ValueError(f"{name}: expected an integer >= {low}, got {value!r}")
@@ -154,8 +170,6 @@ def train(
         check_every: on stochastic models, compute the greedy policy's exact success
             probability every this many episodes (default: 1000 checks per run).
     """
-    from .algorithms import double_q, expected_sarsa, monte_carlo, q_learning, sarsa
-
     algorithm = canonical(algorithm)
     episodes = _check_int("episodes", episodes, 1)
     if isinstance(seed, np.random.SeedSequence):
@@ -207,19 +221,16 @@ def train(
     alpha_code = tuple(float(v) if i else int(v) for i, v in enumerate(alpha_s.encode()))
     common = (episodes, max_steps, gamma, eps_code, alpha_code, visits, st, check_every, trace,
               work)
-    t0 = time.perf_counter()
     if algorithm == "mc":
-        monte_carlo.mc_kernel(
-            env_tuple, A, K, start_state, Q, *common, bool(learn_truncated), bool(first_visit),
-            np.zeros(max_steps, dtype=np.int64), np.zeros(max_steps, dtype=np.int64),
-            np.zeros(max_steps), np.full(S * A, -1, dtype=np.int64))
-    elif algorithm == "double_q":
-        Q1, Q2 = Q.copy() / 2, Q.copy() / 2
-        double_q.double_q_kernel(env_tuple, A, K, start_state, Q, Q1, Q2, *common)
-    else:
-        kernel = {"sarsa": sarsa.sarsa_kernel, "q_learning": q_learning.q_learning_kernel,
-                  "expected_sarsa": expected_sarsa.expected_sarsa_kernel}[algorithm]
-        kernel(env_tuple, A, K, start_state, Q, *common)
+        mc_buffers = (np.zeros(max_steps, dtype=np.int64), np.zeros(max_steps, dtype=np.int64),
+                      np.zeros(max_steps), np.full(S * A, -1, dtype=np.int64))
+    # A call with zero episodes loads (or compiles) the kernel for these argument types, so the
+    # timed call below measures learning only.
+    for n_episodes in (0, episodes):
+        common = (n_episodes,) + common[1:]
+        t0 = time.perf_counter()
+        _run_kernel(algorithm, env_tuple, A, K, start_state, Q, common, learn_truncated,
+                    first_visit, mc_buffers if algorithm == "mc" else None)
     elapsed = time.perf_counter() - t0
     if algorithm == "double_q":
         Q = Q / 2  # (Q1 + Q2) / 2

@@ -1,0 +1,125 @@
+"""``frozenlab train``: one training run, its summary as a table (or JSON), optionally saved."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import typer
+
+from ._app import CLIError, app
+
+
+def _rewards_arg(text: str):
+    if text in ("original", "reshaped"):
+        return text
+    try:
+        parts = [float(p) for p in text.split(",")]
+    except ValueError:
+        parts = []
+    if len(parts) != 3:
+        raise CLIError(f"--rewards: expected original, reshaped or GOAL,HOLE,STEP, got {text!r}")
+    return tuple(parts)
+
+
+def _fmt(value) -> str:
+    if value is None:
+        return "—"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        if abs(value) >= 1e5:
+            return f"{value:,.0f}"
+        return f"{value:.4g}"
+    if isinstance(value, int):
+        return f"{value:,}"
+    return str(value)
+
+
+SUMMARY_ROWS = [
+    ("ratio_reaching", "ratio of reaching"), ("ratio_falling", "ratio of falling"),
+    ("ratio_timeout", "ratio of timeouts"), ("first_success", "first success (episode)"),
+    ("episodes_to_correct", "episodes to correct policy"),
+    ("episodes_to_optimal", "episodes to optimal policy"),
+    ("final_path_length", "final path length"), ("shortest_path_length", "shortest path"),
+    ("success_probability", "final policy: success probability"),
+    ("pct_of_optimum", "final policy: % of optimum"),
+    ("value_start", "final policy: value of start"), ("optimal_value_start", "optimal value"),
+    ("mean_return", "mean return"), ("steps", "environment steps"),
+    ("steps_per_second", "steps per second"),
+]
+
+
+@app.command()
+def train(
+    algorithm: str = typer.Option("q-learning", "--algorithm", "-a",
+                                  help="mc | sarsa | q-learning | expected-sarsa | double-q"),
+    map: str = typer.Option("4x4", "--map", "-m", help="4x4, 10x10 or a map file"),
+    rewards: str = typer.Option("original", help="original | reshaped | GOAL,HOLE,STEP"),
+    actions: str = typer.Option("all", help="all | valid"),
+    slip: float = typer.Option(0.0, help="probability of sliding sideways (0 = deterministic)"),
+    episodes: int = typer.Option(3000, "--episodes", "-n", help="training episodes"),
+    seed: int = typer.Option(0, help="seed (same seed, same bits)"),
+    gamma: float = typer.Option(None, help="discount (default 0.99)"),
+    alpha: str = typer.Option(None, help="step size: 0.1, linear:0.5:0.05:N, visit_count, ..."),
+    epsilon: str = typer.Option(None, help="exploration: 0.1, linear:1:0.01:N, "
+                                           "exponential:1:0.999:0.01"),
+    max_steps: int = typer.Option(None, help="step limit per episode (default max(100, 2·cells))"),
+    first_visit: bool = typer.Option(True, "--first-visit/--every-visit", help="MC only"),
+    as_json: bool = typer.Option(False, "--json", help="print the summary as JSON"),
+    save: Path = typer.Option(None, help="write the result (.npz) for `frozenlab show --policy`"),
+):
+    """Train one learner on one lake and print its summary (the report's metrics and more)."""
+    from ..algorithms import canonical
+    from ..training import train as run_training
+
+    algo = canonical(algorithm)
+    if actions not in ("all", "valid"):
+        raise CLIError(f"--actions: expected all or valid, got {actions!r}")
+    if save is not None:
+        parent = save.parent if str(save.parent) else Path(".")
+        if save.exists() and save.is_dir():
+            raise CLIError(f"--save: {str(save)!r} is a directory, expected a file path")
+        if not parent.is_dir():
+            raise CLIError(f"--save: folder {str(parent)!r} does not exist")
+        if not os.access(parent, os.W_OK):
+            raise CLIError(f"--save: folder {str(parent)!r} is not writable")
+    result = run_training(
+        algo, map, episodes=episodes, seed=seed, gamma=gamma, alpha=alpha, epsilon=epsilon,
+        max_steps=max_steps, rewards=_rewards_arg(rewards), actions=actions, slip=slip,
+        first_visit=first_visit)
+    summary = result.summary()
+    saved = result.save(save) if save is not None else None
+    if as_json:
+        if saved is not None:
+            summary["saved"] = str(saved)
+        typer.echo(json.dumps(summary, indent=2))
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    cfg = result.config
+    console = Console()
+    console.print(f"[bold]{summary['label']}[/bold] on {result.model.name}: rewards {rewards}, "
+                  f"actions {actions}" + (f", slip {slip:g}" if slip else ""))
+    console.print(f"{episodes:,} episodes, seed {seed}, γ {cfg['gamma']:g}, "
+                  f"ε {result.epsilon_schedule}, α {result.alpha_schedule}")
+    table = Table(show_header=True, header_style="bold")
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    for key, label in SUMMARY_ROWS:
+        table.add_row(label, _fmt(summary.get(key)))
+    console.print(table)
+    if result.lake is not None and result.model.is_deterministic:
+        from ..render import lake_text
+
+        path = result.greedy_path()
+        console.print("greedy path: " + " → ".join(
+            f"({s // result.lake.ncols},{s % result.lake.ncols})" for s in path))
+        try:
+            console.print(lake_text(result.lake, path=path, color=False))
+        except TypeError:
+            console.print(lake_text(result.lake))
+    if saved is not None:
+        console.print(f"saved: {saved}  (draw it: frozenlab show --policy {saved})")

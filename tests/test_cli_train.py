@@ -1,0 +1,52 @@
+"""frozenlab train: the table, --json, --save; bad input gives one line and a non-zero exit."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from frozenlab import train
+from frozenlab.cli import main
+from frozenlab.training import TrainingResult
+
+
+def test_train_json_matches_the_api(capsys):
+    assert main(["train", "-a", "sarsa", "--map", "4x4", "-n", "400", "--seed", "3", "--json"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    direct = train("sarsa", "4x4", episodes=400, seed=3).summary()
+    for key in ("ratio_reaching", "ratio_falling", "episodes_to_correct", "final_path_length",
+                "success_probability", "steps"):
+        assert printed[key] == direct[key]
+
+
+def test_train_table_and_save(tmp_path, capsys):
+    out = tmp_path / "run.npz"
+    assert main(["train", "-a", "q-learning", "-n", "500", "--rewards", "reshaped",
+                 "--actions", "valid", "--save", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "ratio of reaching" in text and "Q-learning" in text
+    loaded = TrainingResult.load(out)
+    direct = train("q_learning", "4x4", episodes=500, seed=0, rewards="reshaped",
+                   actions="valid")
+    assert (loaded.q == direct.q).all() and loaded.config["actions"] == "valid"
+    assert loaded.summary()["final_path_length"] == direct.summary()["final_path_length"]
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["-a", "ppo"], "algorithm: unknown 'ppo'"),
+    (["--map", "nowhere.txt"], "not a built-in map"),
+    (["--episodes", "0"], "episodes: expected an integer >= 1"),
+    (["--alpha", "2"], "alpha: value = 2 is outside"),
+    (["--epsilon", "linear:1"], "needs 'end'"),
+    (["--rewards", "1,2"], "--rewards: expected original, reshaped or GOAL,HOLE,STEP"),
+    (["--actions", "some"], "--actions: expected all or valid"),
+    (["--slip", "1.5"], "slip: expected a probability"),
+    (["--save", "/nonexistent-dir/run.npz"], "does not exist"),
+    (["--episodes", "many"], "Invalid value for '--episodes'"),
+])
+def test_bad_input_one_line(args, needle, capsys, tmp_path):
+    code = main(["train", "-n", "5", *args])
+    err = capsys.readouterr().err
+    assert code != 0
+    assert err.count("\n") == 1 and needle in err and "Traceback" not in err

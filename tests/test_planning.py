@@ -1,0 +1,79 @@
+"""Ground truth: value iteration and exact policy evaluation, checked by hand and by simulation."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from frozenlab import LakeMap, TabularModel, evaluate_policy, value_iteration
+from frozenlab.planning import optimal_success_probability
+
+
+def test_value_iteration_4x4_by_hand():
+    # With +1 at the goal, 0 a step and γ = 0.9, the start is 6 moves away: V*(start) = 0.9^5.
+    sol = value_iteration(TabularModel.from_lake("4x4"), 0.9)
+    assert sol.v[0] == pytest.approx(0.9**5)
+    assert sol.v[14] == pytest.approx(1.0)  # next to the goal
+    assert sol.q[14, 2] == pytest.approx(1.0) and sol.q[14, 1] == pytest.approx(0.9 * 1.0)
+    assert set(np.flatnonzero(sol.optimal_actions[0])) == {1, 2}  # down or right, both 6 moves
+
+
+def test_optimal_policy_evaluates_to_the_optimum():
+    for slip in (0.0, 2 / 3):
+        model = TabularModel.from_lake("4x4", slip=slip)
+        sol = value_iteration(model, 0.95)
+        ev = evaluate_policy(model, sol.policy, 0.95)
+        np.testing.assert_allclose(ev.value[~model.terminal], sol.v[~model.terminal], atol=1e-9)
+
+
+def test_deterministic_policy_success_and_steps():
+    model = TabularModel.from_lake("4x4")
+    policy = value_iteration(model, 0.9).policy
+    ev = evaluate_policy(model, policy, 0.9)
+    assert ev.success_start == 1.0 and ev.expected_steps_start == pytest.approx(6)
+    stuck = np.zeros(16, dtype=int)  # always left: the robot never leaves the start column
+    ev = evaluate_policy(model, stuck, 0.9)
+    assert ev.success_start == 0.0 and ev.expected_steps_start == float("inf")
+
+
+def test_slippery_success_probability_matches_simulation():
+    # Exact solve against Gymnasium's own slippery FrozenLake, simulated.
+    model = TabularModel.from_lake("4x4", slip=2 / 3)
+    policy = value_iteration(model, 0.99).policy
+    ev = evaluate_policy(model, policy, 0.99)
+    env = gym.make("FrozenLake-v1", is_slippery=True, max_episode_steps=10_000)
+    rng_seed, wins, n, steps = 0, 0, 4000, []
+    for i in range(n):
+        s, _ = env.reset(seed=rng_seed + i)
+        for t in range(10_000):  # noqa: B007 (t is read after the loop)
+            s, r, term, trunc, _ = env.step(int(policy[s]))
+            if term or trunc:
+                break
+        if r > 0:
+            wins += 1
+            steps.append(t + 1)
+    p = wins / n
+    assert abs(p - ev.success_start) < 4 * np.sqrt(p * (1 - p) / n) + 1e-3
+    assert abs(np.mean(steps) - ev.expected_steps_start) < 0.05 * ev.expected_steps_start
+    best, _ = optimal_success_probability(model)
+    assert ev.success_start <= best + 1e-9
+
+
+def test_planning_scales_to_200x200():
+    lake = LakeMap.random(200, 0.25, seed=3)
+    model = TabularModel.from_lake(lake)
+    sol = value_iteration(model, 0.99)
+    ev = evaluate_policy(model, sol.policy, 0.99)
+    assert ev.success_start == 1.0
+    assert ev.expected_steps_start == pytest.approx(lake.shortest_path_length())
+
+
+def test_bad_arguments():
+    model = TabularModel.from_lake("4x4")
+    with pytest.raises(ValueError, match="gamma"):
+        value_iteration(model, 1.5)
+    with pytest.raises(ValueError, match="policy: expected 16 integer actions"):
+        evaluate_policy(model, np.zeros(3, dtype=int))
+    with pytest.raises(ValueError, match="actions must be in 0..3"):
+        evaluate_policy(model, np.full(16, 7))

@@ -1,0 +1,51 @@
+"""ε and α schedules: values by hand, parsing, validation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from frozenlab import train
+from frozenlab.schedules import Schedule
+
+
+def test_values_by_hand():
+    np.testing.assert_allclose(Schedule.linear(1.0, 0.0, 4).values(6), [1, 0.75, 0.5, 0.25, 0, 0])
+    np.testing.assert_allclose(Schedule.exponential(1.0, 0.5, 0.2).values(4), [1, 0.5, 0.25, 0.2])
+    assert Schedule.constant(0.3).values(3).tolist() == [0.3, 0.3, 0.3]
+
+
+@pytest.mark.parametrize("text,expected", [
+    ("0.1", Schedule.constant(0.1)),
+    ("linear:1:0.01:5000", Schedule.linear(1, 0.01, 5000)),
+    ("exponential:1:0.999:0.01", Schedule.exponential(1, 0.999, 0.01)),
+    ("visit_count", Schedule.visit_count()),
+    ({"kind": "linear", "start": 1, "end": 0, "episodes": 10}, Schedule.linear(1, 0, 10)),
+])
+def test_coerce(text, expected):
+    assert Schedule.coerce(text, "epsilon") == expected
+
+
+@pytest.mark.parametrize("kwargs,needle", [
+    ({"alpha": 0.0}, r"alpha: value = 0 is outside \(0, 1\]"),
+    ({"alpha": 1.5}, "alpha: value = 1.5 is outside"),
+    ({"epsilon": -0.1}, "epsilon: value = -0.1 is outside"),
+    ({"epsilon": "linear:1:2:10"}, "epsilon: end = 2 is outside"),
+    ({"epsilon": "visit_count"}, "for alpha only"),
+    ({"epsilon": "cosine:1"}, "unknown schedule kind 'cosine'"),
+    ({"epsilon": {"kind": "linear", "start": 1}}, "needs 'end'"),
+    ({"gamma": 1.2}, "gamma: expected a number in"),
+    ({"episodes": 0}, "episodes: expected an integer >= 1"),
+    ({"seed": -1}, "seed: expected an integer >= 0"),
+    ({"max_steps": 0}, "max_steps"),
+    ({"q_init": float("nan")}, "q_init"),
+])
+def test_invalid_hyperparameters_are_refused_before_any_work(kwargs, needle):
+    args = {"episodes": 10, "seed": 0, **kwargs}
+    with pytest.raises(ValueError, match=needle):
+        train("q_learning", "4x4", **args)
+
+
+def test_unknown_algorithm():
+    with pytest.raises(ValueError, match="unknown 'ppo'"):
+        train("ppo", "4x4", episodes=1)
