@@ -347,6 +347,11 @@ def _resolve(data: dict, base: Path, default_name: str, chk: _Checker, seeds_ove
                 continue
             deterministic[li, ei] = model.is_deterministic
 
+    if not lakes:  # still check the hyperparameters, against a stand-in lake
+        for algorithm in algorithms or ("mc",):
+            _hyperparameters(algorithm, {"lakemap": None, "episodes": 1, "max_steps": 1,
+                                         "path": "lakes[0]", "name": ""},
+                             layers_global, {}, chk)
     cells = []
     out_lakes = []
     for li, lake in enumerate(lakes):
@@ -354,7 +359,9 @@ def _resolve(data: dict, base: Path, default_name: str, chk: _Checker, seeds_ove
             out_lakes.append({"name": lake["name"], "map": list(lake["lakemap"].rows),
                               "source": lake["source"], "episodes": lake["episodes"],
                               "max_steps": lake["max_steps"]})
-        for algorithm in algorithms:
+        # With no valid algorithm (already an error) check the tables as Monte Carlo's, which
+        # accepts every key, so their mistakes are reported too.
+        for algorithm in algorithms or ("mc",):
             hyper = _hyperparameters(algorithm, lake, layers_global, layers_lake.get(li, {}),
                                      chk)
             for ei, env in enumerate(environments):
@@ -372,7 +379,8 @@ def _resolve(data: dict, base: Path, default_name: str, chk: _Checker, seeds_ove
     order = {(c["lake"], c["environment"], c["algorithm"]): c for c in cells}
     cells = [order[key] for key in sorted(order, key=lambda k: (
         [x["name"] for x in out_lakes].index(k[0]),
-        [e["name"] for e in environments if e].index(k[1]), algorithms.index(k[2])))]
+        [e["name"] for e in environments if e].index(k[1]),
+        (algorithms or ("mc",)).index(k[2])))]
     return {"name": name, "description": description, "seeds": tuple(seeds),
             "algorithms": tuple(algorithms), "lakes": tuple(out_lakes),
             "environments": tuple(e for e in environments if e), "cells": tuple(cells)}
@@ -647,9 +655,7 @@ def _check_values(path: str, table: dict, algo: str, chk: _Checker) -> None:
 def _hyperparameters(algorithm, lake, layers_global, layers_lake, chk: _Checker):
     """The resolved hyperparameters of (lake, algorithm), each checked as train() checks it,
     errors reported at the key path the value came from."""
-    if lake["lakemap"] is None:
-        return None
-    episodes = lake["episodes"]
+    episodes = lake["episodes"] or 1  # a broken lake still gets its hyperparameters checked
     merged: dict[str, tuple[str | None, object]] = {}
     defaults = default_hyperparameters(algorithm, episodes)
     for key in ("gamma", "alpha", "epsilon"):
@@ -703,7 +709,7 @@ def _hyperparameters(algorithm, lake, layers_global, layers_lake, chk: _Checker)
             prefix = f"{key}: "
             chk.add(where, message[len(prefix):] if message.startswith(prefix) else message)
             ok = False
-    return out if ok else None
+    return out if ok and lake["lakemap"] is not None else None
 
 
 def _schedule_dict(sched: Schedule) -> dict:
