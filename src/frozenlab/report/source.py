@@ -133,9 +133,11 @@ def open_source(directory, source: ResultsSource | None = None) -> tuple[pd.Data
             raise ValueError(f"study directory {str(path)!r} is not a directory")
     try:
         results = source.load_results(directory)
-    except (ValueError, OSError, KeyError, LookupError) as exc:
+    except ValueError as exc:  # the store's own message names the directory and the problem
+        raise ValueError(str(exc)) from None
+    except (OSError, KeyError, LookupError) as exc:
         raise ValueError(f"study directory {str(directory)!r}: cannot read results "
-                         f"({exc})") from None
+                         f"({exc.__class__.__name__}: {exc})") from None
     if results is None or len(results) == 0:
         raise ValueError(f"study directory {str(directory)!r} holds no finished runs "
                          "(run 'frozenlab run STUDY.toml --out DIR' first)")

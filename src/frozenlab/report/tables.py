@@ -14,8 +14,15 @@ import pandas as pd
 
 from ..algorithms import LABELS
 from ..metrics import aggregate
-from .reference import ALGORITHMS, ENVIRONMENTS, LAKES, ROW_LABELS, TABLE_COLUMNS, \
-    reference_cell, table_number
+from .reference import (
+    ALGORITHMS,
+    ENVIRONMENTS,
+    LAKES,
+    ROW_LABELS,
+    TABLE_COLUMNS,
+    reference_cell,
+    table_number,
+)
 
 __all__ = [
     "MAIN_METRICS",
@@ -25,6 +32,7 @@ __all__ = [
     "table_keys",
     "cell_values",
     "build_tables",
+    "table_blocks",
     "tables_markdown",
     "tables_csv",
     "table_summaries",
@@ -170,37 +178,49 @@ def _title(number: int, algorithm: str, lake: str, seeds: int) -> str:
             f"({seeds} seeds)")
 
 
-def tables_markdown(tables: pd.DataFrame) -> str:
-    """Each table twice: the report's layout (ours beside the report's number), then the extra
-    columns."""
-    out = []
+def table_blocks(tables: pd.DataFrame) -> list[dict]:
+    """Each table as printable cells: ``{"number", "algorithm", "lake", "title", "main":
+    (header, rows), "extra": (header, rows)}``; "main" is the report's layout (ours beside the
+    report's number), "extra" the columns it lacked."""
+    blocks = []
     for (number, algorithm, lake), block in tables.groupby(["table", "algorithm", "lake"],
                                                             sort=True):
-        seeds = int(block["of"].max())
-        out.append(f"### {_title(number, algorithm, lake, seeds)}\n")
-        head = [""]
-        for metric in MAIN_METRICS:
-            head += [f"{METRIC_LABELS[metric]} (ours)", "(report)"]
-        out.append(_md_row(head))
-        out.append(_md_row(["---"] * len(head)))
         envs = ordered(block["environment"], ENVIRONMENTS)
+
+        def cell(env, metric, block=block):
+            return block[(block["environment"] == env) & (block["metric"] == metric)].iloc[0]
+
+        main_head = [""]
+        for metric in MAIN_METRICS:
+            main_head += [f"{METRIC_LABELS[metric]} (ours)", "(report)"]
+        main_rows = []
         for env in envs:
             cells = [ROW_LABELS.get(env, env)]
             for metric in MAIN_METRICS:
-                row = block[(block["environment"] == env) & (block["metric"] == metric)].iloc[0]
+                row = cell(env, metric)
                 cells += [format_ours(row), format_report(row)]
-            out.append(_md_row(cells))
-        out.append("")
-        head = [""] + [METRIC_LABELS[m] for m in EXTRA_METRICS]
-        out.append(_md_row(head))
-        out.append(_md_row(["---"] * len(head)))
-        for env in envs:
-            cells = [ROW_LABELS.get(env, env)]
-            for metric in EXTRA_METRICS:
-                row = block[(block["environment"] == env) & (block["metric"] == metric)].iloc[0]
-                cells.append(format_ours(row))
-            out.append(_md_row(cells))
-        out.append("")
+            main_rows.append(cells)
+        extra_head = [""] + [METRIC_LABELS[m] for m in EXTRA_METRICS]
+        extra_rows = [[ROW_LABELS.get(env, env)] + [format_ours(cell(env, m))
+                                                     for m in EXTRA_METRICS] for env in envs]
+        blocks.append({"number": int(number), "algorithm": algorithm, "lake": lake,
+                       "title": _title(number, algorithm, lake, int(block["of"].max())),
+                       "main": (main_head, main_rows), "extra": (extra_head, extra_rows)})
+    return blocks
+
+
+def tables_markdown(tables: pd.DataFrame, level: int = 3) -> str:
+    """Each table twice: the report's layout (ours beside the report's number), then the extra
+    columns."""
+    out = []
+    for block in table_blocks(tables):
+        out.append(f"{'#' * level} {block['title']}\n")
+        for part in ("main", "extra"):
+            head, rows = block[part]
+            out.append(_md_row(head))
+            out.append(_md_row(["---"] * len(head)))
+            out.extend(_md_row(r) for r in rows)
+            out.append("")
     return "\n".join(out)
 
 

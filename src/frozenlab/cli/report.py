@@ -1,0 +1,57 @@
+"""``frozenlab report DIR``: Tables 1-6, figures, GIFs, the claims, report.md and report.html of
+a study directory written by ``frozenlab run`` (or ``frozenlab reproduce``)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from ._app import CLIError, app
+
+
+@app.command()
+def report(
+    directory: Annotated[Path, typer.Argument(
+        metavar="DIR", help="The study directory (frozenlab run ... --out DIR).",
+        show_default=False)],
+    out: Annotated[Path | None, typer.Option(
+        "--out", help="Where to write the report. [default: DIR/report]",
+        show_default=False)] = None,
+    json_out: Annotated[bool, typer.Option(
+        "--json", help="Print the paths, table summaries and claim verdicts as JSON.")] = False,
+) -> int:
+    """Build the report of a study: tables (Markdown, CSV), figures (PNG), GIFs, the report's
+    claims checked against the results, report.md and a self-contained report.html."""
+    from ..report import make_report
+
+    if not directory.exists():
+        raise CLIError(f"study directory {str(directory)!r} does not exist")
+    if not directory.is_dir():
+        raise CLIError(f"study directory {str(directory)!r} is not a directory")
+    try:
+        built = make_report(directory, out)
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    if json_out:
+        typer.echo(json.dumps({
+            "out": str(built.out), "html": str(built.html), "markdown": str(built.markdown),
+            "tables_md": str(built.tables_md), "tables_csv": str(built.tables_csv),
+            "claims_json": str(built.claims_json),
+            "figures": [str(p) for p in built.figures], "gifs": [str(p) for p in built.gifs],
+            "tables": built.summaries,
+            "claims": [{"number": c.number, "verdict": c.verdict} for c in built.claims],
+        }))
+        return 0
+    typer.echo(f"report:  {built.html}")
+    typer.echo(f"         {built.markdown}")
+    typer.echo(f"tables:  {built.tables_md}, {built.tables_csv}")
+    typer.echo(f"figures: {len(built.figures)} PNG in {built.out / 'figures'}, "
+               f"{len(built.gifs)} GIF in {built.out / 'gifs'}")
+    for line in built.summaries:
+        typer.echo(line)
+    for claim in built.claims:
+        typer.echo(f"claim {claim.number}: {claim.verdict}")
+    return 0

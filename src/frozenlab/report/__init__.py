@@ -1,0 +1,254 @@
+"""The study's report: Tables 1-6 beside the report's numbers, the figures, the GIFs, the claims
+checked one by one, as ``report.md`` and one self-contained ``report.html``.
+
+``build_report(DIR)`` reads a results store (``frozenlab run ... --out DIR``) and writes, under
+``DIR/report`` (or ``out``)::
+
+    tables.md  tables.csv  claims.json  report.md  report.html
+    figures/fig11_<algorithm>_<lake>_<environment>.png   the report's Figure 11, one seed
+    figures/paths_<lake>_<environment>.png               final greedy paths, side by side
+    figures/curves_<lake>_<environment>.png              learning curves with 95% bands
+    figures/episodes_to_correct_<lake>.png               distributions over seeds
+    figures/values_<lake>_<environment>.png              V* and learned values, with arrows
+    gifs/<algorithm>_<lake>_<environment>.gif            the final policy's path
+
+Every file is written atomically (a temporary file, then rename).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from . import figures as fig_mod
+from ._files import atomic_write_bytes, atomic_write_text
+from .claims import Claim, Evidence, check_claims
+from .html import FigureEntry, render_html, render_markdown
+from .reference import ALGORITHMS, ENVIRONMENTS, LAKES, load_reference
+from .source import MemorySource, ResultsSource, StoreSource, open_source
+from .tables import build_tables, ordered, table_summaries, tables_csv, tables_markdown
+
+__all__ = ["build_report", "make_report", "ReportBuild", "ResultsSource", "StoreSource",
+           "MemorySource"]
+
+TITLE = "frozenlab: the ME5406 Frozen Lake study, rerun over many seeds"
+
+
+@dataclass
+class ReportBuild:
+    """What :func:`make_report` wrote and computed."""
+
+    out: Path
+    html: Path
+    markdown: Path
+    tables_md: Path
+    tables_csv: Path
+    claims_json: Path
+    figures: list[Path] = field(default_factory=list)
+    gifs: list[Path] = field(default_factory=list)
+    tables: pd.DataFrame | None = None
+    claims: list[Claim] = field(default_factory=list)
+    summaries: list[str] = field(default_factory=list)
+
+
+def build_report(dir, out=None, *, source: ResultsSource | None = None) -> Path:
+    """Build the report of the study in ``dir`` under ``out`` (default ``dir/report``) and
+    return the path of ``report.html``. A bad ``dir`` (missing, not a study, no finished runs)
+    raises ``ValueError``."""
+    return make_report(dir, out, source=source).html
+
+
+# ---------------------------------------------------------------------------- helpers
+def _representative(rows: pd.DataFrame) -> pd.Series:
+    """The median seed by ratio of reaching (the lower of the two middle ones; ties by seed)."""
+    ranked = rows.sort_values(["ratio_reaching", "seed"], kind="stable")
+    return ranked.iloc[(len(ranked) - 1) // 2]
+
+
+def _gamma(rows: pd.DataFrame) -> float:
+    if "gamma" in rows.columns:
+        g = pd.to_numeric(rows["gamma"], errors="coerce").dropna()
+        if len(g):
+            return float(g.iloc[0])
+    return 0.95
+
+
+def _correct_curve(trace: pd.DataFrame, row: pd.Series) -> np.ndarray:
+    """After each episode: is the greedy policy correct (reaches the goal; on a slippery lake,
+    success probability within 0.01 of the optimum, as the summary's definition)?"""
+    slip = float(row.get("slip", 0.0) or 0.0) if "slip" in row.index else 0.0
+    success = trace["greedy_success"] if "greedy_success" in trace.columns else None
+    if slip > 0 and success is not None and success.notna().any():
+        optimum = row.get("optimal_success_probability")
+        optimum = 1.0 if optimum is None or not math.isfinite(float(optimum)) else float(optimum)
+        return success.fillna(0.0).to_numpy(dtype=float) >= optimum - 0.01
+    return trace["greedy_length"].to_numpy() >= 0
+
+
+class _Runs:
+    """Per-run reads with the model cached per (lake, environment, slip)."""
+
+    def __init__(self, source, directory, results):
+        self.source, self.directory, self.results = source, directory, results
+        self._models = {}
+
+    def model(self, row):
+        key = (row["lake"], row["environment"], row.get("slip", 0.0))
+        if key not in self._models:
+            self._models[key] = self.source.run_model(self.directory, row["run_id"])
+        return self._models[key]
+
+    def policy(self, row) -> np.ndarray:
+        q = self.source.load_q(self.directory, row["run_id"])
+        return fig_mod.greedy_policy(q, self.model(row))
+
+    def trace(self, row) -> pd.DataFrame:
+        return self.source.load_trace(self.directory, row["run_id"])
+
+
+# ---------------------------------------------------------------------------- the build
+def make_report(dir, out=None, *, source: ResultsSource | None = None,
+                dpi: int = fig_mod.DPI) -> ReportBuild:
+    """Build the whole report; see :func:`build_report`. Returns every path written, the tidy
+    table, the claims and a one-line summary per table."""
+    from ..planning import value_iteration
+
+    results, source = open_source(dir, source)
+    out = Path(dir) / "report" if out is None else Path(out)
+    figures_dir, gifs_dir = out / "figures", out / "gifs"
+    figures_dir.mkdir(parents=True, exist_ok=True)
+    gifs_dir.mkdir(parents=True, exist_ok=True)
+    runs = _Runs(source, dir, results)
+    entries: list[FigureEntry] = []
+    written_figures, written_gifs = [], []
+
+    def add(section, name, figure, title, caption=""):
+        data = fig_mod.save_figure(figure, figures_dir / name, dpi=dpi)
+        written_figures.append(figures_dir / name)
+        entries.append(FigureEntry(section, title, f"figures/{name}", data, "image/png",
+                                   caption))
+
+    # tables
+    tables = build_tables(results)
+    tables_md = atomic_write_text(out / "tables.md", tables_markdown(tables))
+    tables_csv_path = atomic_write_text(out / "tables.csv", tables_csv(tables))
+
+    algorithms = ordered(results["algorithm"], ALGORITHMS)
+    lakes = ordered(results["lake"], LAKES)
+    paths: dict[str, list[int]] = {}
+    lake_maps, optimal_paths = {}, {}
+    gif_entries = []
+
+    for lake in lakes:
+        envs = ordered(results.loc[results["lake"] == lake, "environment"], ENVIRONMENTS)
+        for env in envs:
+            cell_rows = results[(results["lake"] == lake) & (results["environment"] == env)]
+            algs = [a for a in algorithms if (cell_rows["algorithm"] == a).any()]
+            model = runs.model(cell_rows.iloc[0])
+            lake_map = model.lake
+            lake_maps.setdefault(lake, lake_map)
+            gamma = _gamma(cell_rows)
+            solution = value_iteration(model, gamma)
+            optimal_path = fig_mod.policy_path(model, solution.policy)
+            optimal_paths.setdefault(lake, optimal_path)
+            path_panels, value_panels = {}, {"optimal V* (value iteration)":
+                                             (solution.v, solution.policy)}
+            curves = {}
+            for algorithm in algs:
+                rows = cell_rows[cell_rows["algorithm"] == algorithm]
+                # every run's final greedy path (the path claims read them)
+                for _, row in rows.iterrows():
+                    paths[row["run_id"]] = fig_mod.policy_path(runs.model(row), runs.policy(row))
+                rep = _representative(rows)
+                seed = int(rep["seed"])
+                label = fig_mod._label(algorithm)
+                rep_model = runs.model(rep)
+                policy = runs.policy(rep)
+                q = source.load_q(dir, rep["run_id"])
+                learned_v = np.where(rep_model.valid, q, -np.inf).max(axis=1)
+                learned_v[rep_model.terminal] = 0.0
+                value_panels[f"{label}, seed {seed}: max_a Q"] = (learned_v, policy)
+                path_panels[f"{label} (seed {seed})"] = paths[rep["run_id"]]
+                # Figure 11 of the representative seed, and every seed's curves
+                where = f"{label}, {lake} lake, {env} environment"
+                trace = runs.trace(rep)
+                add("Figure 11 (one run per cell)", f"fig11_{algorithm}_{lake}_{env}.png",
+                    fig_mod.figure11(trace, f"{where}: seed {seed} (median ratio of reaching "
+                                            f"of {len(rows)} seeds)"),
+                    f"{where}, seed {seed}")
+                reached, correct = [], []
+                for _, row in rows.iterrows():
+                    t = trace if row["run_id"] == rep["run_id"] else runs.trace(row)
+                    reached.append(t["outcome"].to_numpy() == 1)
+                    correct.append(_correct_curve(t, row))
+                n = min(len(r) for r in reached)
+                curves[algorithm] = {"reached": np.array([r[:n] for r in reached]),
+                                     "correct": np.array([c[:n] for c in correct])}
+                # the GIF of the final policy
+                name = f"{algorithm}_{lake}_{env}.gif"
+                cell = 48 if max(lake_map.shape) <= 8 else 32
+                data = fig_mod.policy_gif(rep_model, policy, cell=cell)
+                atomic_write_bytes(gifs_dir / name, data)
+                written_gifs.append(gifs_dir / name)
+                gif_entries.append(FigureEntry("GIFs of the final policies", where +
+                                               f", seed {seed}", f"gifs/{name}", data,
+                                               "image/gif"))
+            path_panels["optimal (value iteration)"] = optimal_path
+            add("Paths of the final greedy policies", f"paths_{lake}_{env}.png",
+                fig_mod.paths_figure(lake_map, path_panels, f"Final greedy paths, {lake} lake, "
+                                     f"{env} environment (median seed of each method)"),
+                f"Paths, {lake} lake, {env} environment")
+            episodes = min(len(c["reached"][0]) for c in curves.values())
+            window = max(10, episodes // 50)
+            add("Learning curves", f"curves_{lake}_{env}.png",
+                fig_mod.learning_curves_figure(curves, f"{lake} lake, {env} environment",
+                                               window),
+                f"Learning curves, {lake} lake, {env} environment")
+            add("Value functions", f"values_{lake}_{env}.png",
+                fig_mod.value_figure(lake_map, value_panels,
+                                     f"State values and greedy actions, {lake} lake, {env} "
+                                     f"environment (γ = {gamma:g})"),
+                f"Values, {lake} lake, {env} environment",
+                "optimal arrows break ties to the lowest action (left, down, right, up)")
+        # distributions of episodes to a correct policy, per lake
+        groups = []
+        for algorithm in algorithms:
+            for env in envs:
+                rows = results[(results["lake"] == lake) & (results["algorithm"] == algorithm)
+                               & (results["environment"] == env)]
+                if rows.empty:
+                    continue
+                values = pd.to_numeric(rows["episodes_to_correct"], errors="coerce")
+                groups.append((algorithm, env, values.to_numpy(dtype=float), len(rows)))
+        add("Episodes to a correct policy", f"episodes_to_correct_{lake}.png",
+            fig_mod.episodes_distribution_figure(groups, f"Episodes to a correct policy, {lake} "
+                                                         "lake"),
+            f"Episodes to a correct policy, {lake} lake")
+    entries.extend(gif_entries)
+
+    # claims
+    claims = check_claims(Evidence(results, paths, lake_maps, optimal_paths))
+    claims_json = atomic_write_text(
+        out / "claims.json", json.dumps([c.to_dict() for c in claims], indent=2) + "\n")
+
+    # the report
+    seeds = results.groupby(["algorithm", "lake", "environment"]).size()
+    intro = [
+        f"{len(results)} finished runs from {str(dir)!r}: {len(algorithms)} algorithms × "
+        f"{len(lakes)} lakes × environments, {seeds.min()}–{seeds.max()} seeds per cell.",
+        "Each table cell shows our mean over seeds with its 95% bootstrap interval, beside the "
+        f"report's single-run number ({load_reference()['source']}).",
+    ]
+    parts = {"title": TITLE, "intro": intro, "tables": tables, "claims": claims,
+             "figures": entries}
+    markdown = atomic_write_text(out / "report.md", render_markdown(**parts))
+    html = atomic_write_text(out / "report.html", render_html(**parts))
+    return ReportBuild(out=out, html=html, markdown=markdown, tables_md=tables_md,
+                       tables_csv=tables_csv_path, claims_json=claims_json,
+                       figures=written_figures, gifs=written_gifs, tables=tables,
+                       claims=claims, summaries=table_summaries(tables))

@@ -1,0 +1,210 @@
+"""The report as Markdown (``report.md``, figures linked) and as one self-contained HTML page
+(``report.html``, every figure and GIF embedded as a base64 data URI, no network, no files
+beside it).
+
+Both are printed from the same pieces: the tables (:func:`frozenlab.report.tables.table_blocks`),
+the checked claims (:mod:`frozenlab.report.claims`) and the figures (:class:`FigureEntry`).
+"""
+
+from __future__ import annotations
+
+import base64
+from dataclasses import dataclass
+from html import escape
+
+from .claims import NO_DATA, NOT_SUPPORTED, PARTLY, SUPPORTED, Claim
+from .tables import table_blocks
+
+__all__ = ["FigureEntry", "METRIC_NOTES", "render_markdown", "render_html"]
+
+#: DESIGN.md's "Metrics, defined once", as the report shows them.
+METRIC_NOTES = (
+    ("ratio of reaching / falling / timeouts",
+     "share of training episodes that ended at the goal, in a hole, or at the step limit."),
+    ("first success", "the first training episode that reached the goal."),
+    ("episode number (episodes to a correct policy)",
+     "the smallest episode count after which the greedy policy reaches the goal after every "
+     "later episode, to the end of training (on a slippery lake: its exact success probability "
+     "stays within 0.01 of the optimum). Averaged over the seeds that found one; “k/n seeds” "
+     "says how many did."),
+    ("episodes to optimal policy",
+     "likewise, with the greedy path as short as the shortest path (slippery lake: success "
+     "probability at the optimum)."),
+    ("episode length (final path length)",
+     "steps the final greedy policy takes to the goal; averaged over the seeds whose final "
+     "policy is correct."),
+    ("final success probability",
+     "exact probability that the final greedy policy reaches the goal from the start, computed "
+     "from the model (value iteration and policy evaluation), not sampled."),
+    ("seeds with a correct policy", "share of seeds whose greedy policy was correct at the end."),
+    ("intervals", "[low, high] is the 95% percentile-bootstrap interval of the mean over seeds "
+     "(10,000 resamples, seeded). The report's number is one run with unstated "
+     "hyperparameters."),
+)
+
+VERDICT_COLOURS = {SUPPORTED: "#1b7f3b", PARTLY: "#b36b00", NOT_SUPPORTED: "#b3261e",
+                   NO_DATA: "#666666"}
+
+
+@dataclass(frozen=True)
+class FigureEntry:
+    """One figure of the report: where it sits, what it shows, and its bytes."""
+
+    section: str  # heading it is listed under
+    title: str
+    path: str  # relative to the report directory, with forward slashes
+    data: bytes
+    mime: str = "image/png"
+    caption: str = ""
+
+
+# ---------------------------------------------------------------------------- Markdown
+def _md_row(cells) -> str:
+    return "| " + " | ".join(str(c).replace("|", "\\|") for c in cells) + " |"
+
+
+def render_markdown(*, title: str, intro: list[str], tables, claims: list[Claim],
+                    figures: list[FigureEntry]) -> str:
+    """``report.md``: the metrics, the tables, the claims and links to the figures."""
+    out = [f"# {title}", ""]
+    out += [line for p in intro for line in (p, "")]
+    out += ["## Metrics", ""]
+    out += [f"- **{name}**: {text}" for name, text in METRIC_NOTES]
+    out += ["", "## Tables", ""]
+    for block in table_blocks(tables):
+        out += [f"### {block['title']}", ""]
+        for part in ("main", "extra"):
+            head, rows = block[part]
+            out += [_md_row(head), _md_row(["---"] * len(head))]
+            out += [_md_row(r) for r in rows]
+            out.append("")
+    out += ["## The report's claims", ""]
+    for claim in claims:
+        out += [f"### Claim {claim.number}: {claim.verdict}", "", f"> {claim.text}", ""]
+        for statement, holds in claim.parts:
+            mark = "n/a" if holds is None else ("yes" if holds else "no")
+            out.append(f"- {statement}: **{mark}**")
+        out += [f"- {d}" for d in claim.details]
+        out.append("")
+    out += ["## Figures", ""]
+    section = None
+    for fig in figures:
+        if fig.section != section:
+            section = fig.section
+            out += [f"### {section}", ""]
+        out += [f"![{fig.title}]({fig.path})", ""]
+        if fig.caption:
+            out += [f"*{fig.caption}*", ""]
+    return "\n".join(out).rstrip() + "\n"
+
+
+# ---------------------------------------------------------------------------- HTML
+_CSS = """
+body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; margin: 0 auto;
+       max-width: 1200px; padding: 1rem 2rem 4rem; color: #1d1d1f; line-height: 1.45; }
+h1 { border-bottom: 2px solid #ddd; padding-bottom: .3rem; }
+h2 { margin-top: 2.5rem; border-bottom: 1px solid #eee; }
+table { border-collapse: collapse; margin: .6rem 0 1.2rem; font-size: .85rem; }
+th, td { border: 1px solid #ddd; padding: .25rem .5rem; text-align: right; white-space: nowrap; }
+th:first-child, td:first-child { text-align: left; }
+th { background: #f5f5f7; }
+td.ref { color: #555; background: #fafafa; }
+.scroll { overflow-x: auto; }
+.claim { border-left: 5px solid #999; padding: .4rem 1rem; margin: 1rem 0; background: #fafafa; }
+.verdict { font-weight: bold; text-transform: uppercase; font-size: .85rem; }
+figure { margin: 1rem 0 2rem; }
+figure img { max-width: 100%; height: auto; border: 1px solid #eee; }
+figcaption { font-size: .85rem; color: #555; }
+.gifs { display: flex; flex-wrap: wrap; gap: 1rem; }
+.gifs figure { margin: 0; }
+nav a { margin-right: 1rem; }
+dt { font-weight: bold; } dd { margin: 0 0 .5rem 1.2rem; }
+"""
+
+# Counts the images that loaded (complete and with a width) once the page has loaded; a test
+# reads these attributes back from the DOM in headless Chromium.
+_SCRIPT = """
+function frozenlabCountImages() {
+  var images = Array.prototype.slice.call(document.images);
+  var ok = images.filter(function (img) { return img.complete && img.naturalWidth > 0; });
+  document.body.dataset.imagesOk = String(ok.length);
+  document.body.dataset.imagesTotal = String(images.length);
+}
+window.addEventListener("load", frozenlabCountImages);
+"""
+
+
+def _data_uri(fig: FigureEntry) -> str:
+    return f"data:{fig.mime};base64,{base64.b64encode(fig.data).decode('ascii')}"
+
+
+def _html_table(head, rows, ref_columns=()) -> str:
+    parts = ['<div class="scroll"><table><thead><tr>']
+    parts += [f"<th>{escape(str(h))}</th>" for h in head]
+    parts.append("</tr></thead><tbody>")
+    for row in rows:
+        parts.append("<tr>")
+        for i, cell in enumerate(row):
+            cls = ' class="ref"' if i in ref_columns else ""
+            parts.append(f"<td{cls}>{escape(str(cell))}</td>")
+        parts.append("</tr>")
+    parts.append("</tbody></table></div>")
+    return "".join(parts)
+
+
+def _slug(text: str) -> str:
+    return "".join(ch if ch.isalnum() else "-" for ch in text.lower()).strip("-")
+
+
+def render_html(*, title: str, intro: list[str], tables, claims: list[Claim],
+                figures: list[FigureEntry]) -> str:
+    """``report.html``: the same content as :func:`render_markdown`, with every figure inline."""
+    sections = list(dict.fromkeys(f.section for f in figures))
+    out = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
+           '<meta name="viewport" content="width=device-width, initial-scale=1">',
+           f"<title>{escape(title)}</title><style>{_CSS}</style></head><body>",
+           f"<h1>{escape(title)}</h1>"]
+    out += [f"<p>{escape(p)}</p>" for p in intro]
+    nav = ['<a href="#metrics">Metrics</a>', '<a href="#tables">Tables</a>',
+           '<a href="#claims">Claims</a>']
+    nav += [f'<a href="#{_slug(s)}">{escape(s)}</a>' for s in sections]
+    out.append(f"<nav>{''.join(nav)}</nav>")
+
+    out.append('<h2 id="metrics">Metrics</h2><dl>')
+    out += [f"<dt>{escape(name)}</dt><dd>{escape(text)}</dd>" for name, text in METRIC_NOTES]
+    out.append("</dl>")
+
+    out.append('<h2 id="tables">Tables</h2>')
+    for block in table_blocks(tables):
+        out.append(f"<h3>{escape(block['title'])}</h3>")
+        head, rows = block["main"]
+        out.append(_html_table(head, rows, ref_columns=range(2, len(head), 2)))
+        head, rows = block["extra"]
+        out.append(_html_table(head, rows))
+
+    out.append('<h2 id="claims">The report\'s claims</h2>')
+    for claim in claims:
+        colour = VERDICT_COLOURS.get(claim.verdict, "#666")
+        out.append(f'<div class="claim" style="border-color:{colour}">')
+        out.append(f'<p><span class="verdict" style="color:{colour}">Claim {claim.number}: '
+                   f"{escape(claim.verdict)}</span><br><q>{escape(claim.text)}</q></p><ul>")
+        for statement, holds in claim.parts:
+            mark = "n/a" if holds is None else ("yes" if holds else "no")
+            out.append(f"<li>{escape(statement)}: <b>{mark}</b></li>")
+        out += [f"<li>{escape(d)}</li>" for d in claim.details]
+        out.append("</ul></div>")
+
+    for section in sections:
+        out.append(f'<h2 id="{_slug(section)}">{escape(section)}</h2>')
+        group = [f for f in figures if f.section == section]
+        gifs = all(f.mime == "image/gif" for f in group)
+        if gifs:
+            out.append('<div class="gifs">')
+        for fig in group:
+            caption = escape(fig.title + (f" — {fig.caption}" if fig.caption else ""))
+            out.append(f'<figure><img src="{_data_uri(fig)}" alt="{escape(fig.title)}">'
+                       f"<figcaption>{caption}</figcaption></figure>")
+        if gifs:
+            out.append("</div>")
+    out.append(f"<script>{_SCRIPT}</script></body></html>")
+    return "\n".join(out) + "\n"
