@@ -132,7 +132,7 @@ def show(
                            "leave out --map")
     else:
         _writable(out, "--out", ".png")
-        lake = LakeMap.resolve(map or "4x4")
+        lake = LakeMap.resolve("4x4" if map is None else map)
 
     facts = {
         "map": map or (None if result is not None else "4x4"),
@@ -260,8 +260,8 @@ def play(
         raise CLIError(f"--actions {actions!r}: expected all or valid")
     if not 0.0 <= slip <= 1.0:
         raise CLIError(f"--slip {slip}: expected a probability from 0 to 1")
-    env = FrozenLakeEnv(map=LakeMap.resolve(map or "4x4"), rewards=scheme, actions=actions,
-                        slip=slip)
+    lake = LakeMap.resolve("4x4" if map is None else map)
+    env = FrozenLakeEnv(map=lake, rewards=scheme, actions=actions, slip=slip)
     try:
         window = LakeWindow(env.lake, cell=cell, title="frozenlab play")
     except RuntimeError as exc:
