@@ -346,8 +346,7 @@ def value_figure(lake, panels: dict[str, tuple[np.ndarray, np.ndarray]], title: 
     axes = np.atleast_1d(fig.subplots(1, n))
     import matplotlib as mpl
 
-    cmap = mpl.colormaps["viridis"].copy()
-    cmap.set_bad("black")
+    cmap = mpl.colormaps["viridis"].with_extremes(bad="black")
     image = None
     font = 11 if max(lake.shape) <= 8 else 8
     for ax, (label, (values, policy)) in zip(axes, panels.items(), strict=False):
@@ -404,17 +403,18 @@ def _frame(lake, robot: int, cell: int) -> np.ndarray:
 
 def policy_gif(model, policy, cell: int = 32, fps: float = 4) -> bytes:
     """The robot following ``policy`` from the start (the states of :func:`policy_path`) as GIF
-    bytes; the last frame is held a little longer."""
+    bytes, one frame per state; the last frame is held three times as long."""
     from PIL import Image
 
     lake = model.lake
     states = policy_path(model, policy)
-    frames = [_frame(lake, s, cell) for s in states] + [_frame(lake, states[-1], cell)] * 2
+    frames = [_frame(lake, s, cell) for s in states]
     images = [Image.fromarray(np.ascontiguousarray(f[..., :3], dtype=np.uint8)).convert(
         "P", palette=Image.Palette.ADAPTIVE, colors=64, dither=Image.Dither.NONE) for f in frames]
+    step = max(10, round(1000 / fps))
     buffer = io.BytesIO()
     images[0].save(buffer, format="GIF", save_all=True, append_images=images[1:],
-                   duration=max(10, round(1000 / fps)), loop=0)
+                   duration=[step] * (len(images) - 1) + [3 * step], loop=0)
     return buffer.getvalue()
 
 

@@ -1,0 +1,496 @@
+"""The report: Tables 1-6 against numbers recomputed here, the report's reference numbers, the
+claims on constructed data whose answer is known, every figure and GIF, report.md and
+report.html, and `frozenlab report DIR` on a study written by `frozenlab run`."""
+
+from __future__ import annotations
+
+import heapq
+import json
+import math
+import re
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from PIL import Image
+
+import frozenlab
+from frozenlab.cli import main
+from frozenlab.metrics import bootstrap_ci
+from frozenlab.report import MemorySource, build_report, make_report
+from frozenlab.report import figures as fig_mod
+from frozenlab.report.claims import (
+    NO_DATA,
+    NOT_SUPPORTED,
+    PARTLY,
+    SUPPORTED,
+    Evidence,
+    check_claims,
+    claim_1,
+    claim_2,
+    claim_3,
+    claim_4,
+    claim_5,
+    hole_adjacency,
+)
+from frozenlab.report.reference import (
+    ALGORITHMS,
+    ENVIRONMENTS,
+    LAKES,
+    load_reference,
+    reference_cell,
+    table_number,
+)
+from frozenlab.report.tables import build_tables, table_keys
+
+VARIANTS = {"original": {"rewards": "original", "actions": "all"},
+            "reshaped": {"rewards": "reshaped", "actions": "all"},
+            "valid": {"rewards": "original", "actions": "valid"}}
+EPISODES = {"4x4": 300, "10x10": 800}
+SEEDS = (0, 1)
+
+
+def fill_source(lakes=LAKES, seeds=SEEDS) -> MemorySource:
+    """The fake results source: tiny real training runs."""
+    source = MemorySource()
+    for algorithm in ALGORITHMS:
+        for lake in lakes:
+            for env, kwargs in VARIANTS.items():
+                for seed in seeds:
+                    result = frozenlab.train(algorithm, lake, episodes=EPISODES[lake], seed=seed,
+                                             **kwargs)
+                    source.add(result, lake=lake, environment=env)
+    return source
+
+
+@pytest.fixture(scope="module")
+def source():
+    return fill_source()
+
+
+@pytest.fixture(scope="module")
+def built(source, tmp_path_factory):
+    out = tmp_path_factory.mktemp("study") / "report"
+    return make_report(out.parent, out, source=source, dpi=60)
+
+
+@pytest.fixture(scope="module")
+def results(source):
+    return source.load_results()
+
+
+# ---------------------------------------------------------------------------- reference
+def test_reference_numbers_are_exactly_the_json():
+    shipped = json.loads(resources.files("frozenlab").joinpath("data/report_tables.json")
+                         .read_text("utf-8"))
+    assert load_reference() == shipped
+    names = {"ratio_reaching": 0, "ratio_falling": 1, "episodes_to_correct": 2,
+             "final_path_length": 3}
+    for algorithm in ALGORITHMS:
+        for lake in LAKES:
+            for env in ENVIRONMENTS:
+                raw = shipped["tables"][algorithm][lake][env]
+                cell = reference_cell(algorithm, lake, env)
+                for key, i in names.items():
+                    if raw[i] is None:
+                        assert math.isnan(cell[key])
+                    else:
+                        assert cell[key] == raw[i]
+    # a few read off the report's text by hand
+    assert reference_cell("mc", "10x10", "reshaped")["ratio_reaching"] == 0.83518
+    assert reference_cell("q_learning", "4x4", "valid")["episodes_to_correct"] == 900
+    assert math.isnan(reference_cell("mc", "10x10", "original")["episodes_to_correct"])
+    assert [table_number(a, lk) for a in ALGORITHMS for lk in LAKES] == [1, 2, 3, 4, 5, 6]
+
+
+def test_shipped_json_is_the_shared_one():
+    shared = Path(__file__).resolve().parents[2] / "shared/reference/report_tables.json"
+    if not shared.is_file():
+        pytest.skip(f"{shared} not present (only in the working tree)")
+    assert load_reference() == json.loads(shared.read_text("utf-8"))
+
+
+# ---------------------------------------------------------------------------- tables
+def test_tables_are_the_means_recomputed_with_numpy(built, results):
+    tables = built.tables
+    assert sorted(tables["table"].unique()) == [1, 2, 3, 4, 5, 6]
+    for (algorithm, lake, env), rows in results.groupby(["algorithm", "lake", "environment"]):
+        cell = tables[(tables["algorithm"] == algorithm) & (tables["lake"] == lake)
+                      & (tables["environment"] == env)].set_index("metric")
+        reach = rows["ratio_reaching"].to_numpy(dtype=float)
+        assert cell.loc["ratio_reaching", "mean"] == pytest.approx(np.mean(reach), abs=1e-12)
+        assert (cell.loc["ratio_reaching", "low"], cell.loc["ratio_reaching", "high"]) == \
+            pytest.approx(bootstrap_ci(reach)[1:])
+        fall = rows["ratio_falling"].to_numpy(dtype=float)
+        assert cell.loc["ratio_falling", "mean"] == pytest.approx(fall.mean(), abs=1e-12)
+        found = rows["found_correct"].to_numpy(dtype=bool)
+        assert cell.loc["found_correct", "mean"] == pytest.approx(found.mean())
+        # episode number and length: the mean over the seeds that found a correct policy
+        assert cell.loc["episodes_to_correct", "n"] == found.sum()
+        assert cell.loc["episodes_to_correct", "of"] == len(rows)
+        if found.any():
+            k = rows.loc[found, "episodes_to_correct"].to_numpy(dtype=float)
+            assert cell.loc["episodes_to_correct", "mean"] == pytest.approx(k.mean())
+            length = rows.loc[found, "final_path_length"].to_numpy(dtype=float)
+            assert cell.loc["final_path_length", "mean"] == pytest.approx(length.mean())
+        else:
+            assert math.isnan(cell.loc["episodes_to_correct", "mean"])
+        ref = reference_cell(algorithm, lake, env)
+        for metric in ("ratio_reaching", "ratio_falling", "episodes_to_correct",
+                       "final_path_length"):
+            a, b = cell.loc[metric, "report"], ref[metric]
+            assert (math.isnan(a) and math.isnan(b)) or a == b
+
+
+def test_one_cell_by_hand(results):
+    rows = results[(results["algorithm"] == "q_learning") & (results["lake"] == "10x10")
+                   & (results["environment"] == "reshaped")]
+    tables = build_tables(results)
+    row = tables[(tables["table"] == 6) & (tables["environment"] == "reshaped")
+                 & (tables["metric"] == "ratio_reaching")].iloc[0]
+    assert row["mean"] == pytest.approx(float(np.mean(rows["ratio_reaching"])))
+    assert row["report"] == 0.6963
+
+
+def test_tables_csv_and_markdown(built):
+    csv = pd.read_csv(built.tables_csv)
+    assert list(csv.columns) == ["table", "algorithm", "lake", "environment", "metric", "label",
+                                 "mean", "low", "high", "n", "of", "report"]
+    merged = csv.merge(built.tables, on=["table", "environment", "metric"], suffixes=("", "_b"))
+    assert len(merged) == len(built.tables)
+    np.testing.assert_allclose(merged["mean"], merged["mean_b"], rtol=1e-9)
+    text = built.tables_md.read_text()
+    for n in range(1, 7):
+        assert f"### Table {n}: " in text
+    for label in ("reshape reward", "valid action", "ratio of reaching (ours)", "(report)",
+                  "ratio of timeouts", "first success", "episodes to optimal policy",
+                  "final success probability", "seeds with a correct policy"):
+        assert label in text
+    assert re.search(r"\(\d+/2 seeds\)", text)
+    assert "| 85.6% |" in text and "| 83.518% |" in text  # the report's numbers, as printed
+
+
+def test_extra_algorithm_gets_its_own_table():
+    frame = pd.DataFrame([
+        {"run_id": f"r{i}", "algorithm": alg, "lake": "4x4", "environment": "original",
+         "seed": i, "ratio_reaching": 0.5, "episodes": 10}
+        for i, alg in enumerate(["sarsa", "double_q"])])
+    assert table_keys(frame) == [(3, "sarsa", "4x4"), (7, "double_q", "4x4")]
+
+
+# ---------------------------------------------------------------------------- claims
+def fake_frame(ratios: dict, seeds: int = 6, found=None, episodes_to_correct=None):
+    """Results rows with ratio of reaching ``ratios[(algorithm, lake, env)]`` (± 0.005 noise)."""
+    rng = np.random.default_rng(1)
+    rows = []
+    for (algorithm, lake, env), ratio in ratios.items():
+        for seed in range(seeds):
+            ok = True if found is None else found.get((algorithm, lake, env), True)
+            k = None if not ok else (episodes_to_correct or {}).get((algorithm, lake, env), 100)
+            rows.append({"run_id": f"{algorithm}-{lake}-{env}-{seed}", "algorithm": algorithm,
+                         "lake": lake, "environment": env, "seed": seed, "episodes": 1000,
+                         "ratio_reaching": ratio + rng.uniform(-0.005, 0.005),
+                         "found_correct": ok, "episodes_to_correct": k})
+    return pd.DataFrame(rows)
+
+
+def grid(values_4x4: dict, values_10x10: dict, envs=("original",)):
+    return {(a, lake, e): v for lake, values in (("4x4", values_4x4), ("10x10", values_10x10))
+            for a, v in values.items() for e in envs}
+
+
+def test_claim_3_known_answers():
+    text = "claim 3"
+    good = fake_frame(grid({"mc": 0.5, "sarsa": 0.9, "q_learning": 0.9},
+                           {"mc": 0.1, "sarsa": 0.8, "q_learning": 0.6}))
+    claim = claim_3(Evidence(good), text)
+    assert claim.verdict == SUPPORTED
+    assert claim.numbers["4x4"]["mc"]["mean"] == pytest.approx(
+        good.query("algorithm == 'mc' and lake == '4x4'")["ratio_reaching"].mean())
+    flipped = fake_frame(grid({"mc": 0.95, "sarsa": 0.5, "q_learning": 0.9},
+                              {"mc": 0.9, "sarsa": 0.3, "q_learning": 0.6}))
+    assert claim_3(Evidence(flipped), text).verdict == NOT_SUPPORTED
+    # MC worst, similar on 4x4, but Q-learning beats SARSA on 10x10: two of three parts
+    mixed = fake_frame(grid({"mc": 0.5, "sarsa": 0.9, "q_learning": 0.9},
+                            {"mc": 0.1, "sarsa": 0.5, "q_learning": 0.7}))
+    claim = claim_3(Evidence(mixed), text)
+    assert claim.verdict == PARTLY
+    assert [h for _, h in claim.parts] == [True, True, False]
+    missing = good[good["algorithm"] != "mc"]
+    assert claim_3(Evidence(missing), text).verdict == NO_DATA
+
+
+def test_claim_5_known_answers():
+    ratios = {("mc", "10x10", e): 0.5 for e in ("original", "reshaped", "valid")}
+    as_report = fake_frame(ratios, found={("mc", "10x10", "original"): False})
+    assert claim_5(Evidence(as_report), "c5").verdict == SUPPORTED
+    opposite = fake_frame(ratios, found={("mc", "10x10", "reshaped"): False,
+                                         ("mc", "10x10", "valid"): False})
+    assert claim_5(Evidence(opposite), "c5").verdict == NOT_SUPPORTED
+    everywhere = fake_frame(ratios)
+    assert claim_5(Evidence(everywhere), "c5").verdict == PARTLY
+
+
+def test_claim_4_known_answers():
+    envs = ("original", "reshaped", "valid")
+    base = {(a, lake, e): 0.5 for a in ALGORITHMS for lake in LAKES for e in envs}
+    better = {k: (0.5 if k[2] == "original" else 0.8) for k in base}
+    faster = {k: (500 if k[2] == "original" else 200) for k in base}
+    claim = claim_4(Evidence(fake_frame(better, episodes_to_correct=faster)), "c4")
+    assert claim.verdict == SUPPORTED
+    assert claim.numbers["improved"] == claim.numbers["comparisons"] == 24
+    worse = {k: (0.8 if k[2] == "original" else 0.5) for k in base}
+    slower = {k: (200 if k[2] == "original" else 500) for k in base}
+    claim = claim_4(Evidence(fake_frame(worse, episodes_to_correct=slower)), "c4")
+    assert claim.verdict == NOT_SUPPORTED
+    assert claim.numbers["improved"] == 0
+    # never finding a policy counts as the whole training (1000 episodes): slower than 500
+    never = fake_frame(better, episodes_to_correct=faster,
+                       found={k: k[2] == "original" for k in base})
+    assert claim_4(Evidence(never), "c4").numbers["improved"] == 12
+
+
+def _paths_frame(lake, algorithms, env="original", seeds=3):
+    return pd.DataFrame([{"run_id": f"{a}-{seed}", "algorithm": a, "lake": lake,
+                          "environment": env, "seed": seed, "ratio_reaching": 0.5,
+                          "episodes": 10}
+                         for a in algorithms for seed in range(seeds)])
+
+
+def test_claim_1_known_answers():
+    lake = frozenlab.LakeMap.builtin("4x4")
+    frame = _paths_frame("4x4", ALGORITHMS)
+    right = [0, 1, 2, 6, 10, 14, 15]
+    down = [0, 4, 8, 9, 13, 14, 15]
+    same = {rid: right for rid in frame["run_id"]}
+    claim = claim_1(Evidence(frame, same, {"4x4": lake}), "c1")
+    assert claim.verdict == SUPPORTED
+    assert claim.numbers["sarsa"]["share_6_step_path"] == 1.0
+    differ = {rid: (down if rid.startswith("mc") else right) for rid in frame["run_id"]}
+    assert claim_1(Evidence(frame, differ, {"4x4": lake}), "c1").verdict == PARTLY
+    holes = {rid: [0, 4, 5] for rid in frame["run_id"]}  # every run falls into the hole at 5
+    assert claim_1(Evidence(frame, holes, {"4x4": lake}), "c1").verdict == NOT_SUPPORTED
+    assert claim_1(Evidence(frame), "c1").verdict == NO_DATA
+
+
+def _safest_path(lake) -> list[int]:
+    """Dijkstra: the path to the goal through the fewest cells next to a hole."""
+    grid, (nrows, ncols) = lake.grid, lake.shape
+    start, goal = lake.state(*lake.start), lake.state(*lake.goal)
+
+    def near(s):
+        return hole_adjacency(lake, [s]) if grid[divmod(s, ncols)] not in "HG" else 0.0
+
+    dist, prev, queue = {start: 0.0}, {}, [(0.0, start)]
+    while queue:
+        d, s = heapq.heappop(queue)
+        if s == goal:
+            break
+        r, c = divmod(s, ncols)
+        for dr, dc in ((0, 1), (1, 0), (0, -1), (-1, 0)):
+            rr, cc = r + dr, c + dc
+            if 0 <= rr < nrows and 0 <= cc < ncols and grid[rr, cc] != "H":
+                s2 = rr * ncols + cc
+                d2 = d + 1.0 + 100.0 * near(s2)
+                if d2 < dist.get(s2, math.inf):
+                    dist[s2], prev[s2] = d2, s
+                    heapq.heappush(queue, (d2, s2))
+    path = [goal]
+    while path[-1] != start:
+        path.append(prev[path[-1]])
+    return path[::-1]
+
+
+def test_claim_2_known_answers():
+    lake = frozenlab.LakeMap.builtin("10x10")
+    model = frozenlab.TabularModel.from_lake(lake)
+    optimal = fig_mod.policy_path(model, frozenlab.value_iteration(model, 0.95).policy)
+    safe = _safest_path(lake)
+    assert hole_adjacency(lake, safe) < hole_adjacency(lake, optimal)
+    frame = _paths_frame("10x10", ("sarsa", "q_learning"))
+    as_report = {rid: (optimal if rid.startswith("q_") else safe) for rid in frame["run_id"]}
+    claim = claim_2(Evidence(frame, as_report, {"10x10": lake}), "c2")
+    assert claim.verdict == SUPPORTED
+    assert claim.numbers["q_learning_share_optimal"] == 1.0
+    swapped = {rid: (safe if rid.startswith("q_") else optimal) for rid in frame["run_id"]}
+    if len(safe) - 1 > lake.shortest_path_length():  # the safe path is longer than optimal
+        assert claim_2(Evidence(frame, swapped, {"10x10": lake}), "c2").verdict == NOT_SUPPORTED
+    stuck = {rid: [0, 0] for rid in frame["run_id"]}
+    assert claim_2(Evidence(frame, stuck, {"10x10": lake}), "c2").verdict == NOT_SUPPORTED
+
+
+def test_claims_of_the_built_report(built):
+    texts = load_reference()["claims"]
+    assert [c.text for c in built.claims] == texts
+    assert all(c.verdict in (SUPPORTED, NOT_SUPPORTED, PARTLY) for c in built.claims)
+    stored = json.loads(built.claims_json.read_text())
+    assert [c["verdict"] for c in stored] == [c.verdict for c in built.claims]
+    assert all(c["numbers"] for c in stored)
+
+
+def test_check_claims_says_no_data_without_runs():
+    frame = _paths_frame("4x4", ("sarsa",))
+    assert {c.verdict for c in check_claims(Evidence(frame))} == {NO_DATA}
+
+
+# ---------------------------------------------------------------------------- files
+def test_every_png_and_gif_opens(built):
+    figures = sorted((built.out / "figures").glob("*.png"))
+    assert figures == sorted(built.figures)
+    # Figure 11 per algorithm × lake × environment; paths, curves, values per lake ×
+    # environment; one distribution per lake
+    assert len(figures) == 18 + 6 + 6 + 6 + 2
+    for path in figures:
+        with Image.open(path) as img:
+            img.verify()
+        with Image.open(path) as img:
+            img.load()
+            assert img.format == "PNG" and img.width > 100 and img.height > 100
+    gifs = sorted((built.out / "gifs").glob("*.gif"))
+    assert len(gifs) == 18
+    frames = []
+    for path in gifs:
+        with Image.open(path) as img:
+            assert img.format == "GIF"
+            frames.append(img.n_frames)  # a policy stuck at the start is one still frame
+    assert max(frames) > 6
+    leftovers = [p for p in built.out.rglob("*") if p.name.endswith(".tmp")]
+    assert leftovers == []
+
+
+def test_report_md_links_resolve(built):
+    text = built.markdown.read_text()
+    links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", text)
+    assert len(links) == len(built.figures) + len(built.gifs)
+    for link in links:
+        assert (built.out / link).is_file(), link
+    assert "## Metrics" in text and "episodes to a correct policy" in text
+    for claim in built.claims:
+        assert f"### Claim {claim.number}: {claim.verdict}" in text
+
+
+def test_report_html_is_self_contained(built):
+    text = built.html.read_text()
+    sources = re.findall(r'<img src="([^"]+)"', text)
+    assert len(sources) == len(built.figures) + len(built.gifs)
+    assert all(s.startswith(("data:image/png;base64,", "data:image/gif;base64,"))
+               for s in sources)
+    assert not re.search(r'(src|href)="(?!data:|#)', text)  # nothing outside the page
+    assert "imagesOk" in text
+    for claim in load_reference()["claims"]:
+        assert claim.replace("'", "&#x27;") in text
+    assert build_report.__doc__
+
+
+def test_build_report_returns_the_html(source, tmp_path):
+    small = MemorySource()
+    for algorithm in ALGORITHMS:
+        small.add(frozenlab.train(algorithm, "4x4", episodes=60, seed=0), lake="4x4",
+                  environment="original")
+    path = build_report(tmp_path, source=small)
+    assert path == tmp_path / "report" / "report.html" and path.is_file()
+
+
+def test_representative_seed_is_the_median():
+    from frozenlab.report import _representative
+
+    rows = pd.DataFrame({"seed": [0, 1, 2, 3, 4], "ratio_reaching": [0.9, 0.1, 0.5, 0.7, 0.3]})
+    assert int(_representative(rows)["seed"]) == 2
+
+
+def test_figures_without_render_module(monkeypatch):
+    """The matplotlib and Pillow fallbacks, for an install without frozenlab.render."""
+    monkeypatch.setattr(fig_mod, "_render", None)
+    result = frozenlab.train("q_learning", "4x4", episodes=200, seed=0)
+    policy = fig_mod.greedy_policy(result.q, result.model)
+    path = fig_mod.policy_path(result.model, policy)
+    assert path == result.greedy_path()
+    png = fig_mod.figure_png(fig_mod.paths_figure(result.model.lake, {"Q": path}, "t"), dpi=50)
+    with Image.open(__import__("io").BytesIO(png)) as img:
+        assert img.format == "PNG"
+    gif = fig_mod.policy_gif(result.model, policy, cell=16)
+    with Image.open(__import__("io").BytesIO(gif)) as img:
+        assert img.n_frames == len(path)
+
+
+def test_moving_ratio_and_band():
+    hits = np.array([[1, 0, 1, 1, 0, 0]], dtype=bool)
+    np.testing.assert_allclose(fig_mod.moving_ratio(hits, 2)[0], [1, 0.5, 0.5, 1, 0.5, 0])
+    curves = np.array([[0.0, 1.0], [1.0, 1.0]])
+    mean, lo, hi = fig_mod.bootstrap_band(curves)
+    np.testing.assert_allclose(mean, [0.5, 1.0])
+    assert lo[0] <= 0.5 <= hi[0] and lo[1] == hi[1] == 1.0
+
+
+# ---------------------------------------------------------------------------- the command
+STUDY = """
+name = "tiny-report"
+seeds = 2
+algorithms = ["mc", "sarsa", "q_learning"]
+[[lakes]]
+map = "4x4"
+episodes = 150
+[environments]
+original = { rewards = "original", actions = "all" }
+reshaped = { rewards = "reshaped", actions = "all" }
+valid    = { rewards = "original", actions = "valid" }
+"""
+
+
+@pytest.fixture(scope="module")
+def study_dir(tmp_path_factory):
+    base = tmp_path_factory.mktemp("run")
+    study = base / "tiny.toml"
+    study.write_text(STUDY)
+    out = base / "results"
+    assert main(["run", str(study), "--out", str(out), "--workers", "1", "-q"]) == 0
+    return out
+
+
+def test_report_command_on_a_stored_study(study_dir, capsys):
+    from frozenlab.study.store import load_results
+
+    assert main(["report", str(study_dir)]) == 0
+    printed = capsys.readouterr().out
+    for n in (1, 3, 5):
+        assert f"Table {n} " in printed
+    assert "report.html" in printed and "claim 5: no data" in printed
+    out = study_dir / "report"
+    for name in ("report.html", "report.md", "tables.md", "tables.csv", "claims.json"):
+        assert (out / name).is_file()
+    results = load_results(study_dir)
+    csv = pd.read_csv(out / "tables.csv")
+    row = csv[(csv["table"] == 3) & (csv["environment"] == "valid")
+              & (csv["metric"] == "ratio_reaching")].iloc[0]
+    cell = results[(results["algorithm"] == "sarsa") & (results["environment"] == "valid")]
+    assert row["mean"] == pytest.approx(cell["ratio_reaching"].mean(), rel=1e-9)
+    assert row["report"] == 0.925
+    assert len(list((out / "figures").glob("*.png"))) == 9 + 3 + 3 + 3 + 1
+
+
+def test_report_command_json_and_out(study_dir, tmp_path, capsys):
+    out = tmp_path / "elsewhere"
+    assert main(["report", str(study_dir), "--out", str(out), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["html"] == str(out / "report.html") and Path(data["html"]).is_file()
+    assert len(data["tables"]) == 3 and len(data["claims"]) == 5
+
+
+def test_report_command_bad_directories(tmp_path, study_dir, capsys):
+    empty_study = tmp_path / "empty_study"
+    empty_study.mkdir()
+    (empty_study / "study.json").write_text((study_dir / "study.json").read_text())
+    afile = tmp_path / "file.txt"
+    afile.write_text("x")
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    for bad, words in ((tmp_path / "missing", "does not exist"), (afile, "not a directory"),
+                       (empty, "not a frozenlab study"), (empty_study, "no finished runs")):
+        code = main(["report", str(bad)])
+        err = capsys.readouterr().err
+        assert code != 0, bad
+        assert err.startswith("frozenlab: error:") and err.count("\n") == 1, err
+        assert words in err, err
+        assert not (bad / "report").exists() or bad == afile
