@@ -494,3 +494,19 @@ def test_report_command_bad_directories(tmp_path, study_dir, capsys):
         assert err.startswith("frozenlab: error:") and err.count("\n") == 1, err
         assert words in err, err
         assert not (bad / "report").exists() or bad == afile
+
+
+def test_slippery_lake_and_free_environment_names(tmp_path):
+    """A study of its own: a slippery environment with a bracketed name, one algorithm."""
+    source = MemorySource()
+    for seed in (0, 1):
+        result = frozenlab.train("q_learning", "4x4", episodes=150, seed=seed, slip=0.2)
+        source.add(result, lake="4x4", environment="slippery[slip=0.2]")
+    built = make_report(tmp_path, tmp_path / "r", source=source, dpi=40)
+    names = sorted(p.name for p in built.figures)
+    assert "fig11_q_learning_4x4_slippery-slip-0.2.png" in names
+    assert [t for t in built.tables["table"].unique()] == [5]
+    assert {c.verdict for c in built.claims} == {NO_DATA}
+    for path in built.figures:
+        with Image.open(path) as img:
+            img.verify()

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -64,6 +65,12 @@ def build_report(dir, out=None, *, source: ResultsSource | None = None) -> Path:
 
 
 # ---------------------------------------------------------------------------- helpers
+def _safe(*parts) -> str:
+    """A file-name stem from lake, algorithm and environment names (a study may name an
+    environment ``slippery[slip=0.1]``)."""
+    return "_".join(re.sub(r"[^A-Za-z0-9_.-]+", "-", str(p)).strip("-") or "x" for p in parts)
+
+
 def _representative(rows: pd.DataFrame) -> pd.Series:
     """The median seed by ratio of reaching (the lower of the two middle ones; ties by seed)."""
     ranked = rows.sort_values(["ratio_reaching", "seed"], kind="stable")
@@ -177,7 +184,7 @@ def make_report(dir, out=None, *, source: ResultsSource | None = None,
                 # Figure 11 of the representative seed, and every seed's curves
                 where = f"{label}, {lake} lake, {env} environment"
                 trace = runs.trace(rep)
-                add("Figure 11 (one run per cell)", f"fig11_{algorithm}_{lake}_{env}.png",
+                add("Figure 11 (one run per cell)", f"fig11_{_safe(algorithm, lake, env)}.png",
                     fig_mod.figure11(trace, f"{where}: seed {seed} (median ratio of reaching "
                                             f"of {len(rows)} seeds)"),
                     f"{where}, seed {seed}")
@@ -190,7 +197,7 @@ def make_report(dir, out=None, *, source: ResultsSource | None = None,
                 curves[algorithm] = {"reached": np.array([r[:n] for r in reached]),
                                      "correct": np.array([c[:n] for c in correct])}
                 # the GIF of the final policy
-                name = f"{algorithm}_{lake}_{env}.gif"
+                name = f"{_safe(algorithm, lake, env)}.gif"
                 cell = 48 if max(lake_map.shape) <= 8 else 32
                 data = fig_mod.policy_gif(rep_model, policy, cell=cell)
                 atomic_write_bytes(gifs_dir / name, data)
@@ -199,17 +206,17 @@ def make_report(dir, out=None, *, source: ResultsSource | None = None,
                                                f", seed {seed}", f"gifs/{name}", data,
                                                "image/gif"))
             path_panels["optimal (value iteration)"] = optimal_path
-            add("Paths of the final greedy policies", f"paths_{lake}_{env}.png",
+            add("Paths of the final greedy policies", f"paths_{_safe(lake, env)}.png",
                 fig_mod.paths_figure(lake_map, path_panels, f"Final greedy paths, {lake} lake, "
                                      f"{env} environment (median seed of each method)"),
                 f"Paths, {lake} lake, {env} environment")
             episodes = min(len(c["reached"][0]) for c in curves.values())
             window = max(10, episodes // 50)
-            add("Learning curves", f"curves_{lake}_{env}.png",
+            add("Learning curves", f"curves_{_safe(lake, env)}.png",
                 fig_mod.learning_curves_figure(curves, f"{lake} lake, {env} environment",
                                                window),
                 f"Learning curves, {lake} lake, {env} environment")
-            add("Value functions", f"values_{lake}_{env}.png",
+            add("Value functions", f"values_{_safe(lake, env)}.png",
                 fig_mod.value_figure(lake_map, value_panels,
                                      f"State values and greedy actions, {lake} lake, {env} "
                                      f"environment (γ = {gamma:g})"),
@@ -225,7 +232,7 @@ def make_report(dir, out=None, *, source: ResultsSource | None = None,
                     continue
                 values = pd.to_numeric(rows["episodes_to_correct"], errors="coerce")
                 groups.append((algorithm, env, values.to_numpy(dtype=float), len(rows)))
-        add("Episodes to a correct policy", f"episodes_to_correct_{lake}.png",
+        add("Episodes to a correct policy", f"episodes_to_correct_{_safe(lake)}.png",
             fig_mod.episodes_distribution_figure(groups, f"Episodes to a correct policy, {lake} "
                                                          "lake"),
             f"Episodes to a correct policy, {lake} lake")
@@ -238,9 +245,14 @@ def make_report(dir, out=None, *, source: ResultsSource | None = None,
 
     # the report
     seeds = results.groupby(["algorithm", "lake", "environment"]).size()
+    per_cell = (f"{seeds.min()}" if seeds.min() == seeds.max()
+                else f"{seeds.min()} to {seeds.max()}")
+    n_envs = results["environment"].nunique()
     intro = [
-        f"{len(results)} finished runs from {str(dir)!r}: {len(algorithms)} algorithms × "
-        f"{len(lakes)} lakes × environments, {seeds.min()}–{seeds.max()} seeds per cell.",
+        f"{len(results)} finished runs from {str(dir)!r}: {len(algorithms)} algorithm"
+        f"{'s' if len(algorithms) != 1 else ''} × {len(lakes)} lake"
+        f"{'s' if len(lakes) != 1 else ''} × {n_envs} environment"
+        f"{'s' if n_envs != 1 else ''}, {per_cell} seeds per cell.",
         "Each table cell shows our mean over seeds with its 95% bootstrap interval, beside the "
         f"report's single-run number ({load_reference()['source']}).",
     ]
