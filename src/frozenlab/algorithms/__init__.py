@@ -21,3 +21,41 @@ def canonical(name: str) -> str:
         raise ValueError(f"algorithm: unknown {name!r}, expected one of "
                          f"{', '.join(ALGORITHMS)} (or q-learning, expected-sarsa, double-q)")
     return key
+
+
+def _clear_stale_kernel_cache() -> None:
+    """numba keys each kernel's on-disk cache on the kernel's own source file only, but the
+    kernels inline the helpers of ``_core.py``, ``_schedule.py`` and ``../schedules.py``: after an
+    edit there, cached kernels would go on running the old helpers. A digest of those files is
+    kept beside the cache; when it changes, the cached kernels of this package are dropped and
+    numba recompiles them. (With ``NUMBA_CACHE_DIR`` set, clear that folder by hand instead.)"""
+    import hashlib
+    import os
+    from pathlib import Path
+
+    here = Path(__file__).parent
+    digest = hashlib.sha256()
+    for src in (here / "_core.py", here / "_schedule.py", here.parent / "schedules.py"):
+        try:
+            digest.update(src.read_bytes())
+        except OSError:
+            return
+    cache = here / "__pycache__"
+    stamp = cache / "kernel-helpers.sha256"
+    try:
+        if stamp.read_text() == digest.hexdigest():
+            return
+    except OSError:
+        pass
+    try:
+        cache.mkdir(exist_ok=True)
+        for f in cache.glob("*.nb[ic]"):
+            f.unlink(missing_ok=True)
+        tmp = cache / f".{stamp.name}.{os.getpid()}"
+        tmp.write_text(digest.hexdigest())
+        os.replace(tmp, stamp)
+    except OSError:  # a read-only install: numba then caches elsewhere, or not at all
+        pass
+
+
+_clear_stale_kernel_cache()
