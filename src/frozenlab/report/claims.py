@@ -215,8 +215,8 @@ def claim_2(evidence: Evidence, text: str) -> Claim:
     details = [
         f"Q-learning: {_pct(q_optimal)} of {len(q_rows)} runs end on a shortest "
         f"({shortest}-step) path",
-        f"SARSA: {_pct(s_share)} of {len(s_rows)} runs reach the goal, mean path length "
-        f"{s_len:.1f} steps",
+        f"SARSA: {_pct(s_share)} of {len(s_rows)} runs reach the goal"
+        + (f", mean path length {s_len:.1f} steps" if s_correct else ""),
         f"cells of the path next to a hole: SARSA {_pct(s_adj)}, {comparator} {_pct(q_adj)}",
     ]
     parts = [("Q-learning ends on a shortest path in most runs", q_optimal > 0.5),
