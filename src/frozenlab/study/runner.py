@@ -23,6 +23,7 @@ import contextlib
 import os
 import signal
 import sys
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -263,11 +264,20 @@ def _run_local(store: ResultsStore, todo: list[dict], workers: int, bar: _Progre
 
     warm_up(todo)
     workers = min(workers, len(todo))
+    # Workers are spawned (never forked: numba and threads) while SIGINT is ignored, so they
+    # inherit "ignored" through exec and a Ctrl-C during their start-up reaches only the parent.
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main_thread else None
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
                                initializer=_worker_init)
     clean = False
     try:
-        pending = {pool.submit(_local_task, str(store.out), config): config for config in todo}
+        try:
+            pending = {pool.submit(_local_task, str(store.out), config): config
+                       for config in todo}
+        finally:
+            if main_thread:
+                signal.signal(signal.SIGINT, previous)
         while pending:
             done, _ = wait(pending, return_when=FIRST_COMPLETED)
             for fut in done:

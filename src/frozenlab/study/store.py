@@ -111,14 +111,18 @@ def write_record(out, record: dict) -> Path:
             "train_config": record["train_config"], "summary": record["summary"],
             "q": record["q"].tolist(), "checksum": _checksum(record)}
     table = pa.table({name: record["columns"][name] for name, _ in COLUMNS})
-    table = table.replace_schema_metadata({META_KEY: json.dumps(meta, allow_nan=False)})
     runs = Path(out) / RUNS
     path = runs / f"{record['run_id']}.parquet"
     tmp = runs / f".{record['run_id']}.{os.getpid()}.tmp"
     try:
         with open(tmp, "wb") as fh:
-            pq.write_table(table, fh, compression="zstd", use_dictionary=_DICTIONARY,
-                           column_encoding=_ENCODING)
+            # store_schema=False: the metadata lives once, in the Parquet footer (not again in
+            # a serialized Arrow schema), so damage to it cannot hide behind a second copy.
+            with pq.ParquetWriter(fh, table.schema, compression="zstd",
+                                  use_dictionary=_DICTIONARY, column_encoding=_ENCODING,
+                                  store_schema=False) as writer:
+                writer.write_table(table)
+                writer.add_key_value_metadata({META_KEY: json.dumps(meta, allow_nan=False)})
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)

@@ -1,0 +1,353 @@
+"""Faults and bad input for studies: SIGKILL at random moments, Ctrl-C, two runners on one
+directory, corrupt and truncated run files, another study's directory, unwritable output, and
+the fuzz corpus of study files in ``tests/corpus/studies`` (every file's header says what it must
+give: ``# expect: ok`` with ``# runs: N``, or ``# expect: error`` with ``# message: ...``).
+
+Whatever happens, the results after resuming are bit-identical to an uninterrupted run, no
+partial file remains, and every refusal is one line on stderr with nothing written."""
+
+from __future__ import annotations
+
+import fcntl
+import hashlib
+import json
+import os
+import random
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import pytest
+
+from frozenlab.cli import main
+from frozenlab.study.config import read_study, run_id
+from frozenlab.study.runner import run_study
+from frozenlab.study.store import load_q, load_trace, run_path
+
+CORPUS = Path(__file__).parent / "corpus" / "studies"
+FAULT_STUDY = """\
+name = "faults"
+seeds = 3
+algorithms = ["mc", "sarsa", "q_learning"]
+[[lakes]]
+map = "4x4"
+episodes = 1500
+max_steps = 60
+[[lakes]]
+map = "10x10"
+episodes = 2500
+max_steps = 150
+[environments]
+original = { rewards = "original" }
+reshaped = { rewards = "reshaped" }
+[hyperparameters.default]
+epsilon = { kind = "linear", start = 1.0, end = 0.01, episodes = "50%" }
+"""
+N_FAULT_RUNS = 2 * 2 * 3 * 3
+
+
+@pytest.fixture(scope="module")
+def fault_study(tmp_path_factory):
+    path = tmp_path_factory.mktemp("study") / "faults.toml"
+    path.write_text(FAULT_STUDY)
+    return path
+
+
+@pytest.fixture(scope="module")
+def reference(fault_study, tmp_path_factory):
+    """The fault study run once, uninterrupted, in this process: run id -> (trace, Q bytes)."""
+    out = tmp_path_factory.mktemp("reference") / "out"
+    study = read_study(fault_study)
+    run_study(study, out, workers=2, notice=lambda line: None)
+    return out, {run_id(c): (load_trace(out, run_id(c)), load_q(out, run_id(c)).tobytes())
+                 for c in study.runs}
+
+
+def assert_same_as_reference(out: Path, reference) -> None:
+    _, expected = reference
+    files = {p.name for p in (out / "runs").iterdir()}
+    assert files == {f"{rid}.parquet" for rid in expected}, "missing or extra run files"
+    leftovers = [p for p in out.rglob("*") if p.name.endswith(".tmp")]
+    assert not leftovers, leftovers
+    for rid, (trace, q) in expected.items():
+        assert load_trace(out, rid).equals(trace), rid
+        assert load_q(out, rid).tobytes() == q, rid
+
+
+def _finished_files(out: Path) -> int:
+    return len(list((out / "runs").glob("*.parquet"))) if (out / "runs").exists() else 0
+
+
+def frozenlab_cmd(*args: str) -> list[str]:
+    return [sys.executable, "-m", "frozenlab", *args]
+
+
+def one_line_error(err: str) -> str:
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("frozenlab: error: ") and "Traceback" not in err, err
+    return lines[0]
+
+
+def snapshot(directory: Path) -> dict:
+    """Every file under ``directory`` with its bytes' hash and mtime."""
+    return {str(p.relative_to(directory)): (hashlib.sha256(p.read_bytes()).hexdigest(),
+                                            p.stat().st_mtime_ns)
+            for p in sorted(directory.rglob("*")) if p.is_file()}
+
+
+# --------------------------------------------------------------------------- kill -9
+def test_sigkill_at_random_moments_then_resume(fault_study, reference, tmp_path,
+                                               record_property):
+    out = tmp_path / "out"
+    rng = random.Random(int(os.environ.get("FROZENLAB_FAULT_SEED", "20240605")))
+    cmd = frozenlab_cmd("run", str(fault_study), "--out", str(out), "--workers", "2", "--quiet")
+    kills, mid_study, tmp_seen, finished_early = 0, 0, 0, False
+    for attempt in range(6):
+        before = _finished_files(out)
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        if attempt in (0, 3):  # during start-up: study files, lock, scan, warm-up, spawning
+            time.sleep(rng.uniform(0.2, 3.0))
+        else:  # during the runs: after a random number of new files, at a random instant
+            target = before + rng.randint(1, 6)
+            deadline = time.monotonic() + 60
+            while _finished_files(out) < target and proc.poll() is None:
+                assert time.monotonic() < deadline
+                time.sleep(0.002)
+            time.sleep(rng.uniform(0.0, 0.08))
+        if proc.poll() is not None:  # it finished before the kill
+            assert proc.returncode == 0
+            finished_early = True
+            break
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(30)
+        kills += 1
+        after = _finished_files(out)
+        mid_study += before < after < N_FAULT_RUNS
+        tmp_seen += len(list(out.rglob("*.tmp")))
+    final = subprocess.run(cmd[:-1] + ["--json"], capture_output=True, text=True, timeout=120)
+    assert final.returncode == 0, final.stderr
+    assert_same_as_reference(out, reference)
+    record_property("sigkill_faults_injected", kills)
+    record_property("sigkill_mid_study", mid_study)
+    record_property("tmp_files_left_by_kills", tmp_seen)
+    assert kills >= 4 and mid_study >= 2, (kills, mid_study, finished_early)
+
+
+# --------------------------------------------------------------------------- Ctrl-C
+def test_ctrl_c_keeps_finished_runs_and_exits_130(fault_study, reference, tmp_path):
+    out = tmp_path / "out"
+    cmd = frozenlab_cmd("run", str(fault_study), "--out", str(out), "--workers", "2", "--quiet")
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while not _finished_files(out):
+        assert time.monotonic() < deadline and proc.poll() is None
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    if proc.returncode == 0:
+        pytest.skip("the study finished before Ctrl-C arrived")
+    assert proc.returncode == 130, stderr
+    line = one_line_error(stderr)
+    assert re.search(r"interrupted: \d+ of 36 runs finished and kept", line), line
+    kept = _finished_files(out)
+    assert 0 < kept < N_FAULT_RUNS
+    again = subprocess.run(cmd + ["--json"], capture_output=True, text=True, timeout=120)
+    assert again.returncode == 0, again.stderr
+    assert json.loads(again.stdout)["skipped"] == kept
+    assert_same_as_reference(out, reference)
+
+
+# --------------------------------------------------------------------------- two runners
+def test_second_concurrent_run_is_refused(fault_study, reference, tmp_path, capsys):
+    out = tmp_path / "out"
+    first = subprocess.Popen(frozenlab_cmd("run", str(fault_study), "--out", str(out),
+                                           "--workers", "2", "--quiet"),
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while not (out / "study.json").exists():  # written under the lock
+        assert time.monotonic() < deadline and first.poll() is None
+        time.sleep(0.01)
+    code = main(["run", str(fault_study), "--out", str(out), "--workers", "1"])
+    still_running = first.poll() is None
+    err = capsys.readouterr().err
+    _, first_err = first.communicate(timeout=120)
+    assert first.returncode == 0, first_err
+    assert still_running, "the first run ended before the second tried"
+    assert code == 1
+    assert "is in use by another frozenlab run" in one_line_error(err)
+    assert_same_as_reference(out, reference)
+
+
+def test_held_lock_refuses_and_changes_nothing(fault_study, reference, tmp_path, capsys):
+    out = tmp_path / "out"
+    shutil.copytree(reference[0], out)
+    before = snapshot(out)
+    with open(out / ".lock", "a") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        assert main(["run", str(fault_study), "--out", str(out)]) == 1
+    assert "in use by another frozenlab run" in one_line_error(capsys.readouterr().err)
+    assert snapshot(out) == before
+
+
+# --------------------------------------------------------------------------- damaged files
+def _flip(path: Path, offset: int, n: int = 8) -> None:
+    data = bytearray(path.read_bytes())
+    for i in range(offset, offset + n):
+        data[i] ^= 0xFF
+    path.write_bytes(bytes(data))
+
+
+def test_corrupt_and_truncated_files_are_recomputed(fault_study, reference, tmp_path, capsys):
+    out = tmp_path / "out"
+    shutil.copytree(reference[0], out)
+    ids = [run_id(c) for c in read_study(fault_study).runs]
+    damaged = ids[1], ids[7], ids[12], ids[20], ids[30]
+    p = [run_path(out, rid) for rid in damaged]
+    p[0].write_bytes(p[0].read_bytes()[: p[0].stat().st_size // 2])        # truncated
+    chunk = pq.ParquetFile(p[1]).metadata.row_group(0).column(3)           # 'return' data
+    _flip(p[1], chunk.data_page_offset + chunk.total_compressed_size // 2)  # flipped bytes
+    p[2].write_bytes(os.urandom(2000))                                      # garbage
+    p[3].write_bytes(b"")                                                   # empty
+    meta_at = p[4].read_bytes().rfind(b'"checksum"')                         # checksum digits
+    _flip(p[4], meta_at + 14, 2)
+    (out / "runs" / f".{ids[2]}.999.tmp").write_bytes(b"half a file")       # left by a kill
+    untouched = {k: v for k, v in snapshot(out).items()
+                 if not any(rid in k for rid in damaged) and not k.endswith(".tmp")
+                 and not k.startswith("study.")}
+    assert main(["run", str(fault_study), "--out", str(out), "--workers", "1", "--quiet"]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert err == [f"recomputing run {rid}: file was corrupt" for rid in damaged]
+    assert_same_as_reference(out, reference)
+    now = snapshot(out)
+    assert all(now[k] == v for k, v in untouched.items())  # the good files were not rewritten
+
+
+# --------------------------------------------------------------------------- refused directories
+def test_directory_of_another_study_is_refused(fault_study, reference, tmp_path, capsys):
+    out = tmp_path / "out"
+    shutil.copytree(reference[0], out)
+    before = snapshot(out)
+    other = tmp_path / "other.toml"
+    other.write_text(FAULT_STUDY.replace("[hyperparameters.default]",
+                                         "[hyperparameters.default]\ngamma = 0.9"))
+    assert main(["run", str(other), "--out", str(out)]) == 1
+    line = one_line_error(capsys.readouterr().err)
+    assert "holds results of a different study" in line and "'faults'" in line
+    assert snapshot(out) == before
+    renamed = tmp_path / "renamed.toml"  # the name is part of the study
+    renamed.write_text(FAULT_STUDY.replace('name = "faults"', 'name = "faults2"'))
+    assert main(["run", str(renamed), "--out", str(out)]) == 1
+    assert "different study" in one_line_error(capsys.readouterr().err)
+    assert snapshot(out) == before
+
+
+def test_non_study_directory_is_refused(fault_study, tmp_path, capsys):
+    out = tmp_path / "home"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    before = snapshot(out)
+    assert main(["run", str(fault_study), "--out", str(out)]) == 1
+    assert "holds no frozenlab study" in one_line_error(capsys.readouterr().err)
+    assert snapshot(out) == before and sorted(os.listdir(out)) == ["notes.txt"]
+
+
+@pytest.mark.parametrize("where", ["under_a_file", "is_a_file", "proc", "read_only"])
+def test_unwritable_output_directory(where, fault_study, tmp_path, capsys):
+    if where == "under_a_file":
+        (tmp_path / "file").write_text("x")
+        out = tmp_path / "file" / "out"
+    elif where == "is_a_file":
+        out = tmp_path / "file"
+        out.write_text("x")
+    elif where == "proc":
+        out = Path("/proc/frozenlab-test-out")
+    else:
+        if os.geteuid() == 0:
+            pytest.skip("root can write anywhere")
+        (tmp_path / "ro").mkdir(mode=0o500)
+        out = tmp_path / "ro" / "out"
+    assert main(["run", str(fault_study), "--out", str(out)]) == 1
+    line = one_line_error(capsys.readouterr().err)
+    assert "output directory" in line
+    assert not (out.exists() and out.is_dir())
+
+
+# --------------------------------------------------------------------------- the fuzz corpus
+def _corpus():
+    files = sorted(CORPUS.glob("*.toml"))
+    return [pytest.param(f, id=f"{i + 1:02d}of{len(files)}-{f.stem}") for i, f in enumerate(files)]
+
+
+def _header(path: Path) -> dict:
+    head = path.read_bytes().decode("utf-8", "replace")
+    out = dict(re.findall(r"^# (expect|runs|message): (.*)$", head, re.M))
+    assert out.get("expect") in ("ok", "error"), f"{path.name}: no '# expect:' header"
+    return out
+
+
+def test_corpus_is_large_enough(record_property):
+    files = list(CORPUS.glob("*.toml"))
+    kinds = [_header(f)["expect"] for f in files]
+    record_property("corpus_inputs", len(files))
+    record_property("corpus_valid", kinds.count("ok"))
+    record_property("corpus_invalid", kinds.count("error"))
+    assert len(files) >= 40 and kinds.count("ok") >= 5
+
+
+@pytest.mark.parametrize("path", _corpus())
+def test_corpus_input(path, tmp_path, capsys):
+    expect = _header(path)
+    out = tmp_path / "out"
+    code = main(["run", str(path), "--out", str(out), "--workers", "1", "--json"])
+    captured = capsys.readouterr()
+    assert "Traceback" not in captured.err + captured.out
+    if expect["expect"] == "ok":
+        assert code == 0, captured.err
+        result = json.loads(captured.out)
+        assert result["runs"] == result["computed"] == int(expect["runs"])
+        assert len(list((out / "runs").glob("*.parquet"))) == int(expect["runs"])
+        return
+    assert code != 0
+    line = one_line_error(captured.err)
+    assert expect["message"] in line, line
+    assert captured.out == ""
+    assert not out.exists(), "a refused study wrote to the output directory"
+
+
+BAD_ARGS = [
+    (["run", "{study}", "--out", "{out}", "--workers", "0"], "--workers 0"),
+    (["run", "{study}", "--out", "{out}", "--workers", "two"], "--workers"),
+    (["run", "{study}", "--out", "{out}", "--backend", "spark"], "--backend 'spark'"),
+    (["run", "{study}", "--out", "{out}", "--address", "ray://x:1"], "--address: only with"),
+    (["run", "{study}", "--out", "{out}", "--seeds", "0"], "--seeds 0"),
+    (["run", "{study}", "--out", "{out}", "--seeds", "-3"], "--seeds -3"),
+    (["run", "{study}"], "--out"),
+    (["run", "--out", "{out}"], "Missing argument 'study'"),
+    (["run", "{missing}", "--out", "{out}"], "no such file"),
+    (["run", "{dir}", "--out", "{out}"], "is a directory"),
+    (["run", "{study}", "--out", "{out}", "--colour"], "--colour"),
+    (["reproduce", "--out", "{out}", "--seeds", "0"], "--seeds 0"),
+    (["reproduce", "--out", "{out}", "--backend", "dask"], "--backend 'dask'"),
+    (["reproduce", "--out", "{out}", "--workers", "-1"], "--workers -1"),
+]
+
+
+@pytest.mark.parametrize("argv, message", [
+    pytest.param(a, m, id=f"{i + 1:02d}of{len(BAD_ARGS)}-{'_'.join(a[2:4] or a[:1])}")
+    for i, (a, m) in enumerate(BAD_ARGS)])
+def test_bad_command_line(argv, message, tmp_path, capsys):
+    study = CORPUS / "ok_minimal.toml"
+    out = tmp_path / "out"
+    fill = {"{study}": str(study), "{out}": str(out), "{missing}": str(tmp_path / "no.toml"),
+            "{dir}": str(tmp_path)}
+    code = main([fill.get(a, a) for a in argv])
+    captured = capsys.readouterr()
+    assert code != 0
+    assert message in one_line_error(captured.err)
+    assert not out.exists()
