@@ -325,6 +325,8 @@ BAD_ARGS = [
     (["run", "{study}", "--out", "{out}", "--workers", "two"], "--workers"),
     (["run", "{study}", "--out", "{out}", "--backend", "spark"], "--backend 'spark'"),
     (["run", "{study}", "--out", "{out}", "--address", "ray://x:1"], "--address: only with"),
+    (["run", "{study}", "--out", "{out}", "--backend", "ray", "--address", "127.0.0.1:1"],
+     "cannot reach Ray at '127.0.0.1:1'"),
     (["run", "{study}", "--out", "{out}", "--seeds", "0"], "--seeds 0"),
     (["run", "{study}", "--out", "{out}", "--seeds", "-3"], "--seeds -3"),
     (["run", "{study}"], "--out"),

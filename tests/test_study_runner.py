@@ -83,7 +83,7 @@ def test_every_stored_run_equals_train_called_directly(finished):
         direct = frozenlab.train(**train_kwargs(config))
         trace = load_trace(out, rid)
         assert list(trace.columns) == [name for name, _ in COLUMNS]
-        assert [str(trace[c].dtype) for c in trace.columns] == [np.dtype(d).name for _, d in COLUMNS]
+        assert [trace[c].dtype for c in trace.columns] == [np.dtype(d) for _, d in COLUMNS]
         np.testing.assert_array_equal(trace["episode"], np.arange(1, config["episodes"] + 1))
         for column, values in (("outcome", direct.outcomes), ("length", direct.lengths),
                                ("return", direct.returns), ("greedy_length", direct.greedy_lengths),

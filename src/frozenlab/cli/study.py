@@ -17,7 +17,8 @@ import typer
 from ._app import CLIError, app
 
 WorkersOpt = Annotated[
-    int | None, typer.Option("--workers", help="Worker processes (or Ray CPUs). [default: all cores]")]
+    int | None,
+    typer.Option("--workers", help="Worker processes (or Ray CPUs). [default: all cores]")]
 BackendOpt = Annotated[str, typer.Option("--backend", help="local (processes) or ray.")]
 AddressOpt = Annotated[
     str | None, typer.Option("--address", help="Ray cluster address (with --backend ray); "

@@ -73,9 +73,11 @@ Validation
 ==========
 
 :func:`read_study` checks the whole file before anything runs and collects every mistake with
-its key path (``lakes[1].episodes: expected an integer from 1 to 100000000, got -5``); hyperparameters
-are checked with the checks :func:`frozenlab.train` itself uses. If anything is wrong it raises one
-:class:`StudyError` listing them all.
+its key path (``lakes[1].episodes: expected an integer from 1 to 100000000, got -5``);
+hyperparameters are checked with the checks :func:`frozenlab.train` itself uses
+(``Schedule.coerce(...).validate(...)``, the same γ and integer checks), for every (lake,
+algorithm) they resolve to. If anything is wrong it raises one :class:`StudyError` listing them
+all; the command line prints them on one line, separated by ``; ``.
 """
 
 from __future__ import annotations

@@ -147,13 +147,20 @@ class _Progress:
         if not enabled:
             return
         from rich.console import Console
-        from rich.progress import (BarColumn, Progress, TaskProgressColumn, TextColumn,
-                                   TimeElapsedColumn, TimeRemainingColumn)
+        from rich.progress import (
+            BarColumn,
+            Progress,
+            TaskProgressColumn,
+            TextColumn,
+            TimeElapsedColumn,
+            TimeRemainingColumn,
+        )
 
         self._bar = Progress(
             TextColumn("{task.description}"), BarColumn(), TaskProgressColumn(),
             TextColumn("{task.fields[runs]} runs"), TextColumn("{task.fields[rate]}"),
-            TimeElapsedColumn(), TextColumn("left"), TimeRemainingColumn(),
+            TimeElapsedColumn(), TextColumn("elapsed,"), TimeRemainingColumn(),
+            TextColumn("left"),
             console=Console(file=sys.stderr), transient=False)
         self._task = self._bar.add_task("study", total=max(1, total_cost),
                                         runs=self._runs(), rate="")
@@ -205,6 +212,8 @@ def run_study(study: Study, out, *, workers: int | None = None, backend: str = "
                                 or workers < 1):
         raise ValueError(f"workers: expected an integer >= 1, got {workers!r}")
     workers = workers or default_workers()
+    if backend == "ray" and address:
+        _check_reachable(address)  # fail fast, before anything is written
     if notice is None:
         def notice(line: str) -> None:
             print(line, file=sys.stderr, flush=True)
@@ -297,6 +306,24 @@ def _run_local(store: ResultsStore, todo: list[dict], workers: int, bar: _Progre
             for proc in processes:
                 with contextlib.suppress(Exception):
                     proc.join(5)
+
+
+def _check_reachable(address: str, timeout: float = 5.0) -> None:
+    """Refuse a ``host:port`` (or ``ray://host:port``) Ray address nothing listens on, at once:
+    Ray's own client would retry for minutes."""
+    import re
+    import socket
+
+    m = re.fullmatch(r"(?:ray://)?\[?([^\[\]/]+?)\]?:(\d+)", address.strip())
+    if m is None:  # "auto", "local" and the like: let Ray resolve them
+        return
+    host, port = m.group(1), int(m.group(2))
+    try:
+        with socket.create_connection((host, port), timeout=timeout):
+            pass
+    except OSError as exc:
+        raise ValueError(f"backend ray: cannot reach Ray at {address!r} "
+                         f"({exc.strerror or exc.__class__.__name__})") from None
 
 
 def _run_ray(store: ResultsStore, todo: list[dict], workers: int, address: str | None,

@@ -416,7 +416,7 @@ def load_results(out, verify: bool = False):
         rows.append(row)
     rows.sort(key=lambda r: (order.get(r["run_id"], len(order)), r["run_id"]))
     columns = list(IDENTITY)
-    for group in (settings, summaries):  # settings first, then the summary, each in first-seen order
+    for group in (settings, summaries):  # settings, then the summary; each in first-seen order
         for key in group:
             if key not in columns:
                 columns.append(key)
