@@ -49,3 +49,15 @@ def test_invalid_hyperparameters_are_refused_before_any_work(kwargs, needle):
 def test_unknown_algorithm():
     with pytest.raises(ValueError, match="unknown 'ppo'"):
         train("ppo", "4x4", episodes=1)
+
+
+@pytest.mark.parametrize("sched", [Schedule.constant(0.2), Schedule.linear(1, 0.1, 9),
+                                   Schedule.exponential(1, 0.9, 0.05), Schedule.visit_count(0.8)])
+def test_to_dict_round_trips(sched):
+    assert Schedule.coerce(sched.to_dict(), "alpha") == sched
+
+
+def test_result_reports_its_visit_count_schedule():
+    res = train("mc", "4x4", episodes=20, seed=0, alpha="visit_count")
+    assert res.alpha_schedule == Schedule.visit_count()
+    assert res.alphas.shape == (20,) and (res.alphas <= 1).all()

@@ -177,6 +177,11 @@ class Schedule:
         return _values(*self.encode(), episodes)
 
     def to_dict(self) -> dict:
+        """The fields that define the schedule; ``Schedule.coerce`` reads it back."""
+        if self.kind == "visit_count":
+            return {"kind": "visit_count", "power": self.power}
+        if self.kind == "constant":
+            return {"kind": "constant", "start": self.start}
         return {k: v for k, v in self.__dict__.items() if v is not None}
 
     def __str__(self) -> str:
