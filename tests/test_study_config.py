@@ -41,13 +41,15 @@ def test_builtin_study_is_the_report_grid():
     assert [e["name"] for e in s.environments] == ["original", "reshaped", "valid"]
     assert len(s.cells) == 18 and len(s.seeds) == 20 and len(s.runs) == 360
     by_lake = {c["lake"]: c for c in s.cells if c["algorithm"] == "sarsa"}
-    for lake in s.lakes:  # ε over half, TD α over all of each lake's episodes
+    for lake in s.lakes:  # ε over half, α over all of each lake's episodes
         cell = by_lake[lake["name"]]
         assert cell["epsilon"] == {"kind": "linear", "start": 1.0, "end": 0.01,
                                    "episodes": lake["episodes"] // 2}
         assert cell["alpha"]["episodes"] == lake["episodes"]
-    mc = [c for c in s.cells if c["algorithm"] == "mc"]
-    assert all(c["alpha"] == {"kind": "visit_count", "power": 1.0} for c in mc)
+    # a fair test: on each lake every method gets the same γ, ε and α
+    for lake in s.lakes:
+        cells = [c for c in s.cells if c["lake"] == lake["name"]]
+        assert len({(c["gamma"], str(c["epsilon"]), str(c["alpha"])) for c in cells}) == 1
     assert len({run_id(r) for r in s.runs}) == 360
 
 
