@@ -12,8 +12,6 @@ window imports tkinter only when it is opened.
 from __future__ import annotations
 
 import contextlib
-import os
-import tempfile
 import time
 from collections.abc import Callable, Sequence
 from functools import lru_cache
@@ -22,6 +20,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw
 
+from ._files import atomic_write
 from .maps import LakeMap
 from .model import ACTION_NAMES, CONTINUE, TabularModel
 
@@ -253,44 +252,10 @@ def lake_text(
 
 
 # ---------------------------------------------------------------------------- files
-def _atomic_write(path, write: Callable[[str], None]) -> Path:
-    """Call ``write(tmp)`` on a temporary file beside ``path``, then move it into place, so a
-    reader never sees half a file and a failure leaves nothing behind."""
-    target = Path(path)
-    parent = target.parent if str(target.parent) else Path(".")
-    if not parent.is_dir():
-        raise OSError(f"cannot write {str(target)!r}: directory {str(parent)!r} does not exist")
-    try:
-        fd, tmp = tempfile.mkstemp(dir=parent, prefix=f".{target.name}.", suffix=".tmp")
-    except OSError as exc:
-        raise OSError(f"cannot write {str(target)!r}: {exc.strerror or exc}") from None
-    os.close(fd)
-    try:
-        write(tmp)
-        # mkstemp makes the file private (0600); give it the mode a plain open() would.
-        os.chmod(tmp, _file_mode(target))
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-    return target
-
-
-def _file_mode(target: Path) -> int:
-    """The mode of the file being replaced, or 0666 less the umask for a new one."""
-    try:
-        return target.stat().st_mode & 0o777
-    except FileNotFoundError:
-        umask = os.umask(0)
-        os.umask(umask)
-        return 0o666 & ~umask
-
-
 def save_png(array: np.ndarray, path) -> Path:
     """Write an RGB(A) ``uint8`` array as a PNG, atomically. Returns the path."""
     img = Image.fromarray(np.ascontiguousarray(array))
-    return _atomic_write(path, lambda tmp: img.save(tmp, format="PNG"))
+    return atomic_write(path, lambda tmp: img.save(tmp, format="PNG"))
 
 
 def _frames_of(frames_or_env) -> list[np.ndarray]:
@@ -342,7 +307,7 @@ def save_gif(frames_or_env, path, fps: float = 4) -> Path:
         images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:],
                        duration=duration, loop=0)
 
-    return _atomic_write(path, write)
+    return atomic_write(path, write)
 
 
 # ---------------------------------------------------------------------------- policies

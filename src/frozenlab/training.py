@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from . import metrics
+from ._files import atomic_write
 from .algorithms import LABELS, canonical
 from .maps import LakeMap
 from .model import CONTINUE, GOAL, TabularModel, default_max_steps
@@ -422,15 +423,12 @@ class TrainingResult:
                           "lake": list(self.model.lake.rows) if self.model.lake else None}}
         arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
         path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        try:
-            with open(tmp, "wb") as fh:
+
+        def write(tmp):
+            with open(tmp, "wb") as fh:  # a file object: savez would append ".npz" to a name
                 np.savez_compressed(fh, **arrays)
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, path)
-        finally:
-            tmp.unlink(missing_ok=True)
+
+        atomic_write(path, write)
         return path
 
     @classmethod

@@ -26,8 +26,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .._files import atomic_write_bytes, atomic_write_text
 from . import figures as fig_mod
-from ._files import atomic_write_bytes, atomic_write_text
 from .claims import Claim, Evidence, check_claims
 from .html import FigureEntry, render_html, render_markdown
 from .reference import ALGORITHMS, ENVIRONMENTS, LAKES, load_reference

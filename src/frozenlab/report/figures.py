@@ -25,9 +25,9 @@ import math
 import numpy as np
 from matplotlib.figure import Figure
 
+from .._files import atomic_write_bytes
 from ..algorithms import LABELS
 from ..metrics import GOAL, HOLE
-from ._files import atomic_write_bytes
 
 try:  # the lake pictures of render.py, if that module is installed
     from .. import render as _render

@@ -34,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._files import atomic_write_text
 from .config import Study, canonical_json, run_id
 
 __all__ = ["load_results", "load_trace", "load_q", "load_study", "load_run", "run_model",
@@ -261,8 +262,8 @@ class ResultsStore:
         merged = self.study.with_seeds(seeds)
         try:
             (out / RUNS).mkdir(exist_ok=True)
-            _atomic_text(out / "study.toml", self.study.source_text)
-            _atomic_text(out / "study.json", json.dumps(merged.to_dict(), indent=1) + "\n")
+            atomic_write_text(out / "study.toml", self.study.source_text)
+            atomic_write_text(out / "study.json", json.dumps(merged.to_dict(), indent=1) + "\n")
         except OSError as exc:
             raise StoreError(f"output directory {str(out)!r}: cannot write there "
                              f"({exc.strerror or exc.__class__.__name__})") from None
@@ -297,18 +298,6 @@ class ResultsStore:
 
     def write(self, record: dict) -> Path:
         return write_record(self.out, record)
-
-
-def _atomic_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with open(tmp, "w") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 # --------------------------------------------------------------------------- reading results
