@@ -5,18 +5,17 @@ from __future__ import annotations
 import os
 import sys
 
-import click
 import typer
 
-try:  # typer >= 0.20 ships its own copy of click; catch both
-    from typer._click import exceptions as _tclick
-except ImportError:  # pragma: no cover - older typer uses click itself
-    _tclick = click.exceptions
+try:  # recent typer ships its own copy of click (and does not install click itself)
+    from typer._click import exceptions as _click_exceptions
+except ImportError:  # typer built on click
+    from click import exceptions as _click_exceptions
 
-_EXIT = (click.exceptions.Exit, typer.Exit)
-_USAGE = (click.exceptions.UsageError, _tclick.UsageError)
-_ABORT = (click.exceptions.Abort, typer.Abort)
-_CLICK = (click.exceptions.ClickException, _tclick.ClickException)
+_EXIT = (typer.Exit,)
+_USAGE = (_click_exceptions.UsageError,)
+_ABORT = (typer.Abort,)
+_CLICK = (_click_exceptions.ClickException,)
 
 app = typer.Typer(
     name="frozenlab",
