@@ -2,7 +2,7 @@
 environment step, and the greedy-policy checks recorded after each episode.
 
 Everything is a plain ``njit`` function over arrays; state (the generator's four words, the
-visit stamps) is passed explicitly and never kept in a global.
+greedy walk's tags) is passed explicitly and never kept in a global.
 
 The model arrives flattened (see ``TabularModel.kernel_arrays``): outcome ``k`` of action ``a`` in
 state ``s`` sits at index ``(s * nA + a) * K + k``; ``valid`` is indexed by ``s * nA + a``.
@@ -169,18 +169,33 @@ def env_step(s, a, nA, K, next_state, cum_prob, reward, outcome, st):
 
 # --------------------------------------------------------------------------- greedy checks
 @njit(**HELPER)
-def greedy_path_length(Q, nA, K, valid, next_state, outcome, start_state, stamp, stamp_id):
+def forget_greedy_walks(path_tag):
+    """Start of a kernel call: no walk computed yet, every tag cleared (see
+    ``greedy_path_length``). Returns the first ``(base, dirty)`` of ``record_greedy``: the
+    first episode computes the walk."""
+    for s in range(path_tag.shape[0]):
+        path_tag[s] = 0
+    return 0, True
+
+
+@njit(**HELPER)
+def greedy_path_length(Q, nA, K, valid, next_state, outcome, start_state, path_tag, base):
     """Follow the greedy policy (lowest-action ties) from the start on a deterministic model:
-    the number of moves to the goal, or -1 if it falls in a hole or loops. A loop is detected
-    by stamping each visited state with ``stamp_id``: meeting a stamped state again means the
-    deterministic walk cycles forever. At most n_states moves, so the check is cheap."""
+    the number of moves to the goal, or -1 if it falls in a hole or loops. At most n_states
+    moves, so the check is cheap.
+
+    Each state the walk meets is tagged ``path_tag[s] = base + a`` with a its greedy action;
+    ``base`` is a multiple of nA larger than that of any earlier walk, so a tag >= ``base``
+    marks a state of this walk, and ``path_tag[s] - base`` is negative at every state off it.
+    A loop is detected by meeting a state tagged by this walk again: the deterministic walk
+    cycles forever."""
     s = start_state
     steps = 0
     while True:
-        if stamp[s] == stamp_id:
+        if path_tag[s] >= base:
             return -1
-        stamp[s] = stamp_id
         a = greedy_first(Q, s, nA, valid)
+        path_tag[s] = base + a
         i = (s * nA + a) * K
         steps += 1
         o = outcome[i]
@@ -189,6 +204,35 @@ def greedy_path_length(Q, nA, K, valid, next_state, outcome, start_state, stamp,
         if o == FAIL:
             return -1
         s = next_state[i]
+
+
+@njit(**HELPER)
+def greedy_may_change(Q, s, a, q_old, nA, valid, path_tag, base):
+    """After an update of Q(s, a) from ``q_old``: whether the greedy walk of the last
+    ``greedy_path_length`` (tagged with ``base``) may have changed (True) or certainly has not
+    (False).
+
+    Why skipping the recomputation is then exact: the walk from the start reads Q only through
+    ``greedy_first`` at the states on it, so if the lowest-index argmax is unchanged at each of
+    them, the walk, and with it its length, is the same. An update of Q(s, a) changes the
+    argmax at s only, and only matters if s is on the walk (g = ``path_tag[s] - base`` >= 0,
+    the argmax there so far). Only Q(s, a) moved, so with a = g the argmax stays g if Q(s, g)
+    did not decrease; with a ≠ g it stays g if Q(s, a) is still below Q(s, g), or equal to it
+    with a > g (ties go to the lower index). Otherwise ``greedy_first`` at s decides. Applied
+    after every update, this keeps g the argmax at every state on the walk, update by update,
+    for as long as it returns False."""
+    g = path_tag[s] - base
+    if g < 0:
+        return False
+    q = Q[s, a]
+    if a == g:
+        if q >= q_old:
+            return False
+    else:
+        qg = Q[s, g]
+        if q < qg or (q == qg and a > g):
+            return False
+    return greedy_first(Q, s, nA, valid) != g
 
 
 @njit(**HELPER)
@@ -242,17 +286,31 @@ def greedy_success_probability(Q, nA, K, valid, next_state, cum_prob, outcome, s
 
 @njit(**HELPER)
 def record_greedy(ep, Q, nA, K, valid, next_state, cum_prob, outcome, start_state, start_cum,
-                  stamp, check_every, greedy_len, greedy_success, x, y):
+                  path_tag, base, dirty, check_every, greedy_len, greedy_success, x, y):
     """After episode ``ep``: the greedy path length (deterministic model), or every
     ``check_every`` episodes the greedy success probability (stochastic model; in between the
-    last value is carried forward)."""
+    last value is carried forward).
+
+    On a deterministic model the walk is recomputed only if ``dirty``: some update of the
+    episode may have changed the greedy action at a state on the last walk (see
+    ``greedy_may_change``). Otherwise the walk is the same, and so is its length: the last one
+    is carried forward. (SARSA and Monte Carlo make no checks and always pass ``dirty`` true.)
+
+    Returns the kernel's next ``(base, dirty)``: the tag base of the last walk and whether the
+    next episode starts dirty (a kernel starts from ``forget_greedy_walks``). On a stochastic
+    model ``dirty`` stays true, so no check is ever made."""
     if greedy_success.shape[0] == 0:
-        greedy_len[ep] = greedy_path_length(Q, nA, K, valid, next_state, outcome, start_state,
-                                            stamp, ep + 1)
-    else:
-        greedy_len[ep] = -1
-        if ep % check_every == 0 or ep == greedy_success.shape[0] - 1:
-            greedy_success[ep] = greedy_success_probability(
-                Q, nA, K, valid, next_state, cum_prob, outcome, start_cum, x, y, 1e-10, 100000)
+        if dirty:
+            base += nA
+            greedy_len[ep] = greedy_path_length(Q, nA, K, valid, next_state, outcome,
+                                                start_state, path_tag, base)
         else:
-            greedy_success[ep] = greedy_success[ep - 1]
+            greedy_len[ep] = greedy_len[ep - 1]
+        return base, False
+    greedy_len[ep] = -1
+    if ep % check_every == 0 or ep == greedy_success.shape[0] - 1:
+        greedy_success[ep] = greedy_success_probability(
+            Q, nA, K, valid, next_state, cum_prob, outcome, start_cum, x, y, 1e-10, 100000)
+    else:
+        greedy_success[ep] = greedy_success[ep - 1]
+    return base, True

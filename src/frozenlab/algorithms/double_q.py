@@ -23,6 +23,8 @@ from ._core import (
     TIMEOUT,
     env_step,
     epsilon_greedy,
+    forget_greedy_walks,
+    greedy_may_change,
     greedy_random_tie,
     record_greedy,
     reset_state,
@@ -36,7 +38,8 @@ def double_q_kernel(env, nA, K, start_state, Q, Q1, Q2, episodes, max_steps, gam
                     alpha_sched, visits, st, check_every, trace, work):
     next_state, cum_prob, reward, outcome, valid, start_cum = env
     t_outcome, t_length, t_return, t_greedy_len, t_greedy_success, t_alpha = trace
-    stamp, x, y = work
+    path_tag, x, y = work
+    base, dirty = forget_greedy_walks(path_tag)
     nSA = Q.shape[0] * nA
     for ep in range(episodes):
         epsilon = episode_value(eps_sched, ep)
@@ -65,7 +68,10 @@ def double_q_kernel(env, nA, K, start_state, Q, Q1, Q2, episodes, max_steps, gam
                     target += gamma * Q1[S2, greedy_random_tie(Q2, S2, nA, valid, st)]
                 Q2[S, A] += alpha * (target - Q2[S, A])
             alpha_sum += alpha
+            q_old = Q[S, A]
             Q[S, A] = Q1[S, A] + Q2[S, A]
+            if not dirty:
+                dirty = greedy_may_change(Q, S, A, q_old, nA, valid, path_tag, base)
             if o != CONTINUE:
                 end = o
                 break
@@ -73,5 +79,6 @@ def double_q_kernel(env, nA, K, start_state, Q, Q1, Q2, episodes, max_steps, gam
         t_outcome[ep], t_length[ep], t_return[ep] = end, T, G
         if t_alpha.shape[0] > 0:
             t_alpha[ep] = alpha_sum / T
-        record_greedy(ep, Q, nA, K, valid, next_state, cum_prob, outcome, start_state, start_cum,
-                      stamp, check_every, t_greedy_len, t_greedy_success, x, y)
+        base, dirty = record_greedy(
+            ep, Q, nA, K, valid, next_state, cum_prob, outcome, start_state, start_cum, path_tag,
+            base, dirty, check_every, t_greedy_len, t_greedy_success, x, y)

@@ -24,7 +24,16 @@ from __future__ import annotations
 
 from numba import njit
 
-from ._core import CONTINUE, KERNEL, TIMEOUT, env_step, epsilon_greedy, record_greedy, reset_state
+from ._core import (
+    CONTINUE,
+    KERNEL,
+    TIMEOUT,
+    env_step,
+    epsilon_greedy,
+    forget_greedy_walks,
+    record_greedy,
+    reset_state,
+)
 from ._schedule import episode_value, step_size
 
 
@@ -34,7 +43,8 @@ def mc_kernel(env, nA, K, start_state, Q, episodes, max_steps, gamma, eps_sched,
               ep_actions, ep_rewards, first_time):
     next_state, cum_prob, reward, outcome, valid, start_cum = env
     t_outcome, t_length, t_return, t_greedy_len, t_greedy_success, t_alpha = trace
-    stamp, x, y = work
+    path_tag, x, y = work
+    base, _ = forget_greedy_walks(path_tag)
     for ep in range(episodes):
         epsilon = episode_value(eps_sched, ep)
         alpha_ep = episode_value(alpha_sched, ep)
@@ -81,5 +91,10 @@ def mc_kernel(env, nA, K, start_state, Q, episodes, max_steps, gamma, eps_sched,
         t_outcome[ep], t_length[ep], t_return[ep] = end, T, G
         if t_alpha.shape[0] > 0:
             t_alpha[ep] = alpha_sum / n_updates if n_updates > 0 else 0.0
-        record_greedy(ep, Q, nA, K, valid, next_state, cum_prob, outcome, start_state, start_cum,
-                      stamp, check_every, t_greedy_len, t_greedy_success, x, y)
+        # The greedy walk is recomputed after every episode (``dirty`` always true): checking each
+        # update of the backward pass with ``greedy_may_change``, as Q-learning does, was
+        # measured to cost about what the recomputations it saves cost (slightly more with the
+        # default hyperparameters), so MC keeps the plain recomputation.
+        base, _ = record_greedy(
+            ep, Q, nA, K, valid, next_state, cum_prob, outcome, start_state, start_cum, path_tag,
+            base, True, check_every, t_greedy_len, t_greedy_success, x, y)

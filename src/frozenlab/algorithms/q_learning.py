@@ -20,6 +20,8 @@ from ._core import (
     TIMEOUT,
     env_step,
     epsilon_greedy,
+    forget_greedy_walks,
+    greedy_may_change,
     max_valid,
     record_greedy,
     reset_state,
@@ -32,7 +34,8 @@ def q_learning_kernel(env, nA, K, start_state, Q, episodes, max_steps, gamma, ep
                       alpha_sched, visits, st, check_every, trace, work):
     next_state, cum_prob, reward, outcome, valid, start_cum = env
     t_outcome, t_length, t_return, t_greedy_len, t_greedy_success, t_alpha = trace
-    stamp, x, y = work
+    path_tag, x, y = work
+    base, dirty = forget_greedy_walks(path_tag)
     for ep in range(episodes):
         epsilon = episode_value(eps_sched, ep)
         alpha_ep = episode_value(alpha_sched, ep)
@@ -55,7 +58,10 @@ def q_learning_kernel(env, nA, K, start_state, Q, episodes, max_steps, gamma, ep
             else:
                 # Terminal (goal or hole): no bootstrap, the value of a terminal state is 0.
                 target = R
-            Q[S, A] += alpha * (target - Q[S, A])
+            q_old = Q[S, A]
+            Q[S, A] = q_old + alpha * (target - q_old)
+            if not dirty:
+                dirty = greedy_may_change(Q, S, A, q_old, nA, valid, path_tag, base)
             if o != CONTINUE:
                 end = o
                 break
@@ -63,5 +69,6 @@ def q_learning_kernel(env, nA, K, start_state, Q, episodes, max_steps, gamma, ep
         t_outcome[ep], t_length[ep], t_return[ep] = end, T, G
         if t_alpha.shape[0] > 0:
             t_alpha[ep] = alpha_sum / T
-        record_greedy(ep, Q, nA, K, valid, next_state, cum_prob, outcome, start_state, start_cum,
-                      stamp, check_every, t_greedy_len, t_greedy_success, x, y)
+        base, dirty = record_greedy(
+            ep, Q, nA, K, valid, next_state, cum_prob, outcome, start_state, start_cum, path_tag,
+            base, dirty, check_every, t_greedy_len, t_greedy_success, x, y)

@@ -18,7 +18,16 @@ from __future__ import annotations
 
 from numba import njit
 
-from ._core import CONTINUE, KERNEL, TIMEOUT, env_step, epsilon_greedy, record_greedy, reset_state
+from ._core import (
+    CONTINUE,
+    KERNEL,
+    TIMEOUT,
+    env_step,
+    epsilon_greedy,
+    forget_greedy_walks,
+    record_greedy,
+    reset_state,
+)
 from ._schedule import episode_value, step_size
 
 
@@ -27,7 +36,8 @@ def sarsa_kernel(env, nA, K, start_state, Q, episodes, max_steps, gamma, eps_sch
                  visits, st, check_every, trace, work):
     next_state, cum_prob, reward, outcome, valid, start_cum = env
     t_outcome, t_length, t_return, t_greedy_len, t_greedy_success, t_alpha = trace
-    stamp, x, y = work
+    path_tag, x, y = work
+    base, _ = forget_greedy_walks(path_tag)
     for ep in range(episodes):
         epsilon = episode_value(eps_sched, ep)
         alpha_ep = episode_value(alpha_sched, ep)
@@ -56,5 +66,9 @@ def sarsa_kernel(env, nA, K, start_state, Q, episodes, max_steps, gamma, eps_sch
         t_outcome[ep], t_length[ep], t_return[ep] = end, T, G
         if t_alpha.shape[0] > 0:
             t_alpha[ep] = alpha_sum / T
-        record_greedy(ep, Q, nA, K, valid, next_state, cum_prob, outcome, start_state, start_cum,
-                      stamp, check_every, t_greedy_len, t_greedy_success, x, y)
+        # The greedy walk is recomputed after every episode (``dirty`` always true): checking each
+        # update with ``greedy_may_change``, as Q-learning does, was measured to cost SARSA more
+        # than the recomputations it saves (about 5 % slower on both built-in lakes).
+        base, _ = record_greedy(
+            ep, Q, nA, K, valid, next_state, cum_prob, outcome, start_state, start_cum, path_tag,
+            base, True, check_every, t_greedy_len, t_greedy_success, x, y)
