@@ -3,7 +3,8 @@
     python benchmarks/bench_scale.py [--sizes 50 100 200 300]
 
 Prints one row per size: generation, model build, value iteration (γ = 0.99), exact policy
-evaluation, Q-learning for 100 episodes, model bytes per state-action, trace bytes per episode.
+evaluation, Q-learning speed (2000 episodes of at most 4·side steps), model bytes per
+state-action, trace bytes per episode.
 Medians of 3 repeats.
 """
 
@@ -32,19 +33,20 @@ def main(argv=None):
     args = ap.parse_args(argv)
     train("q_learning", "4x4", episodes=10, seed=0)  # load the kernels once
     print(f"{'lake':>9} {'states':>7} {'generate':>9} {'build':>7} {'solve':>7} {'evaluate':>9} "
-          f"{'train100':>9} {'B/(s,a)':>8} {'B/episode':>9}")
+          f"{'train':>11} {'B/(s,a)':>8} {'B/episode':>9}")
     for n in args.sizes:
         t_gen, lake = _median_time(LakeMap.random, n, 0.25, seed=1)
         t_build, model = _median_time(TabularModel.from_lake, lake)
         t_vi, sol = _median_time(value_iteration, model, 0.99)
         t_ev, _ = _median_time(evaluate_policy, model, sol.policy, 0.99)
-        t_tr, _ = _median_time(train, "q_learning", model, episodes=100, seed=0,
-                               max_steps=4 * n)
+        t_tr, run = _median_time(train, "q_learning", model, episodes=2000, seed=0,
+                                 max_steps=4 * n)
         per_sa = sum(getattr(model, k).nbytes for k in
                      ("next_state", "prob", "reward", "outcome", "n_outcomes", "valid"))
         per_sa /= model.n_states * model.n_actions
         print(f"{n:>4}x{n:<4} {model.n_states:>7} {t_gen:>8.2f}s {t_build:>6.2f}s {t_vi:>6.2f}s "
-              f"{t_ev:>8.2f}s {t_tr:>8.2f}s {per_sa:>8.0f} {TRACE_BYTES_PER_EPISODE:>9}")
+              f"{t_ev:>8.2f}s {run.steps / run.elapsed / 1e6:>6.1f} M/s {per_sa:>8.0f} "
+              f"{TRACE_BYTES_PER_EPISODE:>9}")
 
 
 if __name__ == "__main__":

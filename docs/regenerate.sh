@@ -6,15 +6,16 @@
 # the README's generated blocks (docs/update_readme.py). Run it on an otherwise idle machine.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-out=${1:-$(mktemp -d)/frozenlab-report}
+out=${1:-$(mktemp -d)}        # the study goes to $out/study, what the README quotes to $out
 mkdir -p "$out"
-frozenlab reproduce --out "$out" | tee "$out/reproduce.txt"
+frozenlab reproduce --out "$out/study" | tee "$out/reproduce.txt"
+report="$out/study/report"
 mkdir -p docs/study
-cp "$out/report/tables.md" docs/study/tables.md
-cp "$out/report/claims.json" docs/study/claims.json
+cp "$report/tables.md" docs/study/tables.md
+cp "$report/claims.json" docs/study/claims.json
 for f in paths_10x10_original paths_10x10_reshaped curves_10x10_reshaped fig11_mc_4x4_original \
          episodes_to_correct_10x10 values_10x10_reshaped; do
-  cp "$out/report/figures/$f.png" "docs/study/$f.png"
+  cp "$report/figures/$f.png" "docs/study/$f.png"
 done
 frozenlab show --map 4x4 --out docs/lake-4x4.png >/dev/null
 frozenlab show --map 10x10 --out docs/lake-10x10.png >/dev/null
@@ -25,4 +26,4 @@ frozenlab show --policy "$out/q10.npz" --out docs/q-learning-10x10-path.png \
 frozenlab bench --json > "$out/bench.json"
 python benchmarks/bench_scale.py --sizes 50 100 200 300 | tee "$out/scale.txt"
 python docs/update_readme.py "$out"
-echo "study results in $out (report: $out/report/report.html)"
+echo "study results in $out/study (report: $report/report.html)"

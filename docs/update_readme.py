@@ -80,9 +80,12 @@ def main(out_dir: str) -> None:
         "--gif docs/q-learning-10x10.gif", "```"]))
     timing = next(ln for ln in (out / "reproduce.txt").read_text().splitlines()
                   if "runs of study" in ln)
-    timing = timing.split(": ", 1)[1]
-    text = replace_block(text, "study-timing", f"Measured: {timing} on 2 cores "
-                         "(`frozenlab reproduce`, kernels already compiled).")
+    m = re.search(r"^(\d+) runs.*?; ([\d,]+) env steps in ([\d.]+) s \(([\d,]+) steps/s\)", timing)
+    runs, steps, secs, rate = m.groups()
+    text = replace_block(text, "study-timing", (
+        f"Measured: {runs} runs, {steps} environment steps in {secs} s of wall time on 2 cores "
+        f"({int(rate.replace(',', '')) / 1e6:.1f} M steps/s; `frozenlab reproduce`, kernels "
+        "already compiled), plus about 15 s for the report."))
     text = replace_block(text, "study-tables", report_layout_tables(
         (ROOT / "docs/study/tables.md").read_text()))
     text = replace_block(text, "study-claims", claims_list(
