@@ -285,6 +285,15 @@ def greedy_success_probability(Q, nA, K, valid, next_state, cum_prob, outcome, s
 
 
 @njit(**HELPER)
+def record_episode(trace, ep, end, T, G, alpha_sum, n_updates):
+    """Write episode ``ep`` into the trace: how it ended, its moves and undiscounted return, and
+    (for a visit-count α only, where the trace keeps it) the mean α of its updates."""
+    trace[0][ep], trace[1][ep], trace[2][ep] = end, T, G
+    if trace[5].shape[0] > 0:
+        trace[5][ep] = alpha_sum / n_updates if n_updates > 0 else 0.0
+
+
+@njit(**HELPER)
 def record_greedy(ep, Q, nA, K, valid, next_state, cum_prob, outcome, start_state, start_cum,
                   path_tag, base, dirty, check_every, greedy_len, greedy_success, x, y):
     """After episode ``ep``: the greedy path length (deterministic model), or every

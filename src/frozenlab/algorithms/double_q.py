@@ -26,6 +26,7 @@ from ._core import (
     forget_greedy_walks,
     greedy_may_change,
     greedy_random_tie,
+    record_episode,
     record_greedy,
     reset_state,
     rng_uniform,
@@ -37,7 +38,7 @@ from ._schedule import episode_value, step_size
 def double_q_kernel(env, nA, K, start_state, Q, Q1, Q2, episodes, max_steps, gamma, eps_sched,
                     alpha_sched, visits, st, check_every, trace, work):
     next_state, cum_prob, reward, outcome, valid, start_cum = env
-    t_outcome, t_length, t_return, t_greedy_len, t_greedy_success, t_alpha = trace
+    t_greedy_len, t_greedy_success = trace[3], trace[4]
     path_tag, x, y = work
     base, dirty = forget_greedy_walks(path_tag)
     nSA = Q.shape[0] * nA
@@ -76,9 +77,7 @@ def double_q_kernel(env, nA, K, start_state, Q, Q1, Q2, episodes, max_steps, gam
                 end = o
                 break
             S = S2
-        t_outcome[ep], t_length[ep], t_return[ep] = end, T, G
-        if t_alpha.shape[0] > 0:
-            t_alpha[ep] = alpha_sum / T
+        record_episode(trace, ep, end, T, G, alpha_sum, T)  # one update per move
         base, dirty = record_greedy(
             ep, Q, nA, K, valid, next_state, cum_prob, outcome, start_state, start_cum, path_tag,
             base, dirty, check_every, t_greedy_len, t_greedy_success, x, y)

@@ -31,6 +31,7 @@ from ._core import (
     env_step,
     epsilon_greedy,
     forget_greedy_walks,
+    record_episode,
     record_greedy,
     reset_state,
 )
@@ -42,7 +43,7 @@ def mc_kernel(env, nA, K, start_state, Q, episodes, max_steps, gamma, eps_sched,
               visits, st, check_every, trace, work, learn_truncated, first_visit, ep_states,
               ep_actions, ep_rewards, first_time):
     next_state, cum_prob, reward, outcome, valid, start_cum = env
-    t_outcome, t_length, t_return, t_greedy_len, t_greedy_success, t_alpha = trace
+    t_greedy_len, t_greedy_success = trace[3], trace[4]
     path_tag, x, y = work
     base, _ = forget_greedy_walks(path_tag)
     for ep in range(episodes):
@@ -88,9 +89,7 @@ def mc_kernel(env, nA, K, start_state, Q, episodes, max_steps, gamma, eps_sched,
         # reset the first-visit marks of this episode only: O(T), not O(states × actions)
         for t in range(T):
             first_time[ep_states[t] * nA + ep_actions[t]] = -1
-        t_outcome[ep], t_length[ep], t_return[ep] = end, T, G
-        if t_alpha.shape[0] > 0:
-            t_alpha[ep] = alpha_sum / n_updates if n_updates > 0 else 0.0
+        record_episode(trace, ep, end, T, G, alpha_sum, n_updates)
         # The greedy walk is recomputed after every episode (``dirty`` always true): checking each
         # update of the backward pass with ``greedy_may_change``, as Q-learning does, was
         # measured to cost about what the recomputations it saves cost (slightly more with the

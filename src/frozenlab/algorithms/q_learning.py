@@ -23,6 +23,7 @@ from ._core import (
     forget_greedy_walks,
     greedy_may_change,
     max_valid,
+    record_episode,
     record_greedy,
     reset_state,
 )
@@ -33,7 +34,7 @@ from ._schedule import episode_value, step_size
 def q_learning_kernel(env, nA, K, start_state, Q, episodes, max_steps, gamma, eps_sched,
                       alpha_sched, visits, st, check_every, trace, work):
     next_state, cum_prob, reward, outcome, valid, start_cum = env
-    t_outcome, t_length, t_return, t_greedy_len, t_greedy_success, t_alpha = trace
+    t_greedy_len, t_greedy_success = trace[3], trace[4]
     path_tag, x, y = work
     base, dirty = forget_greedy_walks(path_tag)
     for ep in range(episodes):
@@ -66,9 +67,7 @@ def q_learning_kernel(env, nA, K, start_state, Q, episodes, max_steps, gamma, ep
                 end = o
                 break
             S = S2
-        t_outcome[ep], t_length[ep], t_return[ep] = end, T, G
-        if t_alpha.shape[0] > 0:
-            t_alpha[ep] = alpha_sum / T
+        record_episode(trace, ep, end, T, G, alpha_sum, T)  # one update per move
         base, dirty = record_greedy(
             ep, Q, nA, K, valid, next_state, cum_prob, outcome, start_state, start_cum, path_tag,
             base, dirty, check_every, t_greedy_len, t_greedy_success, x, y)

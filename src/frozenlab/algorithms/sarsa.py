@@ -25,6 +25,7 @@ from ._core import (
     env_step,
     epsilon_greedy,
     forget_greedy_walks,
+    record_episode,
     record_greedy,
     reset_state,
 )
@@ -35,7 +36,7 @@ from ._schedule import episode_value, step_size
 def sarsa_kernel(env, nA, K, start_state, Q, episodes, max_steps, gamma, eps_sched, alpha_sched,
                  visits, st, check_every, trace, work):
     next_state, cum_prob, reward, outcome, valid, start_cum = env
-    t_outcome, t_length, t_return, t_greedy_len, t_greedy_success, t_alpha = trace
+    t_greedy_len, t_greedy_success = trace[3], trace[4]
     path_tag, x, y = work
     base, _ = forget_greedy_walks(path_tag)
     for ep in range(episodes):
@@ -63,9 +64,7 @@ def sarsa_kernel(env, nA, K, start_state, Q, episodes, max_steps, gamma, eps_sch
             A2 = epsilon_greedy(Q, S2, nA, valid, epsilon, st)
             Q[S, A] += alpha * (R + gamma * Q[S2, A2] - Q[S, A])
             S, A = S2, A2
-        t_outcome[ep], t_length[ep], t_return[ep] = end, T, G
-        if t_alpha.shape[0] > 0:
-            t_alpha[ep] = alpha_sum / T
+        record_episode(trace, ep, end, T, G, alpha_sum, T)  # one update per move
         # The greedy walk is recomputed after every episode (``dirty`` always true): checking each
         # update with ``greedy_may_change``, as Q-learning does, was measured to cost SARSA more
         # than the recomputations it saves (about 5 % slower on both built-in lakes).
