@@ -17,6 +17,7 @@ import pytest
 from PIL import Image
 
 import frozenlab
+from frozenlab import metrics
 from frozenlab.cli import main
 from frozenlab.metrics import bootstrap_ci
 from frozenlab.report import MemorySource, build_report, make_report
@@ -419,7 +420,7 @@ def test_moving_ratio_and_band():
     hits = np.array([[1, 0, 1, 1, 0, 0]], dtype=bool)
     np.testing.assert_allclose(fig_mod.moving_ratio(hits, 2)[0], [1, 0.5, 0.5, 1, 0.5, 0])
     curves = np.array([[0.0, 1.0], [1.0, 1.0]])
-    mean, lo, hi = fig_mod.bootstrap_band(curves)
+    mean, lo, hi = metrics.bootstrap_band(curves)
     np.testing.assert_allclose(mean, [0.5, 1.0])
     assert lo[0] <= 0.5 <= hi[0] and lo[1] == hi[1] == 1.0
 

@@ -44,9 +44,9 @@ def baseline_steps_per_second(map_name: str = "10x10", steps: int = 30_000, seed
     """
     import gymnasium
 
+    from .defaults import default_hyperparameters
     from .maps import LakeMap
     from .model import default_max_steps
-    from .training import default_hyperparameters
 
     lake = LakeMap.builtin(map_name)
     rows = list(lake.rows)

@@ -1,8 +1,13 @@
 """Metrics, defined once (DESIGN.md "Metrics, defined once"): small pure functions over the
 per-episode arrays of a trace, and aggregation over seeds with bootstrap intervals.
 
-Outcome codes: 0 step limit (timeout), 1 goal, 2 hole. Episode counts are 1-based: "episodes to
-correct policy = 1250" means the greedy policy was correct after episode 1250 and every later one.
+Outcome codes are :mod:`frozenlab.model`'s: ``CONTINUE`` (the step limit cut the episode),
+``GOAL``, ``FAIL`` (a hole). Episode counts are 1-based: "episodes to correct policy = 1250" means
+the greedy policy was correct after episode 1250 and every later one.
+
+Every confidence interval of the package is a seeded percentile bootstrap of a mean over seeds,
+computed here: :func:`bootstrap_ci` (one metric), :func:`bootstrap_band` (a curve, pointwise) and
+:func:`bootstrap_diff_ci` (the difference of two independent means).
 """
 
 from __future__ import annotations
@@ -11,18 +16,22 @@ import math
 
 import numpy as np
 
+from .model import CONTINUE, FAIL, GOAL
+
 __all__ = [
     "outcome_ratios",
     "first_success",
     "episodes_until_always",
     "bootstrap_ci",
+    "bootstrap_band",
+    "bootstrap_diff_ci",
     "aggregate",
-    "TIMEOUT",
-    "GOAL",
-    "HOLE",
+    "CORRECT_TOLERANCE",
 ]
 
-TIMEOUT, GOAL, HOLE = 0, 1, 2
+#: On a stochastic model the greedy policy is *correct* when its success probability is within
+#: this of the optimum (on a deterministic one: when it reaches the goal).
+CORRECT_TOLERANCE = 0.01
 
 
 def outcome_ratios(outcomes: np.ndarray) -> dict[str, float]:
@@ -34,8 +43,8 @@ def outcome_ratios(outcomes: np.ndarray) -> dict[str, float]:
     counts = np.bincount(outcomes.astype(np.int64), minlength=3)
     return {
         "ratio_reaching": counts[GOAL] / n,
-        "ratio_falling": counts[HOLE] / n,
-        "ratio_timeout": counts[TIMEOUT] / n,
+        "ratio_falling": counts[FAIL] / n,
+        "ratio_timeout": counts[CONTINUE] / n,
     }
 
 
@@ -55,6 +64,20 @@ def episodes_until_always(ok: np.ndarray) -> int | None:
     return int(bad[-1]) + 2 if bad.size else 1
 
 
+def _resampled_means(x: np.ndarray, n_boot: int, rng: np.random.Generator) -> np.ndarray:
+    """Means of ``n_boot`` resamples (with replacement) of the rows of ``x``: shape
+    ``(n_boot,) + x.shape[1:]``."""
+    idx = rng.integers(0, x.shape[0], size=(n_boot, x.shape[0]))
+    return x[idx].mean(axis=1)
+
+
+def _tails(confidence: float) -> tuple[float, float]:
+    if not 0.0 < confidence < 1.0:
+        raise ValueError(f"confidence: expected a number in (0, 1), got {confidence!r}")
+    a = (1.0 - confidence) / 2
+    return a, 1.0 - a
+
+
 def bootstrap_ci(values, confidence: float = 0.95, n_boot: int = 10_000,
                  seed: int = 0) -> tuple[float, float, float]:
     """Mean and percentile-bootstrap interval of the mean (NaN entries dropped).
@@ -62,6 +85,7 @@ def bootstrap_ci(values, confidence: float = 0.95, n_boot: int = 10_000,
     Returns (mean, low, high); all NaN if nothing is left. With one value the interval is that
     value. The resampling generator is seeded so tables are reproducible.
     """
+    tails = _tails(confidence)
     x = np.asarray(values, dtype=float)
     x = x[np.isfinite(x)]
     if x.size == 0:
@@ -69,12 +93,39 @@ def bootstrap_ci(values, confidence: float = 0.95, n_boot: int = 10_000,
     mean = float(x.mean())
     if x.size == 1 or np.all(x == x[0]):
         return mean, mean, mean
-    rng = np.random.default_rng(seed)
-    idx = rng.integers(0, x.size, size=(n_boot, x.size))
-    means = x[idx].mean(axis=1)
-    alpha = (1.0 - confidence) / 2
-    lo, hi = np.quantile(means, [alpha, 1.0 - alpha])
+    lo, hi = np.quantile(_resampled_means(x, n_boot, np.random.default_rng(seed)), tails)
     return mean, float(lo), float(hi)
+
+
+def bootstrap_band(curves, confidence: float = 0.95, n_boot: int = 400,
+                   seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean over seeds (rows) of ``curves`` and a percentile-bootstrap band of that mean at each
+    point (seeds resampled with replacement, whole rows at a time; seeded)."""
+    tails = _tails(confidence)
+    curves = np.asarray(curves, dtype=float)
+    mean = curves.mean(axis=0)
+    if curves.shape[0] < 2:
+        return mean, mean.copy(), mean.copy()
+    means = _resampled_means(curves, n_boot, np.random.default_rng(seed))  # (n_boot, points)
+    lo, hi = np.quantile(means, tails, axis=0)
+    return mean, lo, hi
+
+
+def bootstrap_diff_ci(a, b, confidence: float = 0.95, n_boot: int = 4000,
+                      seed: int = 0) -> tuple[float, float, float]:
+    """Mean of ``a`` minus mean of ``b`` (NaN entries dropped) and a percentile-bootstrap
+    interval, the two samples resampled independently (seeded); all NaN if either is empty."""
+    tails = _tails(confidence)
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    a, b = a[np.isfinite(a)], b[np.isfinite(b)]
+    if a.size == 0 or b.size == 0:
+        return math.nan, math.nan, math.nan
+    rng = np.random.default_rng(seed)
+    da = _resampled_means(a, n_boot, rng)
+    db = _resampled_means(b, n_boot, rng)
+    lo, hi = np.quantile(da - db, tails)
+    return float(a.mean() - b.mean()), float(lo), float(hi)
 
 
 def aggregate(values, confidence: float = 0.95) -> dict[str, float]:

@@ -30,6 +30,7 @@ __all__ = [
     "ACTION_NAMES",
     "default_max_steps",
     "resolve_rewards",
+    "resolve_model",
 ]
 
 LEFT, DOWN, RIGHT, UP = 0, 1, 2, 3
@@ -37,6 +38,9 @@ ACTION_NAMES = ("left", "down", "right", "up")
 #: (row, col) displacement of each action, in Gymnasium's order.
 MOVES = ((0, -1), (1, 0), (0, 1), (-1, 0))
 
+#: Outcome of one transition, and of an episode (the outcome of its last move): ``CONTINUE``
+#: (not terminal; as an episode's outcome, the step limit cut it), ``GOAL`` (the frisbee) or
+#: ``FAIL`` (a hole). The only definition: kernels, metrics and reports import these.
 CONTINUE, GOAL, FAIL = 0, 1, 2
 #: State kinds, shared with the outcome codes: 0 ordinary, 1 goal, 2 hole / failure.
 ICE, GOAL_STATE, HOLE = 0, 1, 2
@@ -328,3 +332,36 @@ class TabularModel:
         extra = f", rewards={self.rewards}" if self.rewards else ""
         return (f"TabularModel({self.name}: {self.n_states} states, {self.n_actions} actions"
                 f"{extra}, actions={self.actions!r}, slip={self.slip})")
+
+
+def resolve_model(env, rewards="original", actions: str = "all", slip: float = 0.0
+                  ) -> tuple[TabularModel, int | None]:
+    """The model behind ``env`` and the env's own step limit if it has one (else None).
+
+    ``env`` may be a :class:`TabularModel`, a map name or file, rows, a :class:`LakeMap`, a
+    frozenlab env, or any Gymnasium env with ``unwrapped.P``. ``rewards``, ``actions`` and
+    ``slip`` apply only when a lake is given (a ready model or env carries its own). The one
+    place that turns "something with dynamics" into a model: training, planning and drawing all
+    call it.
+    """
+    if isinstance(env, TabularModel):
+        return env, None
+    if isinstance(env, LakeMap | str | list | tuple):
+        return TabularModel.from_lake(env, rewards=rewards, actions=actions, slip=slip), None
+    base = getattr(env, "unwrapped", None)
+    if base is None:
+        raise ValueError(f"env: expected a map name, a LakeMap, a TabularModel or a Gymnasium env, "
+                         f"got {type(env).__name__}")
+    model = getattr(base, "model", None)
+    limit = None
+    spec = getattr(env, "spec", None)
+    if spec is not None and spec.max_episode_steps:
+        limit = int(spec.max_episode_steps)
+    own = getattr(base, "max_steps", None)
+    if isinstance(own, int):
+        limit = own if limit is None else min(limit, own)
+    if isinstance(model, TabularModel):
+        return model, limit
+    if not hasattr(base, "P"):
+        raise ValueError(f"env: {type(base).__name__} has no tabular model (no unwrapped.P)")
+    return TabularModel.from_gymnasium(base), limit

@@ -13,35 +13,12 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .model import CONTINUE, GOAL, TabularModel
+from .defaults import GAMMA
+from .model import CONTINUE, GOAL, TabularModel, resolve_model
+from .validate import check_unit
 
 __all__ = ["value_iteration", "evaluate_policy", "optimal_success_probability", "Solution",
-           "PolicyEvaluation", "as_model"]
-
-
-def as_model(model_or_env) -> TabularModel:
-    """A :class:`TabularModel` from a model, a frozenlab env, a Gymnasium env with ``P``, a
-    :class:`~frozenlab.LakeMap` or a map name."""
-    if isinstance(model_or_env, TabularModel):
-        return model_or_env
-    base = getattr(model_or_env, "unwrapped", model_or_env)
-    model = getattr(base, "model", None)
-    if isinstance(model, TabularModel):
-        return model
-    if hasattr(base, "P"):
-        return TabularModel.from_gymnasium(base)
-    from .maps import LakeMap
-
-    if isinstance(model_or_env, LakeMap | str | list | tuple):
-        return TabularModel.from_lake(model_or_env)
-    raise ValueError(f"env: expected a TabularModel, a frozenlab env, a Gymnasium env with P or a "
-                     f"map, got {type(model_or_env).__name__}")
-
-
-def _check_gamma(gamma) -> float:
-    if isinstance(gamma, bool) or not isinstance(gamma, int | float) or not 0.0 <= gamma <= 1.0:
-        raise ValueError(f"gamma: expected a number in [0, 1], got {gamma!r}")
-    return float(gamma)
+           "PolicyEvaluation"]
 
 
 @dataclass(frozen=True)
@@ -67,7 +44,7 @@ def _bellman_q(model: TabularModel, v: np.ndarray, gamma: float) -> np.ndarray:
     return np.where(model.valid, q, -np.inf)
 
 
-def value_iteration(model_or_env, gamma: float = 0.95, *, tol: float = 1e-12,
+def value_iteration(model_or_env, gamma: float = GAMMA, *, tol: float = 1e-12,
                     max_iterations: int = 1_000_000, action_tol: float = 1e-9) -> Solution:
     """Q*, V* and the set of optimal actions per state.
 
@@ -75,8 +52,8 @@ def value_iteration(model_or_env, gamma: float = 0.95, *, tol: float = 1e-12,
     (with γ = 1 this converges when every policy that matters terminates, as on a lake whose
     step reward is negative; ``max_iterations`` bounds it otherwise).
     """
-    model = as_model(model_or_env)
-    gamma = _check_gamma(gamma)
+    model = resolve_model(model_or_env)[0]
+    gamma = check_unit("gamma", gamma)
     v = np.zeros(model.n_states)
     terminal = model.terminal
     it = 0
@@ -136,7 +113,7 @@ def _reaches(P: sp.csr_matrix, targets: np.ndarray) -> np.ndarray:
     return reach
 
 
-def evaluate_policy(model_or_env, policy, gamma: float = 0.95) -> PolicyEvaluation:
+def evaluate_policy(model_or_env, policy, gamma: float = GAMMA) -> PolicyEvaluation:
     """Exact value, success probability and expected steps to the goal of a deterministic policy
     (an action per state), on deterministic and slippery lakes alike.
 
@@ -147,8 +124,8 @@ def evaluate_policy(model_or_env, policy, gamma: float = 0.95) -> PolicyEvaluati
     - the value solves v = r_π + γ P_π v (γ < 1; with γ = 1 on the states that terminate almost
       surely, the others get NaN).
     """
-    model = as_model(model_or_env)
-    gamma = _check_gamma(gamma)
+    model = resolve_model(model_or_env)[0]
+    gamma = check_unit("gamma", gamma)
     policy = np.asarray(policy)
     if policy.shape != (model.n_states,) or not np.issubdtype(policy.dtype, np.integer):
         raise ValueError(f"policy: expected {model.n_states} integer actions, got shape "
@@ -216,7 +193,7 @@ def optimal_success_probability(model_or_env, *, tol: float = 1e-12,
                                 max_iterations: int = 1_000_000) -> tuple[float, np.ndarray]:
     """The largest probability of reaching the goal any policy achieves from the start, and per
     state: value iteration on x(s) = max_a Σ p·([goal] + [continue]·x(s')) from x = 0."""
-    model = as_model(model_or_env)
+    model = resolve_model(model_or_env)[0]
     x = np.zeros(model.n_states)
     cont = model.outcome == CONTINUE
     goal = (model.outcome == GOAL).astype(float)

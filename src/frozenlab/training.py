@@ -20,61 +20,18 @@ import numpy as np
 from . import metrics
 from ._files import atomic_write
 from .algorithms import LABELS, canonical
+from .defaults import default_hyperparameters
 from .maps import LakeMap
-from .model import CONTINUE, GOAL, TabularModel, default_max_steps
+from .model import CONTINUE, GOAL, TabularModel, default_max_steps, resolve_model
 from .schedules import Schedule
+from .validate import check_finite, check_int, check_unit
 
-__all__ = ["train", "TrainingResult", "resolve_model", "default_hyperparameters",
-           "shortest_path_moves", "TRACE_BYTES_PER_EPISODE"]
+__all__ = ["train", "TrainingResult", "shortest_path_moves", "TRACE_BYTES_PER_EPISODE"]
 
 #: Bytes the trace keeps per episode: outcome (int8) + length (int32) + return (float32) +
 #: greedy path length (int32). Stochastic models add 4 (greedy success, float32); a visit-count
 #: α adds 4 (mean α of the episode, float32). ε and α of a schedule are recomputed, not stored.
 TRACE_BYTES_PER_EPISODE = 1 + 4 + 4 + 4
-
-
-def default_hyperparameters(algorithm: str, episodes: int) -> dict:
-    """The defaults of :func:`train`, the same for every learner (the report kept its
-    hyperparameters unchanged across methods): γ = 0.99; ε decays linearly from 1 to 0.01 over
-    the first half of training, then holds (explore first, exploit later); α anneals linearly
-    from 0.5 to 0.05 over all episodes. For Monte Carlo this is constant-α MC; the box's sample
-    average is ``alpha="visit_count"`` (on the 4x4 lake it fails on about a third of seeds
-    within 3000 episodes: early returns of a poor policy weigh on the average forever)."""
-    canonical(algorithm)
-    return {
-        "gamma": 0.99,
-        "epsilon": Schedule.linear(1.0, 0.01, max(1, episodes // 2)),
-        "alpha": Schedule.linear(0.5, 0.05, max(1, episodes)),
-    }
-
-
-def resolve_model(env, rewards="original", actions: str = "all", slip: float = 0.0
-                  ) -> tuple[TabularModel, int | None]:
-    """The model behind ``env`` and the env's own step limit if it has one.
-
-    ``env`` may be a map name or file, rows, a :class:`LakeMap`, a :class:`TabularModel`, a
-    frozenlab env, or any Gymnasium env with ``unwrapped.P``. ``rewards``, ``actions`` and
-    ``slip`` apply only when a lake is given (a ready model or env carries its own).
-    """
-    if isinstance(env, TabularModel):
-        return env, None
-    if isinstance(env, LakeMap | str | list | tuple):
-        return TabularModel.from_lake(env, rewards=rewards, actions=actions, slip=slip), None
-    base = getattr(env, "unwrapped", None)
-    if base is None:
-        raise ValueError(f"env: expected a map name, a LakeMap, a TabularModel or a Gymnasium env, "
-                         f"got {type(env).__name__}")
-    model = getattr(base, "model", None)
-    limit = None
-    spec = getattr(env, "spec", None)
-    if spec is not None and spec.max_episode_steps:
-        limit = int(spec.max_episode_steps)
-    own = getattr(base, "max_steps", None)
-    if isinstance(own, int):
-        limit = own if limit is None else min(limit, own)
-    if isinstance(model, TabularModel):
-        return model, limit
-    return TabularModel.from_gymnasium(base), limit
 
 
 def shortest_path_moves(model: TabularModel) -> int | None:
@@ -114,20 +71,6 @@ def _run_kernel(algorithm, env_tuple, A, K, start_state, Q, common, learn_trunca
         kernel = {"sarsa": sarsa.sarsa_kernel, "q_learning": q_learning.q_learning_kernel,
                   "expected_sarsa": expected_sarsa.expected_sarsa_kernel}[algorithm]
         kernel(env_tuple, A, K, start_state, Q, *common)
-
-
-def _check_int(name, value, low):
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
-        raise ValueError(f"{name}: expected an integer >= {low}, got {value!r}")
-    return int(value)
-
-
-def _check_unit(name, value):
-    if isinstance(value, bool) or not isinstance(value, int | float) or not (
-        math.isfinite(value) and 0.0 <= value <= 1.0
-    ):
-        raise ValueError(f"{name}: expected a number in [0, 1], got {value!r}")
-    return float(value)
 
 
 def train(
@@ -172,29 +115,28 @@ def train(
             probability every this many episodes (default: 1000 checks per run).
     """
     algorithm = canonical(algorithm)
-    episodes = _check_int("episodes", episodes, 1)
+    episodes = check_int("episodes", episodes, 1)
     if isinstance(seed, np.random.SeedSequence):
         seq = seed
         seed_value = seed.entropy
     else:
-        seed_value = _check_int("seed", seed, 0)
+        seed_value = check_int("seed", seed, 0)
         seq = np.random.SeedSequence(seed_value)
     model, env_limit = resolve_model(env, rewards, actions, slip)
     defaults = default_hyperparameters(algorithm, episodes)
-    gamma = _check_unit("gamma", defaults["gamma"] if gamma is None else gamma)
+    gamma = check_unit("gamma", defaults["gamma"] if gamma is None else gamma)
     eps_s = Schedule.coerce(defaults["epsilon"] if epsilon is None else epsilon, "epsilon")
     eps_s.validate("epsilon", 0.0, 1.0)
     alpha_s = Schedule.coerce(defaults["alpha"] if alpha is None else alpha, "alpha")
     alpha_s.validate("alpha", 0.0, 1.0, low_open=True)
     if max_steps is None:
         max_steps = env_limit if env_limit is not None else default_max_steps(model.n_states)
-    max_steps = _check_int("max_steps", max_steps, 1)
-    if isinstance(q_init, bool) or not isinstance(q_init, int | float) or not math.isfinite(q_init):
-        raise ValueError(f"q_init: expected a finite number, got {q_init!r}")
+    max_steps = check_int("max_steps", max_steps, 1)
+    q_init = check_finite("q_init", q_init)
     deterministic = model.is_deterministic
     if check_every is None:
         check_every = 1 if deterministic else max(1, episodes // 1000)
-    check_every = _check_int("check_every", check_every, 1)
+    check_every = check_int("check_every", check_every, 1)
 
     S, A, K = model.n_states, model.n_actions, model.max_outcomes
     env_arrays = model.kernel_arrays
@@ -366,9 +308,8 @@ class TrainingResult:
             final = int(self.greedy_lengths[-1])
             out["final_path_length"] = final if final >= 0 else None
         else:  # stochastic: success probability within a tolerance of the optimum
-            tol = 0.01
             out["episodes_to_correct"] = metrics.episodes_until_always(
-                self.greedy_success >= opt_success - tol)
+                self.greedy_success >= opt_success - metrics.CORRECT_TOLERANCE)
             out["episodes_to_optimal"] = metrics.episodes_until_always(
                 self.greedy_success >= opt_success - 1e-6)
             steps = evaluation.expected_steps_start

@@ -27,6 +27,8 @@ import numpy as np
 import pandas as pd
 
 from .._files import atomic_write_bytes, atomic_write_text
+from ..defaults import GAMMA
+from ..metrics import CORRECT_TOLERANCE
 from . import figures as fig_mod
 from .claims import Claim, Evidence, check_claims
 from .html import FigureEntry, render_html, render_markdown
@@ -82,18 +84,18 @@ def _gamma(rows: pd.DataFrame) -> float:
         g = pd.to_numeric(rows["gamma"], errors="coerce").dropna()
         if len(g):
             return float(g.iloc[0])
-    return 0.95
+    return GAMMA
 
 
 def _correct_curve(trace: pd.DataFrame, row: pd.Series) -> np.ndarray:
     """After each episode: is the greedy policy correct (reaches the goal; on a slippery lake,
-    success probability within 0.01 of the optimum, as the summary's definition)?"""
+    success probability within ``CORRECT_TOLERANCE`` of the optimum, as the summary says)?"""
     slip = float(row.get("slip", 0.0) or 0.0) if "slip" in row.index else 0.0
     success = trace["greedy_success"] if "greedy_success" in trace.columns else None
     if slip > 0 and success is not None and success.notna().any():
         optimum = row.get("optimal_success_probability")
         optimum = 1.0 if optimum is None or not math.isfinite(float(optimum)) else float(optimum)
-        return success.fillna(0.0).to_numpy(dtype=float) >= optimum - 0.01
+        return success.fillna(0.0).to_numpy(dtype=float) >= optimum - CORRECT_TOLERANCE
     return trace["greedy_length"].to_numpy() >= 0
 
 

@@ -22,10 +22,10 @@ import numpy as np
 import pandas as pd
 
 from ..algorithms import LABELS
-from ..metrics import bootstrap_ci
+from ..metrics import bootstrap_ci, bootstrap_diff_ci
 from .reference import claims as reference_claims
 
-__all__ = ["Claim", "Evidence", "check_claims", "CLAIM_CHECKS", "diff_ci", "hole_adjacency",
+__all__ = ["Claim", "Evidence", "check_claims", "CLAIM_CHECKS", "hole_adjacency",
            "SUPPORTED", "NOT_SUPPORTED", "PARTLY", "NO_DATA"]
 
 SUPPORTED, NOT_SUPPORTED, PARTLY, NO_DATA = "supported", "not supported", "partly", "no data"
@@ -101,21 +101,6 @@ def _pct(x) -> str:
 def _flags(series) -> np.ndarray:
     return np.array([bool(v) if v is not None and not (isinstance(v, float) and math.isnan(v))
                      else False for v in series], dtype=bool)
-
-
-def diff_ci(a, b, n_boot: int = 4000, seed: int = 0) -> tuple[float, float, float]:
-    """Mean of ``a`` minus mean of ``b`` and a 95% percentile-bootstrap interval (the two samples
-    resampled independently; seeded)."""
-    a = np.asarray(a, dtype=float)
-    b = np.asarray(b, dtype=float)
-    a, b = a[np.isfinite(a)], b[np.isfinite(b)]
-    if a.size == 0 or b.size == 0:
-        return math.nan, math.nan, math.nan
-    rng = np.random.default_rng(seed)
-    da = a[rng.integers(0, a.size, (n_boot, a.size))].mean(axis=1)
-    db = b[rng.integers(0, b.size, (n_boot, b.size))].mean(axis=1)
-    lo, hi = np.quantile(da - db, [0.025, 0.975])
-    return float(a.mean() - b.mean()), float(lo), float(hi)
 
 
 def hole_adjacency(lake, path) -> float:
@@ -250,8 +235,8 @@ def claim_3(evidence: Evidence, text: str) -> Claim:
         details.append(f"{lake} ratio of reaching: " + ", ".join(
             f"{LABELS[a]} {_pct(m)} [{_pct(lo)}, {_pct(hi)}]" for a, (m, lo, hi) in
             means.items()))
-    d4 = diff_ci(small["sarsa"], small["q_learning"])
-    d10 = diff_ci(big["sarsa"], big["q_learning"])
+    d4 = bootstrap_diff_ci(small["sarsa"], small["q_learning"])
+    d10 = bootstrap_diff_ci(big["sarsa"], big["q_learning"])
     similar = abs(d4[0]) <= SIMILAR or (d4[1] <= 0.0 <= d4[2])
     beats = d10[1] > 0.0
     numbers["sarsa_minus_q_4x4"] = dict(zip(("mean", "low", "high"), d4, strict=True))

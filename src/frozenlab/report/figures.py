@@ -27,7 +27,8 @@ from matplotlib.figure import Figure
 
 from .._files import atomic_write_bytes
 from ..algorithms import LABELS
-from ..metrics import GOAL, HOLE
+from ..metrics import bootstrap_band
+from ..model import FAIL, GOAL
 
 try:  # the lake pictures of render.py, if that module is installed
     from .. import render as _render
@@ -39,7 +40,6 @@ __all__ = [
     "greedy_policy",
     "policy_path",
     "moving_ratio",
-    "bootstrap_band",
     "figure11",
     "paths_figure",
     "learning_curves_figure",
@@ -117,22 +117,6 @@ def moving_ratio(hits: np.ndarray, window: int) -> np.ndarray:
     return total / count
 
 
-def bootstrap_band(curves: np.ndarray, confidence: float = 0.95, n_boot: int = 400,
-                   seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Mean over seeds (rows) of ``curves`` and a percentile-bootstrap band of that mean at each
-    point (seeds resampled with replacement; the generator is seeded so figures reproduce)."""
-    curves = np.asarray(curves, dtype=float)
-    mean = curves.mean(axis=0)
-    if curves.shape[0] < 2:
-        return mean, mean.copy(), mean.copy()
-    rng = np.random.default_rng(seed)
-    idx = rng.integers(0, curves.shape[0], size=(n_boot, curves.shape[0]))
-    means = curves[idx].mean(axis=1)  # (n_boot, points)
-    a = (1.0 - confidence) / 2
-    lo, hi = np.quantile(means, [a, 1.0 - a], axis=0)
-    return mean, lo, hi
-
-
 def _thin(n: int, points: int = 400) -> np.ndarray:
     """Indices of at most ``points`` episodes spread over ``n``, always including the last."""
     if n <= points:
@@ -153,7 +137,7 @@ def figure11(trace, title: str) -> Figure:
     goal = outcome == GOAL
     panels = [
         (axes[0, 0], episode, np.cumsum(goal), "goals reached (cumulative)", "line", "C2"),
-        (axes[0, 1], episode, np.cumsum(outcome == HOLE), "falls into a hole (cumulative)",
+        (axes[0, 1], episode, np.cumsum(outcome == FAIL), "falls into a hole (cumulative)",
          "line", "C3"),
         (axes[1, 0], episode[goal], length[goal], "steps of each successful episode", "dots",
          "C0"),

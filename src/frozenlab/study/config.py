@@ -42,7 +42,7 @@ A list of values for ``rewards``, ``actions`` or ``slip`` (for ``rewards`` a lis
 per combination, named ``name[key=value,...]`` (e.g. ``slippery[slip=0.1]``).
 
 ``hyperparameters`` holds tables, lowest precedence first: :func:`frozenlab.train`'s defaults
-(:func:`frozenlab.training.default_hyperparameters`), ``[hyperparameters.default]``,
+(:func:`frozenlab.defaults.default_hyperparameters`), ``[hyperparameters.default]``,
 ``[hyperparameters.<algorithm>]``, ``[hyperparameters.<lake>.default]`` and
 ``[hyperparameters.<lake>.<algorithm>]`` (a ``hyperparameters`` table inside a ``[[lakes]]``
 item is the same as ``[hyperparameters.<lake>]``; a key given in both is an error). Keys::
@@ -92,10 +92,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..algorithms import ALGORITHMS, ALIASES, canonical
+from ..defaults import default_hyperparameters
 from ..maps import BUILTIN_NAMES, LakeMap, MapError
 from ..model import ACTION_SETS, TabularModel, default_max_steps, resolve_rewards
 from ..schedules import Schedule
-from ..training import _check_int, _check_unit, default_hyperparameters
+from ..validate import check_int, check_unit
 
 __all__ = ["Study", "StudyError", "read_study", "parse_study", "run_id", "canonical_json",
            "HYPERPARAMETERS", "MAX_EPISODES", "MAX_STEPS"]
@@ -686,7 +687,7 @@ def _hyperparameters(algorithm, lake, layers_global, layers_lake, chk: _Checker)
         where = path or f"{lake['path']} ({algorithm} default {key})"
         try:
             if key == "gamma":
-                out[key] = _check_unit("gamma", value)
+                out[key] = check_unit("gamma", value)
             elif key in ("alpha", "epsilon"):
                 value = _percent_episodes(value, episodes, key)
                 sched = Schedule.coerce(value, key)
@@ -700,7 +701,7 @@ def _hyperparameters(algorithm, lake, layers_global, layers_lake, chk: _Checker)
                     raise ValueError(f"q_init: expected a finite number, got {value!r}")
                 out[key] = float(value)
             elif key == "check_every":
-                out[key] = None if value is None else _check_int("check_every", value, 1)
+                out[key] = None if value is None else check_int("check_every", value, 1)
             else:  # MC booleans
                 if not isinstance(value, bool):
                     ok = False
