@@ -20,6 +20,7 @@ import numpy as np
 from . import metrics
 from ._files import atomic_write
 from .algorithms import LABELS, canonical
+from .algorithms import _call as kernel_call
 from .defaults import default_hyperparameters
 from .maps import LakeMap
 from .model import CONTINUE, GOAL, TabularModel, default_max_steps, resolve_model
@@ -55,22 +56,6 @@ def shortest_path_moves(model: TabularModel) -> int | None:
                 dist[s2] = dist[s] + 1
                 queue.append(s2)
     return None
-
-
-def _run_kernel(algorithm, env_tuple, A, K, start_state, Q, common, learn_truncated,
-                first_visit, mc_buffers):
-    from .algorithms import double_q, expected_sarsa, monte_carlo, q_learning, sarsa
-
-    if algorithm == "mc":
-        monte_carlo.mc_kernel(env_tuple, A, K, start_state, Q, *common, bool(learn_truncated),
-                              bool(first_visit), *mc_buffers)
-    elif algorithm == "double_q":
-        Q1, Q2 = Q / 2, Q / 2  # each table starts at half of q_init; Q holds Q1 + Q2
-        double_q.double_q_kernel(env_tuple, A, K, start_state, Q, Q1, Q2, *common)
-    else:
-        kernel = {"sarsa": sarsa.sarsa_kernel, "q_learning": q_learning.q_learning_kernel,
-                  "expected_sarsa": expected_sarsa.expected_sarsa_kernel}[algorithm]
-        kernel(env_tuple, A, K, start_state, Q, *common)
 
 
 def train(
@@ -138,42 +123,22 @@ def train(
         check_every = 1 if deterministic else max(1, episodes // 1000)
     check_every = check_int("check_every", check_every, 1)
 
-    S, A, K = model.n_states, model.n_actions, model.max_outcomes
-    env_arrays = model.kernel_arrays
-    env_tuple = (env_arrays[0], env_arrays[1], env_arrays[2], env_arrays[3], env_arrays[5],
-                 env_arrays[6])
-    # A fixed start (every lake) is passed as a state; only a start distribution is sampled.
-    start_state = model.start_state if np.count_nonzero(model.start) == 1 else -1
+    S, A = model.n_states, model.n_actions
     Q = np.zeros((S, A))
     Q[~model.terminal] = float(q_init)
-    visit_slots = S * A * (2 if algorithm == "double_q" else 1)
-    visits = np.zeros(visit_slots, dtype=np.int64)
     st = seq.generate_state(4, np.uint64)
     if not st.any():  # xoshiro's one forbidden state; SeedSequence never yields it in practice
         st[0] = np.uint64(1)
-    trace = (
-        np.zeros(episodes, dtype=np.int8),
-        np.zeros(episodes, dtype=np.int32),
-        np.zeros(episodes, dtype=np.float32),
-        np.zeros(episodes, dtype=np.int32),
-        np.zeros(0 if deterministic else episodes, dtype=np.float32),
-        np.zeros(episodes if alpha_s.kind == "visit_count" else 0, dtype=np.float32),
-    )
-    work = (np.zeros(S, dtype=np.int64), np.zeros(S), np.zeros(S))
-    eps_code = tuple(float(v) if i else int(v) for i, v in enumerate(eps_s.encode()))
-    alpha_code = tuple(float(v) if i else int(v) for i, v in enumerate(alpha_s.encode()))
-    common = (episodes, max_steps, gamma, eps_code, alpha_code, visits, st, check_every, trace,
-              work)
-    if algorithm == "mc":
-        mc_buffers = (np.zeros(max_steps, dtype=np.int64), np.zeros(max_steps, dtype=np.int64),
-                      np.zeros(max_steps), np.full(S * A, -1, dtype=np.int64))
+    kernel_env, params, trace, work = kernel_call.prepare(
+        algorithm, model, Q, episodes=episodes, max_steps=max_steps, gamma=gamma,
+        epsilon=eps_s, alpha=alpha_s, check_every=check_every, first_visit=first_visit,
+        learn_truncated=learn_truncated)
     # A call with zero episodes loads (or compiles) the kernel for these argument types, so the
     # timed call below measures learning only.
     for n_episodes in (0, episodes):
-        common = (n_episodes,) + common[1:]
         t0 = time.perf_counter()
-        _run_kernel(algorithm, env_tuple, A, K, start_state, Q, common, learn_truncated,
-                    first_visit, mc_buffers if algorithm == "mc" else None)
+        kernel_call.run(algorithm, kernel_env, params._replace(episodes=n_episodes), Q, st, trace,
+                        work)
     elapsed = time.perf_counter() - t0
     if algorithm == "double_q":
         Q = Q / 2  # (Q1 + Q2) / 2
@@ -187,9 +152,10 @@ def train(
         "map": list(model.lake.rows) if model.lake is not None else None,
     }
     return TrainingResult(
-        config=config, model=model, q=Q, outcomes=trace[0], lengths=trace[1], returns=trace[2],
-        greedy_lengths=trace[3], greedy_success=trace[4] if trace[4].size else None,
-        alpha_means=trace[5] if trace[5].size else None, elapsed=elapsed,
+        config=config, model=model, q=Q, outcomes=trace.outcome, lengths=trace.length,
+        returns=trace.ret, greedy_lengths=trace.greedy_length,
+        greedy_success=trace.greedy_success if trace.greedy_success.size else None,
+        alpha_means=trace.alpha_mean if trace.alpha_mean.size else None, elapsed=elapsed,
     )
 
 

@@ -25,8 +25,9 @@ def canonical(name: str) -> str:
 
 def _clear_stale_kernel_cache() -> None:
     """numba keys each kernel's on-disk cache on the kernel's own source file only, but the
-    kernels inline the helpers of ``_core.py``, ``_schedule.py`` and ``../schedules.py``: after an
-    edit there, cached kernels would go on running the old helpers. A digest of those files is
+    kernels inline the helpers of ``_core.py`` and ``../schedules.py``, read the argument types of
+    ``_call.py`` and the outcome codes of ``../model.py``: after an edit there, cached kernels
+    would go on running the old code. A digest of those files is
     kept beside the cache; when it changes, the cached kernels of this package are dropped and
     numba recompiles them. (With ``NUMBA_CACHE_DIR`` set, clear that folder by hand instead.)"""
     import hashlib
@@ -35,7 +36,8 @@ def _clear_stale_kernel_cache() -> None:
 
     here = Path(__file__).parent
     digest = hashlib.sha256()
-    for src in (here / "_core.py", here / "_schedule.py", here.parent / "schedules.py"):
+    for src in (here / "_core.py", here / "_call.py", here.parent / "schedules.py",
+                here.parent / "model.py"):
         try:
             digest.update(src.read_bytes())
         except OSError:

@@ -1,11 +1,9 @@
 """Compiled pieces every learner shares: the random generator, ε-greedy and greedy choices, one
-environment step, and the greedy-policy checks recorded after each episode.
+environment step, the step sizes, the trace, and the greedy-policy checks after each episode.
 
-Everything is a plain ``njit`` function over arrays; state (the generator's four words, the
-greedy walk's tags) is passed explicitly and never kept in a global.
-
-The model arrives flattened (see ``TabularModel.kernel_arrays``): outcome ``k`` of action ``a`` in
-state ``s`` sits at index ``(s * nA + a) * K + k``; ``valid`` is indexed by ``s * nA + a``.
+Everything is a plain ``njit`` function, inlined into the kernel that calls it; state (the
+generator's four words, the greedy walk's tags) is passed explicitly and never kept in a global.
+``env``, ``params``, ``trace`` and ``work`` are the named tuples of :mod:`._call`.
 """
 
 from __future__ import annotations
@@ -13,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-CONTINUE, GOAL, FAIL = 0, 1, 2
-TIMEOUT = 0  # per-episode outcome code: the step limit cut the episode (not terminal)
+from ..model import CONTINUE, FAIL, GOAL
+from ..schedules import VISIT_COUNT, schedule_value
 
 _U5, _U7, _U9, _U17, _U45, _U11 = (np.uint64(5), np.uint64(7), np.uint64(9), np.uint64(17),
                                    np.uint64(45), np.uint64(11))
@@ -25,7 +23,7 @@ _INV_2_53 = 1.0 / 9007199254740992.0
 #: whole step loop is one function that LLVM optimises as a unit.
 HELPER = {"cache": True, "inline": "always", "error_model": "numpy"}
 
-#: Options of the five kernels. ``_nrt=False`` turns numba's reference counting off inside the
+#: Options of the kernels. ``_nrt=False`` turns numba's reference counting off inside the
 #: kernel: kernels allocate nothing (every array comes from ``train()``, which keeps it alive for
 #: the call), yet with the runtime on, each inlined helper call increfs and decrefs its array
 #: arguments with atomic instructions, which took about three quarters of the run time.
@@ -66,7 +64,7 @@ def rng_below(st, n):
 
 # --------------------------------------------------------------------------- choosing actions
 @njit(**HELPER)
-def greedy_random_tie(Q, s, nA, valid, st):
+def greedy_random_tie(Q, s, env, st):
     """An action maximising Q(s, ·) over the valid actions, ties broken uniformly at random.
 
     One pass finds the maximum and counts how many valid actions attain it (exact float
@@ -74,6 +72,7 @@ def greedy_random_tie(Q, s, nA, valid, st):
     number is drawn; with ``count`` of them we draw j uniform in {0..count-1} and return the
     j-th maximiser in action order.
     """
+    nA, valid = env.n_actions, env.valid
     base = s * nA
     best = -np.inf
     best_a = -1
@@ -97,10 +96,11 @@ def greedy_random_tie(Q, s, nA, valid, st):
 
 
 @njit(**HELPER)
-def greedy_first(Q, s, nA, valid):
+def greedy_first(Q, s, env):
     """The greedy action with ties broken towards the lowest action number (np.argmax's rule),
     over valid actions. Used by every *check* of the greedy policy so checks are deterministic
     and agree with ``TrainingResult.greedy_policy()``."""
+    nA, valid = env.n_actions, env.valid
     base = s * nA
     best = -np.inf
     best_a = 0
@@ -111,11 +111,12 @@ def greedy_first(Q, s, nA, valid):
 
 
 @njit(**HELPER)
-def epsilon_greedy(Q, s, nA, valid, epsilon, st):
+def epsilon_greedy(Q, s, env, epsilon, st):
     """With probability ε an exploratory action, uniform over the valid actions (so the greedy
     action too may be drawn, as in the report's eq. 1); otherwise the greedy action with random
     tie-breaking. A uniform u is drawn only when ε > 0; u < ε means explore."""
     if epsilon > 0.0 and rng_uniform(st) < epsilon:
+        nA, valid = env.n_actions, env.valid
         base = s * nA
         n_valid = 0
         for a in range(nA):
@@ -127,12 +128,13 @@ def epsilon_greedy(Q, s, nA, valid, epsilon, st):
                 if j == 0:
                     return a
                 j -= 1
-    return greedy_random_tie(Q, s, nA, valid, st)
+    return greedy_random_tie(Q, s, env, st)
 
 
 @njit(**HELPER)
-def max_valid(Q, s, nA, valid):
+def max_valid(Q, s, env):
     """max over valid actions of Q(s, ·): the Q-learning bootstrap."""
+    nA, valid = env.n_actions, env.valid
     base = s * nA
     best = -np.inf
     for a in range(nA):
@@ -141,12 +143,28 @@ def max_valid(Q, s, nA, valid):
     return best
 
 
+@njit(**HELPER)
+def expected_value(Q, s, env, epsilon):
+    """Σ_a π(a|s) Q(s, a) under ε-greedy with uniform tie-breaking over the m valid actions:
+    every maximiser has value max Q(s, ·), so it is ε · mean_valid Q(s, ·) + (1 − ε) · max."""
+    nA, valid = env.n_actions, env.valid
+    base = s * nA
+    total = 0.0
+    m = 0
+    for a in range(nA):
+        if valid[base + a]:
+            total += Q[s, a]
+            m += 1
+    return epsilon * (total / m) + (1.0 - epsilon) * max_valid(Q, s, env)
+
+
 # --------------------------------------------------------------------------- the environment
 @njit(**HELPER)
-def reset_state(start_state, start_cum, st):
+def reset_state(env, st):
     """The start state: fixed on a lake; drawn from the start distribution otherwise (Taxi)."""
-    if start_state >= 0:
-        return start_state
+    if env.start_state >= 0:
+        return env.start_state
+    start_cum = env.start_cum
     u = rng_uniform(st)
     s = 0
     while u >= start_cum[s]:
@@ -155,31 +173,74 @@ def reset_state(start_state, start_cum, st):
 
 
 @njit(**HELPER)
-def env_step(s, a, nA, K, next_state, cum_prob, reward, outcome, st):
-    """Sample one outcome of action a in state s. With one outcome slot (a deterministic lake)
-    no random number is drawn; otherwise u ~ U[0, 1) picks the first slot whose cumulative
-    probability exceeds u (the last used slot holds +inf, so one always does)."""
-    i = (s * nA + a) * K
+def env_step(env, s, a, st):
+    """Sample one outcome of action a in state s: ``(next state, reward, outcome)``. With one
+    outcome slot (a deterministic lake) no random number is drawn; otherwise u ~ U[0, 1) picks
+    the first slot whose cumulative probability exceeds u (the last used slot holds +inf, so one
+    always does)."""
+    K = env.n_outcomes
+    i = (s * env.n_actions + a) * K
     if K > 1:
+        cum_prob = env.cum_prob
         u = rng_uniform(st)
         while u >= cum_prob[i]:
             i += 1
-    return next_state[i], reward[i], outcome[i]
+    return env.next_state[i], env.reward[i], env.outcome[i]
+
+
+# --------------------------------------------------------------------------- rates and trace
+@njit(**HELPER)
+def episode_rates(params, ep):
+    """ε and α of episode ``ep`` from the encoded schedules (α is the visit-count power for a
+    visit-count schedule; :func:`step_size` turns it into the α of each update)."""
+    e, a = params.epsilon, params.alpha
+    return (schedule_value(e[0], e[1], e[2], e[3], ep),
+            schedule_value(a[0], a[1], a[2], a[3], ep))
+
+
+@njit(**HELPER)
+def step_size(params, alpha_ep, work, idx):
+    """The α of one update of pair ``idx``: the episode's α, or for a visit-count schedule
+    1/n^power where n counts the updates of that pair including this one (so the first is 1,
+    and with power 1 Q is the running mean of its targets)."""
+    if params.alpha[0] == VISIT_COUNT:
+        visits = work.visits
+        visits[idx] += 1
+        n = float(visits[idx])
+        power = params.alpha[1]
+        return 1.0 / n if power == 1.0 else 1.0 / n**power
+    return alpha_ep
+
+
+@njit(**HELPER)
+def record_episode(trace, ep, end, T, G, alpha_sum, n_updates):
+    """Write episode ``ep`` into the trace: how it ended, its moves and undiscounted return, and
+    (for a visit-count α only, where the trace keeps it) the mean α of its updates."""
+    trace.outcome[ep], trace.length[ep], trace.ret[ep] = end, T, G
+    if trace.alpha_mean.shape[0] > 0:
+        trace.alpha_mean[ep] = alpha_sum / n_updates if n_updates > 0 else 0.0
 
 
 # --------------------------------------------------------------------------- greedy checks
+# After every episode the kernels record the greedy policy's path length (deterministic models)
+# or its exact success probability (stochastic models, every ``check_every`` episodes). A kernel
+# keeps two numbers for it, ``(base, dirty)``: the tag base of the last greedy walk, and whether
+# an update since then may have changed that walk. It starts them with ``begin_greedy_checks``,
+# passes every update of Q to ``note_update`` and ends each episode with ``check_greedy``.
+
 @njit(**HELPER)
-def forget_greedy_walks(path_tag):
+def begin_greedy_checks(work):
     """Start of a kernel call: no walk computed yet, every tag cleared (see
-    ``greedy_path_length``). Returns the first ``(base, dirty)`` of ``record_greedy``: the
-    first episode computes the walk."""
+    ``greedy_path_length``). Returns the first ``(base, dirty)``: the first episode computes
+    the walk."""
+    path_tag = work.path_tag
     for s in range(path_tag.shape[0]):
         path_tag[s] = 0
     return 0, True
 
 
 @njit(**HELPER)
-def greedy_path_length(Q, nA, K, valid, next_state, outcome, start_state, path_tag, base):
+def greedy_path_length(Q, env, path_tag, base):
     """Follow the greedy policy (lowest-action ties) from the start on a deterministic model:
     the number of moves to the goal, or -1 if it falls in a hole or loops. At most n_states
     moves, so the check is cheap.
@@ -189,12 +250,13 @@ def greedy_path_length(Q, nA, K, valid, next_state, outcome, start_state, path_t
     marks a state of this walk, and ``path_tag[s] - base`` is negative at every state off it.
     A loop is detected by meeting a state tagged by this walk again: the deterministic walk
     cycles forever."""
-    s = start_state
+    nA, K, outcome, next_state = env.n_actions, env.n_outcomes, env.outcome, env.next_state
+    s = env.start_state
     steps = 0
     while True:
         if path_tag[s] >= base:
             return -1
-        a = greedy_first(Q, s, nA, valid)
+        a = greedy_first(Q, s, env)
         path_tag[s] = base + a
         i = (s * nA + a) * K
         steps += 1
@@ -207,10 +269,10 @@ def greedy_path_length(Q, nA, K, valid, next_state, outcome, start_state, path_t
 
 
 @njit(**HELPER)
-def greedy_may_change(Q, s, a, q_old, nA, valid, path_tag, base):
+def note_update(dirty, Q, s, a, q_old, env, work, base):
     """After an update of Q(s, a) from ``q_old``: whether the greedy walk of the last
     ``greedy_path_length`` (tagged with ``base``) may have changed (True) or certainly has not
-    (False).
+    (False). Once ``dirty``, it stays dirty until the next walk.
 
     Why skipping the recomputation is then exact: the walk from the start reads Q only through
     ``greedy_first`` at the states on it, so if the lowest-index argmax is unchanged at each of
@@ -221,7 +283,9 @@ def greedy_may_change(Q, s, a, q_old, nA, valid, path_tag, base):
     with a > g (ties go to the lower index). Otherwise ``greedy_first`` at s decides. Applied
     after every update, this keeps g the argmax at every state on the walk, update by update,
     for as long as it returns False."""
-    g = path_tag[s] - base
+    if dirty:
+        return True
+    g = work.path_tag[s] - base
     if g < 0:
         return False
     q = Q[s, a]
@@ -232,22 +296,24 @@ def greedy_may_change(Q, s, a, q_old, nA, valid, path_tag, base):
         qg = Q[s, g]
         if q < qg or (q == qg and a > g):
             return False
-    return greedy_first(Q, s, nA, valid) != g
+    return greedy_first(Q, s, env) != g
 
 
 @njit(**HELPER)
-def greedy_success_probability(Q, nA, K, valid, next_state, cum_prob, outcome, start_cum, x, y,
-                               tol, max_sweeps):
+def greedy_success_probability(Q, env, x, y, tol, max_sweeps):
     """Exact-to-``tol`` probability that the greedy policy reaches the goal, from the start
     distribution, on a stochastic model: iterate x(s) ← Σ_k p_k · [GOAL] + p_k · x(s'_k)·[CONTINUE]
     from x = 0, which rises monotonically to the absorption probability."""
+    nA, K = env.n_actions, env.n_outcomes
+    cum_prob, outcome, next_state, start_cum = env.cum_prob, env.outcome, env.next_state, \
+        env.start_cum
     nS = x.shape[0]
     for s in range(nS):
         x[s] = 0.0
     for _ in range(max_sweeps):
         delta = 0.0
         for s in range(nS):
-            a = greedy_first(Q, s, nA, valid)
+            a = greedy_first(Q, s, env)
             base = (s * nA + a) * K
             v = 0.0
             prev_c = 0.0
@@ -285,41 +351,30 @@ def greedy_success_probability(Q, nA, K, valid, next_state, cum_prob, outcome, s
 
 
 @njit(**HELPER)
-def record_episode(trace, ep, end, T, G, alpha_sum, n_updates):
-    """Write episode ``ep`` into the trace: how it ended, its moves and undiscounted return, and
-    (for a visit-count α only, where the trace keeps it) the mean α of its updates."""
-    trace[0][ep], trace[1][ep], trace[2][ep] = end, T, G
-    if trace[5].shape[0] > 0:
-        trace[5][ep] = alpha_sum / n_updates if n_updates > 0 else 0.0
-
-
-@njit(**HELPER)
-def record_greedy(ep, Q, nA, K, valid, next_state, cum_prob, outcome, start_state, start_cum,
-                  path_tag, base, dirty, check_every, greedy_len, greedy_success, x, y):
+def check_greedy(ep, Q, env, params, trace, work, base, dirty):
     """After episode ``ep``: the greedy path length (deterministic model), or every
     ``check_every`` episodes the greedy success probability (stochastic model; in between the
     last value is carried forward).
 
     On a deterministic model the walk is recomputed only if ``dirty``: some update of the
     episode may have changed the greedy action at a state on the last walk (see
-    ``greedy_may_change``). Otherwise the walk is the same, and so is its length: the last one
-    is carried forward. (SARSA and Monte Carlo make no checks and always pass ``dirty`` true.)
+    ``note_update``). Otherwise the walk is the same, and so is its length: the last one is
+    carried forward. (A kernel that does not call ``note_update`` passes ``dirty`` true.)
 
-    Returns the kernel's next ``(base, dirty)``: the tag base of the last walk and whether the
-    next episode starts dirty (a kernel starts from ``forget_greedy_walks``). On a stochastic
-    model ``dirty`` stays true, so no check is ever made."""
+    Returns the next ``(base, dirty)``: the tag base of the last walk and whether the next
+    episode starts dirty. On a stochastic model ``dirty`` stays true, so ``note_update``
+    never compares."""
+    greedy_len, greedy_success = trace.greedy_length, trace.greedy_success
     if greedy_success.shape[0] == 0:
         if dirty:
-            base += nA
-            greedy_len[ep] = greedy_path_length(Q, nA, K, valid, next_state, outcome,
-                                                start_state, path_tag, base)
+            base += env.n_actions
+            greedy_len[ep] = greedy_path_length(Q, env, work.path_tag, base)
         else:
             greedy_len[ep] = greedy_len[ep - 1]
         return base, False
     greedy_len[ep] = -1
-    if ep % check_every == 0 or ep == greedy_success.shape[0] - 1:
-        greedy_success[ep] = greedy_success_probability(
-            Q, nA, K, valid, next_state, cum_prob, outcome, start_cum, x, y, 1e-10, 100000)
+    if ep % params.check_every == 0 or ep == greedy_success.shape[0] - 1:
+        greedy_success[ep] = greedy_success_probability(Q, env, work.x, work.y, 1e-10, 100000)
     else:
         greedy_success[ep] = greedy_success[ep - 1]
     return base, True

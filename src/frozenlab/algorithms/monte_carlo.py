@@ -27,36 +27,35 @@ from numba import njit
 from ._core import (
     CONTINUE,
     KERNEL,
-    TIMEOUT,
+    begin_greedy_checks,
+    check_greedy,
     env_step,
+    episode_rates,
     epsilon_greedy,
-    forget_greedy_walks,
     record_episode,
-    record_greedy,
     reset_state,
+    step_size,
 )
-from ._schedule import episode_value, step_size
 
 
 @njit(**KERNEL)
-def mc_kernel(env, nA, K, start_state, Q, episodes, max_steps, gamma, eps_sched, alpha_sched,
-              visits, st, check_every, trace, work, learn_truncated, first_visit, ep_states,
-              ep_actions, ep_rewards, first_time):
-    next_state, cum_prob, reward, outcome, valid, start_cum = env
-    t_greedy_len, t_greedy_success = trace[3], trace[4]
-    path_tag, x, y = work
-    base, _ = forget_greedy_walks(path_tag)
-    for ep in range(episodes):
-        epsilon = episode_value(eps_sched, ep)
-        alpha_ep = episode_value(alpha_sched, ep)
+def mc_kernel(env, params, Q, st, trace, work):
+    """Train ``Q`` in place for ``params.episodes`` episodes of Monte Carlo control (first-visit
+    unless ``params.first_visit`` is false); see :mod:`._call` for the arguments."""
+    gamma, nA = params.gamma, env.n_actions
+    ep_states, ep_actions, ep_rewards = work.ep_states, work.ep_actions, work.ep_rewards
+    first_time = work.first_time
+    base, _ = begin_greedy_checks(work)
+    for ep in range(params.episodes):
+        epsilon, alpha_ep = episode_rates(params, ep)
         # ---- generate one episode with the current ε-greedy policy
-        S = reset_state(start_state, start_cum, st)
-        end = TIMEOUT
+        S = reset_state(env, st)
+        end = CONTINUE
         T = 0
         G = 0.0
-        while max_steps > T:
-            A = epsilon_greedy(Q, S, nA, valid, epsilon, st)
-            S2, R, o = env_step(S, A, nA, K, next_state, cum_prob, reward, outcome, st)
+        while params.max_steps > T:
+            A = epsilon_greedy(Q, S, env, epsilon, st)
+            S2, R, o = env_step(env, S, A, st)
             ep_states[T], ep_actions[T], ep_rewards[T] = S, A, R
             # First-visit detection: first_time[s*nA + a] holds the time step of the first
             # occurrence of (s, a) in this episode, or -1 if it has not occurred yet. It is set
@@ -74,14 +73,14 @@ def mc_kernel(env, nA, K, start_state, Q, episodes, max_steps, gamma, eps_sched,
         # ---- one backward pass: G ← γG + R, update only at first visits
         alpha_sum = 0.0
         n_updates = 0
-        if end != TIMEOUT or learn_truncated:
+        if end != CONTINUE or params.learn_truncated:
             Gt = 0.0
             for t in range(T - 1, -1, -1):
                 Gt = gamma * Gt + ep_rewards[t]
                 idx = ep_states[t] * nA + ep_actions[t]
-                if first_visit and first_time[idx] != t:
+                if params.first_visit and first_time[idx] != t:
                     continue  # (S_t, A_t) also occurs earlier: not its first visit
-                alpha = step_size(alpha_sched, alpha_ep, visits, idx)
+                alpha = step_size(params, alpha_ep, work, idx)
                 alpha_sum += alpha
                 n_updates += 1
                 s, a = ep_states[t], ep_actions[t]
@@ -91,9 +90,7 @@ def mc_kernel(env, nA, K, start_state, Q, episodes, max_steps, gamma, eps_sched,
             first_time[ep_states[t] * nA + ep_actions[t]] = -1
         record_episode(trace, ep, end, T, G, alpha_sum, n_updates)
         # The greedy walk is recomputed after every episode (``dirty`` always true): checking each
-        # update of the backward pass with ``greedy_may_change``, as Q-learning does, was
-        # measured to cost about what the recomputations it saves cost (slightly more with the
-        # default hyperparameters), so MC keeps the plain recomputation.
-        base, _ = record_greedy(
-            ep, Q, nA, K, valid, next_state, cum_prob, outcome, start_state, start_cum, path_tag,
-            base, True, check_every, t_greedy_len, t_greedy_success, x, y)
+        # update of the backward pass with ``note_update``, as Q-learning does, was measured to
+        # cost about what the recomputations it saves cost (slightly more with the default
+        # hyperparameters), so MC keeps the plain recomputation.
+        base, _ = check_greedy(ep, Q, env, params, trace, work, base, True)

@@ -21,38 +21,36 @@ from numba import njit
 from ._core import (
     CONTINUE,
     KERNEL,
-    TIMEOUT,
+    begin_greedy_checks,
+    check_greedy,
     env_step,
+    episode_rates,
     epsilon_greedy,
-    forget_greedy_walks,
     record_episode,
-    record_greedy,
     reset_state,
+    step_size,
 )
-from ._schedule import episode_value, step_size
 
 
 @njit(**KERNEL)
-def sarsa_kernel(env, nA, K, start_state, Q, episodes, max_steps, gamma, eps_sched, alpha_sched,
-                 visits, st, check_every, trace, work):
-    next_state, cum_prob, reward, outcome, valid, start_cum = env
-    t_greedy_len, t_greedy_success = trace[3], trace[4]
-    path_tag, x, y = work
-    base, _ = forget_greedy_walks(path_tag)
-    for ep in range(episodes):
-        epsilon = episode_value(eps_sched, ep)
-        alpha_ep = episode_value(alpha_sched, ep)
+def sarsa_kernel(env, params, Q, st, trace, work):
+    """Train ``Q`` in place for ``params.episodes`` episodes of SARSA; see :mod:`._call` for the
+    arguments."""
+    gamma = params.gamma
+    base, _ = begin_greedy_checks(work)
+    for ep in range(params.episodes):
+        epsilon, alpha_ep = episode_rates(params, ep)
         alpha_sum = 0.0
-        S = reset_state(start_state, start_cum, st)
-        A = epsilon_greedy(Q, S, nA, valid, epsilon, st)
+        S = reset_state(env, st)
+        A = epsilon_greedy(Q, S, env, epsilon, st)
         G = 0.0
-        end = TIMEOUT
+        end = CONTINUE
         T = 0
-        while max_steps > T:
-            S2, R, o = env_step(S, A, nA, K, next_state, cum_prob, reward, outcome, st)
+        while params.max_steps > T:
+            S2, R, o = env_step(env, S, A, st)
             T += 1
             G += R
-            alpha = step_size(alpha_sched, alpha_ep, visits, S * nA + A)
+            alpha = step_size(params, alpha_ep, work, S * env.n_actions + A)
             alpha_sum += alpha
             if o != CONTINUE:
                 # Terminal: Q(terminal, ·) = 0, so the target is R alone; no A' is drawn.
@@ -61,13 +59,11 @@ def sarsa_kernel(env, nA, K, start_state, Q, episodes, max_steps, gamma, eps_sch
                 break
             # A' is drawn now and executed in the next iteration (A ← A'). At the step limit
             # we still bootstrap from Q(S', A'): the cut is not a terminal state.
-            A2 = epsilon_greedy(Q, S2, nA, valid, epsilon, st)
+            A2 = epsilon_greedy(Q, S2, env, epsilon, st)
             Q[S, A] += alpha * (R + gamma * Q[S2, A2] - Q[S, A])
             S, A = S2, A2
         record_episode(trace, ep, end, T, G, alpha_sum, T)  # one update per move
         # The greedy walk is recomputed after every episode (``dirty`` always true): checking each
-        # update with ``greedy_may_change``, as Q-learning does, was measured to cost SARSA more
-        # than the recomputations it saves (about 5 % slower on both built-in lakes).
-        base, _ = record_greedy(
-            ep, Q, nA, K, valid, next_state, cum_prob, outcome, start_state, start_cum, path_tag,
-            base, True, check_every, t_greedy_len, t_greedy_success, x, y)
+        # update with ``note_update``, as Q-learning does, was measured to cost SARSA more than
+        # the recomputations it saves (about 5 % slower on both built-in lakes).
+        base, _ = check_greedy(ep, Q, env, params, trace, work, base, True)

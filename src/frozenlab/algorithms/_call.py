@@ -1,0 +1,148 @@
+"""How a kernel is called: the only module that knows the kernels' arguments.
+
+Every kernel has one signature, ``kernel(env, params, q, rng, trace, work)``:
+
+- ``env`` (:class:`Env`): the model, flattened (read only);
+- ``params`` (:class:`Params`): the run's numbers (episodes, step limit, γ, encoded schedules);
+- ``q``: the (S, A) float64 table, learned in place;
+- ``rng``: the four uint64 words of the xoshiro256** generator, advanced in place;
+- ``trace`` (:class:`Trace`): one entry per episode, written by the kernel;
+- ``work`` (:class:`Work`): the state a kernel keeps across episodes (visit counts, the greedy
+  walk's tags, Double Q's two tables) and scratch space (Monte Carlo's episode buffers).
+
+They are named tuples: numba compiles a field access to a load, so a kernel reads ``env.valid``
+or ``trace.length[ep]`` at the speed of a positional argument. Fields a learner does not use
+hold empty arrays. :func:`prepare` builds all four for a run, :func:`run` calls the kernel.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ..model import TabularModel
+from ..schedules import Schedule
+
+__all__ = ["Env", "Params", "Trace", "Work", "TARGET_MAX", "TARGET_EXPECTED", "prepare", "run",
+           "kernel_of"]
+
+#: TD control targets (``Params.target``): Q-learning's max over valid actions, or Expected
+#: SARSA's expectation under the ε-greedy policy.
+TARGET_MAX, TARGET_EXPECTED = 0, 1
+
+
+class Env(NamedTuple):
+    """The model as the kernels read it (see :attr:`TabularModel.kernel_arrays`). Outcome ``k``
+    of action ``a`` in state ``s`` sits at index ``(s * n_actions + a) * n_outcomes + k``;
+    ``valid`` is indexed by ``s * n_actions + a``."""
+
+    next_state: np.ndarray  # int64
+    cum_prob: np.ndarray  # float64, cumulative over k; the last used slot holds +inf
+    reward: np.ndarray  # float64
+    outcome: np.ndarray  # int8: CONTINUE, GOAL or FAIL
+    valid: np.ndarray  # bool
+    start_cum: np.ndarray  # float64 (S,): cumulative start distribution, +inf at the end
+    n_actions: int
+    n_outcomes: int  # K, outcome slots per (s, a); 1 on a deterministic model
+    start_state: int  # the fixed start state, or -1 to draw it from start_cum
+
+
+class Params(NamedTuple):
+    """The numbers of one run."""
+
+    episodes: int
+    max_steps: int
+    gamma: float
+    epsilon: tuple  # Schedule.encode(): (kind, a, b, c)
+    alpha: tuple
+    check_every: int  # stochastic models: exact greedy success every this many episodes
+    first_visit: bool  # Monte Carlo only
+    learn_truncated: bool  # Monte Carlo only
+    target: int  # TD control only: TARGET_MAX or TARGET_EXPECTED
+
+
+class Trace(NamedTuple):
+    """Per-episode outputs, index ``ep`` = episode ``ep + 1``."""
+
+    outcome: np.ndarray  # int8: GOAL, FAIL, or CONTINUE when the step limit cut the episode
+    length: np.ndarray  # int32 moves
+    ret: np.ndarray  # float32 undiscounted return
+    greedy_length: np.ndarray  # int32 moves of the greedy policy to the goal, -1 if it fails
+    greedy_success: np.ndarray  # float32, stochastic models only (else empty)
+    alpha_mean: np.ndarray  # float32 mean α of the episode's updates, visit-count α only
+
+
+class Work(NamedTuple):
+    """State kept across episodes and scratch space; a learner's unused fields are empty."""
+
+    visits: np.ndarray  # int64 updates per (s, a) (Double Q: per table, 2·S·A)
+    path_tag: np.ndarray  # int64 (S,): tags of the greedy walks (see _core.greedy_path_length)
+    x: np.ndarray  # float64 (S,): success-probability iterates
+    y: np.ndarray
+    q1: np.ndarray  # float64 (S, A): Double Q's two tables
+    q2: np.ndarray
+    ep_states: np.ndarray  # int64 (max_steps,): Monte Carlo's episode
+    ep_actions: np.ndarray
+    ep_rewards: np.ndarray  # float64
+    first_time: np.ndarray  # int64 (S·A,): time of the first visit of (s, a) in the episode, or -1
+
+
+def _encode(schedule: Schedule) -> tuple:
+    kind, a, b, c = schedule.encode()
+    return int(kind), float(a), float(b), float(c)
+
+
+def prepare(algorithm: str, model: TabularModel, q: np.ndarray, *, episodes: int, max_steps: int,
+            gamma: float, epsilon: Schedule, alpha: Schedule, check_every: int,
+            first_visit: bool = True, learn_truncated: bool = True
+            ) -> tuple[Env, Params, Trace, Work]:
+    """The kernel arguments of one run of ``algorithm`` (a canonical name) on ``model``, with
+    ``q`` the initial table (Double Q splits it into two halves)."""
+    S, A, K = model.n_states, model.n_actions, model.max_outcomes
+    arrays = model.kernel_arrays
+    # A fixed start (every lake) is passed as a state; only a start distribution is sampled.
+    start_state = model.start_state if np.count_nonzero(model.start) == 1 else -1
+    env = Env(arrays[0], arrays[1], arrays[2], arrays[3], arrays[5], arrays[6], A, K, start_state)
+    params = Params(episodes, max_steps, float(gamma), _encode(epsilon), _encode(alpha),
+                    check_every, bool(first_visit), bool(learn_truncated),
+                    TARGET_EXPECTED if algorithm == "expected_sarsa" else TARGET_MAX)
+    stochastic = not model.is_deterministic
+    trace = Trace(
+        np.zeros(episodes, dtype=np.int8),
+        np.zeros(episodes, dtype=np.int32),
+        np.zeros(episodes, dtype=np.float32),
+        np.zeros(episodes, dtype=np.int32),
+        np.zeros(episodes if stochastic else 0, dtype=np.float32),
+        np.zeros(episodes if alpha.kind == "visit_count" else 0, dtype=np.float32),
+    )
+    double = algorithm == "double_q"
+    mc = algorithm == "mc"
+    empty_i, empty_f = np.zeros(0, dtype=np.int64), np.zeros(0)
+    work = Work(
+        visits=np.zeros(S * A * (2 if double else 1), dtype=np.int64),
+        path_tag=np.zeros(S, dtype=np.int64), x=np.zeros(S), y=np.zeros(S),
+        # each table starts at half of q_init; the kernel keeps q = q1 + q2
+        q1=q / 2 if double else np.zeros((0, 0)), q2=q / 2 if double else np.zeros((0, 0)),
+        ep_states=np.zeros(max_steps, dtype=np.int64) if mc else empty_i,
+        ep_actions=np.zeros(max_steps, dtype=np.int64) if mc else empty_i,
+        ep_rewards=np.zeros(max_steps) if mc else empty_f,
+        first_time=np.full(S * A, -1, dtype=np.int64) if mc else empty_i,
+    )
+    return env, params, trace, work
+
+
+def kernel_of(algorithm: str):
+    """The compiled kernel of a canonical algorithm name."""
+    from . import double_q, monte_carlo, sarsa, td_control
+
+    return {"mc": monte_carlo.mc_kernel, "sarsa": sarsa.sarsa_kernel,
+            "q_learning": td_control.td_control_kernel,
+            "expected_sarsa": td_control.td_control_kernel,
+            "double_q": double_q.double_q_kernel}[algorithm]
+
+
+def run(algorithm: str, env: Env, params: Params, q: np.ndarray, rng: np.ndarray, trace: Trace,
+        work: Work) -> None:
+    """Run the kernel of ``algorithm``: ``q``, ``rng``, ``trace`` and ``work`` change in place."""
+    kernel_of(algorithm)(env, params, q, rng, trace, work)

@@ -1,0 +1,100 @@
+"""The compiled kernels as compiled code: their calling convention, the actions they may take, and
+the numba option their speed depends on."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from numba import njit
+
+from frozenlab.algorithms import ALGORITHMS
+from frozenlab.algorithms import _call as kernel_call
+from frozenlab.algorithms._core import KERNEL
+from frozenlab.model import FAIL, TabularModel
+from frozenlab.schedules import Schedule
+from frozenlab.training import train
+
+# A lake without holes, so that in a normal run no episode can end in FAIL.
+OPEN_LAKE = ["SFFF", "FFFF", "FFFF", "FFFG"]
+
+
+def _trap_invalid_actions(model: TabularModel) -> TabularModel:
+    """The same model, except that every masked-out (invalid) action falls into a hole with a
+    reward of -1000: a learner that ever takes one leaves a FAIL outcome in its trace."""
+    outcome = model.outcome.copy()
+    reward = model.reward.copy()
+    invalid = ~model.valid
+    outcome[invalid, 0] = FAIL
+    reward[invalid, 0] = -1000.0
+    return dataclasses.replace(model, outcome=outcome, reward=reward, name="trapped open lake")
+
+
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+def test_learners_never_take_an_invalid_action(algorithm):
+    model = _trap_invalid_actions(TabularModel.from_lake(OPEN_LAKE, actions="valid"))
+    assert (~model.valid).sum() == 16  # 4 edges of 4 cells each
+    # ε = 1 throughout: every action is exploratory, the case where a mask slip would show first;
+    # then a greedy phase, where ties among all-equal Q values are broken at random.
+    for epsilon in (1.0, Schedule.linear(1.0, 0.0, 300)):
+        result = train(algorithm, model, episodes=600, seed=3, epsilon=epsilon, q_init=0.25,
+                       max_steps=50)
+        assert not np.any(result.outcomes == FAIL), algorithm
+        assert result.returns.min() > -1000
+        # An invalid action is never updated either: it keeps its initial value (Double Q
+        # reports (Q1 + Q2) / 2 of two tables that each start at half of q_init).
+        never = ~model.valid & ~model.terminal[:, None]
+        initial = 0.125 if algorithm == "double_q" else 0.25
+        np.testing.assert_array_equal(result.q[never], initial)
+        assert result.steps > 600  # the runs did move
+
+
+def test_the_trap_catches_a_learner_that_ignores_the_mask():
+    """The check above can fail: the same model with every action offered (the mask off) sends
+    a random walker into the trap."""
+    trapped = _trap_invalid_actions(TabularModel.from_lake(OPEN_LAKE, actions="valid"))
+    unmasked = dataclasses.replace(trapped, valid=np.ones_like(trapped.valid))
+    result = train("q_learning", unmasked, episodes=200, seed=3, epsilon=1.0, max_steps=50)
+    assert np.any(result.outcomes == FAIL)
+
+
+def _kernel_ir(algorithm: str, **options) -> str:
+    """The LLVM IR of a fresh (uncached) compilation of ``algorithm``'s kernel with the given
+    options on top of the kernels' own, for the argument types ``train()`` passes."""
+    model = TabularModel.from_lake("4x4")
+    q = np.zeros((model.n_states, model.n_actions))
+    env, params, trace, work = kernel_call.prepare(
+        algorithm, model, q, episodes=3, max_steps=20, gamma=0.99, epsilon=Schedule.constant(0.5),
+        alpha=Schedule.constant(0.1), check_every=1)
+    opts = {k: v for k, v in KERNEL.items() if k != "cache"} | options
+    kernel = njit(**opts)(kernel_call.kernel_of(algorithm).py_func)
+    kernel(env, params, q, np.array([1, 2, 3, 4], dtype=np.uint64), trace, work)
+    (ir,) = kernel.inspect_llvm().values()
+    return ir
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("algorithm", ["mc", "sarsa", "q_learning", "double_q"])
+def test_kernels_compile_without_reference_counting(algorithm):
+    """``_nrt=False`` (a private numba option, see ``_core.KERNEL``) keeps numba's reference
+    counting out of the kernels, which made them about 4x faster. If a numba upgrade stops
+    honouring it, this fails instead of the kernels silently slowing down. (Q-learning and
+    Expected SARSA share one kernel.)"""
+    ir = _kernel_ir(algorithm)
+    assert "NRT_incref" not in ir and "NRT_decref" not in ir
+
+
+@pytest.mark.slow
+def test_the_reference_counting_check_can_fail():
+    """With the runtime on, the same kernel is full of incref/decref calls: the check above
+    looks at the right thing."""
+    ir = _kernel_ir("sarsa", _nrt=True)
+    assert "NRT_incref" in ir and "NRT_decref" in ir
+
+
+def test_q_learning_and_expected_sarsa_share_a_kernel_but_not_a_target():
+    assert kernel_call.kernel_of("q_learning") is kernel_call.kernel_of("expected_sarsa")
+    a = train("q_learning", "4x4", episodes=300, seed=1)
+    b = train("expected_sarsa", "4x4", episodes=300, seed=1)
+    assert not np.array_equal(a.q, b.q)
