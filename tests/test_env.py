@@ -1,16 +1,16 @@
-"""FrozenLakeEnv: Gymnasium's checker on every variant and registered id, the contract of
-reset/step, valid actions, determinism, pickling."""
+"""FrozenLakeEnv: Gymnasium's own checker (unpatched, warnings as errors) on every variant and
+registered id, the contract of reset/step, valid actions, determinism, pickling."""
 
 from __future__ import annotations
 
 import itertools
 import pickle
+import warnings
 
 import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.error import ResetNeeded
-from gymnasium.utils import env_checker
 from gymnasium.utils.env_checker import check_env, data_equivalence
 from gymnasium.utils.passive_env_checker import env_render_passive_checker
 
@@ -22,67 +22,40 @@ from frozenlab.model import default_max_steps
 REWARDS = ["original", "reshaped", (2.0, -3.0, -0.5)]
 ACTIONS = ["all", "valid"]
 MAPS = ["4x4", "10x10"]
-SLIPS = [0.0, 2.0 / 3.0]
+SLIPS = [0.0, 0.2, 2.0 / 3.0]
 VARIANT_GRID = list(itertools.product(REWARDS, ACTIONS, MAPS, SLIPS))
 FROZENLAB_IDS = sorted(k for k in gym.registry if k.startswith("frozenlab/"))
 
 
-def _check_step_determinism_after_reset(env, seed: int = 123) -> None:
-    """Gymnasium's check_step_determinism with its first two lines swapped: it samples the
-    action *before* resetting, so with actions="valid" the action may be one that is masked
-    out at the start (the env then rightly raises). Here the action is sampled after the
-    seeded reset; the rest of the check is Gymnasium's."""
-    env.action_space.seed(seed)
-    env.reset(seed=seed)
-    action = env.action_space.sample()
-    obs_0, rew_0, term_0, trunc_0, info_0 = env.step(action)
-    rng_0 = env.unwrapped.np_random.bit_generator.state
-    env.reset(seed=seed)
-    obs_1, rew_1, term_1, trunc_1, info_1 = env.step(action)
-    assert env.unwrapped.np_random.bit_generator.state == rng_0
-    assert data_equivalence(obs_0, obs_1, exact=True)
-    assert data_equivalence(rew_0, rew_1, exact=True)
-    assert term_0 == term_1 and trunc_0 is False and trunc_1 is False
-    assert data_equivalence(info_0, info_1, exact=True)
-
-
-def _check(env, monkeypatch, **kwargs) -> None:
-    """check_env on the unwrapped env (see _check_step_determinism_after_reset for valid)."""
-    if env.unwrapped.masked:
-        monkeypatch.setattr(env_checker, "check_step_determinism",
-                            _check_step_determinism_after_reset)
-    check_env(env.unwrapped, **kwargs)
+def _strict_check(env, **kwargs) -> None:
+    """Gymnasium's check_env, as shipped, on the env behind ``env`` (made by gym.make, so it
+    has its spec), with every warning an error; then the wrapped env of gym.make (Gymnasium's
+    passive checker and order enforcing) stepped with actions sampled from the whole action
+    space, warnings still errors."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped, **kwargs)
+        env.action_space.seed(0)
+        env.reset(seed=0)
+        for _ in range(300):
+            _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+            if terminated or truncated:
+                env.reset()
 
 
 @pytest.mark.parametrize(("rewards", "actions", "map_name", "slip"), VARIANT_GRID,
                          ids=lambda v: str(v).replace(" ", ""))
-def test_check_env_every_variant(rewards, actions, map_name, slip, monkeypatch):
+def test_check_env_every_variant(rewards, actions, map_name, slip):
     env = gym.make("frozenlab/FrozenLake-v0", map=map_name, rewards=rewards, actions=actions,
                    slip=slip)
-    with _no_warnings():
-        _check(env, monkeypatch, skip_render_check=True)
+    _strict_check(env, skip_render_check=True)
     for mode in ("rgb_array", "ansi"):
         drawn = FrozenLakeEnv(map=map_name, rewards=rewards, actions=actions, slip=slip,
                               render_mode=mode)
         drawn.reset(seed=0)
-        env_render_passive_checker(drawn)
-
-
-class _no_warnings:
-    """Fail on any warning Gymnasium's checker emits (it warns rather than fails on many)."""
-
-    def __enter__(self):
-        import warnings
-
-        self._ctx = warnings.catch_warnings(record=True)
-        self._log = self._ctx.__enter__()
-        warnings.simplefilter("always")
-        return self
-
-    def __exit__(self, *exc):
-        self._ctx.__exit__(*exc)
-        messages = [str(w.message) for w in self._log]
-        assert not messages, messages
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            env_render_passive_checker(drawn)
 
 
 def test_every_variant_is_registered():
@@ -92,24 +65,39 @@ def test_every_variant_is_registered():
 
 @pytest.mark.parametrize("env_id", FROZENLAB_IDS)
 @pytest.mark.parametrize("render_mode", [None, "rgb_array", "ansi"])
-def test_check_env_every_registered_spec(env_id, render_mode, monkeypatch):
+def test_check_env_every_registered_spec(env_id, render_mode):
     env = gym.make(env_id, render_mode=render_mode)
-    with _no_warnings():
-        _check(env, monkeypatch, skip_render_check=True)
-        if render_mode is not None:
-            env.reset(seed=0)
+    _strict_check(env, skip_render_check=True)
+    if render_mode is not None:
+        env.reset(seed=0)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
             env_render_passive_checker(env.unwrapped)
 
 
 @pytest.mark.display
 @pytest.mark.parametrize("env_id", FROZENLAB_IDS)
-def test_check_env_every_registered_spec_all_render_modes(env_id, display, monkeypatch):
+def test_check_env_every_registered_spec_all_render_modes(env_id, display):
     """The full checker: it also makes each spec in every declared render mode, "human" (the
     tkinter window) included."""
     env = gym.make(env_id, render_mode="rgb_array")
-    with _no_warnings():
-        _check(env, monkeypatch)
+    _strict_check(env)
     env.close()
+
+
+def test_checker_scenario_valid_actions_action_sampled_before_reset():
+    """What check_step_determinism does: seed the action space, sample, then reset and step.
+    The sample may be invalid in the start state (0 left, here); the step is then an ordinary
+    one that leaves the robot in place."""
+    env = gym.make("frozenlab/FrozenLakeValid-v0").unwrapped
+    env.action_space.seed(123)
+    drawn = {env.action_space.sample() for _ in range(200)}
+    assert drawn == {0, 1, 2, 3}  # the plain Discrete(4): invalid actions too
+    env.reset(seed=123)
+    first = env.step(0)
+    env.reset(seed=123)
+    assert data_equivalence(first, env.step(0), exact=True)
+    assert first[:4] == (0, 0.0, False, False) and first[4]["invalid_action"] is True
 
 
 @pytest.mark.parametrize("env_id", FROZENLAB_IDS)
@@ -252,36 +240,87 @@ def test_numpy_integer_actions_are_accepted():
 def test_valid_actions_mode():
     env = FrozenLakeEnv(actions="valid")
     obs, info = env.reset(seed=0)
+    assert obs == 0 and info.keys() == {"prob", "action_mask"}
     np.testing.assert_array_equal(info["action_mask"], [0, 1, 1, 0])
     assert info["action_mask"].dtype == np.int8
     np.testing.assert_array_equal(env.valid_actions(), [1, 2])
     np.testing.assert_array_equal(env.valid_actions(5), [0, 1, 2, 3])
     np.testing.assert_array_equal(env.valid_actions(15), [0, 3])
-    with pytest.raises(ValueError) as err:
-        env.step(0)
-    message = str(err.value)
-    assert "action 0 (left)" in message and "state 0" in message
-    assert "[1 down, 2 right]" in message
     obs, _, _, _, info2 = env.step(2)
-    assert obs == 1
+    assert obs == 1 and info2["invalid_action"] is False
     np.testing.assert_array_equal(info2["action_mask"], [1, 1, 1, 0])
     assert info2["action_mask"] is not info["action_mask"]
     info2["action_mask"][:] = 0  # the caller may write to it: the env's mask is unharmed
     np.testing.assert_array_equal(env.action_mask(), [1, 1, 1, 0])
 
 
-def test_valid_mode_sampler_only_draws_valid_actions():
-    env = FrozenLakeEnv(map="10x10", actions="valid")
+@pytest.mark.parametrize(("rewards", "step_reward"),
+                         [("original", 0.0), ("reshaped", -0.01), ((2.0, -3.0, -0.5), -0.5)])
+@pytest.mark.parametrize("slip", [0.0, 0.2, 2 / 3])
+def test_invalid_action_is_an_ordinary_step_in_place(rewards, step_reward, slip):
+    """With actions="valid", an action off the grid leaves the robot in place (even on a
+    slippery lake), gets the step reward, counts toward the step limit and is not terminal."""
+    env = FrozenLakeEnv(actions="valid", rewards=rewards, slip=slip, max_steps=3)
+    _, info = env.reset(seed=0)
+    for k, a in enumerate((0, 3, 0)):  # left and up from the top-left corner
+        assert info["action_mask"][a] == 0
+        obs, reward, terminated, truncated, info = env.step(a)
+        assert (obs, reward, terminated, truncated) == (0, step_reward, False, k == 2)
+        assert info["invalid_action"] is True and info["prob"] == 1.0
+        np.testing.assert_array_equal(info["action_mask"], [0, 1, 1, 0])
+    assert env.steps == 3 and env.done and env.outcome == "timeout"
+    assert env.trajectory == [0, 0, 0, 0]
+    with pytest.raises(ResetNeeded):
+        env.step(1)
+    # Many seeds: never a slide, whatever the slip.
+    for seed in range(50):
+        env.reset(seed=seed)
+        assert env.step(0)[0] == 0
+
+
+@pytest.mark.parametrize("bad", [4, 7, -1, 1.0, 0.5, "1", None, True, np.array([1])])
+def test_valid_mode_still_rejects_actions_outside_the_space(bad):
+    env = FrozenLakeEnv(actions="valid")
     env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"^action .*not in the action space Discrete\(4\)"):
+        env.step(bad)
+    assert env.steps == 0
+
+
+def test_valid_mode_model_without_rewards_is_refused():
+    """An invalid action gets the step reward, so a valid-actions model must say what it is."""
+    import dataclasses
+
+    base = TabularModel.from_gymnasium(gym.make("FrozenLake-v1", is_slippery=False))
+    lake_model = TabularModel.from_lake("4x4", actions="valid")
+    odd = dataclasses.replace(base, valid=lake_model.valid.copy(), actions="valid")
+    with pytest.raises(ValueError, match=r"^model: FrozenLake-v1 has actions='valid' but no "
+                                         r"rewards \(goal, hole, step\)"):
+        FrozenLakeEnv(model=odd)
+
+
+def test_valid_mode_action_space_is_plain_discrete_and_masks_sample_valid_actions():
+    """The action space is the standard Discrete(4): sample() draws any action, invalid ones
+    included; sample(mask=info["action_mask"]) draws only valid ones, as with Taxi."""
+    env = FrozenLakeEnv(map="10x10", actions="valid")
+    assert type(env.action_space) is gym.spaces.Discrete
+    assert env.action_space == gym.spaces.Discrete(4)
     env.action_space.seed(0)
+    _, info = env.reset(seed=0)
+    unmasked, masked = set(), set()
     for _ in range(500):
-        a = env.action_space.sample()
+        unmasked.add(int(env.action_space.sample()))
+        a = env.action_space.sample(mask=info["action_mask"])
         assert env.model.valid[env.s, a]
-        _, _, term, trunc, _ = env.step(a)
+        masked.add(int(a))
+        _, _, term, trunc, info = env.step(a)
+        assert info["invalid_action"] is False
         if term or trunc:
-            env.reset()
-    # An explicit mask is honoured as given.
-    assert env.action_space.sample(mask=np.array([1, 0, 0, 0], dtype=np.int8)) == 0
+            _, info = env.reset()
+    assert unmasked == masked == {0, 1, 2, 3}
+    env.reset(seed=0)  # at the start only down and right are valid
+    starts = {int(env.action_space.sample(mask=env.action_mask())) for _ in range(100)}
+    assert starts == {1, 2}
 
 
 def test_all_actions_mode_has_no_mask_and_bumps_stay_put():

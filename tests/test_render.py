@@ -1,4 +1,5 @@
-"""Pictures: frames, text, GIFs, PNGs, policy paths and the tkinter window."""
+"""Pictures: frames, text, GIFs, PNGs, path figures and the tkinter window (policy paths
+themselves: test_rollout.py)."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from PIL import Image
 
 from frozenlab import FrozenLakeEnv, LakeMap, TabularModel
 from frozenlab import render as R
+from frozenlab.window import LakeWindow
 
 LAKE4 = LakeMap.builtin("4x4")
 #: A greedy policy on 4x4 with the shortest path 0 → 4 → 8 → 9 → 13 → 14 → 15.
@@ -82,6 +84,21 @@ def test_path_arrows_are_red_and_follow_the_path():
     assert len(reds) > 10
 
 
+def test_lake_window_is_still_importable_from_render():
+    from frozenlab.render import LakeWindow as from_render
+
+    assert from_render is R.LakeWindow is LakeWindow
+    with pytest.raises(AttributeError, match="no attribute 'Nothing'"):
+        R.Nothing  # noqa: B018
+
+
+def test_check_cell_is_public():
+    assert R.check_cell(np.int64(16)) == 16
+    for bad in (7, 513, 16.0, True, "16"):
+        with pytest.raises(ValueError, match=r"^cell: expected an integer pixel size 8\.\.512"):
+            R.check_cell(bad)
+
+
 def test_frame_errors():
     with pytest.raises(ValueError, match="cell"):
         R.lake_frame(LAKE4, cell=4)
@@ -93,6 +110,16 @@ def test_frame_errors():
         R.lake_frame(LAKE4, path=[0, 99])
     with pytest.raises(ValueError, match="not a built-in map"):
         R.lake_frame("3x3")
+    with pytest.raises(ValueError, match="^lake: expected a map name"):
+        R.lake_frame(5)
+    taxi = TabularModel.from_gymnasium(gym.make("Taxi-v4"))
+    with pytest.raises(ValueError, match="^lake: Taxi-v4 has no lake map to draw"):
+        R.lake_frame(taxi)
+
+
+def test_frame_of_a_gymnasium_frozenlake():
+    env = gym.make("FrozenLake-v1")
+    np.testing.assert_array_equal(R.lake_frame(env, cell=8), R.lake_frame("4x4", cell=8))
 
 
 def test_env_rgb_array_matches_lake_frame():
@@ -177,33 +204,6 @@ def test_save_gif_errors(tmp_path):
 
 
 # ---------------------------------------------------------------------------- policies
-def test_policy_path_to_goal_hole_and_loop():
-    model = TabularModel.from_lake("4x4")
-    assert R.policy_path(model, SHORTEST) == SHORTEST_PATH
-    right = np.full(16, 2)
-    assert R.policy_path(model, right) == [0, 1, 2, 3, 3]  # bumps the edge: stays in 3
-    down_then_right = np.array([2, 1] + [0] * 14)
-    assert R.policy_path(model, down_then_right) == [0, 1, 5]  # into the hole at 5
-    loop = np.zeros(16, dtype=int)
-    loop[0], loop[1] = 2, 0
-    assert R.policy_path(model, loop) == [0, 1, 0]
-    assert R.policy_path(model, right, max_len=2) == [0, 1, 2]
-    # A slippery lake: the path of intended moves.
-    assert R.policy_path(TabularModel.from_lake("4x4", slip=2 / 3), SHORTEST) == SHORTEST_PATH
-    assert R.policy_path(FrozenLakeEnv(), SHORTEST) == SHORTEST_PATH
-
-
-def test_policy_errors():
-    model = TabularModel.from_lake("4x4")
-    with pytest.raises(ValueError, match="expected 16 integer actions"):
-        R.policy_path(model, SHORTEST[:5])
-    with pytest.raises(ValueError, match="state 2 has action 7"):
-        R.policy_path(model, np.array([1, 2, 7] + [0] * 13))
-    taxi = TabularModel.from_gymnasium(gym.make("CliffWalking-v1", is_slippery=True))
-    with pytest.raises(ValueError, match="stochastic"):
-        R.policy_path(taxi, np.zeros(48, dtype=int))
-
-
 def test_record_policy_on_a_slippery_lake_is_seeded(tmp_path):
     model = TabularModel.from_lake("4x4", slip=2 / 3)
     a = R.record_policy(model, SHORTEST, cell=8, seed=1)
@@ -231,7 +231,7 @@ def _robot_centre(window):
 @pytest.mark.display
 def test_window_draws_the_lake(display):
     lake = LakeMap.builtin("10x10")
-    with R.LakeWindow(lake, cell=20) as window:
+    with LakeWindow(lake, cell=20) as window:
         canvas = window.canvas
         assert len(canvas.find_withtag("hole")) == lake.n_holes == 25
         assert len(canvas.find_withtag("ice")) == 100 - 25

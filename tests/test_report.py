@@ -401,21 +401,6 @@ def test_representative_seed_is_the_median():
     assert int(_representative(rows)["seed"]) == 2
 
 
-def test_figures_without_render_module(monkeypatch):
-    """The matplotlib and Pillow fallbacks, for an install without frozenlab.render."""
-    monkeypatch.setattr(fig_mod, "_render", None)
-    result = frozenlab.train("q_learning", "4x4", episodes=200, seed=0)
-    policy = fig_mod.greedy_policy(result.q, result.model)
-    path = fig_mod.policy_path(result.model, policy)
-    assert path == result.greedy_path()
-    png = fig_mod.figure_png(fig_mod.paths_figure(result.model.lake, {"Q": path}, "t"), dpi=50)
-    with Image.open(__import__("io").BytesIO(png)) as img:
-        assert img.format == "PNG"
-    gif = fig_mod.policy_gif(result.model, policy, cell=16)
-    with Image.open(__import__("io").BytesIO(gif)) as img:
-        assert img.n_frames == len(path)
-
-
 def test_moving_ratio_and_band():
     hits = np.array([[1, 0, 1, 1, 0, 0]], dtype=bool)
     np.testing.assert_allclose(fig_mod.moving_ratio(hits, 2)[0], [1, 0.5, 0.5, 1, 0.5, 0])

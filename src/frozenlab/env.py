@@ -1,10 +1,13 @@
 """The Gymnasium environment: :class:`FrozenLakeEnv` steps on a :class:`TabularModel`.
 
-The dynamics live in the model (built once); ``step`` reads them. Registered on
+The dynamics live in the model (built once); ``step`` reads them (with ``actions="valid"``, an
+invalid action stays in place) and ``P`` shows them in Gymnasium's toy-text form. Registered on
 ``import frozenlab`` as ``frozenlab/FrozenLake-v0`` and a few variants (see :data:`VARIANTS`).
 """
 
 from __future__ import annotations
+
+from functools import cached_property
 
 import gymnasium as gym
 import numpy as np
@@ -30,22 +33,33 @@ VARIANTS: dict[str, dict] = {
 _DEFAULTS = {"map": "4x4", "rewards": "original", "actions": "all", "slip": 0.0}
 
 
-class _MaskedDiscrete(spaces.Discrete):
-    """``Discrete(n)`` whose ``sample()`` without a mask draws among the actions valid in the
-    env's current state (used with ``actions="valid"``, so a random agent never takes a
-    masked-out action). An explicit ``mask`` or ``probability`` is used as given."""
+def _step_dynamics(model: TabularModel) -> tuple[np.ndarray, ...]:
+    """``(next_state, prob, reward, outcome, n_outcomes)`` of the env's ``step``: the model's
+    arrays, except that with ``actions="valid"`` an action not valid in a non-terminal state
+    stays in place (one outcome: probability 1, the step reward, not terminal).
 
-    def __init__(self, n: int, mask_fn):
-        super().__init__(n)
-        self._mask_fn = mask_fn
-
-    def sample(self, mask=None, probability=None):
-        if mask is None and probability is None:
-            mask = self._mask_fn()
-        return super().sample(mask=mask, probability=probability)
-
-    def __repr__(self) -> str:
-        return f"Discrete({self.n})"
+    The model itself keeps, for such an action, the outcomes of the same move with all actions
+    (a bump into the edge: in place on a plain lake; on a slippery lake it may also slide
+    sideways); the learners and the planner never take it."""
+    arrays = (model.next_state, model.prob, model.reward, model.outcome, model.n_outcomes)
+    if model.actions != "valid":
+        return arrays
+    invalid = ~model.valid & ~model.terminal[:, None]
+    if not invalid.any():
+        return arrays
+    if model.rewards is None:
+        raise ValueError(f"model: {model.name} has actions='valid' but no rewards "
+                         "(goal, hole, step); an invalid action needs the step reward")
+    next_state, prob, reward, outcome, n_outcomes = (x.copy() for x in arrays)
+    ss, aa = np.nonzero(invalid)
+    next_state[ss, aa, :], prob[ss, aa, :], reward[ss, aa, :] = 0, 0.0, 0.0
+    outcome[ss, aa, :] = CONTINUE
+    next_state[ss, aa, 0], prob[ss, aa, 0], reward[ss, aa, 0] = ss, 1.0, model.rewards[2]
+    n_outcomes[ss, aa] = 1
+    out = (next_state, prob, reward, outcome, n_outcomes)
+    for x in out:
+        x.setflags(write=False)
+    return out
 
 
 class FrozenLakeEnv(gym.Env):
@@ -62,14 +76,26 @@ class FrozenLakeEnv(gym.Env):
     ``slip / 2`` each.
 
     The dynamics are a :class:`frozenlab.TabularModel` (``env.unwrapped.model``), the same
-    arrays the learners and the planner use.
+    arrays the learners and the planner use. ``env.unwrapped.P`` is the transition table in
+    the form of Gymnasium's toy-text envs, ``P[s][a] = [(prob, next_state, reward,
+    terminated), ...]``, of exactly what ``step`` does (computed on first use); on the 4x4 map
+    it equals Gymnasium's ``FrozenLake-v1`` table with ``reward_schedule=(1, -1, 0)``.
 
     ## Action Space
     ``Discrete(4)``, as Gymnasium's FrozenLake: 0 left, 1 down, 2 right, 3 up.
 
-    With ``actions="valid"`` only the moves that keep the robot on the grid are allowed in each
-    state (the report's valid-action environment): ``info["action_mask"]`` gives them, and
-    ``action_space.sample()`` draws among them. Any other action raises ``ValueError``.
+    With ``actions="valid"`` (the report's valid-action environment) only the moves that keep
+    the robot on the grid are valid in each state: ``info["action_mask"]`` gives them. As in
+    Gymnasium's Taxi, ``step`` accepts every action of the space: an invalid action (a move off
+    the grid) leaves the robot where it is, as an ordinary step of the environment, on a
+    slippery lake too: it gets the step reward (0 with ``rewards="original"``, -0.01 with
+    ``"reshaped"``), it counts toward the step limit (truncation), it never ends the episode,
+    and ``info["invalid_action"]`` is ``True``. The action space is the plain ``Discrete(4)``,
+    so ``action_space.sample()`` draws any of the four actions;
+    ``action_space.sample(mask=info["action_mask"])`` draws a valid one. The learners and the
+    planner take only valid actions.
+
+    Anything outside the action space (``4``, ``-1``, ``1.0``, ...) raises ``ValueError``.
 
     ## Observation Space
     ``Discrete(rows * cols)``: the robot's tile as ``row * ncols + col``.
@@ -97,7 +123,9 @@ class FrozenLakeEnv(gym.Env):
     - ``prob``: the probability of the transition taken (1 on a non-slippery lake), as
       Gymnasium's FrozenLake;
     - ``action_mask`` (``actions="valid"`` only): ``np.int8`` of shape (4,), 1 for each action
-      allowed in the new state; a fresh array on every call, as Taxi's.
+      allowed in the new state; a fresh array on every call, as Taxi's;
+    - ``invalid_action`` (``step()`` with ``actions="valid"`` only): ``True`` if the action
+      taken was not valid in the state it was taken from (the robot stayed in place).
 
     ## Arguments
     ```python
@@ -166,26 +194,26 @@ class FrozenLakeEnv(gym.Env):
             max_steps < 1
         ):
             raise ValueError(f"max_steps: expected a positive integer or None, got {max_steps!r}")
-        from .render import _check_cell
+        from .render import check_cell
 
         self.model = model
         self.lake = model.lake
         self.max_steps = int(max_steps)
         self.render_mode = render_mode
-        self.cell = _check_cell(cell)
+        self.cell = check_cell(cell)
         self.masked = model.actions == "valid"
         self.observation_space = spaces.Discrete(model.n_states)
-        if self.masked:
-            self.action_space = _MaskedDiscrete(model.n_actions, self._sample_mask)
-        else:
-            self.action_space = spaces.Discrete(model.n_actions)
+        self.action_space = spaces.Discrete(model.n_actions)
+        # What step does: the model's outcomes, an invalid action staying in place.
+        self._next_state, self._prob, self._reward, self._outcome, self._n_outcomes = (
+            _step_dynamics(model))
 
         # Cumulative outcome probabilities, the last used slot guarded with +inf so that a
         # uniform draw u in [0, 1) always selects an outcome: outcome k is the first with
         # cum[k] > u, exactly Gymnasium's categorical_sample (one draw per step).
-        cum = np.cumsum(model.prob, axis=2)
-        for s, a in zip(*np.nonzero(model.n_outcomes), strict=True):
-            cum[s, a, model.n_outcomes[s, a] - 1 :] = np.inf
+        cum = np.cumsum(self._prob, axis=2)
+        for s, a in zip(*np.nonzero(self._n_outcomes), strict=True):
+            cum[s, a, self._n_outcomes[s, a] - 1 :] = np.inf
         self._cum = cum
         start_cum = np.cumsum(model.start)
         start_cum[np.flatnonzero(model.start > 0)[-1] :] = np.inf
@@ -220,8 +248,23 @@ class FrozenLakeEnv(gym.Env):
             raise ValueError(f"state: expected 0..{self.model.n_states - 1}, got {state!r}")
         return int(state)
 
-    def _sample_mask(self) -> np.ndarray:
-        return self.action_mask()
+    @cached_property
+    def P(self) -> dict[int, dict[int, list[tuple[float, int, float, bool]]]]:  # noqa: N802
+        """The transition table of ``step`` in Gymnasium's toy-text form,
+        ``P[s][a] = [(prob, next_state, reward, terminated), ...]`` (outcomes in the model's
+        order; terminal states keep their absorbing self-loop of reward 0). With
+        ``actions="valid"`` an invalid action in a non-terminal state is
+        ``[(1.0, s, step_reward, False)]``. Built on first use."""
+        P: dict[int, dict[int, list[tuple[float, int, float, bool]]]] = {}
+        for s in range(self.model.n_states):
+            P[s] = {}
+            for a in range(self.model.n_actions):
+                P[s][a] = [
+                    (float(self._prob[s, a, k]), int(self._next_state[s, a, k]),
+                     float(self._reward[s, a, k]), bool(self._outcome[s, a, k] != CONTINUE))
+                    for k in range(int(self._n_outcomes[s, a]))
+                ]
+        return P
 
     # ------------------------------------------------------------------ API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -247,12 +290,11 @@ class FrozenLakeEnv(gym.Env):
         a = self._check_action(action)
         s = self.s
         k = int(np.searchsorted(self._cum[s, a], self.np_random.random(), side="right"))
-        m = self.model
-        p = float(m.prob[s, a, k])
-        reward = float(m.reward[s, a, k])
-        self._last_outcome = int(m.outcome[s, a, k])
+        p = float(self._prob[s, a, k])
+        reward = float(self._reward[s, a, k])
+        self._last_outcome = int(self._outcome[s, a, k])
         terminated = self._last_outcome != CONTINUE
-        self.s = int(m.next_state[s, a, k])
+        self.s = int(self._next_state[s, a, k])
         self.lastaction = a
         self.steps += 1
         truncated = not terminated and self.steps >= self.max_steps
@@ -260,7 +302,10 @@ class FrozenLakeEnv(gym.Env):
         self.trajectory.append(self.s)
         if self.render_mode == "human":
             self.render()
-        return self.s, reward, terminated, truncated, self._info(p)
+        info = self._info(p)
+        if self.masked:
+            info["invalid_action"] = not bool(self.model.valid[s, a])
+        return self.s, reward, terminated, truncated, info
 
     def _check_action(self, action) -> int:
         n = self.model.n_actions
@@ -274,15 +319,7 @@ class FrozenLakeEnv(gym.Env):
             what = "0 left, 1 down, 2 right, 3 up" if names else f"an integer 0..{n - 1}"
             raise ValueError(f"action {action!r}: not in the action space Discrete({n}) "
                              f"(expected {what}); state {self.s} ({self._describe(self.s)})")
-        a = int(action)
-        if self.masked and not self.model.valid[self.s, a]:
-            valid = self.valid_actions()
-            listed = ", ".join(f"{v} {names[v]}" if names else str(v) for v in valid)
-            raise ValueError(
-                f"action {a}{f' ({names[a]})' if names else ''} is not valid in state {self.s} "
-                f"({self._describe(self.s)}) with actions='valid': valid actions are [{listed}]"
-            )
-        return a
+        return int(action)
 
     def _describe(self, s: int) -> str:
         if self.lake is None:
@@ -327,8 +364,10 @@ class FrozenLakeEnv(gym.Env):
             return draw.lake_frame(self.lake, robot=robot, cell=self.cell)
         # human
         if self._window is None:
-            self._window = draw.LakeWindow(self.lake, cell=self.cell, title=self._title(),
-                                           fps=self.metadata["render_fps"])
+            from .window import LakeWindow
+
+            self._window = LakeWindow(self.lake, cell=self.cell, title=self._title(),
+                                      fps=self.metadata["render_fps"])
         self._window.show(robot, title=self._title())
         return None
 

@@ -1,19 +1,18 @@
-"""Pictures of the lake: frames as arrays, text, the tkinter window, GIFs and path figures.
+"""Pictures of the lake: frames as arrays, text, PNGs, GIFs and path figures.
 
 The look is the report's: white ice with thin grey grid lines, black holes, a green circle for the
 frisbee (the goal) and a red circle for the robot. Frames are drawn with numpy (circles
 anti-aliased by sub-pixel coverage) and, for the red path arrows, with Pillow at four times the
 size and then downsampled, so every picture is crisp at any cell size from 8 pixels up.
 
-Nothing here needs matplotlib except :func:`path_figure`, which imports it when called; the
-window imports tkinter only when it is opened.
+Following a policy is :mod:`frozenlab.rollout` (:func:`policy_path` is re-exported here); the
+tkinter window is :mod:`frozenlab.window` (:class:`LakeWindow`, also importable from here).
+Nothing here needs matplotlib except :func:`path_figure`, which imports it when called.
 """
 
 from __future__ import annotations
 
-import contextlib
-import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from functools import lru_cache
 from pathlib import Path
 
@@ -22,7 +21,8 @@ from PIL import Image, ImageDraw
 
 from ._files import atomic_write
 from .maps import LakeMap
-from .model import ACTION_NAMES, CONTINUE, TabularModel
+from .model import ACTION_NAMES
+from .rollout import check_policy, model_of, policy_episode, policy_path
 
 __all__ = [
     "ICE",
@@ -32,9 +32,10 @@ __all__ = [
     "ROBOT",
     "ARROW",
     "MIN_CELL",
+    "MAX_CELL",
+    "check_cell",
     "lake_frame",
     "lake_text",
-    "LakeWindow",
     "save_gif",
     "save_png",
     "policy_path",
@@ -62,20 +63,20 @@ ARROWS_TEXT = "←↓→↑"  # one per action, in Gymnasium's order
 
 
 # ---------------------------------------------------------------------------- helpers
-def _as_lake(lake) -> LakeMap:
-    """A :class:`LakeMap` from a map, a model or env that has one, a name, a path or rows."""
-    if isinstance(lake, LakeMap):
-        return lake
-    base = getattr(lake, "unwrapped", lake)
-    inner = getattr(base, "model", base)
-    if isinstance(inner, TabularModel):
-        if inner.lake is None:
-            raise ValueError(f"lake: {inner.name} has no lake map to draw")
-        return inner.lake
-    return LakeMap.resolve(lake)
+def as_lake(lake) -> LakeMap:
+    """A :class:`LakeMap` from a map, a built-in name, a file, rows, or a model or env that has
+    one (see :func:`frozenlab.model.resolve_model`)."""
+    if isinstance(lake, LakeMap | str | list | tuple):
+        return LakeMap.resolve(lake)
+    model, _ = model_of(lake, "lake")
+    if model.lake is None:
+        raise ValueError(f"lake: {model.name} has no lake map to draw")
+    return model.lake
 
 
-def _check_cell(cell) -> int:
+def check_cell(cell) -> int:
+    """``cell`` (pixels per tile side) as an int, or ``ValueError`` unless an integer in
+    ``MIN_CELL..MAX_CELL``."""
     expected = f"expected an integer pixel size {MIN_CELL}..{MAX_CELL}"
     if isinstance(cell, bool) or not isinstance(cell, int | np.integer):
         raise ValueError(f"cell: {expected}, got {cell!r}")
@@ -84,7 +85,7 @@ def _check_cell(cell) -> int:
     return int(cell)
 
 
-def _robot_cell(lake: LakeMap, robot) -> tuple[int, int] | None:
+def robot_cell(lake: LakeMap, robot) -> tuple[int, int] | None:
     """``None`` (the start), ``False`` (no robot), a state index or ``(row, col)``."""
     if robot is None:
         return lake.start
@@ -201,8 +202,8 @@ def lake_frame(lake, robot=None, cell: int = 64, path: Sequence[int] | None = No
         path: states visited in order; red arrows join consecutive cell centres (the report's
             path figures).
     """
-    lake = _as_lake(lake)
-    cell = _check_cell(cell)
+    lake = as_lake(lake)
+    cell = check_cell(cell)
     img = np.array(_background(lake, cell))  # a writable copy
     if path is not None and len(path) > 1:
         n = lake.n_states
@@ -210,7 +211,7 @@ def lake_frame(lake, robot=None, cell: int = 64, path: Sequence[int] | None = No
         if bad:
             raise ValueError(f"path: state {bad[0]} is outside the {lake.nrows}x{lake.ncols} lake")
         img = _draw_arrows(img, lake.ncols, cell, [int(s) for s in path])
-    where = _robot_cell(lake, robot)
+    where = robot_cell(lake, robot)
     if where is not None:
         _blend_disc(img, *where, cell, ROBOT_RADIUS, ROBOT)
     return img
@@ -230,7 +231,7 @@ def lake_text(
     ``robot`` is as in :func:`lake_frame` (``False``: not marked). Without ``color`` the robot's
     tile is shown as ``@``. ``path`` replaces the tiles it leaves from with arrows (←↓→↑).
     """
-    lake = _as_lake(lake)
+    lake = as_lake(lake)
     tiles = [list(row) for row in lake.rows]
     ncols = lake.ncols
     if path is not None:
@@ -241,7 +242,7 @@ def lake_text(
             moves = {(0, -1): 0, (1, 0): 1, (0, 1): 2, (-1, 0): 3}
             if step in moves:
                 tiles[r0][c0] = ARROWS_TEXT[moves[step]]
-    where = _robot_cell(lake, robot)
+    where = robot_cell(lake, robot)
     if where is not None:
         r, c = where
         tiles[r][c] = f"\x1b[41m{tiles[r][c]}\x1b[0m" if color else "@"
@@ -311,66 +312,6 @@ def save_gif(frames_or_env, path, fps: float = 4) -> Path:
 
 
 # ---------------------------------------------------------------------------- policies
-def _policy_array(policy, n_states: int, n_actions: int) -> np.ndarray:
-    pi = np.asarray(policy)
-    if pi.shape != (n_states,) or not np.issubdtype(pi.dtype, np.integer):
-        raise ValueError(
-            f"policy: expected {n_states} integer actions (one per state), got an array of "
-            f"shape {pi.shape} and type {pi.dtype}"
-        )
-    if pi.size and (pi.min() < 0 or pi.max() >= n_actions):
-        bad = int(np.flatnonzero((pi < 0) | (pi >= n_actions))[0])
-        raise ValueError(
-            f"policy: state {bad} has action {int(pi[bad])}, expected 0..{n_actions - 1}"
-        )
-    return pi.astype(np.int64)
-
-
-def _model_of(model_or_env) -> TabularModel:
-    base = getattr(model_or_env, "unwrapped", model_or_env)
-    model = getattr(base, "model", base)
-    if isinstance(model, TabularModel):
-        return model
-    if isinstance(model_or_env, LakeMap | str | list | tuple):
-        return TabularModel.from_lake(model_or_env)
-    raise ValueError(f"model: expected a TabularModel, a frozenlab env or a lake, got "
-                     f"{type(model_or_env).__name__}")
-
-
-def policy_path(model, policy, max_len: int | None = None) -> list[int]:
-    """The states visited following a deterministic ``policy`` from the start.
-
-    Stops on a terminal state (goal or hole), at ``max_len`` moves (default: the number of
-    states), or at the first revisit, which is included once at the end so a loop shows (a
-    policy that walks into the edge stays put, so its path ends ``[..., s, s]``). On a slippery
-    lake the path is the one of intended moves (the same lake without slip).
-
-    ``model`` is a :class:`TabularModel`, a frozenlab env or a lake; ``policy`` one action per
-    state.
-    """
-    model = _model_of(model)
-    if not model.is_deterministic:
-        if model.lake is None:
-            raise ValueError(f"model: {model.name} is stochastic; a path needs a deterministic "
-                             "model (one outcome per move)")
-        model = TabularModel.from_lake(model.lake, rewards=model.rewards or "original",
-                                       actions=model.actions, slip=0.0)
-    pi = _policy_array(policy, model.n_states, model.n_actions)
-    limit = model.n_states if max_len is None else int(max_len)
-    s = model.start_state
-    path, seen = [s], {s}
-    for _ in range(limit):
-        if model.terminal[s]:
-            break
-        k = int(np.argmax(model.prob[s, pi[s]]))
-        s = int(model.next_state[s, pi[s], k])
-        path.append(s)
-        if s in seen:
-            break
-        seen.add(s)
-    return path
-
-
 def record_policy(
     model_or_env,
     policy,
@@ -383,31 +324,20 @@ def record_policy(
 ) -> list[np.ndarray]:
     """Frames of the robot following ``policy`` from the start; writes a GIF if ``path``.
 
-    On a deterministic model the frames follow :func:`policy_path`; on a slippery one the
-    robot's moves are sampled (reproducibly from ``seed``) until the episode ends or
-    ``max_steps`` moves (default: the model's step limit).
+    On a deterministic model the frames follow :func:`~frozenlab.rollout.policy_path` (at most
+    ``max_steps`` moves); on a slippery one they are one episode of
+    :func:`~frozenlab.rollout.policy_episode`, sampled reproducibly from ``seed``, until it
+    ends or ``max_steps`` moves (default: the step limit of the env or model).
     """
-    from .model import default_max_steps
-
-    model = _model_of(model_or_env)
-    lake = _as_lake(model)
-    pi = _policy_array(policy, model.n_states, model.n_actions)
+    model, own_limit = model_of(model_or_env, "model_or_env")
+    lake = as_lake(model)
+    cell = check_cell(cell)
+    check_policy(policy, model)
     if model.is_deterministic:
-        states = policy_path(model, pi, max_len=max_steps)
+        states = policy_path(model, policy, max_len=max_steps)
     else:
-        rng = np.random.default_rng(seed)
-        limit = default_max_steps(model.n_states) if max_steps is None else int(max_steps)
-        s = int(rng.choice(model.n_states, p=model.start))
-        states = [s]
-        for _ in range(limit):
-            a = pi[s]
-            n = int(model.n_outcomes[s, a])
-            k = int(rng.choice(n, p=model.prob[s, a, :n] / model.prob[s, a, :n].sum()))
-            done = model.outcome[s, a, k] != CONTINUE
-            s = int(model.next_state[s, a, k])
-            states.append(s)
-            if done:
-                break
+        states = policy_episode(model, policy, seed=seed,
+                                max_steps=own_limit if max_steps is None else max_steps)
     frames = [lake_frame(lake, robot=s, cell=cell) for s in states]
     if path is not None:
         save_gif(frames, path, fps=fps)
@@ -419,8 +349,8 @@ def path_figure(lake, policy, title: str | None = None):
     report's path figures). ``lake`` is a lake, a model or an env."""
     from matplotlib.figure import Figure
 
-    model = _model_of(lake)
-    lake_map = _as_lake(model)
+    model, _ = model_of(lake, "lake")
+    lake_map = as_lake(model)
     states = policy_path(model, policy)
     img = lake_frame(lake_map, robot=None, cell=64, path=states)
     side = 0.45 * max(lake_map.shape) ** 0.5 + 2.5
@@ -436,118 +366,10 @@ def path_figure(lake, policy, title: str | None = None):
     return fig
 
 
-# ---------------------------------------------------------------------------- window
-class LakeWindow:
-    """A tkinter window that draws the lake and moves the robot (the report's environment).
+def __getattr__(name: str):
+    # The window lives in frozenlab.window; ``frozenlab.render.LakeWindow`` still works.
+    if name == "LakeWindow":
+        from .window import LakeWindow
 
-    Canvas items carry tags: ``"ice"``, ``"hole"``, ``"frisbee"`` and ``"robot"``. Frames are
-    paced at ``fps``: :meth:`show` waits until ``1 / fps`` seconds have passed since the last
-    frame before drawing a new robot position (an unchanged frame is shown at once), handling
-    window events while it waits. Closing the window by hand sets :attr:`is_open` to False.
-    """
-
-    def __init__(self, lake, cell: int = 64, title: str = "frozenlab", fps: float | None = None):
-        import tkinter as tk
-
-        self.lake = _as_lake(lake)
-        self.cell = _check_cell(cell)
-        self.fps = fps
-        try:
-            self.root = tk.Tk()
-        except tk.TclError as exc:
-            raise RuntimeError(
-                f"cannot open a window ({exc}); set DISPLAY or run under Xvfb"
-            ) from None
-        self.root.title(title)
-        self.root.resizable(False, False)
-        self.root.protocol("WM_DELETE_WINDOW", self.close)
-        nrows, ncols = self.lake.shape
-        cell = self.cell
-        self.canvas = tk.Canvas(self.root, width=ncols * cell, height=nrows * cell,
-                                highlightthickness=0, background="white")
-        self.canvas.pack()
-        hexa = "#{:02x}{:02x}{:02x}".format
-        grid = self.lake.grid
-        for r in range(nrows):
-            for c in range(ncols):
-                hole = grid[r, c] == "H"
-                self.canvas.create_rectangle(
-                    c * cell, r * cell, (c + 1) * cell, (r + 1) * cell,
-                    fill=hexa(*(HOLE if hole else ICE)), outline=hexa(*GRID),
-                    tags=("hole" if hole else "ice",),
-                )
-        gr, gc = self.lake.goal
-        self.canvas.create_oval(*self._disc(gr, gc, FRISBEE_RADIUS), fill=hexa(*FRISBEE),
-                                outline="", tags=("frisbee",))
-        self._robot = self.canvas.create_oval(*self._disc(*self.lake.start, ROBOT_RADIUS),
-                                              fill=hexa(*ROBOT), outline="", tags=("robot",))
-        self.robot = self.lake.start
-        self._last_frame = None  # time.monotonic() of the last new frame
-        self.is_open = True
-        self.root.update()
-
-    def _disc(self, r: int, c: int, radius: float) -> tuple[float, float, float, float]:
-        cx, cy, rad = (c + 0.5) * self.cell, (r + 0.5) * self.cell, radius * self.cell
-        return cx - rad, cy - rad, cx + rad, cy + rad
-
-    def robot_cell(self) -> tuple[int, int]:
-        """The (row, col) the robot is drawn in, read back from the canvas."""
-        x0, y0, x1, y1 = self.canvas.coords(self._robot)
-        return int((y0 + y1) / 2 // self.cell), int((x0 + x1) / 2 // self.cell)
-
-    def show(self, robot=None, title: str | None = None) -> None:
-        """Draw the robot at ``robot`` (state index or (row, col); ``None``: the start)."""
-        if not self.is_open:
-            return
-        where = _robot_cell(self.lake, robot)
-        if where != self.robot and self.fps and self._last_frame is not None:
-            self._wait(self._last_frame + 1.0 / self.fps)
-            if not self.is_open:
-                return
-        if where != self.robot or self._last_frame is None:
-            self._last_frame = time.monotonic()
-        if where is None:
-            self.canvas.itemconfigure(self._robot, state="hidden")
-        else:
-            self.canvas.itemconfigure(self._robot, state="normal")
-            self.canvas.coords(self._robot, *self._disc(*where, ROBOT_RADIUS))
-        self.robot = where
-        if title is not None:
-            self.root.title(title)
-        self.update()
-
-    def set_title(self, title: str) -> None:
-        if self.is_open:
-            self.root.title(title)
-            self.update()
-
-    def _wait(self, until: float) -> None:
-        while self.is_open and (left := until - time.monotonic()) > 0:
-            self.update()
-            time.sleep(min(left, 0.01))
-
-    def update(self) -> None:
-        """Handle pending window events (a closed window is then noticed)."""
-        if self.is_open:
-            self.root.update()
-
-    def bind(self, sequence: str, callback: Callable) -> None:
-        self.root.bind(sequence, callback)
-
-    def mainloop(self) -> None:
-        if self.is_open:
-            self.root.mainloop()
-
-    def close(self) -> None:
-        """Destroy the window; safe to call twice."""
-        if self.is_open:
-            self.is_open = False
-            with contextlib.suppress(Exception):  # already gone with its display
-                self.root.destroy()
-
-    def __enter__(self) -> LakeWindow:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
+        return LakeWindow
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

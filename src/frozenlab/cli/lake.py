@@ -109,6 +109,7 @@ def show(
     """Print a lake as text (rows, shape, holes, shortest path) and optionally draw it."""
     from .. import render
     from ..model import TabularModel
+    from ..rollout import policy_path
 
     scheme = _rewards(rewards)
     cell = _cell(cell)
@@ -145,7 +146,7 @@ def show(
     path = None
     if result is not None:
         greedy = result.greedy_policy()
-        path = render.policy_path(result.model, greedy)
+        path = policy_path(result.model, greedy)
         model = result.model
         end = path[-1]
         if model.terminal[end] and model.state_kind[end] == GOAL_STATE:
@@ -252,7 +253,7 @@ def play(
 ) -> int:
     """Open the lake in a window and move the robot with the arrow keys (R resets, Q quits)."""
     from ..env import FrozenLakeEnv
-    from ..render import LakeWindow
+    from ..window import LakeWindow
 
     scheme = _rewards(rewards)
     cell = _cell(cell)

@@ -113,13 +113,11 @@ def train(
     console.print(table)
     if result.lake is not None and result.model.is_deterministic:
         from ..render import lake_text
+        from ..rollout import policy_path
 
-        path = result.greedy_path()
+        path = policy_path(result.model, result.greedy_policy())
         console.print("greedy path: " + " → ".join(
             f"({s // result.lake.ncols},{s % result.lake.ncols})" for s in path))
-        try:
-            console.print(lake_text(result.lake, path=path, color=False))
-        except TypeError:
-            console.print(lake_text(result.lake))
+        console.print(lake_text(result.lake, path=path, color=False))
     if saved is not None:
         console.print(f"saved: {saved}  (draw it: frozenlab show --policy {saved})")

@@ -13,8 +13,9 @@ atomically.
   action of each state as an arrow;
 - :func:`policy_gif`: the robot following a policy, as a GIF.
 
-Lake pictures come from :mod:`frozenlab.render` when it is there (the report's look: black holes,
-a green frisbee, a red robot, red arrows); otherwise they are drawn here with matplotlib.
+Lake pictures come from :mod:`frozenlab.render` (the report's look: black holes, a green frisbee,
+a red robot, red arrows); paths from :func:`frozenlab.rollout.policy_path` (re-exported here as
+:func:`policy_path`).
 """
 
 from __future__ import annotations
@@ -25,15 +26,12 @@ import math
 import numpy as np
 from matplotlib.figure import Figure
 
+from .. import render
 from .._files import atomic_write_bytes
 from ..algorithms import LABELS
 from ..metrics import bootstrap_band
 from ..model import FAIL, GOAL
-
-try:  # the lake pictures of render.py, if that module is installed
-    from .. import render as _render
-except ImportError:  # pragma: no cover - exercised by monkeypatching in the tests
-    _render = None
+from ..rollout import policy_path
 
 __all__ = [
     "DPI",
@@ -51,8 +49,6 @@ __all__ = [
 
 DPI = 110
 ARROWS = "←↓→↑"  # one per action: 0 left, 1 down, 2 right, 3 up
-#: (row, col) displacement of each action, in Gymnasium's order.
-_MOVES = ((0, -1), (1, 0), (0, 1), (-1, 0))
 #: A colour per algorithm, the same in every figure.
 COLOURS = {"mc": "#1f77b4", "sarsa": "#d62728", "q_learning": "#2ca02c",
            "expected_sarsa": "#9467bd", "double_q": "#ff7f0e"}
@@ -73,32 +69,6 @@ def greedy_policy(q: np.ndarray, model) -> np.ndarray:
     (the rule of :meth:`TrainingResult.greedy_policy` and of every greedy check)."""
     q = np.where(model.valid, np.asarray(q, dtype=float), -np.inf)
     return np.argmax(q, axis=1).astype(np.int64)
-
-
-def policy_path(model, policy) -> list[int]:
-    """States visited following ``policy`` from the start, to the goal, a hole, or the first
-    revisit (included once, so a loop shows); on a slippery lake, the path of intended moves."""
-    if _render is not None:
-        return _render.policy_path(model, policy)
-    lake = model.lake
-    nrows, ncols = lake.shape
-    grid = lake.grid
-    s = model.start_state
-    path, seen = [s], {s}
-    for _ in range(model.n_states):
-        r, c = divmod(s, ncols)
-        if grid[r, c] in "HG":
-            break
-        dr, dc = _MOVES[int(policy[s])]
-        nr, nc = r + dr, c + dc
-        if 0 <= nr < nrows and 0 <= nc < ncols:
-            r, c = nr, nc
-        s = r * ncols + c
-        path.append(s)
-        if s in seen:
-            break
-        seen.add(s)
-    return path
 
 
 # ---------------------------------------------------------------------------- curves
@@ -159,44 +129,11 @@ def figure11(trace, title: str) -> Figure:
 
 
 # ---------------------------------------------------------------------------- paths
-_ICE, _HOLE, _GRID, _FRISBEE, _ROBOT, _ARROW = ((1, 1, 1), (0, 0, 0), (0.67, 0.67, 0.67),
-                                                (0.16, 0.67, 0.24), (0.86, 0.12, 0.12),
-                                                (0.86, 0, 0))
-
-
 def _draw_lake(ax, lake, path=None) -> None:
-    """The lake with ``path`` as red arrows: render.py's picture if there, else matplotlib."""
-    nrows, ncols = lake.shape
-    if _render is not None:
-        cell = 40 if max(lake.shape) <= 8 else 24
-        ax.imshow(_render.lake_frame(lake, robot=None, cell=cell, path=path),
-                  interpolation="antialiased")
-        ax.set_xticks([])
-        ax.set_yticks([])
-        return
-    grid = lake.grid
-    img = np.ones((nrows, ncols, 3))
-    img[grid == "H"] = _HOLE
-    ax.imshow(img, extent=(-0.5, ncols - 0.5, nrows - 0.5, -0.5), interpolation="nearest")
-    for k in range(nrows + 1):
-        ax.axhline(k - 0.5, color=_GRID, lw=0.6)
-    for k in range(ncols + 1):
-        ax.axvline(k - 0.5, color=_GRID, lw=0.6)
-    from matplotlib.patches import Circle
-
-    gr, gc = lake.goal
-    ax.add_patch(Circle((gc, gr), 0.36, color=_FRISBEE))
-    sr, sc = lake.start
-    ax.add_patch(Circle((sc, sr), 0.28, color=_ROBOT, zorder=3))
-    for s0, s1 in zip((path or [])[:-1], (path or [])[1:], strict=True):
-        if s0 == s1:
-            continue
-        (r0, c0), (r1, c1) = divmod(s0, ncols), divmod(s1, ncols)
-        ax.annotate("", xy=(c1 - 0.12 * (c1 - c0), r1 - 0.12 * (r1 - r0)),
-                    xytext=(c0 + 0.12 * (c1 - c0), r0 + 0.12 * (r1 - r0)),
-                    arrowprops={"arrowstyle": "-|>", "color": _ARROW, "lw": 1.8}, zorder=4)
-    ax.set_xlim(-0.5, ncols - 0.5)
-    ax.set_ylim(nrows - 0.5, -0.5)
+    """The lake with ``path`` as red arrows (render.py's picture)."""
+    cell = 40 if max(lake.shape) <= 8 else 24
+    ax.imshow(render.lake_frame(lake, robot=None, cell=cell, path=path),
+              interpolation="antialiased")
     ax.set_xticks([])
     ax.set_yticks([])
 
@@ -363,28 +300,6 @@ def value_figure(lake, panels: dict[str, tuple[np.ndarray, np.ndarray]], title: 
 
 
 # ---------------------------------------------------------------------------- GIFs
-def _frame(lake, robot: int, cell: int) -> np.ndarray:
-    """A lake picture with the robot on ``robot`` (render.py's, else a plain one)."""
-    if _render is not None:
-        return _render.lake_frame(lake, robot=robot, cell=cell)
-    from PIL import Image, ImageDraw
-
-    nrows, ncols = lake.shape
-    img = Image.new("RGB", (ncols * cell, nrows * cell), (255, 255, 255))
-    draw = ImageDraw.Draw(img)
-    grid = lake.grid
-    for r in range(nrows):
-        for c in range(ncols):
-            box = (c * cell, r * cell, (c + 1) * cell - 1, (r + 1) * cell - 1)
-            draw.rectangle(box, fill=(0, 0, 0) if grid[r, c] == "H" else (255, 255, 255),
-                           outline=(170, 170, 170))
-    for (r, c), colour, k in ((lake.goal, (40, 170, 60), 0.14),
-                              (divmod(int(robot), ncols), (220, 30, 30), 0.22)):
-        draw.ellipse((c * cell + k * cell, r * cell + k * cell, (c + 1) * cell - k * cell,
-                      (r + 1) * cell - k * cell), fill=colour)
-    return np.asarray(img)
-
-
 def policy_gif(model, policy, cell: int = 32, fps: float = 4) -> bytes:
     """The robot following ``policy`` from the start (the states of :func:`policy_path`) as GIF
     bytes, one frame per state; the last frame is held three times as long."""
@@ -392,7 +307,7 @@ def policy_gif(model, policy, cell: int = 32, fps: float = 4) -> bytes:
 
     lake = model.lake
     states = policy_path(model, policy)
-    frames = [_frame(lake, s, cell) for s in states]
+    frames = [render.lake_frame(lake, robot=s, cell=cell) for s in states]
     images = [Image.fromarray(np.ascontiguousarray(f[..., :3], dtype=np.uint8)).convert(
         "P", palette=Image.Palette.ADAPTIVE, colors=64, dither=Image.Dither.NONE) for f in frames]
     step = max(10, round(1000 / fps))
