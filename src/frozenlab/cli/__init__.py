@@ -4,15 +4,8 @@ exit status, never a traceback (set ``FROZENLAB_DEBUG=1`` to see one)."""
 
 from __future__ import annotations
 
-from . import _app
-from ._app import app, main  # noqa: F401
-
 # Importing a command module registers its commands on `app`.
-for _name in ("lake", "train", "study", "report", "bench"):
-    try:
-        __import__(f"{__name__}.{_name}")
-    except ModuleNotFoundError as exc:  # a command module not written yet
-        if exc.name != f"{__name__}.{_name}":
-            raise
+from . import bench, lake, report, study, train  # noqa: F401
+from ._app import app, main
 
-__all__ = ["app", "main", "_app"]
+__all__ = ["app", "main"]

@@ -7,16 +7,6 @@ import sys
 
 import typer
 
-try:  # recent typer ships its own copy of click (and does not install click itself)
-    from typer._click import exceptions as _click_exceptions
-except ImportError:  # typer built on click
-    from click import exceptions as _click_exceptions
-
-_EXIT = (typer.Exit,)
-_USAGE = (_click_exceptions.UsageError,)
-_ABORT = (typer.Abort,)
-_CLICK = (_click_exceptions.ClickException,)
-
 app = typer.Typer(
     name="frozenlab",
     help="Tabular reinforcement learning on the Frozen Lake: learners, studies, reports.",
@@ -49,18 +39,20 @@ def main(argv: list[str] | None = None) -> int:
     try:
         rv = app(args=args, prog_name="frozenlab", standalone_mode=False)
         code = rv if isinstance(rv, int) else 0
-    except _EXIT as exc:
+    except typer.Exit as exc:
         code = exc.exit_code
-    except _USAGE as exc:
-        hint = f" (see 'frozenlab {exc.ctx.command_path.partition(' ')[2]} --help')".replace(
-            "  ", " ") if exc.ctx is not None else ""
-        code = _fail(f"{exc.format_message()}{hint}", 2)
-    except _ABORT:
+    except typer.Abort:
         code = _fail("interrupted", 130)
     except KeyboardInterrupt:
         code = _fail("interrupted", 130)
-    except _CLICK as exc:  # file errors and the like raised by the parser
-        code = _fail(exc.format_message(), 2)
+    except typer.TyperException as exc:
+        # Bad usage, a file the parser cannot open, ...: typer >= 0.26 vendors click (and does
+        # not install it), and every exception of that click derives from the public
+        # typer.TyperException. A usage error carries its command's context, for the hint.
+        ctx = getattr(exc, "ctx", None)
+        hint = f" (see 'frozenlab {ctx.command_path.partition(' ')[2]} --help')".replace(
+            "  ", " ") if ctx is not None else ""
+        code = _fail(f"{exc.format_message()}{hint}", 2)
     except CLIError as exc:
         code = _fail(str(exc), exc.code)
     except (ValueError, TypeError, OSError, KeyError, LookupError) as exc:

@@ -8,7 +8,6 @@ Ctrl-C keeps the finished runs and exits with status 130.
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 from typing import Annotated
 
@@ -106,18 +105,11 @@ def reproduce(
     result = report.to_dict()
     result["report"] = None
     if not no_report:
-        try:
-            from ..report import build_report
-        except ImportError as exc:
-            if exc.name not in ("frozenlab.report", f"{__package__.rpartition('.')[0]}.report"):
-                raise
-            print(f"frozenlab: the report builder (frozenlab.report) is not available; the "
-                  f"results are in {out}", file=sys.stderr)
-        else:
-            written = build_report(out)
-            result["report"] = str(written) if written is not None else str(out)
-            if not quiet and not json_out:
-                typer.echo(f"report: {result['report']}")
+        from ..report import build_report
+
+        result["report"] = str(build_report(out))
+        if not quiet and not json_out:
+            typer.echo(f"report: {result['report']}")
     if json_out:
         typer.echo(json.dumps(result))
     return 0

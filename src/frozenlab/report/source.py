@@ -17,6 +17,8 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 import pandas as pd
 
+from ..study import store
+
 __all__ = ["ResultsSource", "StoreSource", "MemorySource", "trace_frame", "open_source"]
 
 #: Columns of a trace, as ``load_trace`` returns them.
@@ -38,27 +40,19 @@ class ResultsSource(Protocol):
 
 
 class StoreSource:
-    """The results store of ``frozenlab run`` (``frozenlab.study.store``), imported on use."""
-
-    @staticmethod
-    def _store():
-        try:
-            from ..study import store
-        except ModuleNotFoundError as exc:  # pragma: no cover - only while the store is missing
-            raise ValueError("no results store: frozenlab.study.store is not installed") from exc
-        return store
+    """The results store of ``frozenlab run`` (``frozenlab.study.store``)."""
 
     def load_results(self, directory) -> pd.DataFrame:
-        return self._store().load_results(directory)
+        return store.load_results(directory)
 
     def load_trace(self, directory, run_id) -> pd.DataFrame:
-        return self._store().load_trace(directory, run_id)
+        return store.load_trace(directory, run_id)
 
     def load_q(self, directory, run_id) -> np.ndarray:
-        return np.asarray(self._store().load_q(directory, run_id))
+        return np.asarray(store.load_q(directory, run_id))
 
     def run_model(self, directory, run_id):
-        return self._store().run_model(directory, run_id)
+        return store.run_model(directory, run_id)
 
 
 def trace_frame(result) -> pd.DataFrame:

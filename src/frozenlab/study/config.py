@@ -562,16 +562,13 @@ def _label(v) -> str:
 
 def _env_value(key, value, path, chk: _Checker):
     if key == "rewards":
-        if isinstance(value, list | str):
-            try:
-                triple = resolve_rewards(value)
-            except ValueError:
-                pass
-            else:
-                return value if isinstance(value, str) else list(triple)
-        chk.add(path, f"expected 'original', 'reshaped' or [goal, hole, step] finite numbers, "
-                f"got {_show(value)}")
-        return None
+        try:  # a scheme's name or [goal, hole, step]; anything else is refused
+            triple = resolve_rewards(value)
+        except ValueError:
+            chk.add(path, f"expected 'original', 'reshaped' or [goal, hole, step] finite "
+                    f"numbers, got {_show(value)}")
+            return None
+        return value if isinstance(value, str) else list(triple)
     if key == "actions":
         if value in ACTION_SETS:
             return value
@@ -689,12 +686,11 @@ def _hyperparameters(algorithm, lake, layers_global, layers_lake, chk: _Checker)
             if key == "gamma":
                 out[key] = check_unit("gamma", value)
             elif key in ("alpha", "epsilon"):
+                # Every learner may take alpha = "visit_count" (1/n(s, a)), as train() does.
                 value = _percent_episodes(value, episodes, key)
                 sched = Schedule.coerce(value, key)
-                if algorithm != "mc" and sched.kind == "visit_count" and key == "alpha":
-                    pass  # allowed by train(): 1/n(s, a) step sizes for TD learners too
                 sched.validate(key, 0.0, 1.0, low_open=(key == "alpha"))
-                out[key] = _schedule_dict(sched)
+                out[key] = sched.to_dict()
             elif key == "q_init":
                 if isinstance(value, bool) or not isinstance(value, int | float) or \
                         not math.isfinite(value):
@@ -713,15 +709,6 @@ def _hyperparameters(algorithm, lake, layers_global, layers_lake, chk: _Checker)
             chk.add(where, message[len(prefix):] if message.startswith(prefix) else message)
             ok = False
     return out if ok and lake["lakemap"] is not None else None
-
-
-def _schedule_dict(sched: Schedule) -> dict:
-    """The schedule as a table that :meth:`Schedule.coerce` reads back (``to_dict()`` of a
-    visit-count schedule carries a ``start`` that ``coerce`` refuses)."""
-    d = sched.to_dict()
-    if sched.kind == "visit_count":
-        d.pop("start", None)
-    return d
 
 
 def _percent_episodes(value, episodes: int, name: str):

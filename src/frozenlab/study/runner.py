@@ -239,11 +239,9 @@ def run_study(study: Study, out, *, workers: int | None = None, backend: str = "
         bar = _Progress(bool(progress) and bool(todo), len(runs), sum(map(_cost, todo)),
                         skipped)
         try:
-            if not todo:
-                pass
-            elif backend == "ray":
+            if backend == "ray" and todo:
                 _run_ray(store, todo, workers, address, bar, report)
-            elif workers == 1 or len(todo) == 1:
+            elif workers == 1 or len(todo) <= 1:  # in this process (nothing, if all are done)
                 for config in todo:
                     record = compute(config)
                     store.write(record)
@@ -277,6 +275,7 @@ def _run_local(store: ResultsStore, todo: list[dict], workers: int, bar: _Progre
     # inherit "ignored" through exec and a Ctrl-C during their start-up reaches only the parent.
     main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main_thread else None
+    children_before = set(multiprocessing.active_children())
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
                                initializer=_worker_init)
     clean = False
@@ -298,7 +297,12 @@ def _run_local(store: ResultsStore, todo: list[dict], workers: int, bar: _Progre
         if clean:
             pool.shutdown(wait=True)
         else:  # Ctrl-C or a failed run: stop the workers now, keep what finished
-            processes = list(getattr(pool, "_processes", {}).values())
+            # The pool's workers are the child processes started since it was made (the
+            # executor has no public call that kills its workers before Python 3.14's
+            # kill_workers()); each is a multiprocessing.Process, killed and joined by its own
+            # handle, so a pid reused after a worker was reaped is never signalled.
+            processes = [p for p in multiprocessing.active_children()
+                         if p not in children_before]
             pool.shutdown(wait=False, cancel_futures=True)
             for proc in processes:
                 with contextlib.suppress(Exception):
