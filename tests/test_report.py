@@ -106,11 +106,31 @@ def test_reference_numbers_are_exactly_the_json():
     assert [table_number(a, lk) for a in ALGORITHMS for lk in LAKES] == [1, 2, 3, 4, 5, 6]
 
 
-def test_shipped_json_is_the_shared_one():
-    shared = Path(__file__).resolve().parents[2] / "shared/reference/report_tables.json"
-    if not shared.is_file():
-        pytest.skip(f"{shared} not present (only in the working tree)")
-    assert load_reference() == json.loads(shared.read_text("utf-8"))
+def test_shipped_json_is_whole_and_names_the_report():
+    """The package's own copy of the report's numbers: every cell of Tables 1-6, each row's two
+    ratios summing to 1 (to the report's rounding), paths no shorter than the lake's shortest,
+    five claims, and a source that names the report itself (no file of a working tree)."""
+    ref = load_reference()
+    assert ref["columns"] == ["ratio_reaching", "ratio_falling", "episode_number",
+                              "episode_length"]
+    assert set(ref["notes"]) == set(ref["columns"])
+    assert "ME5406" in ref["source"] and "Froze Lake Problem and Variations" in ref["source"]
+    assert "/" not in ref["source"] and ".txt" not in ref["source"]
+    shortest = {lake: frozenlab.LakeMap.builtin(lake).shortest_path_length() for lake in LAKES}
+    assert set(ref["tables"]) == set(ALGORITHMS)
+    for algorithm in ALGORITHMS:
+        assert set(ref["tables"][algorithm]) == set(LAKES)
+        for lake in LAKES:
+            assert set(ref["tables"][algorithm][lake]) == set(ENVIRONMENTS)
+            for env in ENVIRONMENTS:
+                reach, fall, number, length = ref["tables"][algorithm][lake][env]
+                assert 0.0 <= reach <= 1.0 and 0.0 <= fall <= 1.0
+                assert reach + fall == pytest.approx(1.0, abs=0.002), (algorithm, lake, env)
+                assert (number is None) == (length is None)
+                if number is not None:
+                    assert isinstance(number, int) and number > 0
+                    assert length >= shortest[lake]
+    assert len(ref["claims"]) == 5 and all(isinstance(c, str) and c for c in ref["claims"])
 
 
 # ---------------------------------------------------------------------------- tables

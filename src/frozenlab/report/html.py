@@ -17,7 +17,8 @@ from .tables import table_blocks
 
 __all__ = ["FigureEntry", "METRIC_NOTES", "render_markdown", "render_html"]
 
-#: DESIGN.md's "Metrics, defined once", as the report shows them.
+#: The metric definitions (docs/design.md, "Metrics"; computed in frozenlab.metrics and
+#: TrainingResult.summary), as the report shows them.
 METRIC_NOTES = (
     ("ratio of reaching / falling / timeouts",
      "share of training episodes that ended at the goal, in a hole, or at the step limit."),

@@ -1,5 +1,7 @@
 """The report's own numbers: Tables 1-6 and its claims, read from the shipped
-``frozenlab/data/report_tables.json`` (a copy of ``shared/reference/report_tables.json``).
+``frozenlab/data/report_tables.json`` (typed in from the ME5406 Deep Learning for Robotics
+project report "Project for Part I: The Froze Lake Problem and Variations"; its ``source`` key
+says so, and the report this package writes prints it).
 
 Each table cell of the report is one training run with unstated hyperparameters; these numbers
 are shown beside ours, never mixed into them.

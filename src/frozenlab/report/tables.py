@@ -175,7 +175,7 @@ def _md_row(cells) -> str:
 def _title(number: int, algorithm: str, lake: str, seeds: int) -> str:
     where = "" if table_number(algorithm, lake) else " (not in the report)"
     return (f"Table {number}{where}: {LABELS.get(algorithm, algorithm)} on the {lake} lake "
-            f"({seeds} seeds)")
+            f"({seeds} seed{'s' if seeds != 1 else ''})")
 
 
 def table_blocks(tables: pd.DataFrame) -> list[dict]:
