@@ -7,8 +7,15 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-$(mktemp -d)}        # the study goes to $out/study, what the README quotes to $out
+if [ -e "$out/study" ]; then  # the timing quoted must be of a study computed from scratch
+  echo "regenerate.sh: $out/study exists; give a new or empty folder" >&2
+  exit 1
+fi
 mkdir -p "$out"
-frozenlab reproduce --out "$out/study" | tee "$out/reproduce.txt"
+# The README quotes --json output only; the wall time of the whole command gives the report's.
+SECONDS=0
+frozenlab reproduce --out "$out/study" --json > "$out/reproduce.json"
+printf '{"seconds": %d}\n' "$SECONDS" > "$out/reproduce_wall.json"
 report="$out/study/report"
 mkdir -p docs/study
 cp "$report/tables.md" docs/study/tables.md
@@ -19,8 +26,8 @@ for f in paths_10x10_original paths_10x10_reshaped curves_10x10_reshaped fig11_m
 done
 frozenlab show --map 4x4 --out docs/lake-4x4.png >/dev/null
 frozenlab show --map 10x10 --out docs/lake-10x10.png >/dev/null
-COLUMNS=100 frozenlab train --algorithm q-learning --map 10x10 --episodes 20000 --seed 1 \
-  --save "$out/q10.npz" | tee "$out/train.txt"
+frozenlab train --algorithm q-learning --map 10x10 --episodes 20000 --seed 1 \
+  --save "$out/q10.npz" --json > "$out/train.json"
 frozenlab show --policy "$out/q10.npz" --out docs/q-learning-10x10-path.png \
   --gif docs/q-learning-10x10.gif >/dev/null
 frozenlab bench --json > "$out/bench.json"

@@ -1,19 +1,32 @@
 """Fill the README's generated blocks from the outputs of `docs/regenerate.sh`.
 
 Each block sits between ``<!-- BEGIN name -->`` and ``<!-- END name -->`` in README.md and is
-replaced whole; nothing in it is written by hand.
+replaced whole; nothing in it is written by hand. Every number comes from a command's ``--json``
+output (``frozenlab train``, ``frozenlab reproduce``, ``frozenlab bench``) or from a file the
+report wrote (``tables.md``, ``claims.json``); the scale table is the text
+``benchmarks/bench_scale.py`` prints, pasted as it is.
 
-    python docs/update_readme.py OUT   # OUT: the folder regenerate.sh wrote
+    python docs/update_readme.py OUT [--readme PATH]   # OUT: the folder regenerate.sh wrote
+
+Inputs in OUT: ``train.json``, ``reproduce.json``, ``reproduce_wall.json`` (``{"seconds": N}``,
+the wall time of the whole ``frozenlab reproduce``), ``bench.json``, ``scale.txt``; and in
+``docs/study/`` (next to this script): ``tables.md`` and ``claims.json``.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import re
-import sys
 from pathlib import Path
 
+from frozenlab.cli.train import SUMMARY_ROWS
+
 ROOT = Path(__file__).resolve().parents[1]
+TRAIN_COMMAND = ("frozenlab train --algorithm q-learning --map 10x10 --episodes 20000 --seed 1 "
+                 "--save q10.npz")
+SHOW_COMMAND = ("frozenlab show --policy q10.npz --out docs/q-learning-10x10-path.png "
+                "--gif docs/q-learning-10x10.gif")
 
 
 def replace_block(text: str, name: str, body: str) -> str:
@@ -21,6 +34,49 @@ def replace_block(text: str, name: str, body: str) -> str:
     if not pattern.search(text):
         raise SystemExit(f"README.md has no block {name!r}")
     return pattern.sub(lambda m: m.group(1) + body.rstrip() + "\n" + m.group(2), text)
+
+
+def read_json(path: Path):
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise SystemExit(f"{path}: cannot read JSON ({exc})") from None
+
+
+def value_text(value) -> str:
+    """A summary value as a table cell (as ``frozenlab train`` prints it)."""
+    if value is None:
+        return "—"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:,.0f}" if abs(value) >= 1e5 else f"{value:.4g}"
+    if isinstance(value, int):
+        return f"{value:,}"
+    return str(value)
+
+
+def train_block(summary: dict) -> str:
+    """The training run's summary (``frozenlab train --json``) as a Markdown table."""
+    rows = ["```console", f"$ {TRAIN_COMMAND}", f"$ {SHOW_COMMAND}", "```", "",
+            f"{summary['label']} on {summary['model']}, {summary['episodes']:,} episodes, "
+            f"seed {summary['seed']}, default hyperparameters (`--json` gives every key):", "",
+            "| metric | value |", "| --- | ---: |"]
+    for key, label in SUMMARY_ROWS:
+        rows.append(f"| {label} | {value_text(summary.get(key))} |")
+    return "\n".join(rows)
+
+
+def timing_sentence(run: dict, wall: dict) -> str:
+    """The study's timing from ``frozenlab reproduce --json`` and the command's wall time."""
+    if run["computed"] != run["runs"]:
+        raise SystemExit(f"reproduce.json: {run['skipped']} of {run['runs']} runs were already "
+                         "done; time a fresh study directory")
+    report = max(1, round(wall["seconds"] - run["seconds"]))
+    return (f"Measured: {run['runs']} runs, {run['steps']:,} environment steps in "
+            f"{run['seconds']:.1f} s of wall time with {run['workers']} worker processes "
+            f"({run['steps_per_second'] / 1e6:.1f} M steps/s; `frozenlab reproduce`, kernels "
+            f"already compiled), plus about {report} s for the report.")
 
 
 def report_layout_tables(tables_md: str) -> str:
@@ -65,40 +121,30 @@ def bench_table(bench: dict) -> str:
     return "\n".join(rows)
 
 
-def main(out_dir: str) -> None:
-    out = Path(out_dir)
-    readme = ROOT / "README.md"
-    text = readme.read_text()
-    train = (out / "train.txt").read_text()
-    table = train[: train.index("└")]
-    table = table + train[train.index("└") :].split("\n", 1)[0]
-    text = replace_block(text, "train-table", "\n".join([
-        "```console",
-        "$ frozenlab train --algorithm q-learning --map 10x10 --episodes 20000 --seed 1 "
-        "--save q10.npz", table,
-        "$ frozenlab show --policy q10.npz --out docs/q-learning-10x10-path.png "
-        "--gif docs/q-learning-10x10.gif", "```"]))
-    timing = next(ln for ln in (out / "reproduce.txt").read_text().splitlines()
-                  if "runs of study" in ln)
-    m = re.search(r"^(\d+) runs.*?; ([\d,]+) env steps in ([\d.]+) s \(([\d,]+) steps/s\)", timing)
-    runs, steps, secs, rate = m.groups()
-    text = replace_block(text, "study-timing", (
-        f"Measured: {runs} runs, {steps} environment steps in {secs} s of wall time on 2 cores "
-        f"({int(rate.replace(',', '')) / 1e6:.1f} M steps/s; `frozenlab reproduce`, kernels "
-        "already compiled), plus about 15 s for the report."))
+def update(text: str, out: Path, docs_study: Path) -> str:
+    """``text`` (the README) with every generated block refilled from ``out``."""
+    text = replace_block(text, "train-table", train_block(read_json(out / "train.json")))
+    text = replace_block(text, "study-timing", timing_sentence(
+        read_json(out / "reproduce.json"), read_json(out / "reproduce_wall.json")))
     text = replace_block(text, "study-tables", report_layout_tables(
-        (ROOT / "docs/study/tables.md").read_text()))
+        (docs_study / "tables.md").read_text()))
     text = replace_block(text, "study-claims", claims_list(
-        json.loads((ROOT / "docs/study/claims.json").read_text())))
-    text = replace_block(text, "bench-table", bench_table(
-        json.loads((out / "bench.json").read_text())))
+        read_json(docs_study / "claims.json")))
+    text = replace_block(text, "bench-table", bench_table(read_json(out / "bench.json")))
     scale = (out / "scale.txt").read_text().rstrip()
-    text = replace_block(text, "scale-table", "```\n" + scale + "\n```")
-    readme.write_text(text)
-    print(f"README.md updated from {out}")
+    return replace_block(text, "scale-table", "```\n" + scale + "\n```")
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("out", type=Path, help="the folder docs/regenerate.sh wrote")
+    parser.add_argument("--readme", type=Path, default=ROOT / "README.md",
+                        help="the README to rewrite (default: the repository's)")
+    args = parser.parse_args(argv)
+    readme = args.readme
+    readme.write_text(update(readme.read_text(), args.out, ROOT / "docs" / "study"))
+    print(f"{readme} updated from {args.out}")
 
 
 if __name__ == "__main__":
-    if len(sys.argv) != 2:
-        raise SystemExit(__doc__)
-    main(sys.argv[1])
+    main()
