@@ -287,16 +287,20 @@ def test_valid_mode_still_rejects_actions_outside_the_space(bad):
     assert env.steps == 0
 
 
-def test_valid_mode_model_without_rewards_is_refused():
-    """An invalid action gets the step reward, so a valid-actions model must say what it is."""
+def test_an_action_not_offered_steps_as_the_model_says():
+    """The env's dynamics are its model's, for actions not offered too: a Gymnasium table with
+    a mask laid over it steps a masked action by the table (here the bump into the edge)."""
     import dataclasses
 
     base = TabularModel.from_gymnasium(gym.make("FrozenLake-v1", is_slippery=False))
     lake_model = TabularModel.from_lake("4x4", actions="valid")
-    odd = dataclasses.replace(base, valid=lake_model.valid.copy(), actions="valid")
-    with pytest.raises(ValueError, match=r"^model: FrozenLake-v1 has actions='valid' but no "
-                                         r"rewards \(goal, hole, step\)"):
-        FrozenLakeEnv(model=odd)
+    masked = dataclasses.replace(base, valid=lake_model.valid.copy(), actions="valid")
+    env = FrozenLakeEnv(model=masked)
+    obs, info = env.reset(seed=0)
+    assert obs == 0 and not info["action_mask"][0]
+    obs, r, term, trunc, info = env.step(0)  # left, off the grid: not offered
+    assert (obs, r, term, trunc, info["invalid_action"]) == (0, 0.0, False, False, True)
+    assert masked.to_gymnasium_P() == env.P
 
 
 def test_valid_mode_action_space_is_plain_discrete_and_masks_sample_valid_actions():

@@ -152,15 +152,9 @@ def test_env_P_with_valid_actions(lake, slippery, rewards):
     step_reward = float(SCHEDULES[rewards][2])
     for s, a in zip(*np.nonzero(invalid), strict=True):
         assert env.P[s][a] == [(1.0, int(s), step_reward, False)]
-    # What the model holds for an invalid action: the same move as with all actions, a bump
-    # into the edge, which on a slippery lake may slide sideways (the learners and the
-    # planner never take it). Only there does the env's table differ from the model's.
-    differ = {(s, a) for s in env.P for a in env.P[s]
-              if env.P[s][a] != model.to_gymnasium_P()[s][a]}
-    if slippery:
-        assert differ and differ <= set(zip(*np.nonzero(invalid), strict=True))
-    else:
-        assert differ == set()
+    # The env's table is the model's: the model holds the same in-place step for an action
+    # not offered, so learners, planner and env read one set of dynamics.
+    assert model.to_gymnasium_P() == env.P
 
 
 def test_env_P_is_computed_on_first_use_and_kept():

@@ -59,10 +59,14 @@ def test_random_action_sequences_keep_invariants(env_id, actions, seed):
     for a in actions:
         assert env.observation_space.contains(obs)
         if valid_mode and not info["action_mask"][a]:
-            with pytest.raises(ValueError):
-                env.step(a)
-            continue
-        obs, r, term, trunc, info = env.step(a)
+            # Not offered, yet accepted (Gymnasium's contract): the robot stays in place, an
+            # ordinary step with the step reward.
+            before = obs
+            obs, r, term, trunc, info = env.step(a)
+            assert obs == before and not term and info["invalid_action"] is True
+            assert r == env.model.rewards[2]
+        else:
+            obs, r, term, trunc, info = env.step(a)
         if term or trunc:
             with pytest.raises(gym.error.ResetNeeded):
                 env.step(0)

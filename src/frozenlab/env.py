@@ -33,35 +33,6 @@ VARIANTS: dict[str, dict] = {
 _DEFAULTS = {"map": "4x4", "rewards": "original", "actions": "all", "slip": 0.0}
 
 
-def _step_dynamics(model: TabularModel) -> tuple[np.ndarray, ...]:
-    """``(next_state, prob, reward, outcome, n_outcomes)`` of the env's ``step``: the model's
-    arrays, except that with ``actions="valid"`` an action not valid in a non-terminal state
-    stays in place (one outcome: probability 1, the step reward, not terminal).
-
-    The model itself keeps, for such an action, the outcomes of the same move with all actions
-    (a bump into the edge: in place on a plain lake; on a slippery lake it may also slide
-    sideways); the learners and the planner never take it."""
-    arrays = (model.next_state, model.prob, model.reward, model.outcome, model.n_outcomes)
-    if model.actions != "valid":
-        return arrays
-    invalid = ~model.valid & ~model.terminal[:, None]
-    if not invalid.any():
-        return arrays
-    if model.rewards is None:
-        raise ValueError(f"model: {model.name} has actions='valid' but no rewards "
-                         "(goal, hole, step); an invalid action needs the step reward")
-    next_state, prob, reward, outcome, n_outcomes = (x.copy() for x in arrays)
-    ss, aa = np.nonzero(invalid)
-    next_state[ss, aa, :], prob[ss, aa, :], reward[ss, aa, :] = 0, 0.0, 0.0
-    outcome[ss, aa, :] = CONTINUE
-    next_state[ss, aa, 0], prob[ss, aa, 0], reward[ss, aa, 0] = ss, 1.0, model.rewards[2]
-    n_outcomes[ss, aa] = 1
-    out = (next_state, prob, reward, outcome, n_outcomes)
-    for x in out:
-        x.setflags(write=False)
-    return out
-
-
 class FrozenLakeEnv(gym.Env):
     """
     A robot glides on a frozen lake from the start to a frisbee without falling into a hole.
@@ -161,7 +132,7 @@ class FrozenLakeEnv(gym.Env):
 
     def __init__(
         self,
-        map: str | LakeMap | list[str] = "4x4",  # noqa: A002 - the name of DESIGN.md
+        map: str | LakeMap | list[str] = "4x4",  # noqa: A002 - the study files' name for it
         rewards="original",
         actions: str = "all",
         slip: float = 0.0,
@@ -204,20 +175,15 @@ class FrozenLakeEnv(gym.Env):
         self.masked = model.actions == "valid"
         self.observation_space = spaces.Discrete(model.n_states)
         self.action_space = spaces.Discrete(model.n_actions)
-        # What step does: the model's outcomes, an invalid action staying in place.
+        # What step does is the model: its outcomes (an action not offered in valid mode stays
+        # in place) and the cumulative probabilities the kernels sample from, the last used slot
+        # guarded with +inf so that a uniform draw u in [0, 1) always selects an outcome:
+        # outcome k is the first with cum[k] > u, exactly Gymnasium's categorical_sample.
         self._next_state, self._prob, self._reward, self._outcome, self._n_outcomes = (
-            _step_dynamics(model))
-
-        # Cumulative outcome probabilities, the last used slot guarded with +inf so that a
-        # uniform draw u in [0, 1) always selects an outcome: outcome k is the first with
-        # cum[k] > u, exactly Gymnasium's categorical_sample (one draw per step).
-        cum = np.cumsum(self._prob, axis=2)
-        for s, a in zip(*np.nonzero(self._n_outcomes), strict=True):
-            cum[s, a, self._n_outcomes[s, a] - 1 :] = np.inf
-        self._cum = cum
-        start_cum = np.cumsum(model.start)
-        start_cum[np.flatnonzero(model.start > 0)[-1] :] = np.inf
-        self._start_cum = start_cum
+            model.next_state, model.prob, model.reward, model.outcome, model.n_outcomes)
+        arrays = model.kernel_arrays
+        self._cum = arrays[1].reshape(model.prob.shape)
+        self._start_cum = arrays[6]
 
         self.s: int | None = None
         self.lastaction: int | None = None
@@ -255,16 +221,7 @@ class FrozenLakeEnv(gym.Env):
         order; terminal states keep their absorbing self-loop of reward 0). With
         ``actions="valid"`` an invalid action in a non-terminal state is
         ``[(1.0, s, step_reward, False)]``. Built on first use."""
-        P: dict[int, dict[int, list[tuple[float, int, float, bool]]]] = {}
-        for s in range(self.model.n_states):
-            P[s] = {}
-            for a in range(self.model.n_actions):
-                P[s][a] = [
-                    (float(self._prob[s, a, k]), int(self._next_state[s, a, k]),
-                     float(self._reward[s, a, k]), bool(self._outcome[s, a, k] != CONTINUE))
-                    for k in range(int(self._n_outcomes[s, a]))
-                ]
-        return P
+        return self.model.to_gymnasium_P()
 
     # ------------------------------------------------------------------ API
     def reset(self, *, seed: int | None = None, options: dict | None = None):

@@ -1,4 +1,4 @@
-"""Metrics, defined once (DESIGN.md "Metrics, defined once"): small pure functions over the
+"""Metrics, defined once (docs/design.md, "Metrics"): small pure functions over the
 per-episode arrays of a trace, and aggregation over seeds with bootstrap intervals.
 
 Outcome codes are :mod:`frozenlab.model`'s: ``CONTINUE`` (the step limit cut the episode),

@@ -139,7 +139,9 @@ class TabularModel:
             lake: a :class:`LakeMap`, a built-in name, a file path or rows.
             rewards: ``"original"`` (+1 goal, -1 hole, 0 otherwise), ``"reshaped"`` (+10, -1,
                 -0.01 a step) or any ``(goal, hole, step)``.
-            actions: ``"all"`` or ``"valid"`` (only the moves that keep the robot on the grid).
+            actions: ``"all"`` or ``"valid"`` (only the moves that keep the robot on the grid
+                are offered, ``valid``; an action not offered leaves the robot in place with
+                the step reward, on a slippery lake too).
             slip: probability of sliding to one of the two perpendicular directions (half each),
                 as Gymnasium's slippery lake (its default ``success_rate=1/3`` is ``slip=2/3``).
         """
@@ -178,6 +180,12 @@ class TabularModel:
                     if kind[s] != ICE:  # terminal: Gymnasium's absorbing self-loop
                         next_state[s, a, 0], prob[s, a, 0] = s, 1.0
                         outcome[s, a, 0] = kind[s]
+                        n_outcomes[s, a] = 1
+                        continue
+                    if actions == "valid" and not valid[s, a]:
+                        # Not offered here; taken anyway (the env accepts every action), the
+                        # robot stays in place, an ordinary step even on a slippery lake.
+                        next_state[s, a, 0], prob[s, a, 0], reward[s, a, 0] = s, 1.0, step_r
                         n_outcomes[s, a] = 1
                         continue
                     # Gymnasium's order of outcomes: (a - 1) % 4, a, (a + 1) % 4.
@@ -334,15 +342,15 @@ class TabularModel:
                 f"{extra}, actions={self.actions!r}, slip={self.slip})")
 
 
-def resolve_model(env, rewards="original", actions: str = "all", slip: float = 0.0
-                  ) -> tuple[TabularModel, int | None]:
+def resolve_model(env, rewards="original", actions: str = "all", slip: float = 0.0, *,
+                  name: str = "env") -> tuple[TabularModel, int | None]:
     """The model behind ``env`` and the env's own step limit if it has one (else None).
 
     ``env`` may be a :class:`TabularModel`, a map name or file, rows, a :class:`LakeMap`, a
     frozenlab env, or any Gymnasium env with ``unwrapped.P``. ``rewards``, ``actions`` and
     ``slip`` apply only when a lake is given (a ready model or env carries its own). The one
     place that turns "something with dynamics" into a model: training, planning and drawing all
-    call it.
+    call it. ``name`` is the argument's name in error messages.
     """
     if isinstance(env, TabularModel):
         return env, None
@@ -350,8 +358,8 @@ def resolve_model(env, rewards="original", actions: str = "all", slip: float = 0
         return TabularModel.from_lake(env, rewards=rewards, actions=actions, slip=slip), None
     base = getattr(env, "unwrapped", None)
     if base is None:
-        raise ValueError(f"env: expected a map name, a LakeMap, a TabularModel or a Gymnasium env, "
-                         f"got {type(env).__name__}")
+        raise ValueError(f"{name}: expected a map name, a LakeMap, a TabularModel or a Gymnasium "
+                         f"env, got {type(env).__name__}")
     model = getattr(base, "model", None)
     limit = None
     spec = getattr(env, "spec", None)
@@ -363,5 +371,5 @@ def resolve_model(env, rewards="original", actions: str = "all", slip: float = 0
     if isinstance(model, TabularModel):
         return model, limit
     if not hasattr(base, "P"):
-        raise ValueError(f"env: {type(base).__name__} has no tabular model (no unwrapped.P)")
+        raise ValueError(f"{name}: {type(base).__name__} has no tabular model (no unwrapped.P)")
     return TabularModel.from_gymnasium(base), limit

@@ -24,13 +24,7 @@ __all__ = ["policy_path", "policy_episode", "check_policy", "model_of"]
 def model_of(obj, name: str = "model") -> tuple[TabularModel, int | None]:
     """:func:`frozenlab.model.resolve_model` of ``obj`` (the model and the env's own step limit,
     or None), with an error that names the argument ``name``."""
-    try:
-        return resolve_model(obj)
-    except ValueError as exc:
-        message = str(exc)
-        if not message.startswith("env: "):
-            raise  # names its own input (a map, say)
-        raise ValueError(f"{name}: {message.removeprefix('env: ')}") from None
+    return resolve_model(obj, name=name)
 
 
 def check_policy(policy, model: TabularModel) -> np.ndarray:

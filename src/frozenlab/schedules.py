@@ -1,7 +1,7 @@
 """Schedules for ε and α, one value per episode, as the report anneals them.
 
 A :class:`Schedule` is a small, validated value object. Kernels never see the object: they get
-``Schedule.encode()`` (a kind code and four numbers) and call :func:`schedule_value`, the same
+``Schedule.encode()`` (a kind code and three numbers) and call :func:`schedule_value`, the same
 compiled function that :meth:`Schedule.values` uses, so the value a kernel used in episode ``k``
 can be recomputed exactly afterwards without being stored.
 

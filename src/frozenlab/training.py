@@ -227,21 +227,13 @@ class TrainingResult:
         return np.argmax(q, axis=1)
 
     def greedy_path(self) -> list[int]:
-        """States visited by the final greedy policy from the start (deterministic models),
-        ending at the goal, a hole, or just before the first repeated state."""
-        policy = self.greedy_policy()
-        m = self.model
-        s = m.start_state
-        path = [s]
-        seen = {s}
-        while not m.terminal[s]:
-            s2 = int(m.next_state[s, policy[s], int(np.argmax(m.prob[s, policy[s]]))])
-            if s2 in seen:
-                break
-            path.append(s2)
-            seen.add(s2)
-            s = s2
-        return path
+        """States visited following the final greedy policy from the start, as
+        :func:`frozenlab.rollout.policy_path` follows any policy (to the goal, a hole, or the
+        first revisit, included once so that a loop shows; on a slippery lake, the intended
+        moves)."""
+        from .rollout import policy_path
+
+        return policy_path(self.model, self.greedy_policy())
 
     # ----------------------------------------------------------------- summary
     @cached_property
@@ -255,7 +247,7 @@ class TrainingResult:
         return solution, evaluation, opt_success
 
     def summary(self) -> dict:
-        """Every metric of DESIGN.md, as plain Python values (JSON-ready)."""
+        """Every metric of the run (docs/design.md defines them), as plain JSON-ready values."""
         if self._summary is not None:
             return dict(self._summary)
         solution, evaluation, opt_success = self._truth

@@ -19,6 +19,47 @@ _U5, _U7, _U9, _U17, _U45, _U11 = (np.uint64(5), np.uint64(7), np.uint64(9), np.
 _U57, _U19, _U53 = np.uint64(57), np.uint64(19), np.uint64(53)
 _INV_2_53 = 1.0 / 9007199254740992.0
 
+
+def _clear_stale_kernel_cache() -> None:
+    """numba keys each kernel's on-disk cache on the kernel's own source file only, but the
+    kernels inline the helpers of ``_core.py`` and ``../schedules.py``, read the argument types of
+    ``_call.py`` and the outcome codes of ``../model.py``: after an edit there, cached kernels
+    would go on running the old code. A digest of those files is kept beside the cache; when it
+    changes, the cached kernels of this package are dropped and numba recompiles them. (With
+    ``NUMBA_CACHE_DIR`` set, clear that folder by hand instead.)"""
+    import hashlib
+    import os
+    from pathlib import Path
+
+    here = Path(__file__).parent
+    digest = hashlib.sha256()
+    for src in (here / "_core.py", here / "_call.py", here.parent / "schedules.py",
+                here.parent / "model.py"):
+        try:
+            digest.update(src.read_bytes())
+        except OSError:
+            return
+    cache = here / "__pycache__"
+    stamp = cache / "kernel-helpers.sha256"
+    try:
+        if stamp.read_text() == digest.hexdigest():
+            return
+    except OSError:
+        pass
+    try:
+        cache.mkdir(exist_ok=True)
+        for f in cache.glob("*.nb[ic]"):
+            f.unlink(missing_ok=True)
+        tmp = cache / f".{stamp.name}.{os.getpid()}"
+        tmp.write_text(digest.hexdigest())
+        os.replace(tmp, stamp)
+    except OSError:  # a read-only install: numba then caches elsewhere, or not at all
+        pass
+
+
+# Before any kernel is loaded from the cache (every kernel module imports this one).
+_clear_stale_kernel_cache()
+
 #: Options of every helper: compiled into the kernel that calls it (numba IR inlining), so the
 #: whole step loop is one function that LLVM optimises as a unit.
 HELPER = {"cache": True, "inline": "always", "error_model": "numpy"}

@@ -71,11 +71,7 @@ def _load_policy(path: Path):
     """The training result saved at ``path`` (see ``frozenlab.training.TrainingResult``)."""
     if not path.is_file():
         raise CLIError(f"--policy {str(path)!r}: no such file")
-    try:
-        from ..training import TrainingResult  # lazy: the lake commands work without it
-    except ModuleNotFoundError as exc:
-        raise CLIError(f"--policy: reading training results needs frozenlab.training "
-                       f"({exc})") from None
+    from ..training import TrainingResult
     try:
         return TrainingResult.load(path)
     except (OSError, ValueError, KeyError) as exc:
