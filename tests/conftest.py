@@ -1,24 +1,51 @@
-"""Shared fixtures: an X display for the tkinter tests.
+"""Shared fixtures and helpers.
 
-``display`` uses ``$DISPLAY`` if set, else starts one Xvfb for the session (on a free display
-number). Without either it skips, unless ``$CI`` is set, where a missing display is a failure.
+- ``display``: an X display for the tkinter tests. It uses ``$DISPLAY`` if set, else starts one
+  Xvfb for the session (on a free display number). Without either it skips, unless ``$CI`` is
+  set, where a missing display is a failure.
+- ``skip_or_fail(reason)``: skip a test whose tool is missing, or fail it when ``$CI`` is set.
+- ``frozenlab_cmd(*args)``: the argv of ``python -m frozenlab ARGS`` for a subprocess.
+- ``one_line_error(err)``: assert ``err`` is one ``frozenlab: error: ...`` line, no traceback.
+- ``write_study(directory, text, name)``: a study file written to a directory.
+- ``snapshot(directory)``: every file and folder under a directory, with each file's hash and
+  mtime, to assert that a refused command wrote nothing.
+- ``assert_same_bits(a, b)``: two :class:`~frozenlab.training.TrainingResult` with the same Q
+  table and per-episode arrays, bit for bit.
+- ``assert_same_runs(out, ref, run_ids)``: two study directories holding the same runs, traces
+  and Q tables bit for bit.
+
+The helpers are session-scoped fixtures that return functions, so module-scoped fixtures can use
+them too.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 import shutil
 import subprocess
+import sys
+from collections.abc import Iterable
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 
-def _no_display(reason: str):
+# --------------------------------------------------------------------------- skip, or fail in CI
+def _skip_or_fail(reason: str):
     if os.environ.get("CI"):
-        pytest.fail(f"{reason} (CI is set, so the display tests must run)")
+        pytest.fail(f"{reason} (CI is set, so this test must run)")
     pytest.skip(reason)
 
 
+@pytest.fixture(scope="session")
+def skip_or_fail():
+    """``skip_or_fail(reason)``: skip, or under ``$CI`` fail, a test that cannot run here."""
+    return _skip_or_fail
+
+
+# --------------------------------------------------------------------------- the X display
 @pytest.fixture(scope="session")
 def _xvfb():
     if os.environ.get("DISPLAY"):
@@ -26,7 +53,7 @@ def _xvfb():
         return
     exe = shutil.which("Xvfb")
     if exe is None:
-        _no_display("no DISPLAY and no Xvfb on PATH (Debian: apt-get install xvfb)")
+        _skip_or_fail("no DISPLAY and no Xvfb on PATH (Debian: apt-get install xvfb)")
     # -displayfd: Xvfb picks a free display number and writes it to the pipe when ready.
     read_fd, write_fd = os.pipe()
     proc = subprocess.Popen(
@@ -39,7 +66,7 @@ def _xvfb():
     if not number:
         proc.kill()
         proc.wait()
-        _no_display("Xvfb did not start")
+        _skip_or_fail("Xvfb did not start")
     display = f":{number}"
     os.environ["DISPLAY"] = display
     try:
@@ -62,6 +89,100 @@ def display(_xvfb):
     try:
         root = tkinter.Tk()
     except tkinter.TclError as exc:
-        _no_display(f"cannot open a tkinter window on {_xvfb}: {exc}")
+        _skip_or_fail(f"cannot open a tkinter window on {_xvfb}: {exc}")
     root.destroy()
     return _xvfb
+
+
+# --------------------------------------------------------------------------- the command line
+def _frozenlab_cmd(*args: str) -> list[str]:
+    return [sys.executable, "-m", "frozenlab", *args]
+
+
+def _one_line_error(err: str) -> str:
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("frozenlab: error: ") and "Traceback" not in err, err
+    return lines[0]
+
+
+@pytest.fixture(scope="session")
+def frozenlab_cmd():
+    """``frozenlab_cmd(*args)``: the argv that runs ``python -m frozenlab ARGS``."""
+    return _frozenlab_cmd
+
+
+@pytest.fixture(scope="session")
+def one_line_error():
+    """``one_line_error(err)``: assert stderr is exactly one ``frozenlab: error: ...`` line with
+    no traceback, and return that line."""
+    return _one_line_error
+
+
+# --------------------------------------------------------------------------- files
+def _write_study(directory: Path, text: str, name: str = "study.toml") -> Path:
+    path = Path(directory) / name
+    path.write_text(text)
+    return path
+
+
+def _snapshot(directory: Path) -> dict:
+    directory = Path(directory)
+    return {str(p.relative_to(directory)):
+            (hashlib.sha256(p.read_bytes()).hexdigest(), p.stat().st_mtime_ns) if p.is_file()
+            else None
+            for p in sorted(directory.rglob("*"))}
+
+
+@pytest.fixture(scope="session")
+def write_study():
+    """``write_study(directory, text, name="study.toml")``: write a study file, return its path."""
+    return _write_study
+
+
+@pytest.fixture(scope="session")
+def snapshot():
+    """``snapshot(directory)``: {relative path: (sha256, mtime_ns) for a file, None for a folder}
+    of everything under ``directory``."""
+    return _snapshot
+
+
+# --------------------------------------------------------------------------- the same bits
+RESULT_ARRAYS = ("q", "outcomes", "lengths", "returns", "greedy_lengths", "greedy_success",
+                 "alpha_means", "epsilons", "alphas")
+
+
+def _same_array(a, b, what: str) -> None:
+    if a is None or b is None:
+        assert a is None and b is None, f"{what}: one is None"
+        return
+    a, b = np.asarray(a), np.asarray(b)
+    assert a.dtype == b.dtype and a.shape == b.shape, (what, a.dtype, a.shape, b.dtype, b.shape)
+    assert a.tobytes() == b.tobytes(), f"{what}: different bits"
+
+
+def _assert_same_bits(a, b, names: Iterable[str] = RESULT_ARRAYS) -> None:
+    for name in names:
+        _same_array(getattr(a, name), getattr(b, name), name)
+
+
+def _assert_same_runs(out: Path, ref: Path, run_ids: Iterable[str]) -> None:
+    from frozenlab.study.store import load_q, load_trace
+
+    for rid in run_ids:
+        assert load_trace(out, rid).equals(load_trace(ref, rid)), f"run {rid}: trace differs"
+        _same_array(load_q(out, rid), load_q(ref, rid), f"run {rid}: Q")
+
+
+@pytest.fixture(scope="session")
+def assert_same_bits():
+    """``assert_same_bits(a, b, names=RESULT_ARRAYS)``: two training results whose Q table and
+    per-episode arrays (dtype, shape and bytes) are identical."""
+    return _assert_same_bits
+
+
+@pytest.fixture(scope="session")
+def assert_same_runs():
+    """``assert_same_runs(out, ref, run_ids)``: each run's stored trace and Q table in study
+    directory ``out`` equal those in ``ref``, bit for bit."""
+    return _assert_same_runs

@@ -26,7 +26,7 @@ def test_corpus_is_large():
 
 
 @pytest.mark.parametrize("kind,args", ROWS, ids=[f"{k}:{a}" for k, a in ROWS])
-def test_cli_input(kind, args, tmp_path, capsys):
+def test_cli_input(kind, args, tmp_path, capsys, one_line_error, snapshot):
     work = tmp_path / "work"
     work.mkdir()
     ro = tmp_path / "ro"
@@ -35,7 +35,7 @@ def test_cli_input(kind, args, tmp_path, capsys):
     text_file = tmp_path / "notes.txt"
     text_file.write_text("this is not a lake\n")
     argv = [a.format(tmp=work, ro=ro, file=text_file) for a in shlex.split(args)]
-    before = sorted(p.name for p in work.rglob("*"))
+    before = snapshot(work)
     try:
         code = main(argv)
     except SystemExit as exc:  # --help exits through click
@@ -46,7 +46,5 @@ def test_cli_input(kind, args, tmp_path, capsys):
         assert code == 0, err
     else:
         assert code != 0
-        lines = [ln for ln in err.splitlines() if ln.strip()]
-        assert len(lines) == 1, err
-        assert lines[0].startswith("frozenlab: error: ")
-        assert sorted(p.name for p in work.rglob("*")) == before  # nothing written
+        one_line_error(err)
+        assert snapshot(work) == before  # nothing written

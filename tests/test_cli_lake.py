@@ -17,14 +17,6 @@ from frozenlab.cli import main
 FROZENLAB = Path(sys.executable).with_name("frozenlab")
 
 
-def _error_line(capsys) -> str:
-    out, err = capsys.readouterr()
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    assert lines[0].startswith("frozenlab: error: ")
-    return lines[0]
-
-
 def test_show_prints_the_lake(capsys):
     assert main(["show", "--map", "10x10"]) == 0
     out = capsys.readouterr().out.splitlines()
@@ -73,18 +65,19 @@ def test_show_a_map_file(tmp_path, capsys):
         (["--policy", "{bad}"], "--policy"),
     ],
 )
-def test_show_bad_input_is_one_line_and_writes_nothing(args, fragment, tmp_path, capsys):
+def test_show_bad_input_is_one_line_and_writes_nothing(args, fragment, tmp_path, capsys,
+                                                       one_line_error):
     bad = tmp_path / "bad.txt"
     bad.write_text("SFX\nFFG\n")
     args = [a.format(dir=tmp_path, bad=bad) for a in args]
     before = sorted(tmp_path.iterdir())
     assert main(["show", *args, "--out", str(tmp_path / "lake.png")] if "--out" not in args
                 else ["show", *args]) != 0
-    assert fragment in _error_line(capsys)
+    assert fragment in one_line_error(capsys.readouterr().err)
     assert sorted(tmp_path.iterdir()) == before
 
 
-def test_show_unwritable_out(tmp_path, capsys):
+def test_show_unwritable_out(tmp_path, capsys, one_line_error):
     locked = tmp_path / "locked"
     locked.mkdir()
     locked.chmod(0o500)
@@ -92,7 +85,7 @@ def test_show_unwritable_out(tmp_path, capsys):
         if _can_write(locked):
             pytest.skip("this user can write to a read-only directory (root)")
         assert main(["show", "--out", str(locked / "lake.png")]) == 1
-        assert "not writable" in _error_line(capsys)
+        assert "not writable" in one_line_error(capsys.readouterr().err)
         assert list(locked.iterdir()) == []
     finally:
         locked.chmod(0o700)
@@ -131,14 +124,14 @@ def test_show_policy_draws_the_greedy_path(run_file, tmp_path, capsys):
         assert g.n_frames == len(states)
 
 
-def test_show_policy_json_and_map_mismatch(run_file, tmp_path, capsys):
+def test_show_policy_json_and_map_mismatch(run_file, tmp_path, capsys, one_line_error):
     path, _ = run_file
     out = tmp_path / "p.png"
     assert main(["show", "--policy", str(path), "--out", str(out), "--json"]) == 0
     facts = json.loads(capsys.readouterr().out)
     assert facts["greedy_path"]["reaches_goal"] is True and facts["out"] == str(out)
     assert main(["show", "--policy", str(path), "--map", "10x10", "--out", str(out)]) == 1
-    assert "differs from the lake" in _error_line(capsys)
+    assert "differs from the lake" in one_line_error(capsys.readouterr().err)
 
 
 def test_real_script(tmp_path):
@@ -155,19 +148,19 @@ def test_real_script(tmp_path):
 
 
 # ---------------------------------------------------------------------------- play
-def test_play_bad_input(capsys):
+def test_play_bad_input(capsys, one_line_error):
     assert main(["play", "--map", "nope"]) == 1
-    assert "map 'nope'" in _error_line(capsys)
+    assert "map 'nope'" in one_line_error(capsys.readouterr().err)
     assert main(["play", "--slip", "2"]) == 1
-    assert "--slip 2.0" in _error_line(capsys)
+    assert "--slip 2.0" in one_line_error(capsys.readouterr().err)
     assert main(["play", "--actions", "some"]) == 1
-    assert "--actions 'some'" in _error_line(capsys)
+    assert "--actions 'some'" in one_line_error(capsys.readouterr().err)
 
 
-def test_play_without_a_display(monkeypatch, capsys):
+def test_play_without_a_display(monkeypatch, capsys, one_line_error):
     monkeypatch.delenv("DISPLAY", raising=False)
     assert main(["play"]) == 1
-    assert "cannot open a window" in _error_line(capsys)
+    assert "cannot open a window" in one_line_error(capsys.readouterr().err)
 
 
 @pytest.mark.display

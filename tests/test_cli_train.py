@@ -20,7 +20,7 @@ def test_train_json_matches_the_api(capsys):
         assert printed[key] == direct[key]
 
 
-def test_train_table_and_save(tmp_path, capsys):
+def test_train_table_and_save(tmp_path, capsys, assert_same_bits):
     out = tmp_path / "run.npz"
     assert main(["train", "-a", "q-learning", "-n", "500", "--rewards", "reshaped",
                  "--actions", "valid", "--save", str(out)]) == 0
@@ -29,7 +29,8 @@ def test_train_table_and_save(tmp_path, capsys):
     loaded = TrainingResult.load(out)
     direct = train("q_learning", "4x4", episodes=500, seed=0, rewards="reshaped",
                    actions="valid")
-    assert (loaded.q == direct.q).all() and loaded.config["actions"] == "valid"
+    assert_same_bits(loaded, direct)  # Q and every per-episode array, through the .npz
+    assert loaded.config["actions"] == "valid"
     assert loaded.summary()["final_path_length"] == direct.summary()["final_path_length"]
 
 
@@ -45,8 +46,8 @@ def test_train_table_and_save(tmp_path, capsys):
     (["--save", "/nonexistent-dir/run.npz"], "does not exist"),
     (["--episodes", "many"], "Invalid value for '--episodes'"),
 ])
-def test_bad_input_one_line(args, needle, capsys, tmp_path):
+def test_bad_input_one_line(args, needle, capsys, tmp_path, one_line_error):
     code = main(["train", "-n", "5", *args])
     err = capsys.readouterr().err
     assert code != 0
-    assert err.count("\n") == 1 and needle in err and "Traceback" not in err
+    assert needle in one_line_error(err)

@@ -11,12 +11,10 @@ import pytest
 import frozenlab
 import reference
 from frozenlab import TabularModel, train
-from frozenlab.algorithms import _call, _core
+from frozenlab.algorithms import ALGORITHMS, _call, _core
 from frozenlab.model import CONTINUE, GOAL
 from frozenlab.planning import value_iteration
 from frozenlab.schedules import Schedule
-
-ALGOS = ["mc", "sarsa", "q_learning", "expected_sarsa", "double_q"]
 
 
 def chain(n_states=3, step=-0.1, goal=1.0, stay=0.0, goal_next=None):
@@ -111,7 +109,7 @@ def test_first_visit_versus_every_visit():
     assert first.q[1, 0] == every.q[1, 0] == pytest.approx(G[T - 1], abs=1e-12)
 
 
-@pytest.mark.parametrize("algorithm", ALGOS)
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
 def test_no_bootstrap_from_a_terminal_transition(algorithm):
     # The goal transition points back at state 0, whose Q is the optimistic 5: a learner that
     # bootstrapped there would learn 1 + .9·5; the terminal flag must stop it.
@@ -154,7 +152,7 @@ CASES = [
 ]
 
 
-@pytest.mark.parametrize("algorithm", ALGOS)
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
 @pytest.mark.parametrize("lake,rewards,actions,slip,episodes", CASES)
 def test_kernel_equals_reference_bit_for_bit(algorithm, lake, rewards, actions, slip, episodes):
     model = TabularModel.from_lake(lake, rewards=rewards, actions=actions, slip=slip)
@@ -245,7 +243,7 @@ def test_q_learning_converges_on_a_slippery_lake():
     assert all(sol.optimal_actions[s, greedy[s]] for s in np.flatnonzero(clear))
 
 
-@pytest.mark.parametrize("algorithm", ["mc", "sarsa", "q_learning"])
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
 def test_every_learner_finds_the_six_step_path_on_4x4(algorithm):
     lengths = [train(algorithm, "4x4", episodes=3000, seed=s).summary()["final_path_length"]
                for s in range(10)]
@@ -261,17 +259,16 @@ def test_q_learning_finds_the_18_step_path_on_10x10():
 
 
 # ----------------------------------------------------------------------------- reproducibility
-@pytest.mark.parametrize("algorithm", ALGOS)
-def test_same_seed_same_bits(algorithm):
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+def test_same_seed_same_bits(algorithm, assert_same_bits):
     kw = dict(episodes=500, gamma=0.95, rewards="reshaped", slip=0.1)
     a, b = train(algorithm, "4x4", seed=5, **kw), train(algorithm, "4x4", seed=5, **kw)
     c = train(algorithm, "4x4", seed=6, **kw)
-    for name in ("q", "outcomes", "lengths", "returns", "greedy_lengths", "greedy_success"):
-        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    assert_same_bits(a, b)
     assert not np.array_equal(a.q, c.q)
 
 
-@pytest.mark.parametrize("algorithm", ALGOS)
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
 def test_learners_work_on_gymnasium_envs(algorithm):
     import gymnasium as gym
 

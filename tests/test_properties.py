@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 import frozenlab  # noqa: F401  (registers the envs)
 from frozenlab import train
+from frozenlab.algorithms import ALGORITHMS
 
 unit = st.floats(0.0, 1.0)
 step = st.floats(0.001, 1.0)
@@ -26,8 +27,9 @@ schedules_alpha = st.one_of(
 )
 
 
+@pytest.mark.slow
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(algorithm=st.sampled_from(["mc", "sarsa", "q_learning", "expected_sarsa", "double_q"]),
+@given(algorithm=st.sampled_from(ALGORITHMS),
        lake=st.sampled_from(["4x4", "10x10"]), rewards=st.sampled_from(
            ["original", "reshaped", (5.0, -5.0, -0.5)]),
        actions=st.sampled_from(["all", "valid"]), slip=st.sampled_from([0.0, 0.2, 2 / 3]),

@@ -9,15 +9,14 @@ partial file remains, and every refusal is one line on stderr with nothing writt
 from __future__ import annotations
 
 import fcntl
-import hashlib
 import json
+import math
 import os
 import random
 import re
 import shutil
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -27,7 +26,7 @@ import pytest
 from frozenlab.cli import main
 from frozenlab.study.config import read_study, run_id
 from frozenlab.study.runner import run_study
-from frozenlab.study.store import load_q, load_trace, run_path
+from frozenlab.study.store import run_path
 
 CORPUS = Path(__file__).parent / "corpus" / "studies"
 FAULT_STUDY = """\
@@ -52,74 +51,96 @@ N_FAULT_RUNS = 2 * 2 * 3 * 3
 
 
 @pytest.fixture(scope="module")
-def fault_study(tmp_path_factory):
-    path = tmp_path_factory.mktemp("study") / "faults.toml"
-    path.write_text(FAULT_STUDY)
-    return path
+def fault_study(tmp_path_factory, write_study):
+    return write_study(tmp_path_factory.mktemp("study"), FAULT_STUDY, "faults.toml")
 
 
 @pytest.fixture(scope="module")
 def reference(fault_study, tmp_path_factory):
-    """The fault study run once, uninterrupted, in this process: run id -> (trace, Q bytes)."""
+    """The fault study run once, uninterrupted, in this process: (directory, run ids)."""
     out = tmp_path_factory.mktemp("reference") / "out"
     study = read_study(fault_study)
     run_study(study, out, workers=2, notice=lambda line: None)
-    return out, {run_id(c): (load_trace(out, run_id(c)), load_q(out, run_id(c)).tobytes())
-                 for c in study.runs}
+    return out, [run_id(c) for c in study.runs]
 
 
-def assert_same_as_reference(out: Path, reference) -> None:
-    _, expected = reference
-    files = {p.name for p in (out / "runs").iterdir()}
-    assert files == {f"{rid}.parquet" for rid in expected}, "missing or extra run files"
-    leftovers = [p for p in out.rglob("*") if p.name.endswith(".tmp")]
-    assert not leftovers, leftovers
-    for rid, (trace, q) in expected.items():
-        assert load_trace(out, rid).equals(trace), rid
-        assert load_q(out, rid).tobytes() == q, rid
+@pytest.fixture
+def assert_same_as_reference(reference, assert_same_runs):
+    """Every run file there, bit-identical to the reference, and no partial file left."""
+    def check(out: Path) -> None:
+        ref, ids = reference
+        files = {p.name for p in (out / "runs").iterdir()}
+        assert files == {f"{rid}.parquet" for rid in ids}, "missing or extra run files"
+        leftovers = [p for p in out.rglob("*") if p.name.endswith(".tmp")]
+        assert not leftovers, leftovers
+        assert_same_runs(out, ref, ids)
+    return check
 
 
 def _finished_files(out: Path) -> int:
     return len(list((out / "runs").glob("*.parquet"))) if (out / "runs").exists() else 0
 
 
-def frozenlab_cmd(*args: str) -> list[str]:
-    return [sys.executable, "-m", "frozenlab", *args]
-
-
-def one_line_error(err: str) -> str:
-    lines = err.splitlines()
-    assert len(lines) == 1, err
-    assert lines[0].startswith("frozenlab: error: ") and "Traceback" not in err, err
-    return lines[0]
-
-
-def snapshot(directory: Path) -> dict:
-    """Every file under ``directory`` with its bytes' hash and mtime."""
-    return {str(p.relative_to(directory)): (hashlib.sha256(p.read_bytes()).hexdigest(),
-                                            p.stat().st_mtime_ns)
-            for p in sorted(directory.rglob("*")) if p.is_file()}
-
-
 # --------------------------------------------------------------------------- kill -9
-def test_sigkill_at_random_moments_then_resume(fault_study, reference, tmp_path,
-                                               record_property):
+def _watch(out: Path, proc: subprocess.Popen, target: int, until: float = math.inf) -> list[float]:
+    """Poll (every 2 ms) until ``out`` holds ``target`` run files, ``proc`` ends or the monotonic
+    clock passes ``until``; return the time each new run file was first seen."""
+    seen, stamps = _finished_files(out), []
+    deadline = time.monotonic() + 120
+    while seen < target and proc.poll() is None and time.monotonic() < until:
+        assert time.monotonic() < deadline, "no progress in 120 s"
+        time.sleep(0.002)
+        now, n = time.monotonic(), _finished_files(out)
+        stamps += [now] * max(0, n - seen)
+        seen = max(seen, n)
+    return stamps
+
+
+def _startup_seconds(cmd: list[str]) -> float:
+    """How long ``cmd`` takes from its start to its first run file (then it is killed)."""
+    out = Path(cmd[cmd.index("--out") + 1])
+    t0 = time.monotonic()
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        stamps = _watch(out, proc, 1)
+        assert stamps, f"the probe run ended with {proc.poll()} before writing a run"
+        return stamps[0] - t0
+    finally:
+        proc.kill()
+        proc.wait(30)
+
+
+@pytest.mark.slow
+def test_sigkill_at_random_moments_then_resume(fault_study, reference, tmp_path, frozenlab_cmd,
+                                               assert_same_as_reference, record_property):
+    """Six SIGKILLs: two during start-up, four during the runs; then a resume. The moments are
+    random but scaled to what is measured here (the start-up time, the time between run files),
+    so that on a fast machine as on a slow one the study does not finish before the kills."""
     out = tmp_path / "out"
     rng = random.Random(int(os.environ.get("FROZENLAB_FAULT_SEED", "20240605")))
     cmd = frozenlab_cmd("run", str(fault_study), "--out", str(out), "--workers", "2", "--quiet")
-    kills, mid_study, tmp_seen, finished_early = 0, 0, 0, False
+    # start-up (imports, study files, lock, scan, warm-up, spawning workers) as measured on a
+    # fresh directory, then the shortest seen from each resume below
+    startups = [_startup_seconds(frozenlab_cmd("run", str(fault_study), "--out",
+                                               str(tmp_path / "probe"), "--workers", "2",
+                                               "--quiet"))]
+    gaps: list[float] = []  # mean seconds between new run files, per attempt
+    kills, mid_study, tmp_seen, finished_early, startup_cut = 0, 0, 0, False, 0
     for attempt in range(6):
         before = _finished_files(out)
+        t0 = time.monotonic()
         proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        if attempt in (0, 3):  # during start-up: study files, lock, scan, warm-up, spawning
-            time.sleep(rng.uniform(0.2, 3.0))
+        if attempt in (0, 3):  # during start-up: at a random moment of it, at the latest its end
+            moment = t0 + rng.uniform(0.05, 0.9) * min(startups)
+            startup_cut += bool(_watch(out, proc, before + 1, until=moment))
         else:  # during the runs: after a random number of new files, at a random instant
-            target = before + rng.randint(1, 6)
-            deadline = time.monotonic() + 60
-            while _finished_files(out) < target and proc.poll() is None:
-                assert time.monotonic() < deadline
-                time.sleep(0.002)
-            time.sleep(rng.uniform(0.0, 0.08))
+            target = max(before + 1, min(before + rng.randint(2, 6), N_FAULT_RUNS - 4))
+            stamps = _watch(out, proc, target)
+            if stamps:
+                startups.append(stamps[0] - t0)
+            if len(stamps) >= 2:
+                gaps.append((stamps[-1] - stamps[0]) / (len(stamps) - 1))
+            time.sleep(rng.uniform(0.0, 1.0) * (min(gaps) if gaps else 0.01))
         if proc.poll() is not None:  # it finished before the kill
             assert proc.returncode == 0
             finished_early = True
@@ -132,15 +153,19 @@ def test_sigkill_at_random_moments_then_resume(fault_study, reference, tmp_path,
         tmp_seen += len(list(out.rglob("*.tmp")))
     final = subprocess.run(cmd[:-1] + ["--json"], capture_output=True, text=True, timeout=120)
     assert final.returncode == 0, final.stderr
-    assert_same_as_reference(out, reference)
+    assert_same_as_reference(out)
     record_property("sigkill_faults_injected", kills)
     record_property("sigkill_mid_study", mid_study)
+    record_property("sigkill_startup_seconds", round(min(startups), 3))
+    record_property("sigkill_startup_kills_at_first_file", startup_cut)
     record_property("tmp_files_left_by_kills", tmp_seen)
-    assert kills >= 4 and mid_study >= 2, (kills, mid_study, finished_early)
+    assert kills >= 4 and mid_study >= 2, (kills, mid_study, finished_early, startups, gaps)
 
 
 # --------------------------------------------------------------------------- Ctrl-C
-def test_ctrl_c_keeps_finished_runs_and_exits_130(fault_study, reference, tmp_path):
+@pytest.mark.slow
+def test_ctrl_c_keeps_finished_runs_and_exits_130(fault_study, tmp_path, frozenlab_cmd,
+                                                  one_line_error, assert_same_as_reference):
     out = tmp_path / "out"
     cmd = frozenlab_cmd("run", str(fault_study), "--out", str(out), "--workers", "2", "--quiet")
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -160,11 +185,13 @@ def test_ctrl_c_keeps_finished_runs_and_exits_130(fault_study, reference, tmp_pa
     again = subprocess.run(cmd + ["--json"], capture_output=True, text=True, timeout=120)
     assert again.returncode == 0, again.stderr
     assert json.loads(again.stdout)["skipped"] == kept
-    assert_same_as_reference(out, reference)
+    assert_same_as_reference(out)
 
 
 # --------------------------------------------------------------------------- two runners
-def test_second_concurrent_run_is_refused(fault_study, reference, tmp_path, capsys):
+@pytest.mark.slow
+def test_second_concurrent_run_is_refused(fault_study, tmp_path, capsys, frozenlab_cmd,
+                                          one_line_error, assert_same_as_reference):
     out = tmp_path / "out"
     first = subprocess.Popen(frozenlab_cmd("run", str(fault_study), "--out", str(out),
                                            "--workers", "2", "--quiet"),
@@ -181,10 +208,11 @@ def test_second_concurrent_run_is_refused(fault_study, reference, tmp_path, caps
     assert still_running, "the first run ended before the second tried"
     assert code == 1
     assert "is in use by another frozenlab run" in one_line_error(err)
-    assert_same_as_reference(out, reference)
+    assert_same_as_reference(out)
 
 
-def test_held_lock_refuses_and_changes_nothing(fault_study, reference, tmp_path, capsys):
+def test_held_lock_refuses_and_changes_nothing(fault_study, reference, tmp_path, capsys,
+                                               one_line_error, snapshot):
     out = tmp_path / "out"
     shutil.copytree(reference[0], out)
     before = snapshot(out)
@@ -203,7 +231,8 @@ def _flip(path: Path, offset: int, n: int = 8) -> None:
     path.write_bytes(bytes(data))
 
 
-def test_corrupt_and_truncated_files_are_recomputed(fault_study, reference, tmp_path, capsys):
+def test_corrupt_and_truncated_files_are_recomputed(fault_study, reference, tmp_path, capsys,
+                                                    snapshot, assert_same_as_reference):
     out = tmp_path / "out"
     shutil.copytree(reference[0], out)
     ids = [run_id(c) for c in read_study(fault_study).runs]
@@ -223,13 +252,14 @@ def test_corrupt_and_truncated_files_are_recomputed(fault_study, reference, tmp_
     assert main(["run", str(fault_study), "--out", str(out), "--workers", "1", "--quiet"]) == 0
     err = capsys.readouterr().err.splitlines()
     assert err == [f"recomputing run {rid}: file was corrupt" for rid in damaged]
-    assert_same_as_reference(out, reference)
+    assert_same_as_reference(out)
     now = snapshot(out)
     assert all(now[k] == v for k, v in untouched.items())  # the good files were not rewritten
 
 
 # --------------------------------------------------------------------------- refused directories
-def test_directory_of_another_study_is_refused(fault_study, reference, tmp_path, capsys):
+def test_directory_of_another_study_is_refused(fault_study, reference, tmp_path, capsys,
+                                               one_line_error, snapshot):
     out = tmp_path / "out"
     shutil.copytree(reference[0], out)
     before = snapshot(out)
@@ -247,7 +277,7 @@ def test_directory_of_another_study_is_refused(fault_study, reference, tmp_path,
     assert snapshot(out) == before
 
 
-def test_non_study_directory_is_refused(fault_study, tmp_path, capsys):
+def test_non_study_directory_is_refused(fault_study, tmp_path, capsys, one_line_error, snapshot):
     out = tmp_path / "home"
     out.mkdir()
     (out / "notes.txt").write_text("mine")
@@ -258,7 +288,7 @@ def test_non_study_directory_is_refused(fault_study, tmp_path, capsys):
 
 
 @pytest.mark.parametrize("where", ["under_a_file", "is_a_file", "proc", "read_only"])
-def test_unwritable_output_directory(where, fault_study, tmp_path, capsys):
+def test_unwritable_output_directory(where, fault_study, tmp_path, capsys, one_line_error):
     if where == "under_a_file":
         (tmp_path / "file").write_text("x")
         out = tmp_path / "file" / "out"
@@ -301,7 +331,7 @@ def test_corpus_is_large_enough(record_property):
 
 
 @pytest.mark.parametrize("path", _corpus())
-def test_corpus_input(path, tmp_path, capsys):
+def test_corpus_input(path, tmp_path, capsys, one_line_error):
     expect = _header(path)
     out = tmp_path / "out"
     code = main(["run", str(path), "--out", str(out), "--workers", "1", "--json"])
@@ -343,7 +373,7 @@ BAD_ARGS = [
 @pytest.mark.parametrize("argv, message", [
     pytest.param(a, m, id=f"{i + 1:02d}of{len(BAD_ARGS)}-{'_'.join(a[2:4] or a[:1])}")
     for i, (a, m) in enumerate(BAD_ARGS)])
-def test_bad_command_line(argv, message, tmp_path, capsys):
+def test_bad_command_line(argv, message, tmp_path, capsys, one_line_error):
     study = CORPUS / "ok_minimal.toml"
     out = tmp_path / "out"
     fill = {"{study}": str(study), "{out}": str(out), "{missing}": str(tmp_path / "no.toml"),

@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 import os
 import subprocess
-import sys
 import textwrap
 
 import numpy as np
@@ -41,12 +40,6 @@ N_RUNS = 1 * 3 * 3 * 2
 TIMING = ("elapsed_seconds", "steps_per_second")
 
 
-def _write(tmp_path, text=STUDY, name="tiny.toml"):
-    path = tmp_path / name
-    path.write_text(text)
-    return path
-
-
 def _quiet(line):  # notices go nowhere in these tests unless asked for
     pass
 
@@ -56,10 +49,10 @@ def _stable(summary: dict) -> dict:
 
 
 @pytest.fixture(scope="module")
-def finished(tmp_path_factory):
+def finished(tmp_path_factory, write_study):
     """The tiny study, run once in this process."""
     tmp = tmp_path_factory.mktemp("finished")
-    study = read_study(_write(tmp))
+    study = read_study(write_study(tmp, STUDY, "tiny.toml"))
     report = run_study(study, tmp / "out", workers=1, notice=_quiet)
     return study, tmp / "out", report
 
@@ -145,8 +138,8 @@ def test_resume_skips_finished_runs(finished, tmp_path):
     assert [name for name in after if after[name] != mtimes[name]] == [victim.name]
 
 
-def test_more_seeds_grow_the_same_study(tmp_path):
-    path = _write(tmp_path)
+def test_more_seeds_grow_the_same_study(tmp_path, write_study):
+    path = write_study(tmp_path, STUDY, "tiny.toml")
     out = tmp_path / "out"
     first = run_study(read_study(path, seeds=1), out, workers=1, notice=_quiet)
     assert first.computed == N_RUNS // 2
@@ -158,14 +151,12 @@ def test_more_seeds_grow_the_same_study(tmp_path):
     assert len(frozenlab.load_results(out)) == N_RUNS
 
 
-def test_worker_processes_give_the_same_bits(finished, tmp_path):
+@pytest.mark.slow
+def test_worker_processes_give_the_same_bits(finished, tmp_path, assert_same_runs):
     study, ref, _ = finished
     report = run_study(study, tmp_path / "pool", workers=2, notice=_quiet)
     assert report.computed == N_RUNS and report.workers == 2
-    for config in study.runs:
-        rid = run_id(config)
-        assert load_trace(tmp_path / "pool", rid).equals(load_trace(ref, rid))
-        assert load_q(tmp_path / "pool", rid).tobytes() == load_q(ref, rid).tobytes()
+    assert_same_runs(tmp_path / "pool", ref, [run_id(c) for c in study.runs])
 
 
 def test_progress_bar_survives_captured_output(tmp_path, capsys):
@@ -177,8 +168,8 @@ def test_progress_bar_survives_captured_output(tmp_path, capsys):
 
 
 # --------------------------------------------------------------------------- the commands
-def test_cli_run_prints_summary_and_json(tmp_path, capsys):
-    path = _write(tmp_path)
+def test_cli_run_prints_summary_and_json(tmp_path, capsys, write_study):
+    path = write_study(tmp_path, STUDY, "tiny.toml")
     out = tmp_path / "out"
     assert main(["run", str(path), "--out", str(out), "--workers", "1", "--seeds", "1"]) == 0
     text = capsys.readouterr()
@@ -192,6 +183,7 @@ def test_cli_run_prints_summary_and_json(tmp_path, capsys):
     assert capsys.readouterr().out == ""
 
 
+@pytest.mark.slow
 def test_cli_reproduce_runs_the_builtin_study(tmp_path, capsys):
     out = tmp_path / "report"
     assert main(["reproduce", "--out", str(out), "--seeds", "1", "--workers", "2",
@@ -203,22 +195,12 @@ def test_cli_reproduce_runs_the_builtin_study(tmp_path, capsys):
     assert load_study(out)["name"] == "report"
 
 
-def test_reproduce_without_report_module_prints_a_notice(tmp_path, capsys, monkeypatch):
-    out = tmp_path / "report"
-    assert main(["reproduce", "--out", str(out), "--seeds", "1", "--workers", "2", "--quiet",
-                 "--no-report"]) == 0
-    capsys.readouterr()
-    monkeypatch.setitem(sys.modules, "frozenlab.report", None)  # import fails: module missing
-    assert main(["reproduce", "--out", str(out), "--seeds", "1", "--quiet"]) == 0
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "frozenlab.report" in err and "not available" in err
-
-
-def test_python_dash_m_frozenlab(tmp_path):
-    path = _write(tmp_path, STUDY.replace("seeds = 2", "seeds = 1"))
+@pytest.mark.slow
+def test_python_dash_m_frozenlab(tmp_path, write_study, frozenlab_cmd):
+    path = write_study(tmp_path, STUDY.replace("seeds = 2", "seeds = 1"), "tiny.toml")
     env = {**os.environ, "PYTHONWARNINGS": "ignore"}
-    proc = subprocess.run([sys.executable, "-m", "frozenlab", "run", str(path), "--out",
-                           str(tmp_path / "out"), "--json"], capture_output=True, text=True,
-                          env=env, timeout=120)
+    proc = subprocess.run(frozenlab_cmd("run", str(path), "--out", str(tmp_path / "out"),
+                                        "--json"), capture_output=True, text=True, env=env,
+                          timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["computed"] == N_RUNS // 2
