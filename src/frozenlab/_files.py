@@ -13,7 +13,7 @@ from pathlib import Path
 __all__ = ["atomic_write", "atomic_write_bytes", "atomic_write_text"]
 
 
-def atomic_write(path, write: Callable[[str], None]) -> Path:
+def atomic_write(path, write: Callable[[str], object]) -> Path:
     """Call ``write(tmp)`` to fill a temporary file beside ``path``, then move it into place.
 
     The file gets the mode a plain ``open()`` would give it (that of the file it replaces, or

@@ -43,6 +43,7 @@ def baseline_steps_per_second(map_name: str = "10x10", steps: int = 30_000, seed
     episode while the loop runs, so the baseline behaves as the first episodes of such a run.
     """
     import gymnasium
+    from gymnasium.spaces import Discrete
 
     from .defaults import default_hyperparameters
     from .maps import LakeMap
@@ -58,9 +59,12 @@ def baseline_steps_per_second(map_name: str = "10x10", steps: int = 30_000, seed
     alpha = hp["alpha"].values(episodes)
     env = gymnasium.make("FrozenLake-v1", desc=rows, is_slippery=False,
                          reward_schedule=(1, -1, 0), max_episode_steps=max_steps)
+    obs_space, act_space = env.observation_space, env.action_space
+    if not isinstance(obs_space, Discrete) or not isinstance(act_space, Discrete):
+        raise TypeError("FrozenLake-v1: expected discrete observation and action spaces")
     rng = np.random.default_rng(seed)
-    q_table = np.zeros((env.observation_space.n, env.action_space.n))
-    n_actions = env.action_space.n
+    q_table = np.zeros((int(obs_space.n), int(act_space.n)))
+    n_actions = int(act_space.n)
     total = 0
     ep = 0
     t0 = time.perf_counter()

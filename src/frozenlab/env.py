@@ -8,6 +8,7 @@ invalid action stays in place) and ``P`` shows them in Gymnasium's toy-text form
 from __future__ import annotations
 
 from functools import cached_property
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -15,7 +16,7 @@ from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
 from .maps import LakeMap
-from .model import ACTION_NAMES, CONTINUE, FAIL, GOAL, TabularModel, default_max_steps
+from .model import ACTION_NAMES, CONTINUE, FAIL, GOAL, Rewards, TabularModel, default_max_steps
 
 __all__ = ["FrozenLakeEnv", "register_envs", "VARIANTS", "ENTRY_POINT"]
 
@@ -133,7 +134,7 @@ class FrozenLakeEnv(gym.Env):
     def __init__(
         self,
         map: str | LakeMap | list[str] = "4x4",  # noqa: A002 - the study files' name for it
-        rewards="original",
+        rewards: Rewards = "original",
         actions: str = "all",
         slip: float = 0.0,
         render_mode: str | None = None,
@@ -244,8 +245,8 @@ class FrozenLakeEnv(gym.Env):
                 f"step() called after the episode ended in state {self.s} "
                 f"({self._describe(self.s)}); call reset() first"
             )
-        a = self._check_action(action)
         s = self.s
+        a = self._check_action(action, s)
         k = int(np.searchsorted(self._cum[s, a], self.np_random.random(), side="right"))
         p = float(self._prob[s, a, k])
         reward = float(self._reward[s, a, k])
@@ -264,7 +265,8 @@ class FrozenLakeEnv(gym.Env):
             info["invalid_action"] = not bool(self.model.valid[s, a])
         return self.s, reward, terminated, truncated, info
 
-    def _check_action(self, action) -> int:
+    def _check_action(self, action, s: int) -> int:
+        """``action`` as an int, or a ValueError naming the current state ``s``."""
         n = self.model.n_actions
         names = ACTION_NAMES if n == len(ACTION_NAMES) else None
         ok = not isinstance(action, bool) and (
@@ -275,7 +277,7 @@ class FrozenLakeEnv(gym.Env):
         if not ok or not 0 <= int(action) < n:
             what = "0 left, 1 down, 2 right, 3 up" if names else f"an integer 0..{n - 1}"
             raise ValueError(f"action {action!r}: not in the action space Discrete({n}) "
-                             f"(expected {what}); state {self.s} ({self._describe(self.s)})")
+                             f"(expected {what}); state {s} ({self._describe(s)})")
         return int(action)
 
     def _describe(self, s: int) -> str:
@@ -285,8 +287,8 @@ class FrozenLakeEnv(gym.Env):
         tile = {"S": "start", "F": "ice", "H": "a hole", "G": "the goal"}[self.lake.rows[r][c]]
         return f"row {r}, column {c}, {tile}"
 
-    def _info(self, p: float) -> dict:
-        info = {"prob": p}
+    def _info(self, p: float) -> dict[str, Any]:
+        info: dict[str, Any] = {"prob": p}
         if self.masked:
             info["action_mask"] = self.action_mask()
         return info

@@ -31,6 +31,7 @@ __all__ = [
     "default_max_steps",
     "resolve_rewards",
     "resolve_model",
+    "Rewards",
 ]
 
 LEFT, DOWN, RIGHT, UP = 0, 1, 2, 3
@@ -51,6 +52,9 @@ REWARD_SCHEMES: dict[str, tuple[float, float, float]] = {
     "reshaped": (10.0, -1.0, -0.01),
 }
 ACTION_SETS = ("all", "valid")
+
+#: A reward argument: a scheme name from :data:`REWARD_SCHEMES` or ``(goal, hole, step)``.
+Rewards = str | tuple[float, float, float]
 
 
 def default_max_steps(n_states: int) -> int:
@@ -129,7 +133,7 @@ class TabularModel:
     def from_lake(
         cls,
         lake: LakeMap | str | Sequence[str],
-        rewards="original",
+        rewards: Rewards = "original",
         actions: str = "all",
         slip: float = 0.0,
     ) -> TabularModel:
@@ -342,7 +346,7 @@ class TabularModel:
                 f"{extra}, actions={self.actions!r}, slip={self.slip})")
 
 
-def resolve_model(env, rewards="original", actions: str = "all", slip: float = 0.0, *,
+def resolve_model(env, rewards: Rewards = "original", actions: str = "all", slip: float = 0.0, *,
                   name: str = "env") -> tuple[TabularModel, int | None]:
     """The model behind ``env`` and the env's own step limit if it has one (else None).
 

@@ -164,9 +164,15 @@ class Schedule:
         if self.kind == "constant":
             return CONSTANT, self.start, 0.0, 0.0
         if self.kind == "linear":
+            if self.end is None or self.episodes is None:
+                raise ValueError("a linear schedule needs end and episodes")
             return LINEAR, self.start, float(self.end), float(self.episodes)
         if self.kind == "exponential":
+            if self.decay is None or self.floor is None:
+                raise ValueError("an exponential schedule needs decay and floor")
             return EXPONENTIAL, self.start, float(self.decay), float(self.floor)
+        if self.power is None:
+            raise ValueError("a visit_count schedule needs power")
         return VISIT_COUNT, float(self.power), 0.0, 0.0
 
     def values(self, episodes: int) -> np.ndarray:

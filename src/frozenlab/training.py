@@ -14,6 +14,7 @@ import time
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -23,7 +24,7 @@ from .algorithms import LABELS, canonical
 from .algorithms import _call as kernel_call
 from .defaults import default_hyperparameters
 from .maps import LakeMap
-from .model import CONTINUE, GOAL, TabularModel, default_max_steps, resolve_model
+from .model import CONTINUE, GOAL, Rewards, TabularModel, default_max_steps, resolve_model
 from .schedules import Schedule
 from .validate import check_finite, check_int, check_unit
 
@@ -68,7 +69,7 @@ def train(
     alpha=None,
     epsilon=None,
     max_steps: int | None = None,
-    rewards="original",
+    rewards: Rewards = "original",
     actions: str = "all",
     slip: float = 0.0,
     q_init: float = 0.0,
@@ -241,7 +242,9 @@ class TrainingResult:
         from .planning import evaluate_policy, optimal_success_probability, value_iteration
 
         gamma = self.config["gamma"]
-        solution = value_iteration(self.model, gamma) if gamma < 1 or self.model.n_states else None
+        # V* is needed for optimal_value_start on every model (a model always has a state, so
+        # the old "if gamma < 1 or n_states else None" guard never produced None).
+        solution = value_iteration(self.model, gamma)
         evaluation = evaluate_policy(self.model, self.greedy_policy(), gamma)
         opt_success, _ = optimal_success_probability(self.model)
         return solution, evaluation, opt_success
@@ -302,7 +305,7 @@ class TrainingResult:
         if path.suffix != ".npz":
             path = path.with_suffix(path.suffix + ".npz") if path.suffix else path.with_suffix(
                 ".npz")
-        arrays = {
+        arrays: dict[str, Any] = {
             "q": self.q, "outcomes": self.outcomes, "lengths": self.lengths,
             "returns": self.returns, "greedy_lengths": self.greedy_lengths,
             "model_next_state": self.model.next_state, "model_prob": self.model.prob,

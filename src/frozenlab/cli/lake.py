@@ -104,7 +104,6 @@ def show(
 ) -> int:
     """Print a lake as text (rows, shape, holes, shortest path) and optionally draw it."""
     from .. import render
-    from ..model import TabularModel
     from ..rollout import policy_path
 
     scheme = _rewards(rewards)
@@ -152,15 +151,14 @@ def show(
                                     "ends": "hole" if model.terminal[end] else "loop"}
         facts["path_states"] = path
 
-    frame = None
     if out is not None:
         frame = render.lake_frame(lake, robot=None, cell=cell, path=path)
-    if out is not None:
         render.save_png(frame, out)
         facts["out"] = str(out)
     if gif is not None:
-        render.record_policy(result.model if result is not None else TabularModel.from_lake(lake),
-                             result.greedy_policy(), path=gif, cell=cell)
+        if result is None:  # refused above already; kept so the check sits next to its use
+            raise CLIError("--gif: needs --policy (the policy whose path to record)")
+        render.record_policy(result.model, result.greedy_policy(), path=gif, cell=cell)
         facts["gif"] = str(gif)
 
     if json_out:

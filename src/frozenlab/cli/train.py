@@ -5,13 +5,17 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import typer
 
 from ._app import CLIError, app
 
+if TYPE_CHECKING:
+    from ..model import Rewards
 
-def _rewards_arg(text: str):
+
+def _rewards_arg(text: str) -> Rewards:
     if text in ("original", "reshaped"):
         return text
     try:
@@ -20,7 +24,8 @@ def _rewards_arg(text: str):
         parts = []
     if len(parts) != 3:
         raise CLIError(f"--rewards: expected original, reshaped or GOAL,HOLE,STEP, got {text!r}")
-    return tuple(parts)
+    goal, hole, step = parts
+    return goal, hole, step
 
 
 def _fmt(value) -> str:

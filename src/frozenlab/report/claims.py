@@ -157,6 +157,7 @@ def claim_1(evidence: Evidence, text: str) -> Claim:
                        f"{_fmt_path(modal[algorithm])} "
                        f"({_pct(numbers[algorithm]['modal_path_share'])} of runs)")
     same = len({modal[a] for a in algorithms}) == 1 and modal[algorithms[0]] is not None
+    parts: list[tuple[str, bool | None]]
     parts = [("each algorithm ends on a 6-step path in most runs",
               all(share6[a] > 0.5 for a in algorithms)),
              ("the most common path is the same for all three", same)]
@@ -204,6 +205,7 @@ def claim_2(evidence: Evidence, text: str) -> Claim:
         + (f", mean path length {s_len:.1f} steps" if s_correct else ""),
         f"cells of the path next to a hole: SARSA {_pct(s_adj)}, {comparator} {_pct(q_adj)}",
     ]
+    parts: list[tuple[str, bool | None]]
     parts = [("Q-learning ends on a shortest path in most runs", q_optimal > 0.5),
              ("SARSA reaches the goal in most runs on paths that keep further from the holes",
               away)]
@@ -244,6 +246,7 @@ def claim_3(evidence: Evidence, text: str) -> Claim:
     details.append(f"SARSA − Q-learning: 4x4 {100 * d4[0]:+.1f} points [{100 * d4[1]:+.1f}, "
                    f"{100 * d4[2]:+.1f}], 10x10 {100 * d10[0]:+.1f} points "
                    f"[{100 * d10[1]:+.1f}, {100 * d10[2]:+.1f}]")
+    parts: list[tuple[str, bool | None]]
     parts = [("Monte Carlo has the lowest ratio of reaching on both lakes", bool(worst)),
              ("SARSA and Q-learning are similar on 4x4 (within 2 points or interval holds 0)",
               bool(similar)),
@@ -295,6 +298,7 @@ def claim_4(evidence: Evidence, text: str) -> Claim:
         if mine:
             details.append(f"{variant}: {sum(c['improved'] for c in mine)} of {len(mine)} "
                            "improve")
+    parts: list[tuple[str, bool | None]]
     parts = [("more than half of the comparisons improve", share > 0.5),
              ("at least a quarter of the comparisons improve", share >= 0.25)]
     return Claim(4, text, _verdict(parts), parts, numbers, details)
@@ -320,6 +324,7 @@ def claim_5(evidence: Evidence, text: str) -> Claim:
     numbers = {env: {"share_found_correct": s, "seeds": n} for env, (s, n) in share.items()}
     details = [", ".join(f"{env}: {round(s * n)}/{n} seeds found a correct policy"
                          for env, (s, n) in share.items())]
+    parts: list[tuple[str, bool | None]]
     parts = [("no seed finds a correct policy on the original 10x10 lake",
               share["original"][0] == 0.0),
              ("most seeds do with the reshaped reward", share["reshaped"][0] > 0.5),

@@ -12,12 +12,16 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 import pandas as pd
 
 from ..study import store
+
+if TYPE_CHECKING:
+    from ..model import TabularModel
+    from ..training import TrainingResult
 
 __all__ = ["ResultsSource", "StoreSource", "MemorySource", "trace_frame", "open_source"]
 
@@ -36,7 +40,7 @@ class ResultsSource(Protocol):
 
     def load_q(self, directory, run_id) -> np.ndarray: ...
 
-    def run_model(self, directory, run_id): ...
+    def run_model(self, directory, run_id) -> TabularModel: ...
 
 
 class StoreSource:
@@ -51,7 +55,7 @@ class StoreSource:
     def load_q(self, directory, run_id) -> np.ndarray:
         return np.asarray(store.load_q(directory, run_id))
 
-    def run_model(self, directory, run_id):
+    def run_model(self, directory, run_id) -> TabularModel:
         return store.run_model(directory, run_id)
 
 
@@ -79,7 +83,7 @@ class MemorySource:
     """
 
     def __init__(self):
-        self._runs: dict[str, object] = {}
+        self._runs: dict[str, TrainingResult] = {}
         self._rows: list[dict] = []
 
     def add(self, result, *, lake: str, environment: str, run_id: str | None = None) -> str:
@@ -87,7 +91,7 @@ class MemorySource:
         if run_id in self._runs:
             raise ValueError(f"run_id {run_id!r}: already added")
         self._runs[run_id] = result
-        row = {"run_id": run_id, "lake": lake, "environment": environment}
+        row: dict[str, Any] = {"run_id": run_id, "lake": lake, "environment": environment}
         summary = result.summary()
         row.update(summary)
         row.update({"algorithm": result.algorithm, "seed": int(result.config["seed"]),
@@ -99,7 +103,7 @@ class MemorySource:
     def load_results(self, directory=None) -> pd.DataFrame:
         return pd.DataFrame(self._rows)
 
-    def _run(self, run_id):
+    def _run(self, run_id) -> TrainingResult:
         try:
             return self._runs[run_id]
         except KeyError:
@@ -111,11 +115,12 @@ class MemorySource:
     def load_q(self, directory, run_id) -> np.ndarray:
         return np.asarray(self._run(run_id).q)
 
-    def run_model(self, directory, run_id):
+    def run_model(self, directory, run_id) -> TabularModel:
         return self._run(run_id).model
 
 
-def open_source(directory, source: ResultsSource | None = None) -> tuple[pd.DataFrame, object]:
+def open_source(directory, source: ResultsSource | None = None
+                ) -> tuple[pd.DataFrame, ResultsSource]:
     """The results table of ``directory`` and the source to read its runs from, or a
     ``ValueError`` a user can act on (missing directory, not a study, no finished runs)."""
     if source is None:

@@ -8,6 +8,7 @@ per (table, environment, metric); :func:`tables_markdown` and :func:`tables_csv`
 from __future__ import annotations
 
 import math
+from typing import cast
 
 import numpy as np
 import pandas as pd
@@ -183,8 +184,8 @@ def table_blocks(tables: pd.DataFrame) -> list[dict]:
     (header, rows), "extra": (header, rows)}``; "main" is the report's layout (ours beside the
     report's number), "extra" the columns it lacked."""
     blocks = []
-    for (number, algorithm, lake), block in tables.groupby(["table", "algorithm", "lake"],
-                                                            sort=True):
+    for key, block in tables.groupby(["table", "algorithm", "lake"], sort=True):
+        number, algorithm, lake = cast("tuple[int, str, str]", key)
         envs = ordered(block["environment"], ENVIRONMENTS)
 
         def cell(env, metric, block=block):

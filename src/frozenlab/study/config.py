@@ -287,8 +287,9 @@ def read_study(path, seeds: int | None = None) -> Study:
                        seeds=seeds, source_path=str(path))
 
 
-def parse_study(text: str, *, base=".", default_name: str = "study", source: str = "file",
-                seeds: int | None = None, source_path: str | None = None) -> Study:
+def parse_study(text: str, *, base: str | Path = ".", default_name: str = "study",
+                source: str = "file", seeds: int | None = None,
+                source_path: str | None = None) -> Study:
     """Validate the TOML ``text`` of a study; map files are read relative to ``base``."""
     try:
         data = tomllib.loads(text)
@@ -510,12 +511,12 @@ def _map(spec, base: Path, path: str, chk: _Checker, index: int):
     return None, default
 
 
-def _environments(value, chk: _Checker) -> list[dict | None]:
+def _environments(value, chk: _Checker) -> list[dict]:
     if not isinstance(value, dict) or not value:
         chk.add("environments", f"expected a table of name = {{ rewards, actions, slip }}, got "
                 f"{_type(value)} {_show(value)}")
         return []
-    out: list[dict | None] = []
+    out: list[dict] = []
     for name, variant in value.items():
         path = _key("environments", name)
         if not isinstance(variant, dict):
@@ -586,8 +587,8 @@ def _hyperparameter_tables(hp, lakes, algorithms, chk: _Checker):
     its ``default`` and per-algorithm tables (from ``[hyperparameters.<lake>]`` and the lake's
     own ``hyperparameters``)."""
     lake_names = [lake["name"] for lake in lakes]
-    layers_global: dict[str, tuple[str, dict]] = {}
-    layers_lake: dict[int, dict[str, tuple[str, dict]]] = {}
+    layers_global: dict[str, list[tuple[str, dict]]] = {}
+    layers_lake: dict[int, dict[str, list[tuple[str, dict]]]] = {}
     if not isinstance(hp, dict):
         chk.add("hyperparameters", f"expected a table, got {_type(hp)}")
         hp = {}
@@ -615,7 +616,7 @@ def _hyperparameter_tables(hp, lakes, algorithms, chk: _Checker):
             into.setdefault(algo, []).append((p, sub))
         return unknown
 
-    glob: dict[str, list] = {}
+    glob: dict[str, list[tuple[str, dict]]] = {}
     choices = f"default or an algorithm ({', '.join(ALGORITHMS)})"
     for key, sub in hp.items():
         p = _key("hyperparameters", key)

@@ -27,6 +27,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
+from typing import Any
 
 from .config import Study, run_id, train_kwargs
 from .store import ResultsStore, make_record, write_record
@@ -214,9 +215,12 @@ def run_study(study: Study, out, *, workers: int | None = None, backend: str = "
     workers = workers or default_workers()
     if backend == "ray" and address:
         _check_reachable(address)  # fail fast, before anything is written
+
+    def _stderr_notice(line: str) -> None:
+        print(line, file=sys.stderr, flush=True)
+
     if notice is None:
-        def notice(line: str) -> None:
-            print(line, file=sys.stderr, flush=True)
+        notice = _stderr_notice
     if progress is None:
         progress = sys.stdout.isatty() and sys.stderr.isatty()
 
@@ -341,7 +345,8 @@ def _run_ray(store: ResultsStore, todo: list[dict], workers: int, address: str |
             from None
     started = False
     if not ray.is_initialized():
-        kwargs = dict(include_dashboard=False, logging_level=logging.ERROR, log_to_driver=False)
+        kwargs: dict[str, Any] = dict(include_dashboard=False, logging_level=logging.ERROR,
+                                      log_to_driver=False)
         try:
             if address:
                 ray.init(address=address, **kwargs)

@@ -119,9 +119,12 @@ def write_record(out, record: dict) -> Path:
         with open(tmp, "wb") as fh:
             # store_schema=False: the metadata lives once, in the Parquet footer (not again in
             # a serialized Arrow schema), so damage to it cannot hide behind a second copy.
+            # use_dictionary takes a bool or a list of column names (pyarrow's documented
+            # "bool or list"); pyarrow's signature is unannotated, so pyright infers bool from
+            # its default True.
             with pq.ParquetWriter(fh, table.schema, compression="zstd",
-                                  use_dictionary=_DICTIONARY, column_encoding=_ENCODING,
-                                  store_schema=False) as writer:
+                                  use_dictionary=_DICTIONARY,  # pyright: ignore[reportArgumentType]
+                                  column_encoding=_ENCODING, store_schema=False) as writer:
                 writer.write_table(table)
                 writer.add_key_value_metadata({META_KEY: json.dumps(meta, allow_nan=False)})
             fh.flush()
@@ -345,10 +348,10 @@ def load_q(out, rid: str) -> np.ndarray:
 def run_model(out, rid: str):
     """The :class:`~frozenlab.TabularModel` a run trained on, rebuilt from its config."""
     from ..maps import LakeMap
-    from ..model import TabularModel
+    from ..model import TabularModel, resolve_rewards
 
     c = load_run(out, rid)["config"]
-    rewards = tuple(c["rewards"]) if isinstance(c["rewards"], list) else c["rewards"]
+    rewards = resolve_rewards(c["rewards"])  # a scheme name, or (goal, hole, step) as a list
     return TabularModel.from_lake(LakeMap.parse(c["map"]), rewards=rewards,
                                   actions=c["actions"], slip=c["slip"])
 
@@ -404,7 +407,7 @@ def load_results(out, verify: bool = False):
         summaries.update(dict.fromkeys(meta["summary"]))
         rows.append(row)
     rows.sort(key=lambda r: (order.get(r["run_id"], len(order)), r["run_id"]))
-    columns = list(IDENTITY)
+    columns: list[str] = list(IDENTITY)
     for group in (settings, summaries):  # settings, then the summary; each in first-seen order
         for key in group:
             if key not in columns:
