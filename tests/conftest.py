@@ -11,8 +11,9 @@
   mtime, to assert that a refused command wrote nothing.
 - ``assert_same_bits(a, b)``: two :class:`~frozenlab.training.TrainingResult` with the same Q
   table and per-episode arrays, bit for bit.
-- ``assert_same_runs(out, ref, run_ids)``: two study directories holding the same runs, traces
-  and Q tables bit for bit.
+- ``assert_same_runs(out, ref, run_ids)``: two study directories holding the same runs: Q
+  tables, binned curves and stored traces bit for bit, configs and summaries (timings aside)
+  equal.
 
 The helpers are session-scoped fixtures that return functions, so module-scoped fixtures can use
 them too.
@@ -167,11 +168,19 @@ def _assert_same_bits(a, b, names: Iterable[str] = RESULT_ARRAYS) -> None:
 
 
 def _assert_same_runs(out: Path, ref: Path, run_ids: Iterable[str]) -> None:
-    from frozenlab.study.store import load_q, load_trace
+    from frozenlab.study.store import _READER
 
+    timing = ("elapsed_seconds", "steps_per_second")
     for rid in run_ids:
-        assert load_trace(out, rid).equals(load_trace(ref, rid)), f"run {rid}: trace differs"
-        _same_array(load_q(out, rid), load_q(ref, rid), f"run {rid}: Q")
+        a, b = _READER.record(out, rid), _READER.record(ref, rid)
+        _same_array(a["q"], b["q"], f"run {rid}: Q")
+        for group in ("curves", "trace"):
+            assert (a[group] is None) == (b[group] is None), f"run {rid}: {group} kept in one"
+            for name in a[group] or ():
+                _same_array(a[group][name], b[group][name], f"run {rid}: {group}.{name}")
+        assert a["config"] == b["config"], f"run {rid}: config differs"
+        assert {k: v for k, v in a["summary"].items() if k not in timing} == \
+            {k: v for k, v in b["summary"].items() if k not in timing}, f"run {rid}: summary"
 
 
 @pytest.fixture(scope="session")
@@ -183,6 +192,7 @@ def assert_same_bits():
 
 @pytest.fixture(scope="session")
 def assert_same_runs():
-    """``assert_same_runs(out, ref, run_ids)``: each run's stored trace and Q table in study
-    directory ``out`` equal those in ``ref``, bit for bit."""
+    """``assert_same_runs(out, ref, run_ids)``: each run's stored Q table, binned curves and trace
+    (if kept) in study directory ``out`` equal those in ``ref`` bit for bit, and its config and
+    summary (but the timings) too."""
     return _assert_same_runs

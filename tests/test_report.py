@@ -476,6 +476,58 @@ def test_report_command_on_a_stored_study(study_dir, capsys):
     assert len(list((out / "figures").glob("*.png"))) == 9 + 3 + 3 + 3 + 1
 
 
+@pytest.fixture(scope="module")
+def study_dir_full(tmp_path_factory):
+    """The same study, stored with every episode's trace."""
+    base = tmp_path_factory.mktemp("run_full")
+    study = base / "tiny.toml"
+    study.write_text(STUDY)
+    out = base / "results"
+    assert main(["run", str(study), "--out", str(out), "--workers", "1", "-q", "--traces",
+                 "full"]) == 0
+    return out
+
+
+def test_report_on_binned_and_full_stores(study_dir, study_dir_full, tmp_path):
+    """Both kinds of store give the same report: tables and claims from the summaries, Figure 11
+    from the trace (stored, or recomputed from the run's config and checked against its Q), and
+    with 150 episodes (bins of one episode) the same learning curves."""
+    from frozenlab.study.store import load_curves, load_results, load_trace
+
+    binned, full = load_results(study_dir), load_results(study_dir_full)
+    stable = [c for c in binned.columns if c not in ("elapsed_seconds", "steps_per_second")]
+    assert binned[stable].equals(full[stable])
+    rid = binned["run_id"].iloc[0]
+    assert load_curves(study_dir, rid).equals(load_curves(study_dir_full, rid))
+    assert load_trace(study_dir, rid, recompute=True).equals(load_trace(study_dir_full, rid))
+    a = make_report(study_dir, tmp_path / "a", dpi=40)
+    b = make_report(study_dir_full, tmp_path / "b", dpi=40)
+    tables = [(tmp_path / d / "tables.csv").read_text() for d in ("a", "b")]
+    assert tables[0] == tables[1]
+    assert [c.to_dict() for c in a.claims] == [c.to_dict() for c in b.claims]
+    names = sorted(p.name for p in a.figures)
+    assert names == sorted(p.name for p in b.figures)
+    assert sum(n.startswith("fig11_") for n in names) == 9
+    for name in names:
+        if name.startswith(("fig11_", "curves_")):
+            assert (tmp_path / "a" / "figures" / name).read_bytes() == \
+                (tmp_path / "b" / "figures" / name).read_bytes(), name
+
+
+def test_report_curves_from_wide_bins(tmp_path):
+    """A binned store whose bins hold several episodes still gives its learning curves."""
+    study = tmp_path / "wide.toml"
+    study.write_text(STUDY.replace("episodes = 150", "episodes = 600").replace(
+        'algorithms = ["mc", "sarsa", "q_learning"]', 'algorithms = ["q_learning"]'))
+    out = tmp_path / "results"
+    assert main(["run", str(study), "--out", str(out), "--workers", "1", "-q"]) == 0
+    built = make_report(out, tmp_path / "r", dpi=40)
+    assert sum(p.name.startswith("curves_") for p in built.figures) == 3
+    for path in built.figures:
+        with Image.open(path) as img:
+            img.verify()
+
+
 def test_report_command_json_and_out(study_dir, tmp_path, capsys):
     out = tmp_path / "elsewhere"
     assert main(["report", str(study_dir), "--out", str(out), "--json"]) == 0

@@ -3,12 +3,12 @@ directory, corrupt and truncated run files, another study's directory, unwritabl
 the fuzz corpus of study files in ``tests/corpus/studies`` (every file's header says what it must
 give: ``# expect: ok`` with ``# runs: N``, or ``# expect: error`` with ``# message: ...``).
 
-Whatever happens, the results after resuming are bit-identical to an uninterrupted run, no
-partial file remains, and every refusal is one line on stderr with nothing written."""
+Runs are written in batch files (several runs a file); whatever happens, the results after
+resuming are bit-identical to an uninterrupted run, each run is held once, no partial file
+remains, and every refusal is one line on stderr with nothing written."""
 
 from __future__ import annotations
 
-import fcntl
 import json
 import math
 import os
@@ -20,13 +20,15 @@ import subprocess
 import time
 from pathlib import Path
 
+import filelock
+import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
 from frozenlab.cli import main
 from frozenlab.study.config import read_study, run_id
 from frozenlab.study.runner import run_study
-from frozenlab.study.store import run_path
+from frozenlab.study.store import CorruptRun, read_run_ids
 
 CORPUS = Path(__file__).parent / "corpus" / "studies"
 FAULT_STUDY = """\
@@ -64,27 +66,55 @@ def reference(fault_study, tmp_path_factory):
     return out, [run_id(c) for c in study.runs]
 
 
+def _batches(out: Path) -> list[Path]:
+    return sorted((out / "runs").glob("batch-*.parquet")) if (out / "runs").exists() else []
+
+
+def _held(out: Path) -> list[str]:
+    return [rid for p in _batches(out) for rid in read_run_ids(p)]
+
+
 @pytest.fixture
 def assert_same_as_reference(reference, assert_same_runs):
-    """Every run file there, bit-identical to the reference, and no partial file left."""
+    """Every run there once, in batch files only, bit-identical to the reference, and no
+    partial file left."""
     def check(out: Path) -> None:
         ref, ids = reference
-        files = {p.name for p in (out / "runs").iterdir()}
-        assert files == {f"{rid}.parquet" for rid in ids}, "missing or extra run files"
+        held = _held(out)
+        assert sorted(held) == sorted(ids), "missing, extra or repeated runs"
+        assert {p.name for p in (out / "runs").iterdir()} == {p.name for p in _batches(out)}
         leftovers = [p for p in out.rglob("*") if p.name.endswith(".tmp")]
         assert not leftovers, leftovers
         assert_same_runs(out, ref, ids)
     return check
 
 
+_COUNTS: dict[tuple, int] = {}
+
+
 def _finished_files(out: Path) -> int:
-    return len(list((out / "runs").glob("*.parquet"))) if (out / "runs").exists() else 0
+    """Runs finished in ``out`` (the runs of its batch files; each file read once)."""
+    total = 0
+    for path in _batches(out):
+        try:
+            st = path.stat()
+        except FileNotFoundError:
+            continue
+        key = (str(path), st.st_size, st.st_mtime_ns)
+        if key not in _COUNTS:
+            try:
+                _COUNTS[key] = len(read_run_ids(path))
+            except (CorruptRun, FileNotFoundError):
+                continue
+        total += _COUNTS[key]
+    return total
 
 
 # --------------------------------------------------------------------------- kill -9
 def _watch(out: Path, proc: subprocess.Popen, target: int, until: float = math.inf) -> list[float]:
-    """Poll (every 2 ms) until ``out`` holds ``target`` run files, ``proc`` ends or the monotonic
-    clock passes ``until``; return the time each new run file was first seen."""
+    """Poll (every 2 ms) until ``out`` holds ``target`` finished runs, ``proc`` ends or the
+    monotonic clock passes ``until``; return the time each new run was first seen (the runs of
+    one batch file are seen at once)."""
     seen, stamps = _finished_files(out), []
     deadline = time.monotonic() + 120
     while seen < target and proc.poll() is None and time.monotonic() < until:
@@ -97,7 +127,7 @@ def _watch(out: Path, proc: subprocess.Popen, target: int, until: float = math.i
 
 
 def _startup_seconds(cmd: list[str]) -> float:
-    """How long ``cmd`` takes from its start to its first run file (then it is killed)."""
+    """How long ``cmd`` takes from its start to its first batch file (then it is killed)."""
     out = Path(cmd[cmd.index("--out") + 1])
     t0 = time.monotonic()
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -113,9 +143,10 @@ def _startup_seconds(cmd: list[str]) -> float:
 @pytest.mark.slow
 def test_sigkill_at_random_moments_then_resume(fault_study, reference, tmp_path, frozenlab_cmd,
                                                assert_same_as_reference, record_property):
-    """Six SIGKILLs: two during start-up, four during the runs; then a resume. The moments are
-    random but scaled to what is measured here (the start-up time, the time between run files),
-    so that on a fast machine as on a slow one the study does not finish before the kills."""
+    """Six SIGKILLs: two during start-up, four during the runs (batches being computed and
+    written by this process and a worker); then a resume. The moments are random but scaled to
+    what is measured here (the start-up time, the time between batch files), so that on a fast
+    machine as on a slow one the study does not finish before the kills."""
     out = tmp_path / "out"
     rng = random.Random(int(os.environ.get("FROZENLAB_FAULT_SEED", "20240605")))
     cmd = frozenlab_cmd("run", str(fault_study), "--out", str(out), "--workers", "2", "--quiet")
@@ -216,8 +247,7 @@ def test_held_lock_refuses_and_changes_nothing(fault_study, reference, tmp_path,
     out = tmp_path / "out"
     shutil.copytree(reference[0], out)
     before = snapshot(out)
-    with open(out / ".lock", "a") as fh:
-        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    with filelock.FileLock(str(out / ".lock"), timeout=0):  # another runner's lock
         assert main(["run", str(fault_study), "--out", str(out)]) == 1
     assert "in use by another frozenlab run" in one_line_error(capsys.readouterr().err)
     assert snapshot(out) == before
@@ -231,27 +261,48 @@ def _flip(path: Path, offset: int, n: int = 8) -> None:
     path.write_bytes(bytes(data))
 
 
-def test_corrupt_and_truncated_files_are_recomputed(fault_study, reference, tmp_path, capsys,
-                                                    snapshot, assert_same_as_reference):
+def _silently_changed(path: Path) -> None:
+    """Rewrite a batch file as valid Parquet with one Q value of its first run changed (damage
+    that no Parquet check sees: only the run's checksum does)."""
+    table = pq.read_table(path)
+    meta = pq.read_schema(path).metadata
+    q = table.column("q").to_pylist()
+    q[0][0] += 1e-9
+    table = table.set_column(table.schema.get_field_index("q"), "q",
+                             pa.array(q, table.schema.field("q").type))
+    pq.write_table(table.replace_schema_metadata(meta), path)
+
+
+def test_damaged_batch_files_are_recomputed(fault_study, reference, tmp_path, capsys,
+                                            snapshot, assert_same_as_reference):
     out = tmp_path / "out"
     shutil.copytree(reference[0], out)
-    ids = [run_id(c) for c in read_study(fault_study).runs]
-    damaged = ids[1], ids[7], ids[12], ids[20], ids[30]
-    p = [run_path(out, rid) for rid in damaged]
+    files = _batches(out)
+    assert len(files) >= 6
+    damaged = files[0], files[1], files[2], files[3], files[4], files[5]
+    ids = {p.name: read_run_ids(p) for p in damaged}
+    p = damaged
     p[0].write_bytes(p[0].read_bytes()[: p[0].stat().st_size // 2])        # truncated
-    chunk = pq.ParquetFile(p[1]).metadata.row_group(0).column(3)           # 'return' data
+    chunk = pq.ParquetFile(p[1]).metadata.row_group(0).column(4)           # 'q' data
     _flip(p[1], chunk.data_page_offset + chunk.total_compressed_size // 2)  # flipped bytes
     p[2].write_bytes(os.urandom(2000))                                      # garbage
     p[3].write_bytes(b"")                                                   # empty
-    meta_at = p[4].read_bytes().rfind(b'"checksum"')                         # checksum digits
-    _flip(p[4], meta_at + 14, 2)
-    (out / "runs" / f".{ids[2]}.999.tmp").write_bytes(b"half a file")       # left by a kill
+    _silently_changed(p[4])                                                 # one Q value
+    col = pq.ParquetFile(p[5]).metadata.row_group(0).column(
+        pq.read_schema(p[5]).get_field_index("checksum"))
+    _flip(p[5], col.data_page_offset + col.total_compressed_size - 4, 2)    # checksum bytes
+    (out / "runs" / ".batch-0123456789abcdef.999.tmp").write_bytes(b"half a file")  # a kill's
     untouched = {k: v for k, v in snapshot(out).items()
-                 if not any(rid in k for rid in damaged) and not k.endswith(".tmp")
+                 if not any(f.name in k for f in damaged) and not k.endswith(".tmp")
                  and not k.startswith("study.")}
     assert main(["run", str(fault_study), "--out", str(out), "--workers", "1", "--quiet"]) == 0
     err = capsys.readouterr().err.splitlines()
-    assert err == [f"recomputing run {rid}: file was corrupt" for rid in damaged]
+    assert len(err) == len(damaged), err
+    for line, path in zip(err, damaged, strict=True):
+        assert line.startswith("recomputing ") and f"runs/{path.name}: file was damaged" in line
+    # the unreadable ones cannot say how many runs they held; the readable ones do
+    assert "the runs of" in err[0] and "the runs of" in err[2] and "the runs of" in err[3]
+    assert f"{len(ids[p[4].name])} run" in err[4] and "checksum mismatch" in err[4]
     assert_same_as_reference(out)
     now = snapshot(out)
     assert all(now[k] == v for k, v in untouched.items())  # the good files were not rewritten
@@ -341,7 +392,7 @@ def test_corpus_input(path, tmp_path, capsys, one_line_error):
         assert code == 0, captured.err
         result = json.loads(captured.out)
         assert result["runs"] == result["computed"] == int(expect["runs"])
-        assert len(list((out / "runs").glob("*.parquet"))) == int(expect["runs"])
+        assert len(_held(out)) == int(expect["runs"])
         return
     assert code != 0
     line = one_line_error(captured.err)

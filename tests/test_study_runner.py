@@ -1,5 +1,7 @@
-"""The runner and the results store: every stored run equals ``train()`` called directly, resume
-skips finished runs, worker processes give the same bits as one process, and the CLI commands."""
+"""The runner and the results store: every stored run equals ``train()`` called directly (Q,
+summary, binned curves and, with full traces, the trace), resume skips finished runs, a study
+grows by new cells and seeds computing only the new runs, worker processes give the same bits as
+one process, batches, and the CLI commands."""
 
 from __future__ import annotations
 
@@ -13,10 +15,20 @@ import pytest
 
 import frozenlab
 from frozenlab.cli import main
-from frozenlab.study import load_q, load_run, load_study, load_trace, run_model
+from frozenlab.study import load_curves, load_q, load_run, load_study, load_trace, run_model
 from frozenlab.study.config import parse_study, read_study, run_id, train_kwargs
-from frozenlab.study.runner import run_study
-from frozenlab.study.store import COLUMNS, run_path
+from frozenlab.study.runner import make_batches, run_study
+from frozenlab.study.store import (
+    COLUMNS,
+    CURVE_ARRAYS,
+    MAX_BINS,
+    STUDY_FORMAT,
+    StoreError,
+    bin_curves,
+    bin_width,
+    read_run_ids,
+    run_config,
+)
 
 STUDY = textwrap.dedent("""
     name = "tiny"
@@ -24,7 +36,7 @@ STUDY = textwrap.dedent("""
     algorithms = ["mc", "sarsa", "q_learning"]
     [[lakes]]
     map = "4x4"
-    episodes = 200
+    episodes = 450
     max_steps = 50
     [environments]
     original = { rewards = "original" }
@@ -48,49 +60,118 @@ def _stable(summary: dict) -> dict:
     return {k: v for k, v in summary.items() if k not in TIMING}
 
 
+def _batch_files(out):
+    return sorted((out / "runs").glob("batch-*.parquet"))
+
+
+def _mtimes(out):
+    return {p.name: p.stat().st_mtime_ns for p in (out / "runs").iterdir()}
+
+
 @pytest.fixture(scope="module")
 def finished(tmp_path_factory, write_study):
-    """The tiny study, run once in this process."""
+    """The tiny study, run once in this process (binned curves, the default)."""
     tmp = tmp_path_factory.mktemp("finished")
     study = read_study(write_study(tmp, STUDY, "tiny.toml"))
     report = run_study(study, tmp / "out", workers=1, notice=_quiet)
     return study, tmp / "out", report
 
 
+@pytest.fixture(scope="module")
+def finished_full(finished, tmp_path_factory):
+    """The same study with full traces."""
+    study = finished[0]
+    out = tmp_path_factory.mktemp("full") / "out"
+    report = run_study(study, out, workers=1, notice=_quiet, traces="full")
+    return study, out, report
+
+
 def test_store_layout_and_report(finished):
     study, out, report = finished
     assert report.runs == report.computed == N_RUNS and report.skipped == 0
-    assert report.steps > 0 and report.seconds > 0
+    assert report.steps > 0 and report.seconds > 0 and report.batches >= 1
+    assert report.traces == "binned"
     assert (out / "study.toml").read_text() == STUDY
     stored = json.loads((out / "study.json").read_text())
-    assert stored["fingerprint"] == study.fingerprint and len(stored["runs"]) == N_RUNS
-    files = sorted(p.name for p in (out / "runs").iterdir())
-    assert files == sorted(f"{run_id(r)}.parquet" for r in study.runs)
+    assert stored["format"] == STUDY_FORMAT and len(stored["runs"]) == N_RUNS
+    assert stored["fingerprint"] == study.fingerprint
+    files = _batch_files(out)
+    assert sorted(p.name for p in (out / "runs").iterdir()) == [p.name for p in files]
+    assert len(files) == report.batches
+    held = [rid for p in files for rid in read_run_ids(p)]
+    assert sorted(held) == sorted(run_id(r) for r in study.runs)  # each run once
     assert load_study(out) == stored
+
+
+def _check_run(out, config, full: bool) -> None:
+    rid = run_id(config)
+    direct = frozenlab.train(**train_kwargs(config))
+    assert load_q(out, rid).tobytes() == direct.q.tobytes()
+    stored = load_run(out, rid)
+    assert stored["config"] == run_config(config)
+    assert stored["train_config"] == direct.config
+    assert _stable(stored["summary"]) == _stable(direct.summary())
+    # the binned curves, recomputed from train()'s own trace: the same bits
+    expected = bin_curves(direct)
+    from frozenlab.study.store import _READER
+
+    curves = _READER.record(out, rid)["curves"]
+    for name, dtype in CURVE_ARRAYS:
+        assert curves[name].dtype == np.dtype(dtype)
+        assert curves[name].tobytes() == expected[name].tobytes(), name
+    frame = load_curves(out, rid)
+    assert frame["episodes"].sum() == config["episodes"]
+    assert frame["episode"].iloc[-1] == config["episodes"]
+    assert np.allclose(frame["reached"] + frame["fell"] + frame["cut"], 1.0)
+    reached = np.add.reduceat(direct.outcomes == 1, np.arange(0, direct.episodes,
+                                                              bin_width(direct.episodes)))
+    np.testing.assert_array_equal(frame["reached"] * frame["episodes"], reached)
+    if not full:
+        with pytest.raises(StoreError, match="binned curves only"):
+            load_trace(out, rid)
+        trace = load_trace(out, rid, recompute=True)  # trained again, checked against its Q
+    else:
+        trace = load_trace(out, rid)
+    assert list(trace.columns) == [name for name, _ in COLUMNS]
+    assert [trace[c].dtype for c in trace.columns] == [np.dtype(d) for _, d in COLUMNS]
+    np.testing.assert_array_equal(trace["episode"], np.arange(1, config["episodes"] + 1))
+    for column, values in (("outcome", direct.outcomes), ("length", direct.lengths),
+                           ("return", direct.returns), ("greedy_length", direct.greedy_lengths),
+                           ("epsilon", direct.epsilons), ("alpha", direct.alphas)):
+        assert trace[column].to_numpy().tobytes() == np.asarray(
+            values, dtype=trace[column].dtype).tobytes(), column
+    if direct.greedy_success is None:
+        assert np.isnan(trace["greedy_success"]).all()
+    else:
+        assert trace["greedy_success"].to_numpy().tobytes() == direct.greedy_success.tobytes()
 
 
 def test_every_stored_run_equals_train_called_directly(finished):
     study, out, _ = finished
     for config in study.runs:
-        rid = run_id(config)
-        direct = frozenlab.train(**train_kwargs(config))
-        trace = load_trace(out, rid)
-        assert list(trace.columns) == [name for name, _ in COLUMNS]
-        assert [trace[c].dtype for c in trace.columns] == [np.dtype(d) for _, d in COLUMNS]
-        np.testing.assert_array_equal(trace["episode"], np.arange(1, config["episodes"] + 1))
-        for column, values in (("outcome", direct.outcomes), ("length", direct.lengths),
-                               ("return", direct.returns), ("greedy_length", direct.greedy_lengths),
-                               ("epsilon", direct.epsilons), ("alpha", direct.alphas)):
-            assert trace[column].to_numpy().tobytes() == np.asarray(
-                values, dtype=trace[column].dtype).tobytes(), column
-        if direct.greedy_success is None:
-            assert np.isnan(trace["greedy_success"]).all()
-        else:
-            assert trace["greedy_success"].to_numpy().tobytes() == direct.greedy_success.tobytes()
-        assert load_q(out, rid).tobytes() == direct.q.tobytes()
-        stored = load_run(out, rid)
-        assert stored["config"] == config
-        assert _stable(stored["summary"]) == _stable(direct.summary())
+        _check_run(out, config, full=False)
+
+
+def test_full_traces_store_every_episode(finished, finished_full):
+    study, out, report = finished_full
+    assert report.traces == "full" and report.computed == N_RUNS
+    for config in study.runs:
+        _check_run(out, config, full=True)
+    binned = sum(p.stat().st_size for p in _batch_files(finished[1]))
+    full = sum(p.stat().st_size for p in _batch_files(out))
+    assert full > binned
+
+
+def test_bins():
+    assert MAX_BINS == 200
+    assert [bin_width(n) for n in (1, 150, 200, 201, 3000, 50000)] == [1, 1, 1, 2, 15, 250]
+    result = frozenlab.train("q_learning", "4x4", episodes=403, seed=3)
+    curves = bin_curves(result)
+    assert curves["episode"].tolist()[-3:] == [399, 402, 403]  # width 3, the last bin of 1
+    assert len(curves["episode"]) == 135
+    assert curves["reached"].sum() == (result.outcomes == 1).sum()
+    assert curves["fell"].sum() == (result.outcomes == 2).sum()
+    assert curves["correct"].sum() == (result.greedy_lengths >= 0).sum()
 
 
 def test_run_model_rebuilds_the_model(finished):
@@ -102,40 +183,48 @@ def test_run_model_rebuilds_the_model(finished):
             np.testing.assert_array_equal(getattr(model, name), getattr(direct, name))
 
 
-def test_load_results_frame(finished):
+def test_load_results_frame(finished, finished_full):
     study, out, _ = finished
     frame = frozenlab.load_results(out)
     assert len(frame) == N_RUNS
-    assert list(frame.columns[:6]) == ["run_id", "lake", "environment", "algorithm", "seed",
-                                      "episodes"]
+    assert list(frame.columns[:7]) == ["run_id", "lake", "environment", "algorithm", "setting",
+                                      "seed", "episodes"]
     assert list(frame["run_id"]) == [run_id(r) for r in study.runs]  # grid order
+    assert list(frame["setting"]) == [r.get("setting", "default") for r in study.runs]
     for column in ("gamma", "epsilon.kind", "epsilon.episodes", "alpha.kind", "max_steps",
                    "rewards", "actions", "slip", "first_visit"):
         assert column in frame.columns, column
     summary = load_run(out, run_id(study.runs[0]))["summary"]
     assert set(summary) <= set(frame.columns)
     assert set(frame["environment"]) == {"original", "valid", "slippery"}
-    assert (frame["epsilon.episodes"] == 100).all()
+    assert (frame["epsilon.episodes"] == 225).all()
+    assert frame.groupby(["lake", "environment", "algorithm", "setting"]).size().tolist() \
+        == [2] * 9
     verified = frozenlab.load_results(out, verify=True)
     assert verified.equals(frame)
+    full = frozenlab.load_results(finished_full[1])
+    stable = [c for c in frame.columns if c not in TIMING]
+    assert full[stable].equals(frame[stable])  # the same runs, whatever is kept of the trace
 
 
 def test_resume_skips_finished_runs(finished, tmp_path):
     study, out, _ = finished
-    mtimes = {p.name: p.stat().st_mtime_ns for p in (out / "runs").iterdir()}
+    mtimes = _mtimes(out)
     report = run_study(study, out, workers=1, notice=_quiet)
     assert report.computed == 0 and report.skipped == N_RUNS and report.steps == 0
-    assert {p.name: p.stat().st_mtime_ns for p in (out / "runs").iterdir()} == mtimes
-    # a missing run is the only one recomputed
-    victim = run_path(out, run_id(study.runs[3]))
-    trace, q = load_trace(out, victim.stem), load_q(out, victim.stem)
+    assert _mtimes(out) == mtimes
+    # a missing batch file: only its runs are recomputed, into a new file of the same runs
+    victim = _batch_files(out)[0]
+    ids = read_run_ids(victim)
+    qs = {rid: load_q(out, rid) for rid in ids}
     victim.unlink()
     report = run_study(study, out, workers=1, notice=_quiet)
-    assert report.computed == 1 and report.recomputed == 0
-    assert load_trace(out, victim.stem).equals(trace)
-    assert load_q(out, victim.stem).tobytes() == q.tobytes()
-    after = {p.name: p.stat().st_mtime_ns for p in (out / "runs").iterdir()}
-    assert [name for name in after if after[name] != mtimes[name]] == [victim.name]
+    assert report.computed == len(ids) and report.recomputed == 0
+    for rid in ids:
+        assert load_q(out, rid).tobytes() == qs[rid].tobytes()
+    after = _mtimes(out)
+    assert {k: v for k, v in after.items() if k in mtimes} == \
+        {k: v for k, v in mtimes.items() if k in after and k != victim.name}
 
 
 def test_more_seeds_grow_the_same_study(tmp_path, write_study):
@@ -149,6 +238,62 @@ def test_more_seeds_grow_the_same_study(tmp_path, write_study):
     assert again.computed == 0
     assert load_study(out)["seeds"] == [0, 1]  # every seed ever run here
     assert len(frozenlab.load_results(out)) == N_RUNS
+
+
+def test_new_cells_grow_the_study_and_a_lost_cell_is_refused(tmp_path, write_study, capsys,
+                                                            one_line_error, snapshot):
+    """Adding an environment, an algorithm and a hyperparameter value (a new cell each) computes
+    only the new runs; a study without one of the stored cells is refused, changing nothing."""
+    out = tmp_path / "out"
+    small = STUDY.replace('algorithms = ["mc", "sarsa", "q_learning"]',
+                          'algorithms = ["sarsa", "q_learning"]').replace(
+        'slippery = { slip = 0.2, rewards = "reshaped" }\n', "").replace(
+        '[hyperparameters.mc]\nalpha = "visit_count"\n', "")
+    first = run_study(parse_study(small), out, workers=1, notice=_quiet)
+    assert first.computed == 2 * 2 * 2
+    before = _mtimes(out)
+    grown = parse_study(STUDY)
+    path = write_study(tmp_path, STUDY, "grown.toml")
+    assert main(["run", str(path), "--out", str(out), "--workers", "1", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["runs"] == N_RUNS and result["skipped"] == 8 and result["computed"] == 10
+    assert {k: v for k, v in _mtimes(out).items() if k in before} == before  # old files kept
+    stored = load_study(out)
+    assert len(stored["cells"]) == 9 and len(stored["runs"]) == N_RUNS
+    frame = frozenlab.load_results(out)
+    assert list(frame["run_id"]) == [run_id(r) for r in grown.runs]
+    # a run is reused by id: the grown study's old runs are bit-identical to a fresh run
+    ref = tmp_path / "ref"
+    run_study(grown, ref, workers=1, notice=_quiet)
+    for config in grown.runs:
+        rid = run_id(config)
+        assert load_q(out, rid).tobytes() == load_q(ref, rid).tobytes()
+    # a changed fixed setting: a stored cell is missing from the new study
+    changed = write_study(tmp_path, STUDY.replace("gamma = 0.95", "gamma = 0.9"), "changed.toml")
+    snap = snapshot(out)
+    assert main(["run", str(changed), "--out", str(out), "--workers", "1"]) == 1
+    line = one_line_error(capsys.readouterr().err)
+    assert "holds results of a different study" in line and "9 of its 9 cells" in line
+    assert snapshot(out) == snap
+    # so is a study with fewer cells
+    assert main(["run", str(write_study(tmp_path, small, "small.toml")), "--out", str(out),
+                 "--workers", "1"]) == 1
+    line = one_line_error(capsys.readouterr().err)
+    assert "5 of its 9 cells" in line and "algorithm 'mc'" in line  # mc, and sarsa etc. slippery
+    assert snapshot(out) == snap
+
+
+def test_make_batches():
+    study = parse_study(STUDY.replace("seeds = 2", "seeds = 200"))
+    runs = study.runs  # 1800 runs
+    batches = make_batches(runs, 2)
+    assert len(batches) <= len(runs) // 10 and [c for b in batches for c in b] == runs
+    assert max(map(len, batches)) - min(map(len, batches)) <= 113
+    assert [len(b) for b in make_batches(runs[:5], 2)] == [1] * 5
+    assert make_batches([], 4) == []
+    long = parse_study(STUDY.replace("episodes = 450", "episodes = 3000000"))
+    full = make_batches(long.runs, 1, traces="full")  # about 39 MB of trace a run
+    assert all(len(b) == 1 for b in full)
 
 
 @pytest.mark.slow
@@ -165,6 +310,7 @@ def test_progress_bar_survives_captured_output(tmp_path, capsys):
     assert report.computed == N_RUNS // 2
     captured = capsys.readouterr()
     assert "Traceback" not in captured.err
+    assert f"{N_RUNS // 2}/{N_RUNS // 2}" in captured.err and "runs/s" in captured.err
 
 
 # --------------------------------------------------------------------------- the commands
@@ -179,8 +325,22 @@ def test_cli_run_prints_summary_and_json(tmp_path, capsys, write_study):
     result = json.loads(capsys.readouterr().out)
     assert result["runs"] == N_RUNS and result["skipped"] == N_RUNS // 2
     assert result["computed"] == N_RUNS // 2 and result["steps"] > 0
+    assert result["runs_per_second"] > 0 and result["traces"] == "binned"
     assert main(["run", str(path), "--out", str(out), "--quiet"]) == 0
     assert capsys.readouterr().out == ""
+
+
+def test_cli_traces_option(tmp_path, capsys, write_study, one_line_error):
+    path = write_study(tmp_path, STUDY.replace("seeds = 2", "seeds = 1"), "tiny.toml")
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out), "--workers", "1", "--traces", "full",
+                 "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["traces"] == "full"
+    rid = run_id(read_study(path).runs[0])
+    assert len(load_trace(out, rid)) == 450
+    assert main(["run", str(path), "--out", str(tmp_path / "x"), "--traces", "some"]) == 2
+    assert "--traces 'some'" in one_line_error(capsys.readouterr().err)
+    assert not (tmp_path / "x").exists()
 
 
 @pytest.mark.slow
@@ -190,9 +350,11 @@ def test_cli_reproduce_runs_the_builtin_study(tmp_path, capsys):
                  "--no-report", "--json"]) == 0
     result = json.loads(capsys.readouterr().out)
     assert result["runs"] == 18 and result["computed"] == 18 and result["report"] is None
+    assert result["traces"] == "full"  # the report draws per-episode figures
     frame = frozenlab.load_results(out)
     assert len(frame) == 18 and set(frame["lake"]) == {"4x4", "10x10"}
     assert load_study(out)["name"] == "report"
+    assert len(load_trace(out, frame["run_id"].iloc[0])) == frame["episodes"].iloc[0]
 
 
 @pytest.mark.slow

@@ -7,7 +7,10 @@ tens of thousands of states.
 
 from __future__ import annotations
 
+from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -18,7 +21,8 @@ from .model import CONTINUE, GOAL, TabularModel, resolve_model
 from .validate import check_unit
 
 __all__ = ["value_iteration", "evaluate_policy", "optimal_success_probability", "Solution",
-           "PolicyEvaluation"]
+           "PolicyEvaluation", "cached_value_iteration", "cached_evaluate_policy",
+           "cached_optimal_success_probability"]
 
 
 @dataclass(frozen=True)
@@ -208,3 +212,72 @@ def optimal_success_probability(model_or_env, *, tol: float = 1e-12,
         if delta < tol:
             break
     return float(model.start @ x), x
+
+
+# --------------------------------------------------------------------------- memoised on a model
+# A model's arrays are read-only, so what these functions compute from a model (and a γ, a
+# policy) can be kept on the model object itself: a study worker trains many runs on one model
+# and summarises each, and value iteration or a policy's exact evaluation is the same for all of
+# them. The results are the very objects the plain functions return (same bits), with their
+# arrays made read-only since they are shared.
+_MEMO = "_planning_memo"
+#: Policy evaluations kept per model: at most this many floats (3 arrays of S per evaluation).
+_EVALUATION_FLOATS = 3_000_000
+
+
+def _memo(model: TabularModel, kind: str, key, compute: Callable[[], Any], limit: int):
+    store = model.__dict__.get(_MEMO)
+    if store is None:  # a frozen dataclass: its __dict__ is still writable, as cached_property
+        store = model.__dict__.setdefault(_MEMO, {})
+    table: OrderedDict = store.setdefault(kind, OrderedDict())
+    if key in table:
+        table.move_to_end(key)
+        return table[key]
+    value = compute()
+    table[key] = value
+    while len(table) > limit:
+        table.popitem(last=False)
+    return value
+
+
+def _frozen(*arrays: np.ndarray) -> None:
+    for a in arrays:
+        a.setflags(write=False)
+
+
+def cached_value_iteration(model: TabularModel, gamma: float = GAMMA) -> Solution:
+    """:func:`value_iteration` of ``model`` at ``gamma`` (default tolerances), computed once per
+    (model object, γ)."""
+    def compute() -> Solution:
+        solution = value_iteration(model, gamma)
+        _frozen(solution.q, solution.v, solution.optimal_actions)
+        return solution
+
+    return _memo(model, "value_iteration", float(gamma), compute, 64)
+
+
+def cached_optimal_success_probability(model: TabularModel) -> tuple[float, np.ndarray]:
+    """:func:`optimal_success_probability` of ``model``, computed once per model object."""
+    def compute() -> tuple[float, np.ndarray]:
+        best, x = optimal_success_probability(model)
+        _frozen(x)
+        return best, x
+
+    return _memo(model, "optimal_success", None, compute, 1)
+
+
+def cached_evaluate_policy(model: TabularModel, policy: np.ndarray,
+                           gamma: float = GAMMA) -> PolicyEvaluation:
+    """:func:`evaluate_policy` of ``policy`` on ``model`` at ``gamma``, computed once per (model
+    object, policy, γ); the most recently used evaluations are kept (up to a few million
+    floats per model)."""
+    policy = np.ascontiguousarray(policy)
+
+    def compute() -> PolicyEvaluation:
+        evaluation = evaluate_policy(model, policy, gamma)
+        _frozen(evaluation.value, evaluation.success, evaluation.expected_steps)
+        return evaluation
+
+    key = (policy.dtype.str, policy.tobytes(), float(gamma))
+    limit = max(16, _EVALUATION_FLOATS // (3 * max(1, model.n_states)))
+    return _memo(model, "evaluate_policy", key, compute, limit)

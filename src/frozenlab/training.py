@@ -59,6 +59,15 @@ def shortest_path_moves(model: TabularModel) -> int | None:
     return None
 
 
+def _shortest_path_moves(model: TabularModel) -> int | None:
+    """:func:`shortest_path_moves`, kept on the model object (its arrays are read-only) for the
+    next summary of a run on the same model."""
+    key = "_shortest_path_moves"
+    if key not in model.__dict__:  # a frozen dataclass: __dict__ is writable, as cached_property
+        model.__dict__[key] = shortest_path_moves(model)
+    return model.__dict__[key]
+
+
 def train(
     algorithm: str,
     env="4x4",
@@ -239,14 +248,21 @@ class TrainingResult:
     # ----------------------------------------------------------------- summary
     @cached_property
     def _truth(self):
-        from .planning import evaluate_policy, optimal_success_probability, value_iteration
+        from .planning import (
+            cached_evaluate_policy,
+            cached_optimal_success_probability,
+            cached_value_iteration,
+        )
 
         gamma = self.config["gamma"]
         # V* is needed for optimal_value_start on every model (a model always has a state, so
-        # the old "if gamma < 1 or n_states else None" guard never produced None).
-        solution = value_iteration(self.model, gamma)
-        evaluation = evaluate_policy(self.model, self.greedy_policy(), gamma)
-        opt_success, _ = optimal_success_probability(self.model)
+        # the old "if gamma < 1 or n_states else None" guard never produced None). The ground
+        # truth is memoised on the model object (its arrays are read-only): runs that share a
+        # model (a study worker caches one per lake and environment) solve it once per γ and
+        # evaluate each distinct greedy policy once; the numbers are the same bits.
+        solution = cached_value_iteration(self.model, gamma)
+        evaluation = cached_evaluate_policy(self.model, self.greedy_policy(), gamma)
+        opt_success, _ = cached_optimal_success_probability(self.model)
         return solution, evaluation, opt_success
 
     def summary(self) -> dict:
@@ -259,7 +275,7 @@ class TrainingResult:
                "steps": self.steps}
         out.update({k: float(v) for k, v in metrics.outcome_ratios(self.outcomes).items()})
         out["first_success"] = metrics.first_success(self.outcomes)
-        shortest = shortest_path_moves(self.model)
+        shortest = _shortest_path_moves(self.model)
         if self.greedy_success is None:  # deterministic: read the per-episode path lengths
             ok = self.greedy_lengths >= 0
             out["episodes_to_correct"] = metrics.episodes_until_always(ok)

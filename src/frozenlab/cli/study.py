@@ -26,10 +26,19 @@ SeedsOpt = Annotated[
     int | None, typer.Option("--seeds", help="Use seeds 0..N-1 instead of the study's.")]
 QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar, no summary line.")]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print a JSON summary on stdout at the end.")]
+TracesOpt = Annotated[
+    str | None, typer.Option("--traces", help="What to keep of each run besides its summary and "
+                             "Q: binned (learning curves in at most 200 bins) or full (every "
+                             "episode). [default: the study's traces, else binned]",
+                             show_default=False)]
 
 
-def _options(workers, backend, address, seeds) -> None:
+def _options(workers, backend, address, seeds, traces=None) -> None:
     from ..study.runner import BACKENDS
+    from ..study.store import TRACES
+
+    if traces is not None and traces not in TRACES:
+        raise CLIError(f"--traces {traces!r}: expected one of {', '.join(TRACES)}", 2)
 
     if backend not in BACKENDS:
         raise CLIError(f"--backend {backend!r}: expected one of {', '.join(BACKENDS)}", 2)
@@ -41,20 +50,21 @@ def _options(workers, backend, address, seeds) -> None:
         raise CLIError(f"--seeds {seeds}: expected an integer from 1 to 1000000", 2)
 
 
-def _execute(study_path, out: Path, workers, backend, address, seeds, quiet, json_out):
+def _execute(study_path, out: Path, workers, backend, address, seeds, quiet, json_out,
+             traces=None):
     """Validate, run, and report; returns the :class:`RunReport`."""
     from ..study.config import StudyError, read_study
     from ..study.runner import StudyInterrupted, run_study
     from ..study.store import StoreError
 
-    _options(workers, backend, address, seeds)
+    _options(workers, backend, address, seeds, traces)
     try:
         study = read_study(study_path, seeds=seeds)
     except StudyError as exc:
         raise CLIError(str(exc)) from None
     try:
         report = run_study(study, out, workers=workers, backend=backend, address=address,
-                           progress=False if (quiet or json_out) else None)
+                           progress=False if (quiet or json_out) else None, traces=traces)
     except StoreError as exc:
         raise CLIError(str(exc)) from None
     except StudyInterrupted as exc:
@@ -73,13 +83,15 @@ def run(
     backend: BackendOpt = "local",
     address: AddressOpt = None,
     seeds: SeedsOpt = None,
+    traces: TracesOpt = None,
     quiet: QuietOpt = False,
     json_out: JsonOpt = False,
 ) -> int:
-    """Run a study: every (lake, environment, algorithm, seed), one Parquet file per run.
+    """Run a study: every (lake, environment, algorithm, setting, seed), in batched Parquet files.
 
-    Finished runs are skipped, so rerunning the same command resumes an interrupted study."""
-    report = _execute(study, out, workers, backend, address, seeds, quiet, json_out)
+    Finished runs are skipped, so rerunning the same command resumes an interrupted study, and
+    a study grown by new grid values or seeds computes only the new runs."""
+    report = _execute(study, out, workers, backend, address, seeds, quiet, json_out, traces)
     if json_out:
         typer.echo(json.dumps(report.to_dict()))
     return 0
@@ -97,11 +109,15 @@ def reproduce(
     quiet: QuietOpt = False,
     json_out: JsonOpt = False,
 ) -> int:
-    """Rerun the report's experiments (the built-in study report.toml), then build the report."""
+    """Rerun the report's experiments (the built-in study report.toml), then build the report.
+
+    Keeps every run's full per-episode trace (the report draws Figure 11 and per-episode
+    learning curves from them)."""
     from ..study import builtin_study_path
 
     with _builtin(builtin_study_path()) as path:
-        report = _execute(path, out, workers, backend, address, seeds, quiet, json_out)
+        report = _execute(path, out, workers, backend, address, seeds, quiet, json_out,
+                          traces="full")
     result = report.to_dict()
     result["report"] = None
     if not no_report:

@@ -119,6 +119,19 @@ class _Runs:
     def trace(self, row) -> pd.DataFrame:
         return self.source.load_trace(self.directory, row["run_id"])
 
+    def curves(self, row, trace: pd.DataFrame | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Per episode: reached the goal, greedy policy correct. From the trace; for a run
+        stored as binned curves, each episode gets its bin's shares (so a trailing window of
+        whole bins gives exactly the windowed ratio at the bins' ends)."""
+        binned = getattr(self.source, "binned_curves", None)
+        bins = binned(self.directory, row["run_id"]) if binned is not None else None
+        if bins is not None:
+            counts = bins["episodes"].to_numpy()
+            return (np.repeat(bins["reached"].to_numpy(), counts),
+                    np.repeat(bins["correct"].to_numpy(), counts))
+        t = self.trace(row) if trace is None else trace
+        return t["outcome"].to_numpy() == 1, _correct_curve(t, row)
+
 
 # ---------------------------------------------------------------------------- the build
 def make_report(dir, out=None, *, source: ResultsSource | None = None,
@@ -192,9 +205,9 @@ def make_report(dir, out=None, *, source: ResultsSource | None = None,
                     f"{where}, seed {seed}")
                 reached, correct = [], []
                 for _, row in rows.iterrows():
-                    t = trace if row["run_id"] == rep["run_id"] else runs.trace(row)
-                    reached.append(t["outcome"].to_numpy() == 1)
-                    correct.append(_correct_curve(t, row))
+                    r, c = runs.curves(row, trace if row["run_id"] == rep["run_id"] else None)
+                    reached.append(r)
+                    correct.append(c)
                 n = min(len(r) for r in reached)
                 curves[algorithm] = {"reached": np.array([r[:n] for r in reached]),
                                      "correct": np.array([c[:n] for c in correct])}

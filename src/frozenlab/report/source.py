@@ -6,6 +6,11 @@ The report needs four things from a study: the table of finished runs (one row p
 :class:`StoreSource` reads them from a results store written by ``frozenlab run``;
 :class:`MemorySource` holds :class:`~frozenlab.TrainingResult` objects in memory (for notebooks and
 tests).
+
+A source may also offer ``binned_curves(directory, run_id)``: the run's learning curves in bins
+(``frozenlab.study.store.load_curves``) when it keeps no per-episode trace, else None. The
+report draws the learning curves of such runs from the bins, and Figure 11 (one run per cell)
+from the trace :meth:`StoreSource.load_trace` recomputes from the run's config.
 """
 
 from __future__ import annotations
@@ -50,7 +55,15 @@ class StoreSource:
         return store.load_results(directory)
 
     def load_trace(self, directory, run_id) -> pd.DataFrame:
-        return store.load_trace(directory, run_id)
+        """The stored trace (``traces = "full"``), or for a run kept as binned curves the trace
+        recomputed from its config (checked against its stored Q table)."""
+        return store.load_trace(directory, run_id, recompute=True)
+
+    def binned_curves(self, directory, run_id) -> pd.DataFrame | None:
+        """The run's binned curves if its per-episode trace is not stored, else None."""
+        if store.has_trace(directory, run_id):
+            return None
+        return store.load_curves(directory, run_id)
 
     def load_q(self, directory, run_id) -> np.ndarray:
         return np.asarray(store.load_q(directory, run_id))

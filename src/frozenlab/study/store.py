@@ -1,61 +1,84 @@
-"""The results store: one Parquet file per finished run, written atomically, read back as pandas.
+"""The results store: finished runs in batched Parquet files, written atomically, read as pandas.
 
 Layout of a study directory ``DIR``::
 
-    DIR/.lock               fcntl.flock'ed by the one `frozenlab run` working on DIR
-    DIR/study.toml          the study file as given
-    DIR/study.json          the resolved study (frozenlab.study/1): lakes, environments, cells,
-                            seeds (every seed ever run here), run configs and ids, fingerprint
-    DIR/runs/<run_id>.parquet
+    DIR/.lock               locked (``filelock``) by the one `frozenlab run` working on DIR
+    DIR/study.toml          the study file as given (the latest invocation's)
+    DIR/study.json          the resolved study (frozenlab.study/2): lakes, environments, cells
+                            (every cell ever run here), seeds, run configs and ids, fingerprint
+    DIR/runs/batch-<digest>.parquet   one file per batch of runs (a worker task)
 
-A run file holds the per-episode trace as columns ``episode`` (int32, from 1), ``outcome`` (int8:
-0 step limit, 1 goal, 2 hole), ``length`` (int32), ``return`` (float32), ``greedy_length`` (int32,
--1 when the greedy policy after that episode does not reach the goal), ``greedy_success``
-(float32, its exact success probability; NaN on deterministic lakes), ``epsilon`` and ``alpha``
-(float64, the values the kernel used; for a visit-count α the mean α of the episode's updates).
-The schema metadata key ``frozenlab`` holds JSON: the run's resolved ``config``, the
-``train_config`` that :func:`frozenlab.train` reported, its ``summary()``, the final ``q`` table
-(a nested list: JSON floats read back bit-exactly) and a SHA-256 ``checksum`` over all of these.
+A batch file has one row per run:
 
-A file is written to ``DIR/runs/.<run_id>.<pid>.tmp``, flushed, fsync'ed and renamed into place,
-so a run file either exists whole or not at all. A file that cannot be read or whose checksum
-does not match is *corrupt*: the runner recomputes it.
+- ``run_id``; ``config`` (the run's resolved config as canonical JSON, without the study's
+  ``setting`` label: exactly what the run id hashes), ``train_config`` (what
+  :func:`frozenlab.train` reported) and ``summary`` (``TrainingResult.summary()``), JSON text;
+- ``q``: the final Q table, row-major float64 (``q_actions`` columns);
+- ``curve.*``: the learning curves in bins of :func:`bin_width` episodes (at most
+  :data:`MAX_BINS` bins): ``curve.episode`` the last episode of each bin (int32), counts of the
+  bin's episodes that reached the goal (``curve.reached``), fell into a hole (``curve.fell``)
+  and after which the greedy policy was correct (``curve.correct``) or optimal
+  (``curve.optimal``), as the summary defines them (int32), and the mean length and mean return
+  of the bin's episodes (float32). :func:`load_curves` turns them into shares;
+- ``trace.*`` (only with ``traces = "full"``; null otherwise): the per-episode trace as
+  ``train()`` returned it: ``outcome`` (int8), ``length`` (int32), ``return`` (float32),
+  ``greedy_length`` (int32), ``greedy_success`` (float32, stochastic lakes) and ``alpha_mean``
+  (float32, visit-count α). ε and α are recomputed from the config's schedules by the kernels'
+  own schedule function, as :class:`~frozenlab.TrainingResult` does;
+- ``checksum``: a SHA-256 over all of the row's content (ids, JSON, Q, curves, trace).
+
+A file is written to ``DIR/runs/.batch-<digest>.<pid>.tmp``, flushed, fsync'ed and renamed into
+place, so it exists whole or not at all; Parquet page checksums are written too. A file that
+cannot be read, or a row whose checksum does not match, makes the file *damaged*: the runner
+reports it, deletes it (holding the lock) and recomputes its runs. A run is a pure function of
+its config, so a run found in any valid file is done, whichever batch computed it.
 """
 
 from __future__ import annotations
 
 import errno
-import fcntl
 import hashlib
 import json
 import os
 import warnings
+from collections import OrderedDict
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
 import numpy as np
 
 from .._files import atomic_write_text
+from ..metrics import CORRECT_TOLERANCE
 from .config import Study, canonical_json, run_id
 
-__all__ = ["load_results", "load_trace", "load_q", "load_study", "load_run", "run_model",
-           "ResultsStore", "StoreError", "CorruptRun", "make_record", "write_record",
-           "read_record", "run_path", "COLUMNS", "FORMAT"]
+__all__ = ["load_results", "load_trace", "load_q", "load_curves", "load_study", "load_run",
+           "run_model", "recompute_run", "ResultsStore", "StoreError", "CorruptRun",
+           "make_record", "write_batch", "read_batch", "bin_curves", "bin_width", "run_config",
+           "COLUMNS", "CURVE_COLUMNS", "FORMAT", "STUDY_FORMAT", "TRACES", "MAX_BINS"]
 
-FORMAT = "frozenlab.run/1"
-STUDY_FORMAT = "frozenlab.study/1"
+FORMAT = "frozenlab.batch/1"
+STUDY_FORMAT = "frozenlab.study/2"
 META_KEY = b"frozenlab"
 RUNS = "runs"
-#: Trace columns and their dtypes, in file order.
+TRACES = ("binned", "full")
+#: Learning curves keep at most this many bins per run.
+MAX_BINS = 200
+#: Columns of :func:`load_trace`, and their dtypes, in order.
 COLUMNS = (("episode", np.int32), ("outcome", np.int8), ("length", np.int32),
            ("return", np.float32), ("greedy_length", np.int32), ("greedy_success", np.float32),
            ("epsilon", np.float64), ("alpha", np.float64))
-
-
-#: Encodings that keep a run file small (a 20000-episode run: ~90 kB instead of ~350 kB): the
-#: episode counter delta-coded, the smooth float schedules byte-stream-split before zstd.
-_ENCODING = {"episode": "DELTA_BINARY_PACKED", "epsilon": "BYTE_STREAM_SPLIT",
-             "alpha": "BYTE_STREAM_SPLIT"}
-_DICTIONARY = [name for name, _ in COLUMNS if name not in _ENCODING]
+#: Per-episode arrays a full trace stores (``None`` where a run has no such column).
+TRACE_ARRAYS = (("outcome", np.int8), ("length", np.int32), ("return", np.float32),
+                ("greedy_length", np.int32), ("greedy_success", np.float32),
+                ("alpha_mean", np.float32))
+#: Per-bin arrays of the binned curves.
+CURVE_ARRAYS = (("episode", np.int32), ("reached", np.int32), ("fell", np.int32),
+                ("correct", np.int32), ("optimal", np.int32), ("length", np.float32),
+                ("return", np.float32))
+#: Columns of :func:`load_curves`.
+CURVE_COLUMNS = ("episode", "episodes", "reached", "fell", "cut", "length", "return", "correct",
+                 "optimal")
+_JSON = ("config", "train_config", "summary")
 
 
 class StoreError(ValueError):
@@ -63,70 +86,163 @@ class StoreError(ValueError):
 
 
 class CorruptRun(ValueError):
-    """A run file that cannot be read or fails its checksum."""
+    """A batch file that cannot be read or fails its checksum."""
 
 
 # --------------------------------------------------------------------------- records
-def make_record(config: dict, result) -> dict:
-    """What the store keeps of one run: its config, ``train()``'s config and summary, the Q
-    table and the trace columns (plain arrays and JSON-ready values, so it pickles small)."""
-    n = result.episodes
-    gs = (result.greedy_success if result.greedy_success is not None
-          else np.full(n, np.nan, dtype=np.float32))
-    columns = {
-        "episode": np.arange(1, n + 1, dtype=np.int32),
-        "outcome": result.outcomes, "length": result.lengths, "return": result.returns,
-        "greedy_length": result.greedy_lengths, "greedy_success": gs,
-        "epsilon": result.epsilons, "alpha": result.alphas,
-    }
-    columns = {name: np.ascontiguousarray(columns[name], dtype=dtype) for name, dtype in COLUMNS}
+def run_config(config: dict) -> dict:
+    """The part of a run's config that defines it (and that its id hashes): without the study's
+    ``setting`` label, which may change when grid axes are added."""
+    return {k: v for k, v in config.items() if k != "setting"}
+
+
+def bin_width(episodes: int) -> int:
+    """Episodes per bin of the stored curves: ``ceil(episodes / MAX_BINS)``; bin k holds
+    episodes ``k·w + 1 .. min((k + 1)·w, episodes)``."""
+    return max(1, -(-int(episodes) // MAX_BINS))
+
+
+def bin_curves(result, summary: dict | None = None) -> dict[str, np.ndarray]:
+    """The binned learning curves of a :class:`~frozenlab.TrainingResult` (see the module
+    docstring), from its trace and its summary's optimum and shortest path."""
+    summary = result.summary() if summary is None else summary
+    n = int(result.episodes)
+    w = bin_width(n)
+    starts = np.arange(0, n, w)
+    ends = np.minimum(starts + w, n)
+    counts = (ends - starts).astype(np.float64)
+    outcomes = np.asarray(result.outcomes)
+    greedy = np.asarray(result.greedy_lengths)
+    if result.greedy_success is None:
+        correct = greedy >= 0
+        shortest = summary.get("shortest_path_length")
+        optimal = (greedy == shortest) if shortest is not None else np.zeros(n, dtype=bool)
+    else:
+        optimum = summary.get("optimal_success_probability")
+        optimum = 1.0 if optimum is None else float(optimum)
+        success = np.nan_to_num(np.asarray(result.greedy_success, dtype=np.float32), nan=0.0)
+        correct = success >= optimum - CORRECT_TOLERANCE
+        optimal = success >= optimum - 1e-6
+
+    def count(mask) -> np.ndarray:
+        return np.add.reduceat(mask.astype(np.int32), starts).astype(np.int32)
+
+    def mean(values) -> np.ndarray:
+        return (np.add.reduceat(np.asarray(values, dtype=np.float64), starts) / counts
+                ).astype(np.float32)
+
+    return {"episode": ends.astype(np.int32), "reached": count(outcomes == 1),
+            "fell": count(outcomes == 2), "correct": count(correct), "optimal": count(optimal),
+            "length": mean(result.lengths), "return": mean(result.returns)}
+
+
+def make_record(config: dict, result, traces: str = "binned") -> dict:
+    """What the store keeps of one run: its config, ``train()``'s config and summary, the final
+    Q table, the binned curves and (``traces="full"``) the trace: plain arrays and JSON-ready
+    values, so it pickles small."""
+    if traces not in TRACES:
+        raise ValueError(f"traces: expected one of {', '.join(TRACES)}, got {traces!r}")
+    config = run_config(config)
+    summary = result.summary()
+    trace = None
+    if traces == "full":
+        trace = {"outcome": result.outcomes, "length": result.lengths, "return": result.returns,
+                 "greedy_length": result.greedy_lengths,
+                 "greedy_success": result.greedy_success, "alpha_mean": result.alpha_means}
+        trace = {name: None if trace[name] is None
+                 else np.ascontiguousarray(trace[name], dtype=dtype)
+                 for name, dtype in TRACE_ARRAYS}
     return {"run_id": run_id(config), "config": config, "train_config": result.config,
-            "summary": result.summary(), "q": np.ascontiguousarray(result.q, dtype=np.float64),
-            "columns": columns}
+            "summary": summary, "q": np.ascontiguousarray(result.q, dtype=np.float64),
+            "curves": bin_curves(result, summary), "trace": trace}
 
 
-def _checksum(record: dict) -> str:
+def _checksum(record: dict, texts: dict[str, str] | None = None) -> str:
     h = hashlib.sha256()
-    for name, dtype in COLUMNS:
-        a = record["columns"][name]
-        h.update(f"{name}:{np.dtype(dtype).str}:{a.shape[0]};".encode())
-        h.update(np.ascontiguousarray(a, dtype=np.dtype(dtype).newbyteorder("<")).tobytes())
+    h.update(f"run_id:{record['run_id']};".encode())
+    for key in _JSON:
+        text = texts[key] if texts is not None else canonical_json(record[key])
+        h.update(f"{key}:".encode() + text.encode() + b";")
     q = record["q"]
-    h.update(f"q:{q.shape};".encode())
-    h.update(np.ascontiguousarray(q, dtype="<f8").tobytes())
-    for key in ("run_id", "config", "train_config", "summary"):
-        h.update(f"{key}:".encode() + canonical_json(record[key]).encode() + b";")
+    h.update(f"q:{q.shape};".encode() + np.ascontiguousarray(q, dtype="<f8").tobytes())
+    for group, spec in (("curves", CURVE_ARRAYS), ("trace", TRACE_ARRAYS)):
+        arrays = record[group]
+        if arrays is None:
+            h.update(f"{group}:none;".encode())
+            continue
+        for name, dtype in spec:
+            a = arrays[name]
+            if a is None:
+                h.update(f"{group}.{name}:none;".encode())
+                continue
+            dt = np.dtype(dtype).newbyteorder("<")
+            h.update(f"{group}.{name}:{dt.str}:{a.shape[0]};".encode())
+            h.update(np.ascontiguousarray(a, dtype=dt).tobytes())
     return h.hexdigest()
 
 
-def run_path(out, rid: str) -> Path:
-    return Path(out) / RUNS / f"{rid}.parquet"
+# --------------------------------------------------------------------------- batch files
+def batch_name(run_ids: Iterable[str]) -> str:
+    digest = hashlib.sha256(",".join(sorted(run_ids)).encode()).hexdigest()[:16]
+    return f"batch-{digest}.parquet"
 
 
-def write_record(out, record: dict) -> Path:
-    """Write ``record`` to ``out/runs/<run_id>.parquet`` atomically (temp file, fsync, rename)."""
+def _list_array(pa, arrays: list, dtype):
+    """A list<dtype> Arrow column of ``arrays`` (None entries become nulls)."""
+    present = [a for a in arrays if a is not None]
+    lengths = np.array([0 if a is None else len(a) for a in arrays], dtype=np.int64)
+    offsets = np.zeros(len(arrays) + 1, dtype=np.int64)
+    np.cumsum(lengths, out=offsets[1:])
+    values = (np.concatenate(present).astype(dtype, copy=False) if present
+              else np.zeros(0, dtype=dtype))
+    mask = np.array([a is None for a in arrays]) if len(present) < len(arrays) else None
+    return pa.LargeListArray.from_arrays(pa.array(offsets, pa.int64()), pa.array(values),
+                                         mask=None if mask is None else pa.array(mask))
+
+
+def write_batch(out, records: list[dict]) -> Path:
+    """Write ``records`` as one batch file in ``out/runs`` atomically (temp file, fsync, rename)
+    and return its path."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    meta = {"format": FORMAT, "run_id": record["run_id"], "config": record["config"],
-            "train_config": record["train_config"], "summary": record["summary"],
-            "q": record["q"].tolist(), "checksum": _checksum(record)}
-    table = pa.table({name: record["columns"][name] for name, _ in COLUMNS})
+    if not records:
+        raise ValueError("write_batch: no records")
+    texts = [{key: canonical_json(r[key]) for key in _JSON} for r in records]
+    columns: dict = {"run_id": pa.array([r["run_id"] for r in records], pa.string())}
+    for key in _JSON:
+        columns[key] = pa.array([t[key] for t in texts], pa.string())
+    columns["q"] = _list_array(pa, [r["q"].ravel() for r in records], np.float64)
+    columns["q_actions"] = pa.array([r["q"].shape[1] for r in records], pa.int32())
+    for name, dtype in CURVE_ARRAYS:
+        columns[f"curve.{name}"] = _list_array(pa, [r["curves"][name] for r in records], dtype)
+    for name, dtype in TRACE_ARRAYS:
+        columns[f"trace.{name}"] = _list_array(
+            pa, [None if r["trace"] is None else r["trace"][name] for r in records], dtype)
+    columns["checksum"] = pa.array([_checksum(r, t) for r, t in zip(records, texts, strict=True)],
+                                   pa.string())
+    table = pa.table(columns)
+    full = sum(r["trace"] is not None for r in records)
+    meta = {"format": FORMAT, "runs": len(records), "full_traces": full}
     runs = Path(out) / RUNS
-    path = runs / f"{record['run_id']}.parquet"
-    tmp = runs / f".{record['run_id']}.{os.getpid()}.tmp"
+    name = batch_name(r["run_id"] for r in records)
+    path = runs / name
+    tmp = runs / f".{name[:-len('.parquet')]}.{os.getpid()}.tmp"
+    floats = [c for c in table.column_names
+              if c in ("q", "curve.length", "curve.return", "trace.return",
+                       "trace.greedy_success", "trace.alpha_mean")]
     try:
         with open(tmp, "wb") as fh:
-            # store_schema=False: the metadata lives once, in the Parquet footer (not again in
-            # a serialized Arrow schema), so damage to it cannot hide behind a second copy.
-            # use_dictionary takes a bool or a list of column names (pyarrow's documented
-            # "bool or list"); pyarrow's signature is unannotated, so pyright infers bool from
-            # its default True.
-            with pq.ParquetWriter(fh, table.schema, compression="zstd",
-                                  use_dictionary=_DICTIONARY,  # pyright: ignore[reportArgumentType]
-                                  column_encoding=_ENCODING, store_schema=False) as writer:
+            # store_schema=False: the metadata lives once, in the Parquet footer. Floats are
+            # byte-stream-split (no dictionary), the rest dictionary- or RLE-encoded, all zstd.
+            with pq.ParquetWriter(
+                    fh, table.schema, compression="zstd", store_schema=False,
+                    use_dictionary=[c for c in table.column_names  # pyright: ignore[reportArgumentType]
+                                    if c not in floats],
+                    column_encoding={c: "BYTE_STREAM_SPLIT" for c in floats},
+                    write_page_checksum=True) as writer:
                 writer.write_table(table)
-                writer.add_key_value_metadata({META_KEY: json.dumps(meta, allow_nan=False)})
+                writer.add_key_value_metadata({META_KEY: json.dumps(meta)})
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
@@ -137,6 +253,8 @@ def write_record(out, record: dict) -> Path:
 
 
 def _fsync_dir(path: Path) -> None:
+    if os.name != "posix":  # directories cannot be opened (nor need fsync) on Windows
+        return
     try:
         fd = os.open(path, os.O_RDONLY)
     except OSError:
@@ -149,55 +267,196 @@ def _fsync_dir(path: Path) -> None:
         os.close(fd)
 
 
-def _read_meta(path: Path) -> dict:
+def _lists(column) -> list[np.ndarray | None]:
+    """A list<T> Arrow column as one numpy array per row (None for a null)."""
+    import pyarrow as pa
+
+    arr = column.combine_chunks() if isinstance(column, pa.ChunkedArray) else column
+    nulls = arr.is_null().to_numpy(zero_copy_only=False)
+    lengths = arr.value_lengths().fill_null(0).to_numpy()
+    values = arr.flatten().to_numpy(zero_copy_only=False)
+    ends = np.cumsum(lengths)
+    out: list[np.ndarray | None] = []
+    for i in range(len(arr)):
+        out.append(None if nulls[i] else values[ends[i] - lengths[i]:ends[i]])
+    return out
+
+
+def _batch_meta(path: Path) -> dict:
     import pyarrow.parquet as pq
 
     try:
         schema = pq.read_schema(path)
-        meta = json.loads(schema.metadata[META_KEY])
+        meta = json.loads((schema.metadata or {})[META_KEY])
     except FileNotFoundError:
         raise
     except Exception as exc:  # any damage: truncated footer, bad JSON, missing key
-        raise CorruptRun(f"{path.name}: unreadable ({exc.__class__.__name__})") from None
+        raise CorruptRun(f"unreadable ({exc.__class__.__name__})") from None
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
-        raise CorruptRun(f"{path.name}: not a frozenlab run file")
+        raise CorruptRun("not a frozenlab batch file")
     return meta
 
 
-def read_record(path, verify: bool = True) -> dict:
-    """Read a run file back into a record; raise :class:`CorruptRun` if it is damaged."""
+def read_run_ids(path) -> list[str]:
+    """The run ids a batch file holds (its ``run_id`` column only; no checksum)."""
     import pyarrow.parquet as pq
 
     path = Path(path)
-    meta = _read_meta(path)
+    _batch_meta(path)
     try:
-        table = pq.read_table(path)
-        columns = {name: table.column(name).to_numpy() for name, _ in COLUMNS}
-        for name, dtype in COLUMNS:
-            if columns[name].dtype != dtype:
-                raise TypeError(f"column {name} has dtype {columns[name].dtype}")
-        q = np.asarray(meta["q"], dtype=np.float64)
-        record = {k: meta[k] for k in ("run_id", "config", "train_config", "summary")}
+        return [str(x) for x in pq.read_table(path, columns=["run_id"]).column(0).to_pylist()]
     except Exception as exc:
-        raise CorruptRun(f"{path.name}: unreadable ({exc.__class__.__name__})") from None
-    record["q"] = q
-    record["columns"] = columns
-    if verify and _checksum(record) != meta.get("checksum"):
-        raise CorruptRun(f"{path.name}: checksum mismatch")
-    if record["run_id"] != path.stem or run_id(record["config"]) != path.stem:
-        raise CorruptRun(f"{path.name}: holds run {record['run_id']}, not {path.stem}")
-    return record
+        raise CorruptRun(f"unreadable ({exc.__class__.__name__})") from None
+
+
+def read_batch(path, verify: bool = True, columns: str = "all") -> list[dict]:
+    """The records of a batch file; :class:`CorruptRun` if it is damaged.
+
+    ``columns="meta"`` reads only the ids and the JSON (``q``, ``curves`` and ``trace`` are
+    absent and nothing is verified)."""
+    import pyarrow.parquet as pq
+
+    path = Path(path)
+    meta = _batch_meta(path)
+    try:
+        if columns == "meta":
+            table = pq.read_table(path, columns=["run_id", "config", "summary"])
+            ids = table.column("run_id").to_pylist()
+            configs = table.column("config").to_pylist()
+            summaries = table.column("summary").to_pylist()
+            return [{"run_id": rid, "config": json.loads(c), "summary": json.loads(s)}
+                    for rid, c, s in zip(ids, configs, summaries, strict=True)]
+        table = pq.read_table(path, page_checksum_verification=verify)
+        n = table.num_rows
+        if n != meta.get("runs"):
+            raise ValueError("row count")
+        ids = table.column("run_id").to_pylist()
+        texts = {key: table.column(key).to_pylist() for key in _JSON}
+        qs = _lists(table.column("q"))
+        q_actions = table.column("q_actions").to_pylist()
+        curves = {name: _lists(table.column(f"curve.{name}")) for name, _ in CURVE_ARRAYS}
+        traces = {name: _lists(table.column(f"trace.{name}")) for name, _ in TRACE_ARRAYS}
+        checksums = table.column("checksum").to_pylist()
+        records = []
+        for i in range(n):
+            q = qs[i]
+            if q is None or q_actions[i] is None or q.dtype != np.float64:
+                raise TypeError("q")
+            record = {"run_id": ids[i],
+                      **{key: json.loads(texts[key][i]) for key in _JSON},
+                      "q": q.reshape(-1, int(q_actions[i])),
+                      "curves": {name: curves[name][i] for name, _ in CURVE_ARRAYS}}
+            has_trace = traces["outcome"][i] is not None
+            record["trace"] = ({name: traces[name][i] for name, _ in TRACE_ARRAYS}
+                               if has_trace else None)
+            for group, spec in (("curves", CURVE_ARRAYS), ("trace", TRACE_ARRAYS)):
+                arrays = record[group]
+                if arrays is None:
+                    continue
+                for name, dtype in spec:
+                    a = arrays[name]
+                    if a is None and (group == "curves" or name in ("outcome", "length",
+                                                                     "return", "greedy_length")):
+                        raise TypeError(f"{group}.{name} missing")
+                    if a is not None and a.dtype != np.dtype(dtype):
+                        raise TypeError(f"{group}.{name} has dtype {a.dtype}")
+            if verify:
+                own = {key: texts[key][i] for key in _JSON}
+                if _checksum(record, own) != checksums[i]:
+                    raise CorruptRun(f"checksum mismatch (run {ids[i]})")
+                if run_id(record["config"]) != ids[i]:
+                    raise CorruptRun(f"row {i} holds a run whose config is not its id {ids[i]}")
+            records.append(record)
+    except CorruptRun:
+        raise
+    except Exception as exc:
+        raise CorruptRun(f"unreadable ({exc.__class__.__name__})") from None
+    return records
+
+
+def _batch_files(out) -> list[Path]:
+    runs = Path(out) / RUNS
+    if not runs.is_dir():
+        return []
+    return sorted(p for p in runs.glob("batch-*.parquet") if not p.name.startswith("."))
+
+
+# --------------------------------------------------------------------------- reading, cached
+class _Reader:
+    """Which file holds each run, and the decoded files, cached per directory; refreshed when
+    the directory's batch files change (names, sizes, mtimes)."""
+
+    def __init__(self):
+        self._index: dict[str, tuple[tuple, dict[str, Path]]] = {}
+        self._files: OrderedDict[tuple, dict[str, dict]] = OrderedDict()
+
+    @staticmethod
+    def _signature(files: list[Path]) -> tuple:
+        out = []
+        for p in files:
+            try:
+                st = p.stat()
+            except FileNotFoundError:
+                continue
+            out.append((p.name, st.st_size, st.st_mtime_ns))
+        return tuple(out)
+
+    def where(self, out, rid: str) -> Path:
+        key = str(Path(out).resolve())
+        files = _batch_files(out)
+        sig = self._signature(files)
+        cached = self._index.get(key)
+        if cached is None or cached[0] != sig:
+            index: dict[str, Path] = {}
+            for path in files:
+                try:
+                    for r in read_run_ids(path):
+                        index.setdefault(r, path)
+                except (CorruptRun, FileNotFoundError):
+                    continue
+            self._index[key] = cached = (sig, index)
+        path = cached[1].get(rid)
+        if path is None:
+            raise StoreError(f"run {rid!r}: no finished run in {str(out)!r}")
+        return path
+
+    def record(self, out, rid: str, verify: bool = True) -> dict:
+        path = self.where(out, rid)
+        st = path.stat()
+        key = (str(path.resolve()), st.st_size, st.st_mtime_ns, verify)
+        records = self._files.get(key)
+        if records is None:
+            try:
+                records = {r["run_id"]: r for r in read_batch(path, verify=verify)}
+            except CorruptRun as exc:
+                raise StoreError(f"run {rid!r}: its batch file {path.name} is damaged ({exc}); "
+                                 "rerun the study to recompute it") from None
+            self._files[key] = records
+            while len(self._files) > 8:
+                self._files.popitem(last=False)
+        self._files.move_to_end(key)
+        return records[rid]
+
+
+_READER = _Reader()
 
 
 # --------------------------------------------------------------------------- the directory
 class ResultsStore:
-    """A study directory opened for running: locked, checked against the study, cleaned of
-    leftover temporary files. Use as a context manager (the lock is released on exit)."""
+    """A study directory opened for running: checked against the study, locked, cleaned of
+    leftover temporary files. Use as a context manager (the lock is released on exit).
 
-    def __init__(self, out, study: Study):
+    A directory accepts the study it holds grown: the same name, every stored cell still in
+    the study (compared without their ``setting`` labels), any new cells and seeds; it refuses
+    anything else, before writing anything."""
+
+    def __init__(self, out, study: Study, traces: str = "binned"):
+        if traces not in TRACES:
+            raise ValueError(f"traces: expected one of {', '.join(TRACES)}, got {traces!r}")
         self.out = Path(out)
         self.study = study
-        self._lock_fd: int | None = None
+        self.traces = traces
+        self._lock = None
 
     # checks that change nothing, so a refused directory is left as it was
     def _check_existing(self) -> None:
@@ -208,46 +467,58 @@ class ResultsStore:
             return
         study_json = out / "study.json"
         if study_json.exists():
-            self._check_fingerprint(study_json)
+            self._check_study(study_json)
             return
         others = [p.name for p in out.iterdir() if p.name != ".lock"]
         if others:
             raise StoreError(f"output directory {str(out)!r}: not empty and holds no frozenlab "
                              "study (no study.json); choose an empty or new directory")
 
-    def _check_fingerprint(self, study_json: Path) -> dict:
+    def _check_study(self, study_json: Path) -> dict:
+        where = f"output directory {str(self.out)!r}"
         try:
             old = json.loads(study_json.read_text())
-            fingerprint, name = old["fingerprint"], old["name"]
+            fmt, name, cells = old["format"], old["name"], old["cells"]
+            if not isinstance(cells, list):
+                raise TypeError
         except (OSError, ValueError, KeyError, TypeError):
-            raise StoreError(f"output directory {str(self.out)!r}: study.json is unreadable; "
-                             "choose another directory") from None
-        if fingerprint != self.study.fingerprint:
+            raise StoreError(f"{where}: study.json is unreadable; choose another "
+                             "directory") from None
+        if fmt != STUDY_FORMAT:
+            raise StoreError(f"{where} was written by an older frozenlab (format {fmt!r}, one "
+                             "file per run); use another --out")
+        if name != self.study.name:
+            raise StoreError(f"{where} holds results of a different study ({name!r}; this study "
+                             f"is {self.study.name!r}); use another --out or remove it")
+        new = {canonical_json(run_config(c)) for c in self.study.cells}
+        missing = [c for c in cells if canonical_json(run_config(c)) not in new]
+        if missing:
             raise StoreError(
-                f"output directory {str(self.out)!r} holds results of a different study "
-                f"({name!r}, fingerprint {fingerprint}; this study {self.study.name!r} has "
-                f"{self.study.fingerprint}); use another --out or remove it")
+                f"{where} holds results of a different study ({name!r}: {len(missing)} of its "
+                f"{len(cells)} cells are not in this study, e.g. {_describe(missing[0])}); a "
+                "directory grows by new grid values and seeds only; use another --out or "
+                "remove it")
         return old
 
     def open(self) -> ResultsStore:
+        from filelock import FileLock, Timeout
+
         self._check_existing()
         out = self.out
         try:
             out.mkdir(parents=True, exist_ok=True)
             if not os.access(out, os.W_OK | os.X_OK):
                 raise PermissionError(errno.EACCES, "permission denied")
-            fd = os.open(out / ".lock", os.O_RDWR | os.O_CREAT, 0o644)
-        except OSError as exc:
-            raise StoreError(f"output directory {str(out)!r}: cannot write there "
-                             f"({exc.strerror or exc.__class__.__name__})") from None
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            os.close(fd)
+            lock = FileLock(str(out / ".lock"), timeout=0)
+            lock.acquire()
+        except Timeout:
             raise StoreError(f"output directory {str(out)!r} is in use by another frozenlab run "
                              "(its .lock is held); wait for it to finish or use another "
                              "--out") from None
-        self._lock_fd = fd
+        except OSError as exc:
+            raise StoreError(f"output directory {str(out)!r}: cannot write there "
+                             f"({exc.strerror or exc.__class__.__name__})") from None
+        self._lock = lock
         try:
             self._prepare()
         except BaseException:
@@ -260,13 +531,15 @@ class ResultsStore:
         seeds = set(self.study.seeds)
         study_json = out / "study.json"
         if study_json.exists():  # re-check under the lock
-            old = self._check_fingerprint(study_json)
+            old = self._check_study(study_json)
             seeds |= set(old.get("seeds", []))
-        merged = self.study.with_seeds(seeds)
+        data = self.study.with_seeds(seeds).to_dict()
+        data["format"] = STUDY_FORMAT
+        data["store"] = FORMAT
         try:
             (out / RUNS).mkdir(exist_ok=True)
             atomic_write_text(out / "study.toml", self.study.source_text)
-            atomic_write_text(out / "study.json", json.dumps(merged.to_dict(), indent=1) + "\n")
+            atomic_write_text(out / "study.json", _study_json(data))
         except OSError as exc:
             raise StoreError(f"output directory {str(out)!r}: cannot write there "
                              f"({exc.strerror or exc.__class__.__name__})") from None
@@ -276,9 +549,9 @@ class ResultsStore:
             tmp.unlink(missing_ok=True)
 
     def close(self) -> None:
-        if self._lock_fd is not None:
-            os.close(self._lock_fd)  # releases the flock
-            self._lock_fd = None
+        if self._lock is not None:
+            self._lock.release()
+            self._lock = None
 
     def __enter__(self) -> ResultsStore:
         return self.open()
@@ -286,21 +559,57 @@ class ResultsStore:
     def __exit__(self, *exc) -> None:
         self.close()
 
-    def check(self, rid: str) -> str:
-        """``"done"`` (a valid file), ``"missing"`` or ``"corrupt"``."""
-        path = run_path(self.out, rid)
-        if not path.exists():
-            return "missing"
-        try:
-            read_record(path)
-        except CorruptRun:
-            return "corrupt"
-        except FileNotFoundError:
-            return "missing"
-        return "done"
+    def scan(self, notice: Callable[[str], None]) -> tuple[set[str], set[str]]:
+        """The ids of the runs finished here (in a batch file that passes its checksums), and
+        those of damaged files. Each damaged file is reported through ``notice`` and deleted
+        (its runs are then missing, so they are recomputed)."""
+        done: set[str] = set()
+        damaged: set[str] = set()
+        for path in _batch_files(self.out):
+            try:
+                records = read_batch(path, verify=True)
+            except FileNotFoundError:
+                continue
+            except CorruptRun as exc:
+                try:
+                    ids = read_run_ids(path)
+                except (CorruptRun, FileNotFoundError):
+                    ids = []
+                damaged.update(ids)
+                what = (f"{len(ids)} run{'s' if len(ids) != 1 else ''} of" if ids
+                        else "the runs of")
+                notice(f"recomputing {what} {RUNS}/{path.name}: file was damaged ({exc})")
+                path.unlink(missing_ok=True)
+                continue
+            done.update(r["run_id"] for r in records)
+        _fsync_dir(self.out / RUNS)
+        return done, damaged - done
 
-    def write(self, record: dict) -> Path:
-        return write_record(self.out, record)
+    def write(self, records: list[dict]) -> Path:
+        return write_batch(self.out, records)
+
+
+def _study_json(data: dict) -> str:
+    """``study.json``'s text: one top-level key a line and one item a line in its lists (cells,
+    runs), each item written by the C encoder (``indent`` would use the pure-Python one, about
+    0.2 ms a run)."""
+    lines = []
+    for key, value in data.items():
+        head = f" {json.dumps(key)}: "
+        if isinstance(value, list) and value and isinstance(value[0], dict):
+            items = ",\n  ".join(json.dumps(v, allow_nan=False) for v in value)
+            lines.append(f"{head}[\n  {items}\n ]")
+        else:
+            lines.append(head + json.dumps(value, allow_nan=False))
+    return "{\n" + ",\n".join(lines) + "\n}\n"
+
+
+def _describe(cell: dict) -> str:
+    keys = ("lake", "environment", "algorithm")
+    head = ", ".join(f"{k} {cell.get(k)!r}" for k in keys)
+    rest = {k: v for k, v in cell.items() if k not in keys + ("map", "setting")}
+    text = canonical_json(rest)
+    return f"{head} with {text if len(text) <= 120 else text[:117] + '...'}"
 
 
 # --------------------------------------------------------------------------- reading results
@@ -313,36 +622,112 @@ def load_study(out) -> dict:
         raise StoreError(f"{str(out)!r}: not a frozenlab study directory (no study.json)") from None
     except (OSError, ValueError) as exc:
         raise StoreError(f"{str(path)!r}: unreadable ({exc.__class__.__name__})") from None
-    if not isinstance(data, dict) or data.get("format") != STUDY_FORMAT:
+    if not isinstance(data, dict) or not str(data.get("format", "")).startswith(
+            "frozenlab.study/"):
         raise StoreError(f"{str(path)!r}: not a frozenlab study file")
+    if data["format"] != STUDY_FORMAT:
+        raise StoreError(f"{str(out)!r} was written by an older frozenlab (format "
+                         f"{data['format']!r}, one file per run); rerun its study into a new "
+                         "directory")
     return data
 
 
-def _file(out, rid: str) -> Path:
-    path = run_path(out, rid)
-    if not path.exists():
-        raise StoreError(f"run {rid!r}: no finished run in {str(out)!r}")
-    return path
-
-
 def load_run(out, rid: str) -> dict:
-    """A run's stored ``config``, ``train_config`` and ``summary`` (no trace), from metadata."""
-    meta = _read_meta(_file(out, rid))
-    return {k: meta[k] for k in ("run_id", "config", "train_config", "summary")}
-
-
-def load_trace(out, rid: str, verify: bool = True):
-    """A run's per-episode trace as a :class:`pandas.DataFrame` (columns of :data:`COLUMNS`)."""
-    import pandas as pd
-
-    record = read_record(_file(out, rid), verify=verify)
-    return pd.DataFrame({name: record["columns"][name] for name, _ in COLUMNS})
+    """A run's stored ``run_id``, ``config``, ``train_config`` and ``summary``."""
+    record = _READER.record(out, rid)
+    return {k: record[k] for k in ("run_id", "config", "train_config", "summary")}
 
 
 def load_q(out, rid: str) -> np.ndarray:
     """A run's final Q table, states × actions (float64)."""
-    meta = _read_meta(_file(out, rid))
-    return np.asarray(meta["q"], dtype=np.float64)
+    return np.array(_READER.record(out, rid)["q"], dtype=np.float64)
+
+
+def load_curves(out, rid: str):
+    """A run's learning curves in bins (:func:`bin_width` episodes each), as a
+    :class:`pandas.DataFrame` with one row per bin: ``episode`` (the bin's last episode),
+    ``episodes`` (how many it holds), the shares of its episodes that ``reached`` the goal,
+    ``fell`` into a hole or were ``cut`` by the step limit, the mean ``length`` and ``return``,
+    and the shares of its episodes after which the greedy policy was ``correct`` and
+    ``optimal`` (the summary's definitions). Kept for every run, whatever ``traces``."""
+    return curves_frame(_READER.record(out, rid)["curves"])
+
+
+def curves_frame(curves: dict):
+    import pandas as pd
+
+    end = curves["episode"].astype(np.int32)
+    counts = np.diff(np.concatenate([[0], end])).astype(np.int32)
+    n = counts.astype(np.float64)
+    reached, fell = curves["reached"] / n, curves["fell"] / n
+    return pd.DataFrame({
+        "episode": end, "episodes": counts, "reached": reached, "fell": fell,
+        "cut": (counts - curves["reached"] - curves["fell"]) / n,
+        "length": curves["length"].astype(np.float64),
+        "return": curves["return"].astype(np.float64),
+        "correct": curves["correct"] / n, "optimal": curves["optimal"] / n})
+
+
+def has_trace(out, rid: str) -> bool:
+    """Whether the run's full per-episode trace is stored (``traces = "full"``)."""
+    return _READER.record(out, rid)["trace"] is not None
+
+
+def _trace_frame(config: dict, trace: dict):
+    import pandas as pd
+
+    from ..schedules import Schedule
+
+    n = int(config["episodes"])
+    eps = Schedule.coerce(dict(config["epsilon"]), "epsilon").values(n)
+    if trace["alpha_mean"] is not None:
+        alpha = trace["alpha_mean"].astype(float)
+    else:
+        alpha = Schedule.coerce(dict(config["alpha"]), "alpha").values(n)
+    gs = (trace["greedy_success"] if trace["greedy_success"] is not None
+          else np.full(n, np.nan, dtype=np.float32))
+    columns = {"episode": np.arange(1, n + 1, dtype=np.int32), "outcome": trace["outcome"],
+               "length": trace["length"], "return": trace["return"],
+               "greedy_length": trace["greedy_length"], "greedy_success": gs,
+               "epsilon": eps, "alpha": alpha}
+    return pd.DataFrame({name: np.ascontiguousarray(columns[name], dtype=dtype)
+                         for name, dtype in COLUMNS})
+
+
+def load_trace(out, rid: str, verify: bool = True, recompute: bool = False):
+    """A run's per-episode trace as a :class:`pandas.DataFrame` (columns of :data:`COLUMNS`).
+
+    Stored only for studies run with ``traces = "full"``; for a run kept as binned curves,
+    ``recompute=True`` trains it again from its stored config (a run is a pure function of its
+    config) and checks the final Q table against the stored one (:func:`recompute_run`), else a
+    :class:`StoreError` says so."""
+    record = _READER.record(out, rid, verify=verify)
+    if record["trace"] is not None:
+        return _trace_frame(record["config"], record["trace"])
+    if not recompute:
+        raise StoreError(f"run {rid!r}: {str(out)!r} keeps its binned curves only (the study "
+                         "ran with traces = \"binned\"); use load_curves, load_trace(..., "
+                         "recompute=True), or rerun the study with traces = \"full\" into a new "
+                         "directory")
+    result = recompute_run(out, rid)
+    trace = {"outcome": result.outcomes, "length": result.lengths, "return": result.returns,
+             "greedy_length": result.greedy_lengths, "greedy_success": result.greedy_success,
+             "alpha_mean": result.alpha_means}
+    return _trace_frame(record["config"], trace)
+
+
+def recompute_run(out, rid: str):
+    """Train a stored run again from its config and return the
+    :class:`~frozenlab.TrainingResult`; :class:`StoreError` if its Q table differs from the
+    stored one (another frozenlab, numpy or machine gave other bits)."""
+    from .runner import compute_result
+
+    record = _READER.record(out, rid)
+    result = compute_result(record["config"])
+    if result.q.tobytes() != np.ascontiguousarray(record["q"], dtype=np.float64).tobytes():
+        raise StoreError(f"run {rid!r}: recomputed from its config, its Q table differs from "
+                         "the stored one (a different frozenlab or numpy?)")
+    return result
 
 
 def run_model(out, rid: str):
@@ -364,48 +749,60 @@ def _flatten(prefix: str, value, out: dict) -> None:
         out[prefix] = tuple(value) if isinstance(value, list) else value
 
 
-IDENTITY = ("run_id", "lake", "environment", "algorithm", "seed", "episodes")
+IDENTITY = ("run_id", "lake", "environment", "algorithm", "setting", "seed", "episodes")
 
 
 def load_results(out, verify: bool = False):
     """One row per finished run in the study directory ``out``, as a :class:`pandas.DataFrame`.
 
-    Columns: ``run_id, lake, environment, algorithm, seed, episodes``, then the run's resolved
-    settings (``rewards``, ``actions``, ``slip``, ``max_steps``, ``gamma``, ``q_init``,
+    Columns: ``run_id, lake, environment, algorithm, setting, seed, episodes``, then the run's
+    resolved settings (``rewards``, ``actions``, ``slip``, ``max_steps``, ``gamma``, ``q_init``,
     ``check_every``, MC's ``first_visit`` / ``learn_truncated``, schedules flattened as
     ``alpha.kind``, ``epsilon.start``, ...), then every key of ``TrainingResult.summary()``.
-    Rows follow the study's grid order. Only the files' metadata is read unless ``verify`` (read
-    every trace and check its checksum); unreadable files are skipped with a warning.
+    ``setting`` is the id of the run's grid point (``"default"`` without grids), so
+    ``df.groupby(["lake", "environment", "algorithm", "setting"])`` groups the seeds of each.
+    Rows follow the study's grid order. Only ids, configs and summaries are read unless
+    ``verify`` (read everything and check the checksums); damaged files are skipped with a
+    warning.
     """
     import pandas as pd
 
     study = load_study(out)
-    order = {r["run_id"]: i for i, r in enumerate(study.get("runs", []))}
+    order: dict[str, int] = {}
+    labels: dict[str, str] = {}
+    for i, r in enumerate(study.get("runs", [])):
+        order[r["run_id"]] = i
+        labels[r["run_id"]] = r.get("setting", "default")
     rows = []
+    seen: set[str] = set()
     settings: dict[str, None] = {}
     summaries: dict[str, None] = {}
-    runs = Path(out) / RUNS
-    files = sorted(runs.glob("*.parquet")) if runs.is_dir() else []
-    for path in files:
+    for path in _batch_files(out):
         try:
-            meta = read_record(path) if verify else _read_meta(path)
+            records = read_batch(path, verify=verify, columns="all" if verify else "meta")
         except (CorruptRun, FileNotFoundError) as exc:
-            warnings.warn(f"skipping run file {path.name}: {exc}", stacklevel=2)
+            warnings.warn(f"skipping batch file {path.name}: {exc}", stacklevel=2)
             continue
-        config = meta["config"]
-        row = {"run_id": meta["run_id"]}
-        for key in IDENTITY[1:]:
-            row[key] = config[key]
-        flat: dict = {}
-        for key, value in config.items():
-            if key not in IDENTITY and key != "map":
-                _flatten(key, value, flat)
-        row.update(flat)
-        settings.update(dict.fromkeys(flat))
-        for key, value in meta["summary"].items():
-            row.setdefault(key, value)
-        summaries.update(dict.fromkeys(meta["summary"]))
-        rows.append(row)
+        for record in records:
+            rid = record["run_id"]
+            if rid in seen:
+                continue
+            seen.add(rid)
+            config = record["config"]
+            row = {"run_id": rid}
+            for key in IDENTITY[1:]:
+                row[key] = (labels.get(rid, config.get("setting", "default"))
+                            if key == "setting" else config[key])
+            flat: dict = {}
+            for key, value in config.items():
+                if key not in IDENTITY and key != "map":
+                    _flatten(key, value, flat)
+            row.update(flat)
+            settings.update(dict.fromkeys(flat))
+            for key, value in record["summary"].items():
+                row.setdefault(key, value)
+            summaries.update(dict.fromkeys(record["summary"]))
+            rows.append(row)
     rows.sort(key=lambda r: (order.get(r["run_id"], len(order)), r["run_id"]))
     columns: list[str] = list(IDENTITY)
     for group in (settings, summaries):  # settings, then the summary; each in first-seen order
