@@ -12,7 +12,9 @@ effective environment steps per second (all runs' steps over the wall time).
 The kernel's speed is measured in the same process first: ``train()`` once per (learner,
 environment) at seed 0 with the same settings, steps over the time spent inside the kernel.
 ``ratio`` is the sweep's effective steps/s over that one-kernel speed (2 workers could reach about
-2). Medians over the repeats. A measurement, not a test.
+2). The CPU time of this process and of the workers it spawned is printed beside the wall time:
+on a machine where other work takes cores, wall time × workers exceeds it. Medians over the
+repeats. A measurement, not a test.
 """
 
 from __future__ import annotations
@@ -59,17 +61,27 @@ def kernel_steps_per_second(study) -> float:
     return steps / seconds
 
 
+def _children_cpu() -> float:
+    try:
+        import resource
+    except ImportError:  # not POSIX
+        return float("nan")
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def run_once(study, workers: int) -> dict:
     from frozenlab.study.runner import run_study
 
     with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp:
         out = Path(tmp) / "out"
-        t0 = time.perf_counter()
+        t0, cpu0, kids0 = time.perf_counter(), time.process_time(), _children_cpu()
         report = run_study(study, out, workers=workers, progress=False, notice=lambda line: None)
         seconds = time.perf_counter() - t0
+        cpu = time.process_time() - cpu0 + _children_cpu() - kids0
         files = list((out / "runs").glob("*.parquet"))
         size = sum(p.stat().st_size for p in (out / "runs").iterdir())
-    return {"runs": report.computed, "steps": report.steps, "seconds": seconds,
+    return {"runs": report.computed, "steps": report.steps, "seconds": seconds, "cpu": cpu,
             "files": len(files), "bytes": size}
 
 
@@ -96,6 +108,7 @@ def main(argv=None) -> int:
         "bytes_per_run": rows[0]["bytes"] / max(1, runs),
         "per_run_overhead_ms": (1000 * (seconds - steps / kernel / args.workers) / runs
                                 * args.workers),
+        "cpu_seconds": statistics.median(r["cpu"] for r in rows),
         "repeats": [r["seconds"] for r in rows],
     }
     if args.json:
@@ -106,6 +119,8 @@ def main(argv=None) -> int:
           f"{result['steps_per_second'] / 1e6:.1f} M steps/s effective")
     print(f"one kernel: {kernel / 1e6:.1f} M steps/s; ratio {result['ratio']:.2f}x; "
           f"overhead {result['per_run_overhead_ms']:.2f} ms per run per worker")
+    print(f"CPU time of this process and the workers: {result['cpu_seconds']:.2f} s "
+          f"(wall × workers: {seconds * args.workers:.2f} s)")
     print(f"store: {result['files']} files, {result['bytes'] / 1e6:.1f} MB "
           f"({result['bytes_per_run']:,.0f} B per run)")
     print("repeats (s): " + ", ".join(f"{s:.2f}" for s in result["repeats"]), file=sys.stderr)

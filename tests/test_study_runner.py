@@ -283,6 +283,53 @@ def test_new_cells_grow_the_study_and_a_lost_cell_is_refused(tmp_path, write_stu
     assert snapshot(out) == snap
 
 
+GRID = textwrap.dedent("""
+    name = "grid"
+    seeds = 2
+    algorithms = ["mc", "q_learning"]
+    [[lakes]]
+    map = "4x4"
+    episodes = 300
+    [environments]
+    original = {}
+    [hyperparameters.default]
+    gamma = 0.9
+    epsilon = ["0.1", { kind = "linear", start = 1.0, end = 0.01, episodes = "50%" }]
+    [hyperparameters.mc]
+    alpha = ["visit_count", "0.1"]
+""")
+
+
+def test_a_grid_runs_grows_and_keeps_its_run_ids(tmp_path, assert_same_runs):
+    """A grid study: every run equals train() with its own values, load_results has one
+    setting per grid point; adding a value to a fixed hyperparameter (gamma 0.9 becomes
+    [0.9, 0.99]) relabels the stored settings, keeps their run ids and computes only the new
+    runs."""
+    out = tmp_path / "out"
+    study = parse_study(GRID)
+    first = run_study(study, out, workers=2, notice=_quiet)
+    assert first.computed == len(study.runs) == (4 + 2) * 2
+    for config in study.runs[::3]:
+        _check_run(out, config, full=False)
+    frame = frozenlab.load_results(out)
+    groups = frame.groupby(["lake", "environment", "algorithm", "setting"]).size()
+    assert groups.tolist() == [2] * 6
+    mc = sorted(frame.loc[frame["algorithm"] == "mc", "setting"].unique())
+    assert len(mc) == 4 and all("alpha=" in s and "epsilon=" in s for s in mc)
+    assert set(frame["gamma"]) == {0.9}
+    grown = parse_study(GRID.replace("gamma = 0.9", "gamma = [0.9, 0.99]"))
+    again = run_study(grown, out, workers=1, notice=_quiet)
+    assert again.skipped == first.computed and again.computed == first.computed
+    frame = frozenlab.load_results(out)
+    assert len(frame) == 2 * first.computed and set(frame["gamma"]) == {0.9, 0.99}
+    assert all("gamma=" in s for s in frame["setting"])  # the stored runs relabelled
+    old = frame[frame["gamma"] == 0.9]
+    assert set(old["run_id"]) == {run_id(c) for c in study.runs}  # ids unchanged
+    ref = tmp_path / "ref"
+    run_study(grown, ref, workers=1, notice=_quiet)
+    assert_same_runs(out, ref, [run_id(c) for c in grown.runs])
+
+
 def test_make_batches():
     study = parse_study(STUDY.replace("seeds = 2", "seeds = 200"))
     runs = study.runs  # 1800 runs

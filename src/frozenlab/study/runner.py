@@ -166,7 +166,6 @@ def _worker_init() -> None:
             pass
     if os.getppid() == 1:  # the parent died before prctl took effect
         os._exit(1)
-    import pandas  # noqa: F401  (pyarrow imports it on its first array)
     import pyarrow.parquet  # noqa: F401
 
     from .. import training  # noqa: F401

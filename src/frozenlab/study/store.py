@@ -187,17 +187,36 @@ def batch_name(run_ids: Iterable[str]) -> str:
     return f"batch-{digest}.parquet"
 
 
+# Arrow arrays are built from their buffers: pa.array() would import pandas (a third of a
+# second of every worker's start-up) to check whether its argument is a pandas object.
+def _numeric(pa, values: np.ndarray):
+    values = np.ascontiguousarray(values)
+    return pa.Array.from_buffers(pa.from_numpy_dtype(values.dtype), len(values),
+                                 [None, pa.py_buffer(values)])
+
+
+def _strings(pa, texts: list[str]):
+    data = [t.encode("utf-8") for t in texts]
+    offsets = np.zeros(len(data) + 1, dtype=np.int32)
+    np.cumsum([len(d) for d in data], out=offsets[1:])
+    return pa.Array.from_buffers(pa.string(), len(data),
+                                 [None, pa.py_buffer(offsets), pa.py_buffer(b"".join(data))])
+
+
 def _list_array(pa, arrays: list, dtype):
-    """A list<dtype> Arrow column of ``arrays`` (None entries become nulls)."""
+    """A large_list<dtype> Arrow column of ``arrays`` (None entries become nulls)."""
     present = [a for a in arrays if a is not None]
     lengths = np.array([0 if a is None else len(a) for a in arrays], dtype=np.int64)
     offsets = np.zeros(len(arrays) + 1, dtype=np.int64)
     np.cumsum(lengths, out=offsets[1:])
-    values = (np.concatenate(present).astype(dtype, copy=False) if present
-              else np.zeros(0, dtype=dtype))
-    mask = np.array([a is None for a in arrays]) if len(present) < len(arrays) else None
-    return pa.LargeListArray.from_arrays(pa.array(offsets, pa.int64()), pa.array(values),
-                                         mask=None if mask is None else pa.array(mask))
+    values = _numeric(pa, np.concatenate(present).astype(dtype, copy=False) if present
+                      else np.zeros(0, dtype=dtype))
+    validity = None
+    if len(present) < len(arrays):
+        valid = np.array([a is not None for a in arrays])
+        validity = pa.py_buffer(np.packbits(valid, bitorder="little"))
+    return pa.Array.from_buffers(pa.large_list(values.type), len(arrays),
+                                 [validity, pa.py_buffer(offsets)], children=[values])
 
 
 def write_batch(out, records: list[dict]) -> Path:
@@ -209,19 +228,20 @@ def write_batch(out, records: list[dict]) -> Path:
     if not records:
         raise ValueError("write_batch: no records")
     texts = [{key: canonical_json(r[key]) for key in _JSON} for r in records]
-    columns: dict = {"run_id": pa.array([r["run_id"] for r in records], pa.string())}
+    columns: dict = {"run_id": _strings(pa, [r["run_id"] for r in records])}
     for key in _JSON:
-        columns[key] = pa.array([t[key] for t in texts], pa.string())
+        columns[key] = _strings(pa, [t[key] for t in texts])
     columns["q"] = _list_array(pa, [r["q"].ravel() for r in records], np.float64)
-    columns["q_actions"] = pa.array([r["q"].shape[1] for r in records], pa.int32())
+    columns["q_actions"] = _numeric(pa, np.array([r["q"].shape[1] for r in records],
+                                                 dtype=np.int32))
     for name, dtype in CURVE_ARRAYS:
         columns[f"curve.{name}"] = _list_array(pa, [r["curves"][name] for r in records], dtype)
     for name, dtype in TRACE_ARRAYS:
         columns[f"trace.{name}"] = _list_array(
             pa, [None if r["trace"] is None else r["trace"][name] for r in records], dtype)
-    columns["checksum"] = pa.array([_checksum(r, t) for r, t in zip(records, texts, strict=True)],
-                                   pa.string())
-    table = pa.table(columns)
+    columns["checksum"] = _strings(pa, [_checksum(r, t)
+                                        for r, t in zip(records, texts, strict=True)])
+    table = pa.Table.from_arrays(list(columns.values()), names=list(columns))
     full = sum(r["trace"] is not None for r in records)
     meta = {"format": FORMAT, "runs": len(records), "full_traces": full}
     runs = Path(out) / RUNS
@@ -536,6 +556,7 @@ class ResultsStore:
         data = self.study.with_seeds(seeds).to_dict()
         data["format"] = STUDY_FORMAT
         data["store"] = FORMAT
+        data["traces"] = self.traces  # what this invocation keeps (a stored run keeps its own)
         try:
             (out / RUNS).mkdir(exist_ok=True)
             atomic_write_text(out / "study.toml", self.study.source_text)
