@@ -98,3 +98,29 @@ def test_q_learning_and_expected_sarsa_share_a_kernel_but_not_a_target():
     a = train("q_learning", "4x4", episodes=300, seed=1)
     b = train("expected_sarsa", "4x4", episodes=300, seed=1)
     assert not np.array_equal(a.q, b.q)
+
+
+def test_the_c_loop_of_the_benchmark_does_the_q_learning_kernels_work(tmp_path):
+    """benchmarks/qlearning_loop.c is the yardstick of the kernels' speed: it must do the same
+    work, which it shows by giving the kernel's Q table and trace bit for bit."""
+    import shutil
+    import sys
+    from pathlib import Path
+
+    if shutil.which("cc") is None:
+        pytest.skip("no C compiler")
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    try:
+        import bench_c_loop
+    finally:
+        sys.path.pop(0)
+    exe = bench_c_loop.build(shutil.which("cc"), tmp_path)
+    model = TabularModel.from_lake("10x10")
+    _, q, outcomes, lengths, returns, greedy = bench_c_loop.run_c(exe, model, 3000, 5, tmp_path)
+    ref = bench_c_loop.run_learner("q_learning", model, 3000, 5)
+    np.testing.assert_array_equal(q, ref.q)
+    np.testing.assert_array_equal(outcomes, ref.outcomes)
+    np.testing.assert_array_equal(lengths, ref.lengths)
+    np.testing.assert_array_equal(returns, ref.returns)
+    np.testing.assert_array_equal(greedy, ref.greedy_lengths)
+    assert (outcomes == 1).any() and (greedy > 0).any()  # it did learn something
