@@ -124,3 +124,33 @@ def test_the_c_loop_of_the_benchmark_does_the_q_learning_kernels_work(tmp_path):
     np.testing.assert_array_equal(returns, ref.returns)
     np.testing.assert_array_equal(greedy, ref.greedy_lengths)
     assert (outcomes == 1).any() and (greedy > 0).any()  # it did learn something
+
+
+@pytest.mark.slow
+def test_stale_kernels_are_purged_from_a_numba_cache_dir_too(tmp_path):
+    """An install on read-only site-packages caches kernels under ``NUMBA_CACHE_DIR``: after an
+    upgrade changes the helpers the kernels compile in, the kernels cached there must go too. A
+    stamp that does not match the sources stands for the upgrade."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("from pathlib import Path; import frozenlab.algorithms._core as c; "
+            "print(c._kernel_cache_dirs(Path(c.__file__).parent)[-1])")
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    run = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         check=True)
+    cache = type(tmp_path)(run.stdout.strip())
+    assert cache.parent == tmp_path  # numba's locator under NUMBA_CACHE_DIR
+    stamp = cache / "kernel-helpers.sha256"
+    digest = stamp.read_text()
+    stale = cache / "sarsa.sarsa_kernel-1.py311.nbi"
+    stale.write_bytes(b"an index of kernels compiled against older helpers")
+    stamp.write_text("0" * 64)
+    subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True)
+    assert not stale.exists() and stamp.read_text() == digest
+    # with a matching stamp nothing is touched
+    kept = cache / "sarsa.sarsa_kernel-2.py311.nbi"
+    kept.write_bytes(b"current")
+    subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True)
+    assert kept.exists()
