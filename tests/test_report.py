@@ -488,6 +488,7 @@ def study_dir_full(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_report_on_binned_and_full_stores(study_dir, study_dir_full, tmp_path):
     """Both kinds of store give the same report: tables and claims from the summaries, Figure 11
     from the trace (stored, or recomputed from the run's config and checked against its Q), and

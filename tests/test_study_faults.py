@@ -328,6 +328,23 @@ def test_directory_of_another_study_is_refused(fault_study, reference, tmp_path,
     assert snapshot(out) == before
 
 
+def test_directory_of_an_older_frozenlab_is_refused(fault_study, reference, tmp_path, capsys,
+                                                   one_line_error, snapshot):
+    """A directory written by the one-file-per-run store (study.json format 1) is refused by
+    run and by report, with nothing written."""
+    out = tmp_path / "out"
+    shutil.copytree(reference[0], out)
+    study_json = out / "study.json"
+    study_json.write_text(study_json.read_text().replace('"frozenlab.study/2"',
+                                                         '"frozenlab.study/1"'))
+    before = snapshot(out)
+    assert main(["run", str(fault_study), "--out", str(out)]) == 1
+    assert "written by an older frozenlab" in one_line_error(capsys.readouterr().err)
+    assert main(["report", str(out)]) != 0
+    assert "written by an older frozenlab" in one_line_error(capsys.readouterr().err)
+    assert snapshot(out) == before
+
+
 def test_non_study_directory_is_refused(fault_study, tmp_path, capsys, one_line_error, snapshot):
     out = tmp_path / "home"
     out.mkdir()

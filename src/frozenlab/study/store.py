@@ -403,42 +403,39 @@ def _batch_files(out) -> list[Path]:
 
 # --------------------------------------------------------------------------- reading, cached
 class _Reader:
-    """Which file holds each run, and the decoded files, cached per directory; refreshed when
-    the directory's batch files change (names, sizes, mtimes)."""
+    """Which file holds each run, and the decoded files, cached per directory: the index is
+    rebuilt when ``runs/`` changes (its mtime: a file added, renamed or removed), a decoded
+    file is used while its size and mtime are those it was read with."""
 
     def __init__(self):
         self._index: dict[str, tuple[tuple, dict[str, Path]]] = {}
         self._files: OrderedDict[tuple, dict[str, dict]] = OrderedDict()
 
-    @staticmethod
-    def _signature(files: list[Path]) -> tuple:
-        out = []
-        for p in files:
-            try:
-                st = p.stat()
-            except FileNotFoundError:
-                continue
-            out.append((p.name, st.st_size, st.st_mtime_ns))
-        return tuple(out)
-
-    def where(self, out, rid: str) -> Path:
+    def _runs_index(self, out, fresh: bool) -> dict[str, Path]:
         key = str(Path(out).resolve())
-        files = _batch_files(out)
-        sig = self._signature(files)
+        try:
+            st = (Path(out) / RUNS).stat()
+            sig: tuple = (st.st_mtime_ns, st.st_ino)
+        except OSError:
+            sig = ()
         cached = self._index.get(key)
-        if cached is None or cached[0] != sig:
+        if fresh or cached is None or cached[0] != sig:
             index: dict[str, Path] = {}
-            for path in files:
+            for path in _batch_files(out):
                 try:
                     for r in read_run_ids(path):
                         index.setdefault(r, path)
                 except (CorruptRun, FileNotFoundError):
                     continue
             self._index[key] = cached = (sig, index)
-        path = cached[1].get(rid)
-        if path is None:
-            raise StoreError(f"run {rid!r}: no finished run in {str(out)!r}")
-        return path
+        return cached[1]
+
+    def where(self, out, rid: str) -> Path:
+        for fresh in (False, True):  # a miss rebuilds the index once (mtime granularity)
+            path = self._runs_index(out, fresh).get(rid)
+            if path is not None and path.exists():
+                return path
+        raise StoreError(f"run {rid!r}: no finished run in {str(out)!r}")
 
     def record(self, out, rid: str, verify: bool = True) -> dict:
         path = self.where(out, rid)
