@@ -330,6 +330,26 @@ def test_a_grid_runs_grows_and_keeps_its_run_ids(tmp_path, assert_same_runs):
     assert_same_runs(out, ref, [run_id(c) for c in grown.runs])
 
 
+def test_bytes_per_run(tmp_path):
+    """600 binned runs on 4x4 (200 bins each) keep well under 2 kB a run: a 10^5-run sweep is a
+    few hundred MB."""
+    study = parse_study(textwrap.dedent("""
+        name = "size"
+        seeds = 300
+        algorithms = ["q_learning"]
+        [[lakes]]
+        map = "4x4"
+        episodes = 400
+        [environments]
+        original = {}
+        valid = { actions = "valid" }
+    """))
+    report = run_study(study, tmp_path / "out", workers=1, notice=_quiet)
+    assert report.computed == 600 and report.batches <= 60
+    size = sum(p.stat().st_size for p in _batch_files(tmp_path / "out"))
+    assert size / report.computed < 2000, size / report.computed
+
+
 def test_make_batches():
     study = parse_study(STUDY.replace("seeds = 2", "seeds = 200"))
     runs = study.runs  # 1800 runs
