@@ -190,3 +190,8 @@ def test_address_of_a_two_node_cluster(ray, ray_cluster, tmp_path, capsys, write
     assert not ray.is_initialized()  # the driver disconnected; the cluster is the fixture's
     assert _names(tmp_path / "ray") == _names(tmp_path / "local")
     assert_same_runs(tmp_path / "ray", tmp_path / "local", [run_id(c) for c in study.runs])
+    # without --workers, batches for the cluster's CPUs (2 here): the same batches again
+    again = run_study(study, tmp_path / "ray2", backend="ray", address=ray_cluster,
+                      notice=lambda line: None)
+    assert again.workers == 2 and _names(tmp_path / "ray2") == _names(tmp_path / "local")
+    assert_same_runs(tmp_path / "ray2", tmp_path / "local", [run_id(c) for c in study.runs])

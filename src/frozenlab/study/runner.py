@@ -278,7 +278,8 @@ def run_study(study: Study, out, *, workers: int | None = None, backend: str = "
             another runner holds its lock; a study grown by new grid values or seeds computes
             only the new runs).
         workers: processes computing (local: this one and ``workers - 1`` spawned) or CPUs of
-            a local Ray (default: every core).
+            a local Ray (default: every core); the runs are cut into about 8 batches per
+            worker (with ``address`` and no ``workers``: per CPU of the cluster).
         backend: ``"local"`` or ``"ray"``.
         address: Ray cluster address (``ray`` backend only); default: start a local Ray.
         progress: show the progress bar (default: when stdout and stderr are terminals).
@@ -301,6 +302,7 @@ def run_study(study: Study, out, *, workers: int | None = None, backend: str = "
     traces = traces if traces is not None else getattr(study, "traces", "binned")
     if traces not in TRACES:
         raise ValueError(f"traces: expected one of {', '.join(TRACES)}, got {traces!r}")
+    cluster_cpus = backend == "ray" and bool(address) and workers is None
     workers = workers or default_workers()
     if backend == "ray" and address:
         _check_reachable(address)  # fail fast, before anything is written
@@ -327,7 +329,7 @@ def run_study(study: Study, out, *, workers: int | None = None, backend: str = "
         bar = _Progress(bool(progress) and bool(todo), len(runs), skipped)
         try:
             if backend == "ray" and todo:
-                _run_ray(store, todo, workers, address, traces, bar, report)
+                _run_ray(store, todo, workers, address, traces, bar, report, cluster_cpus)
             else:
                 batches = make_batches(todo, workers, traces)
                 if workers == 1 or len(batches) <= 1:  # in this process (nothing, if all done)
@@ -438,7 +440,7 @@ def _check_reachable(address: str, timeout: float = 5.0) -> None:
 
 
 def _run_ray(store: ResultsStore, todo: list[dict], workers: int, address: str | None,
-             traces: str, bar: _Progress, report: RunReport) -> None:
+             traces: str, bar: _Progress, report: RunReport, cluster_cpus: bool = False) -> None:
     import logging
 
     try:
@@ -463,6 +465,9 @@ def _run_ray(store: ResultsStore, todo: list[dict], workers: int, address: str |
     try:
         if address is None or address == "local":
             warm_up(todo)  # local Ray workers share this machine's numba cache
+        if cluster_cpus:  # an existing cluster and no --workers: batch for all of its CPUs
+            workers = max(1, int(ray.cluster_resources().get("CPU", workers)))
+            report.workers = workers
         batches = make_batches(todo, workers, traces)
         task = ray.remote(num_cpus=1)(_ray_task)
         refs = {task.remote(batch, traces): batch for batch in batches}
