@@ -188,7 +188,9 @@ def warm_up(configs: list[dict]) -> None:
 
 
 def _cost(config: dict) -> int:
-    return int(config["episodes"]) * int(config["max_steps"])
+    """A bound on the run's steps: episodes × step limit (without a limit, its cap)."""
+    limit = config.get("max_steps") or config.get("step_cap") or 100_000
+    return int(config["episodes"]) * int(limit)
 
 
 def make_batches(todo: list[dict], workers: int, traces: str = "binned") -> list[list[dict]]:
