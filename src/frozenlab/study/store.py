@@ -449,7 +449,10 @@ class _Reader:
                 raise StoreError(f"run {rid!r}: its batch file {path.name} is damaged ({exc}); "
                                  "rerun the study to recompute it") from None
             self._files[key] = records
-            while len(self._files) > 8:
+            # at most 8 decoded files, and (keeping the newest) at most 64 MB of them on disk
+            # (full traces decode to a few times that)
+            while len(self._files) > 8 or (len(self._files) > 1 and sum(
+                    k[1] for k in self._files) > 64 * 2**20):
                 self._files.popitem(last=False)
         self._files.move_to_end(key)
         return records[rid]
