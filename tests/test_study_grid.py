@@ -467,7 +467,8 @@ def test_bad_grid_is_refused_with_its_key_path(extra, expected):
      ["lakes[0].episodes[2]: value 10 given twice (also at [0]); each value of a grid must "
       "differ"]),
     ("seeds = 1\nalgorithms = 'mc'\nepisodes = 5\n[[lakes]]\nmap = '4x4'\nmax_steps = [10, 2.5]\n",
-     ["lakes[0].max_steps[1]: expected an integer from 1 to 10000000, got 2.5"]),
+     ["lakes[0].max_steps[1]: expected an integer from 1 to 10000000 or \"none\" (no step "
+      "limit), got 2.5"]),
     ("seeds = 1\nalgorithms = 'mc'\nepisodes = 5\n[[lakes]]\nmap = '4x4'\nmax_steps = [[10]]\n",
      ["lakes[0].max_steps[0]: expected one value, got a list [10]; a grid is one flat list of "
       "values"]),

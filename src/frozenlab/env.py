@@ -16,7 +16,16 @@ from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
 from .maps import LakeMap
-from .model import ACTION_NAMES, CONTINUE, FAIL, GOAL, Rewards, TabularModel, default_max_steps
+from .model import (
+    ACTION_NAMES,
+    CONTINUE,
+    FAIL,
+    GOAL,
+    Rewards,
+    TabularModel,
+    check_step_limit,
+    default_max_steps,
+)
 
 __all__ = ["FrozenLakeEnv", "register_envs", "VARIANTS", "ENTRY_POINT"]
 
@@ -86,6 +95,11 @@ class FrozenLakeEnv(gym.Env):
       on 10x10). The env applies this limit itself, so its registered specs have
       ``max_episode_steps=None``; ``gym.make(..., max_episode_steps=N)`` adds Gymnasium's
       ``TimeLimit`` on top (the shorter limit wins). A terminating step is never also truncated.
+    - ``max_steps=None`` is the report's protocol: no step limit, an episode ends only at the
+      goal or in a hole. Only the safety cap ``step_cap`` (default 10⁵ steps,
+      :data:`frozenlab.model.DEFAULT_STEP_CAP`) truncates it, so that a policy bumping into a
+      wall forever still ends; ``frozenlab.train`` on such an env trains under the same protocol
+      and counts those episodes as cut.
 
     Stepping again after the episode ended, without ``reset()``, raises
     ``gymnasium.error.ResetNeeded``.
@@ -105,7 +119,7 @@ class FrozenLakeEnv(gym.Env):
     import frozenlab
 
     gym.make("frozenlab/FrozenLake-v0", map="4x4", rewards="original", actions="all",
-             slip=0.0, render_mode=None, max_steps=None)
+             slip=0.0, render_mode=None, max_steps="default", step_cap=None)
     ```
     - ``map``: a built-in name (``"4x4"``, ``"10x10"``), a map file, rows of ``S/F/H/G`` or a
       :class:`frozenlab.LakeMap`.
@@ -115,7 +129,11 @@ class FrozenLakeEnv(gym.Env):
       ``2/3``).
     - ``render_mode``: ``None``, ``"rgb_array"`` (the report's picture), ``"ansi"`` (text) or
       ``"human"`` (a tkinter window at ``render_fps`` frames a second).
-    - ``max_steps``: the env's own step limit (``None``: the default above).
+    - ``max_steps``: the env's own step limit: an integer, ``"default"`` (the default above) or
+      ``None`` (no step limit, truncated only by ``step_cap``; ``"none"`` is accepted too).
+    - ``step_cap``: with ``max_steps=None`` only, the steps after which an episode is truncated
+      (default 10⁵). ``env.unwrapped.max_steps`` is the limit (None without one) and
+      ``env.unwrapped.step_cap`` the cap (None with a limit).
     - ``model``: instead of the four above, a ready :class:`frozenlab.TabularModel` (for example
       ``TabularModel.from_gymnasium(gym.make("Taxi-v4"))``; rendering needs a model with a lake).
     - ``cell``: pixels per tile side in ``rgb_array`` and ``human`` modes (64).
@@ -138,10 +156,11 @@ class FrozenLakeEnv(gym.Env):
         actions: str = "all",
         slip: float = 0.0,
         render_mode: str | None = None,
-        max_steps: int | None = None,
+        max_steps: int | str | None = "default",
         *,
         model: TabularModel | None = None,
         cell: int = 64,
+        step_cap: int | None = None,
     ):
         if model is not None:
             given = {"map": map, "rewards": rewards, "actions": actions, "slip": slip}
@@ -160,17 +179,17 @@ class FrozenLakeEnv(gym.Env):
         if render_mode is not None and model.lake is None:
             raise ValueError(f"render_mode: {model.name} has no lake map to draw; "
                              "use render_mode=None")
-        if max_steps is None:
+        if isinstance(max_steps, str) and max_steps.strip().lower() == "default":
             max_steps = default_max_steps(model.n_states)
-        elif isinstance(max_steps, bool) or not isinstance(max_steps, int | np.integer) or (
-            max_steps < 1
-        ):
-            raise ValueError(f"max_steps: expected a positive integer or None, got {max_steps!r}")
+        limit, cap = check_step_limit(max_steps, step_cap)
         from .render import check_cell
 
         self.model = model
         self.lake = model.lake
-        self.max_steps = int(max_steps)
+        self.max_steps = limit  # None: the report's protocol, truncated only by the cap
+        self.step_cap = cap
+        # Truncation after this many steps: the limit, or else the cap (one is always set).
+        self._limit = limit if limit is not None else int(cap or 0)
         self.render_mode = render_mode
         self.cell = check_cell(cell)
         self.masked = model.actions == "valid"
@@ -255,7 +274,7 @@ class FrozenLakeEnv(gym.Env):
         self.s = int(self._next_state[s, a, k])
         self.lastaction = a
         self.steps += 1
-        truncated = not terminated and self.steps >= self.max_steps
+        truncated = not terminated and self.steps >= self._limit
         self.done = terminated or truncated
         self.trajectory.append(self.s)
         if self.render_mode == "human":
@@ -296,7 +315,8 @@ class FrozenLakeEnv(gym.Env):
     @property
     def outcome(self) -> str | None:
         """How the episode stands: ``None`` while running, then ``"goal"``, ``"hole"`` (a
-        terminal failure: ``"fail"`` on a model without a lake) or ``"timeout"``."""
+        terminal failure: ``"fail"`` on a model without a lake) or ``"timeout"`` (truncated: the
+        step limit, or the cap when there is none)."""
         if not self.done:
             return None
         if self._last_outcome == GOAL:

@@ -1,9 +1,15 @@
 """Metrics, defined once (docs/design.md, "Metrics"): small pure functions over the
 per-episode arrays of a trace, and aggregation over seeds with bootstrap intervals.
 
-Outcome codes are :mod:`frozenlab.model`'s: ``CONTINUE`` (the step limit cut the episode),
-``GOAL``, ``FAIL`` (a hole). Episode counts are 1-based: "episodes to correct policy = 1250" means
-the greedy policy was correct after episode 1250 and every later one.
+Outcome codes are :mod:`frozenlab.model`'s: ``GOAL``, ``FAIL`` (a hole) and ``CONTINUE``: the
+episode was *cut*, it ended without terminating. Under an ordinary step limit (``max_steps`` N)
+that is an episode that ran N moves; under the report's protocol (``max_steps=None``: an episode
+ends only at the goal or in a hole) it is one that the safety cap ``step_cap`` stopped (a policy
+bumping into a wall). Either way it is counted, as ``ratio_cut``, never dropped: reaching +
+falling + cut = 1, and reaching + falling = 1 exactly when nothing was cut. The run's summary
+says which protocol it used (``max_steps``, ``step_cap``). Episode counts are 1-based: "episodes
+to correct policy = 1250" means the greedy policy was correct after episode 1250 and every later
+one.
 
 Every confidence interval of the package is a seeded percentile bootstrap of a mean over seeds,
 computed here: :func:`bootstrap_ci` (one metric), :func:`bootstrap_band` (a curve, pointwise) and
@@ -20,6 +26,7 @@ from .model import CONTINUE, FAIL, GOAL
 
 __all__ = [
     "outcome_ratios",
+    "outcome_counts",
     "first_success",
     "episodes_until_always",
     "bootstrap_ci",
@@ -34,18 +41,27 @@ __all__ = [
 CORRECT_TOLERANCE = 0.01
 
 
+def outcome_counts(outcomes: np.ndarray) -> dict[str, int]:
+    """Episodes that reached the goal, fell in a hole, and were cut (ended without terminating:
+    the step limit, or the cap when there is no step limit)."""
+    counts = np.bincount(np.asarray(outcomes).astype(np.int64).ravel(), minlength=3)
+    return {"reached": int(counts[GOAL]), "fell": int(counts[FAIL]),
+            "cut": int(counts[CONTINUE])}
+
+
 def outcome_ratios(outcomes: np.ndarray) -> dict[str, float]:
-    """Share of episodes that reached the goal, fell in a hole, or hit the step limit."""
-    outcomes = np.asarray(outcomes)
-    n = outcomes.size
+    """Share of episodes that reached the goal (``ratio_reaching``), fell in a hole
+    (``ratio_falling``) and were cut (``ratio_cut``: the step limit, or the cap under the
+    report's protocol); the three sum to 1. ``ratio_timeout`` is ``ratio_cut`` again, under its
+    old name (kept for stored studies and its readers): do not add it to the others."""
+    n = np.asarray(outcomes).size
     if n == 0:
-        return {"ratio_reaching": math.nan, "ratio_falling": math.nan, "ratio_timeout": math.nan}
-    counts = np.bincount(outcomes.astype(np.int64), minlength=3)
-    return {
-        "ratio_reaching": counts[GOAL] / n,
-        "ratio_falling": counts[FAIL] / n,
-        "ratio_timeout": counts[CONTINUE] / n,
-    }
+        return {"ratio_reaching": math.nan, "ratio_falling": math.nan, "ratio_cut": math.nan,
+                "ratio_timeout": math.nan}
+    counts = outcome_counts(outcomes)
+    cut = counts["cut"] / n
+    return {"ratio_reaching": counts["reached"] / n, "ratio_falling": counts["fell"] / n,
+            "ratio_cut": cut, "ratio_timeout": cut}
 
 
 def first_success(outcomes: np.ndarray) -> int | None:

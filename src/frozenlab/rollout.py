@@ -114,7 +114,9 @@ def policy_episode(model, policy, *, seed: int | None = 0,
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int | np.integer)
                              or seed < 0):
         raise ValueError(f"seed: expected a non-negative integer or None, got {seed!r}")
-    env = FrozenLakeEnv(model=model, max_steps=limit if limit is not None else own_limit)
+    # (None would be FrozenLakeEnv's "no step limit"; without a limit of its own: the default)
+    env = FrozenLakeEnv(model=model, max_steps=limit if limit is not None else
+                        own_limit if own_limit is not None else "default")
     s, _ = env.reset(seed=None if seed is None else int(seed))
     states = [s]
     while not env.done:

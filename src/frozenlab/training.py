@@ -24,7 +24,15 @@ from .algorithms import LABELS, canonical
 from .algorithms import _call as kernel_call
 from .defaults import default_hyperparameters
 from .maps import LakeMap
-from .model import CONTINUE, GOAL, Rewards, TabularModel, default_max_steps, resolve_model
+from .model import (
+    CONTINUE,
+    GOAL,
+    Rewards,
+    TabularModel,
+    check_step_limit,
+    default_max_steps,
+    resolve_model,
+)
 from .schedules import Schedule
 from .validate import check_finite, check_int, check_unit
 
@@ -68,6 +76,16 @@ def _shortest_path_moves(model: TabularModel) -> int | None:
     return model.__dict__[key]
 
 
+def _own_step_cap(env, env_limit: int | None) -> int | None:
+    """The cap of a frozenlab env made without a step limit (``max_steps=None``) and not
+    wrapped in a ``TimeLimit``; None for anything else."""
+    base = getattr(env, "unwrapped", None)
+    if base is None or env_limit is not None or getattr(base, "max_steps", 0) is not None:
+        return None
+    cap = getattr(base, "step_cap", None)
+    return int(cap) if isinstance(cap, int | np.integer) and not isinstance(cap, bool) else None
+
+
 def train(
     algorithm: str,
     env="4x4",
@@ -77,7 +95,8 @@ def train(
     gamma: float | None = None,
     alpha=None,
     epsilon=None,
-    max_steps: int | None = None,
+    max_steps: int | str | None = "default",
+    step_cap: int | None = None,
     rewards: Rewards = "original",
     actions: str = "all",
     slip: float = 0.0,
@@ -100,12 +119,23 @@ def train(
             (default: see :func:`default_hyperparameters`). For MC, ``"visit_count"`` is the
             sample average.
         epsilon: exploration rate in [0, 1], a number or a schedule.
-        max_steps: step limit per episode (default: the env's, else ``max(100, 2·states)``).
+        max_steps: step limit per episode: an integer, or ``"default"`` (the env's own limit,
+            else ``max(100, 2·states)``), or ``None`` (also ``"none"``) for the report's
+            protocol: no step limit, an episode ends only at the goal or in a hole, and
+            ``step_cap`` stops one that never does (a frozenlab env made with
+            ``max_steps=None`` gives this by default, with its own cap).
+        step_cap: only with ``max_steps=None``: the moves after which an episode is cut
+            (default :data:`frozenlab.model.DEFAULT_STEP_CAP`, 10⁵). Cut episodes (outcome
+            ``CONTINUE`` in the trace) are counted in the summary as ``episodes_cut`` and
+            ``ratio_cut``; when none is cut, ratio of reaching + ratio of falling = 1. Monte Carlo
+            keeps an episode in three arrays of ``step_cap`` entries (24 bytes a move: 2.4 MB
+            for 10⁵).
         rewards, actions, slip: the lake variant when ``env`` is a map (see
             :meth:`TabularModel.from_lake`).
         q_init: initial value of every Q(s, a) of a non-terminal state.
         first_visit: MC only; False gives every-visit MC.
-        learn_truncated: MC only; whether episodes cut by the step limit are learned from.
+        learn_truncated: MC only; whether episodes cut by the step limit (or the cap) are
+            learned from.
         check_every: on stochastic models, compute the greedy policy's exact success
             probability every this many episodes (default: 1000 checks per run).
     """
@@ -124,9 +154,18 @@ def train(
     eps_s.validate("epsilon", 0.0, 1.0)
     alpha_s = Schedule.coerce(defaults["alpha"] if alpha is None else alpha, "alpha")
     alpha_s.validate("alpha", 0.0, 1.0, low_open=True)
-    if max_steps is None:
-        max_steps = env_limit if env_limit is not None else default_max_steps(model.n_states)
-    max_steps = check_int("max_steps", max_steps, 1)
+    if isinstance(max_steps, str) and max_steps.strip().lower() == "default":
+        protocol_cap = _own_step_cap(env, env_limit)
+        if protocol_cap is not None:  # an env without a step limit: its protocol and cap
+            max_steps = None
+            step_cap = protocol_cap if step_cap is None else step_cap
+        else:
+            max_steps = env_limit if env_limit is not None else default_max_steps(model.n_states)
+    max_steps, step_cap = check_step_limit(max_steps, step_cap)
+    # The kernels take one per-episode limit: the step limit, or else the cap (no kernel change,
+    # and the same code and speed for an ordinary limit).
+    limit = max_steps if max_steps is not None else step_cap
+    assert limit is not None
     q_init = check_finite("q_init", q_init)
     deterministic = model.is_deterministic
     if check_every is None:
@@ -140,7 +179,7 @@ def train(
     if not st.any():  # xoshiro's one forbidden state; SeedSequence never yields it in practice
         st[0] = np.uint64(1)
     kernel_env, params, trace, work = kernel_call.prepare(
-        algorithm, model, Q, episodes=episodes, max_steps=max_steps, gamma=gamma,
+        algorithm, model, Q, episodes=episodes, max_steps=limit, gamma=gamma,
         epsilon=eps_s, alpha=alpha_s, check_every=check_every, first_visit=first_visit,
         learn_truncated=learn_truncated)
     # A call with zero episodes loads (or compiles) the kernel for these argument types, so the
@@ -161,6 +200,8 @@ def train(
         "actions": model.actions, "slip": model.slip,
         "map": list(model.lake.rows) if model.lake is not None else None,
     }
+    if max_steps is None:  # the report's protocol; a run with a step limit has no cap key
+        config["step_cap"] = step_cap
     return TrainingResult(
         config=config, model=model, q=Q, outcomes=trace.outcome, lengths=trace.length,
         returns=trace.ret, greedy_lengths=trace.greedy_length,
@@ -173,7 +214,9 @@ def train(
 class TrainingResult:
     """What one training run produced: the final Q table and the per-episode trace.
 
-    Per-episode arrays (index k = episode k + 1): ``outcomes`` (0 step limit, 1 goal, 2 hole),
+    Per-episode arrays (index k = episode k + 1): ``outcomes`` (1 goal, 2 hole, 0 *cut*: ended
+    without terminating, by the step limit ``config["max_steps"]`` or, when that is None (the
+    report's protocol), by the safety cap ``config["step_cap"]``),
     ``lengths`` (moves), ``returns`` (undiscounted), ``greedy_lengths`` (moves the greedy policy
     after this episode takes to the goal, -1 if it does not get there; deterministic models),
     ``greedy_success`` (its exact success probability; stochastic models, else None),
@@ -266,7 +309,16 @@ class TrainingResult:
         return solution, evaluation, opt_success
 
     def summary(self) -> dict:
-        """Every metric of the run (docs/design.md defines them), as plain JSON-ready values."""
+        """Every metric of the run (docs/design.md defines them), as plain JSON-ready values.
+
+        Outcomes: ``ratio_reaching``, ``ratio_falling`` and ``ratio_cut`` (episodes that ended
+        without terminating) sum to 1, and ``episodes_cut`` counts the cut ones; when none is
+        cut, reaching + falling = 1 exactly. ``ratio_timeout`` is ``ratio_cut`` under its old
+        name (stored studies and the tables read it). The protocol is in ``max_steps`` (the
+        step limit) and ``step_cap``: ``max_steps`` an integer and ``step_cap`` None for an
+        ordinary limit (cut = hit the limit), or ``max_steps`` None and ``step_cap`` an
+        integer for the report's protocol (no step limit; cut = hit the cap).
+        """
         if self._summary is not None:
             return dict(self._summary)
         solution, evaluation, opt_success = self._truth
@@ -274,6 +326,9 @@ class TrainingResult:
                "model": self.model.name, "episodes": self.episodes, "seed": self.config["seed"],
                "steps": self.steps}
         out.update({k: float(v) for k, v in metrics.outcome_ratios(self.outcomes).items()})
+        out["episodes_cut"] = metrics.outcome_counts(self.outcomes)["cut"]
+        out["max_steps"] = self.config.get("max_steps")
+        out["step_cap"] = self.config.get("step_cap")
         out["first_success"] = metrics.first_success(self.outcomes)
         shortest = _shortest_path_moves(self.model)
         if self.greedy_success is None:  # deterministic: read the per-episode path lengths

@@ -28,6 +28,39 @@ def _rewards_arg(text: str) -> Rewards:
     return goal, hole, step
 
 
+def _max_steps_arg(text: str | None):
+    """``--max-steps``: absent (train()'s default), a positive integer, or ``none`` (the
+    report's protocol: no step limit, only the safety cap)."""
+    if text is None:
+        return "default"
+    if text.strip().lower() == "none":
+        return None
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    from ..model import MAX_EPISODE_STEPS
+
+    if not 1 <= value <= MAX_EPISODE_STEPS:
+        raise CLIError(f"--max-steps {text!r}: expected an integer from 1 to "
+                       f"{MAX_EPISODE_STEPS}, or none (no step limit: an episode ends at the goal "
+                       "or in a hole, cut only by --step-cap)")
+    return value
+
+
+def _step_cap_arg(value: int | None, max_steps) -> int | None:
+    from ..model import MAX_EPISODE_STEPS
+
+    if value is None:
+        return None
+    if max_steps is not None:
+        raise CLIError(f"--step-cap {value}: applies only with --max-steps none (no step limit)")
+    if not 1 <= value <= MAX_EPISODE_STEPS:
+        raise CLIError(f"--step-cap {value}: expected an integer from 1 to {MAX_EPISODE_STEPS} "
+                       "(moves after which an episode without a step limit is cut)")
+    return value
+
+
 def _fmt(value) -> str:
     if value is None:
         return "—"
@@ -44,7 +77,8 @@ def _fmt(value) -> str:
 
 SUMMARY_ROWS = [
     ("ratio_reaching", "ratio of reaching"), ("ratio_falling", "ratio of falling"),
-    ("ratio_timeout", "ratio of timeouts"), ("first_success", "first success (episode)"),
+    ("ratio_cut", "ratio of cut episodes"), ("episodes_cut", "cut episodes"),
+    ("first_success", "first success (episode)"),
     ("episodes_to_correct", "episodes to correct policy"),
     ("episodes_to_optimal", "episodes to optimal policy"),
     ("final_path_length", "final path length"), ("shortest_path_length", "shortest path"),
@@ -70,7 +104,12 @@ def train(
     alpha: str = typer.Option(None, help="step size: 0.1, linear:0.5:0.05:N, visit_count, ..."),
     epsilon: str = typer.Option(None, help="exploration: 0.1, linear:1:0.01:N, "
                                            "exponential:1:0.999:0.01"),
-    max_steps: int = typer.Option(None, help="step limit per episode (default max(100, 2·cells))"),
+    max_steps: str = typer.Option(
+        None, help="step limit per episode (default max(100, 2·cells)), or none: the report's "
+                   "protocol, an episode ends only at the goal or in a hole"),
+    step_cap: int = typer.Option(
+        None, help="with --max-steps none: cut an episode after this many moves (default "
+                   "100000); cut episodes are counted (ratio_cut)"),
     first_visit: bool = typer.Option(True, "--first-visit/--every-visit", help="MC only"),
     as_json: bool = typer.Option(False, "--json", help="print the summary as JSON"),
     save: Path = typer.Option(None, help="write the result (.npz) for `frozenlab show --policy`"),
@@ -80,6 +119,8 @@ def train(
     from ..training import train as run_training
 
     algo = canonical(algorithm)
+    limit = _max_steps_arg(max_steps)
+    cap = _step_cap_arg(step_cap, limit)
     if actions not in ("all", "valid"):
         raise CLIError(f"--actions: expected all or valid, got {actions!r}")
     if save is not None:
@@ -92,7 +133,7 @@ def train(
             raise CLIError(f"--save: folder {str(parent)!r} is not writable")
     result = run_training(
         algo, map, episodes=episodes, seed=seed, gamma=gamma, alpha=alpha, epsilon=epsilon,
-        max_steps=max_steps, rewards=_rewards_arg(rewards), actions=actions, slip=slip,
+        max_steps=limit, step_cap=cap, rewards=_rewards_arg(rewards), actions=actions, slip=slip,
         first_visit=first_visit)
     summary = result.summary()
     saved = result.save(save) if save is not None else None
@@ -108,8 +149,13 @@ def train(
     console = Console()
     console.print(f"[bold]{summary['label']}[/bold] on {result.model.name}: rewards {rewards}, "
                   f"actions {actions}" + (f", slip {slip:g}" if slip else ""))
-    console.print(f"{episodes:,} episodes, seed {seed}, γ {cfg['gamma']:g}, "
+    steps = (f"at most {cfg['max_steps']:,} moves" if cfg["max_steps"] is not None else
+             f"no step limit, cut at {cfg['step_cap']:,} moves")
+    console.print(f"{episodes:,} episodes ({steps}), seed {seed}, γ {cfg['gamma']:g}, "
                   f"ε {result.epsilon_schedule}, α {result.alpha_schedule}")
+    if summary["episodes_cut"] and cfg["max_steps"] is None:
+        console.print(f"[bold]{summary['episodes_cut']:,} episodes hit the cap of "
+                      f"{cfg['step_cap']:,} moves[/bold] (counted as cut)")
     table = Table(show_header=True, header_style="bold")
     table.add_column("metric")
     table.add_column("value", justify="right")

@@ -16,7 +16,9 @@ Top level (``name``, ``description`` and ``traces`` optional; ``seeds``, ``algor
     algorithms  = ["mc", "sarsa", "q_learning"]   # or one name; aliases such as "q-learning" ok
     episodes    = 5000              # default for every lake (optional; an array is a grid axis)
     max_steps   = 100               # default for every lake (optional; else train()'s default,
-                                    # max(100, 2 · states); an array is a grid axis)
+                                    # max(100, 2 · states); an array is a grid axis); "none":
+                                    # no step limit (the report's protocol, see below)
+    step_cap    = 100000            # with max_steps = "none": the safety cap (default 10⁵)
     traces      = "binned"          # what the store keeps of each run's per-episode trace:
                                     # "binned" learning curves (default) or the "full" trace
 
@@ -33,7 +35,8 @@ file, relative to the study file) or a table::
     name      = "small"             # label of the lake in the results; default: the map string
                                     # (a file's stem), or "lake<i>" for rows
     episodes  = 3000                # required unless given at the top level; array: grid axis
-    max_steps = 100                 # array: grid axis
+    max_steps = 100                 # array: grid axis; "none": no step limit
+    step_cap  = 100000              # with max_steps = "none" (default: the top level's, or 10⁵)
     hyperparameters = { default = { gamma = 0.9 }, mc = { alpha = 0.1 } }   # this lake only
 
 ``environments`` maps a name to a variant of the lake (default: ``original = {}``)::
@@ -47,6 +50,17 @@ file, relative to the study file) or a table::
 A list of values for ``rewards``, ``actions`` or ``slip`` (for ``rewards`` a list of schemes, e.g.
 ``["original", [10, -1, -0.01]]``; a list of three numbers is one scheme) makes one environment
 per combination, named ``name[key=value,...]`` (e.g. ``slippery[slip=0.1]``).
+
+**No step limit** (the report's protocol: "an episode ends when the robot reaches the frisbee or
+falls into a hole"): ``max_steps = "none"``, at the top level, in a ``[[lakes]]`` item or as a
+value of a ``max_steps`` array (``max_steps = [200, "none"]``; its setting label is ``none``,
+as in ``max_steps=none``). Such a run's config holds ``"max_steps": null`` and ``"step_cap"``,
+the moves after which :func:`frozenlab.train` cuts an episode that has not ended (a policy
+bumping into a wall; ``step_cap``, an integer from 1 to :data:`MAX_STEPS`, default
+:data:`frozenlab.model.DEFAULT_STEP_CAP`, 10⁵). Cut episodes are counted in the summary
+(``episodes_cut``, ``ratio_cut``). A run with a step limit has no ``step_cap`` key, so its
+config and id are those it had before the key existed; ``step_cap`` is refused where no
+``max_steps`` is ``"none"``.
 
 ``hyperparameters`` holds tables, lowest precedence first: :func:`frozenlab.train`'s defaults
 (:func:`frozenlab.defaults.default_hyperparameters`), ``[hyperparameters.default]``,
@@ -186,7 +200,13 @@ from pathlib import Path
 from ..algorithms import ALGORITHMS, ALIASES, canonical
 from ..defaults import default_hyperparameters
 from ..maps import BUILTIN_NAMES, LakeMap, MapError
-from ..model import ACTION_SETS, TabularModel, default_max_steps, resolve_rewards
+from ..model import (
+    ACTION_SETS,
+    DEFAULT_STEP_CAP,
+    TabularModel,
+    default_max_steps,
+    resolve_rewards,
+)
 from ..schedules import Schedule
 from ..validate import check_int, check_unit
 
@@ -200,9 +220,11 @@ MAX_STEPS = 10_000_000
 MAX_RUNS = 1_000_000
 #: What the store keeps of a run's per-episode trace; the first is the default.
 TRACES = ("binned", "full")
-TOP_KEYS = ("name", "description", "seeds", "algorithms", "episodes", "max_steps", "traces",
-            "lakes", "environments", "hyperparameters")
-LAKE_KEYS = ("map", "name", "episodes", "max_steps", "hyperparameters")
+TOP_KEYS = ("name", "description", "seeds", "algorithms", "episodes", "max_steps", "step_cap",
+            "traces", "lakes", "environments", "hyperparameters")
+LAKE_KEYS = ("map", "name", "episodes", "max_steps", "step_cap", "hyperparameters")
+#: ``max_steps = "none"``: no step limit (the report's protocol), its setting label.
+NO_LIMIT = "none"
 RANDOM_KEYS = ("random", "holes", "seeds")
 MAX_RANDOM_LAKES = 10_000
 MAX_RANDOM_SIDE = 1000
@@ -324,7 +346,8 @@ class Study:
     seeds: tuple[int, ...]
     algorithms: tuple[str, ...]
     lakes: tuple[dict, ...]          # {"name", "map" (rows), "source", "episodes", "max_steps"
-                                     # (a list if an axis), "random" (random lakes only)}
+                                     # (a list if an axis; "none": no step limit), "step_cap"
+                                     # (only with a "none"), "random" (random lakes only)}
     environments: tuple[dict, ...]   # {"name", "rewards", "actions", "slip"}
     cells: tuple[dict, ...]          # run configs without "seed", in grid order
     settings: tuple[dict, ...] = ()  # per (lake, algorithm): its axes and settings
@@ -518,14 +541,36 @@ def _check_distinct_labels(path: str, labels: list[str], chk: _Checker) -> bool:
     return ok
 
 
-def _lake_axis(path: str, value, high: int, chk: _Checker) -> tuple[list[int] | None, bool]:
-    """``episodes`` or ``max_steps``: (the values, or None if wrong; whether it is an axis)."""
+def _is_no_limit(value) -> bool:
+    return isinstance(value, str) and value.strip().lower() == NO_LIMIT
+
+
+def _lake_axis(path: str, value, high: int, chk: _Checker,
+               no_limit: bool = False) -> tuple[list | None, bool]:
+    """``episodes`` or ``max_steps``: (the values, or None if wrong; whether it is an axis).
+    With ``no_limit`` (``max_steps``) a value may also be ``"none"``, kept as :data:`NO_LIMIT`
+    (an array may mix it with integers)."""
+
+    def one(p, v):
+        if no_limit and _is_no_limit(v):
+            return NO_LIMIT
+        if no_limit and (isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= high):
+            chk.add(p, f"expected an integer from 1 to {high} or \"none\" (no step limit), got "
+                    f"{_show(v)}")
+            return None
+        return chk.integer(p, v, 1, high)
+
     if not isinstance(value, list):
-        v = chk.integer(path, value, 1, high)
+        v = one(path, value)
         return ([v] if v is not None else None), False
-    if not _check_grid(path, value, chk):
+    problems = _grid_problems(path, value)
+    if no_limit and value and not any(isinstance(v, list) for v in value):
+        problems = []  # "none" mixes with integers; one() checks each value's kind
+    for p, message in problems:
+        chk.add(p, message)
+    if problems:
         return None, True
-    out = [chk.integer(_key(path, j), v, 1, high) for j, v in enumerate(value)]
+    out = [one(_key(path, j), v) for j, v in enumerate(value)]
     good = [v for v in out if v is not None]
     if len(good) < len(out) or not _check_distinct_labels(path, [str(v) for v in good], chk):
         return None, True
@@ -598,9 +643,16 @@ def _resolve(data: dict, base: Path, default_name: str, chk: _Checker, seeds_ove
     top: dict[str, tuple[list[int] | None, bool]] = {}
     for key, high in (("episodes", MAX_EPISODES), ("max_steps", MAX_STEPS)):
         if key in data:
-            top[key] = _lake_axis(key, data[key], high, chk)
+            top[key] = _lake_axis(key, data[key], high, chk, key == "max_steps")
+    top_cap = None
+    if "step_cap" in data:
+        top_cap = chk.integer("step_cap", data["step_cap"], 1, MAX_STEPS)
 
-    lakes = _lakes(data.get("lakes"), base, chk, top) if "lakes" in data else []
+    lakes = _lakes(data.get("lakes"), base, chk, top, top_cap) if "lakes" in data else []
+    if "step_cap" in data and lakes and not any(
+            NO_LIMIT in (lake["max_steps"] or ()) for lake in lakes):
+        chk.add("step_cap", 'applies only where max_steps = "none" (no step limit), and no '
+                "lake has it")
     environments = _environments(data.get("environments", {"original": {}}), chk)
 
     # Hyperparameter layers: (source path, table) per (lake, algorithm), lowest first.
@@ -659,6 +711,8 @@ def _lake_out(lake: dict) -> dict:
     out = {"name": lake["name"], "map": list(lake["lakemap"].rows), "source": lake["source"]}
     for key in ("episodes", "max_steps"):
         out[key] = list(lake[key]) if lake[f"{key}_grid"] else lake[key][0]
+    if NO_LIMIT in lake["max_steps"]:  # only then: a lake without it is listed as before
+        out["step_cap"] = _step_cap(lake)
     if lake["random"] is not None:
         out["random"] = dict(lake["random"])
     return out
@@ -708,7 +762,7 @@ def _algorithms(value, chk: _Checker) -> tuple[str, ...]:
     return tuple(out)
 
 
-def _lakes(value, base: Path, chk: _Checker, top: dict):
+def _lakes(value, base: Path, chk: _Checker, top: dict, top_cap: int | None = None):
     """One record per lake (a random item gives one per seed): name, map, episodes and
     max_steps (lists of values, with whether each is an axis), the item's hyperparameters."""
     if not isinstance(value, list) or not value:
@@ -760,9 +814,17 @@ def _lakes(value, base: Path, chk: _Checker, top: dict):
         axes: dict[str, tuple[list[int] | None, bool]] = {}
         for key, high in (("episodes", MAX_EPISODES), ("max_steps", MAX_STEPS)):
             if key in entry:
-                axes[key] = _lake_axis(_key(path, key), entry[key], high, chk)
+                axes[key] = _lake_axis(_key(path, key), entry[key], high, chk,
+                                       key == "max_steps")
             else:
                 axes[key] = top.get(key, (None, False))
+        step_cap = top_cap
+        if "step_cap" in entry:
+            step_cap = chk.integer(_key(path, "step_cap"), entry["step_cap"], 1, MAX_STEPS)
+            own = axes["max_steps"][0]
+            if own is not None and NO_LIMIT not in own:
+                chk.add(_key(path, "step_cap"), 'applies only where max_steps = "none" (no step '
+                        "limit); this lake's max_steps has no \"none\"")
         if "episodes" not in entry and "episodes" not in top:
             chk.add(_key(path, "episodes"), "missing (give it here or at the top level)")
         hyper = None
@@ -780,6 +842,7 @@ def _lakes(value, base: Path, chk: _Checker, top: dict):
                           else None, "random": info,
                           "episodes": episodes, "episodes_grid": episodes_grid,
                           "max_steps": max_steps, "max_steps_grid": max_steps_grid,
+                          "step_cap": step_cap,
                           "hyperparameters": hyper, "path": path,
                           "group": info["group"] if info else None})
     return lakes
@@ -1162,8 +1225,15 @@ def _materialise(lakes, environments, algorithms, plans, deterministic):
                             "slip": env["slip"], "algorithm": algorithm, SETTING: sid, **hyper}
                     if cell["check_every"] is None:  # train()'s own default
                         cell["check_every"] = 1 if det else max(1, cell["episodes"] // 1000)
+                    if cell["max_steps"] is None:  # no step limit: the cap is part of the run
+                        cell["step_cap"] = _step_cap(lake)
                     cells.append(cell)
     return cells, settings
+
+
+def _step_cap(lake: dict) -> int:
+    """The safety cap of a lake's runs without a step limit."""
+    return DEFAULT_STEP_CAP if lake.get("step_cap") is None else int(lake["step_cap"])
 
 
 def _grid_points(plan: dict, algorithm: str) -> list[tuple[str, dict, dict, dict]]:
@@ -1176,7 +1246,8 @@ def _grid_points(plan: dict, algorithm: str) -> list[tuple[str, dict, dict, dict
     for index in itertools.product(*(range(len(values[key])) for key in axes)):
         pick = dict(zip(axes, index, strict=True))
         episodes = values["episodes"][pick.get("episodes", 0)]
-        hyper = {"episodes": episodes, "max_steps": values["max_steps"][pick.get("max_steps", 0)]}
+        max_steps = values["max_steps"][pick.get("max_steps", 0)]
+        hyper = {"episodes": episodes, "max_steps": None if max_steps == NO_LIMIT else max_steps}
         for key, items in values.items():
             if key in ("episodes", "max_steps"):
                 continue
