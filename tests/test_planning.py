@@ -77,3 +77,31 @@ def test_bad_arguments():
         evaluate_policy(model, np.zeros(3, dtype=int))
     with pytest.raises(ValueError, match="actions must be in 0..3"):
         evaluate_policy(model, np.full(16, 7))
+
+
+@pytest.mark.parametrize("gamma", [0.0, 0.9, 0.99, 1.0])
+@pytest.mark.parametrize("actions", ["all", "valid"])
+def test_deterministic_evaluation_equals_the_linear_solves(gamma, actions):
+    """The walk used on deterministic models gives the sparse solver's numbers (to rounding)
+    for every state, on random lakes and random policies, loops and holes included."""
+    from frozenlab.maps import LakeMap
+    from frozenlab.planning import _evaluate_deterministic, _evaluate_linear
+
+    rng = np.random.default_rng(3)
+    checked = {"success": 0, "loop": 0}
+    for seed in range(12):
+        model = TabularModel.from_lake(LakeMap.random(int(rng.integers(3, 9)), 0.25, seed=seed),
+                                       rewards="reshaped" if seed % 2 else "original",
+                                       actions=actions)
+        for _ in range(8):
+            policy = np.array([rng.choice(np.flatnonzero(model.valid[s]))
+                               for s in range(model.n_states)])
+            fast = _evaluate_deterministic(model, policy, gamma)
+            slow = _evaluate_linear(model, policy, gamma)
+            np.testing.assert_allclose(fast.success, slow.success, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(fast.expected_steps, slow.expected_steps, rtol=1e-12)
+            np.testing.assert_allclose(fast.value, slow.value, rtol=1e-10, atol=1e-12)
+            assert np.array_equal(np.isnan(fast.value), np.isnan(slow.value))
+            checked["success"] += bool((fast.success > 0).any())
+            checked["loop"] += bool(np.isinf(fast.expected_steps[~model.terminal]).any())
+    assert checked["success"] > 0 and checked["loop"] > 0  # both kinds of chain were met

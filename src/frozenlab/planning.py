@@ -117,6 +117,83 @@ def _reaches(P: sp.csr_matrix, targets: np.ndarray) -> np.ndarray:
     return reach
 
 
+def _evaluate_deterministic(model: TabularModel, policy: np.ndarray,
+                           gamma: float) -> PolicyEvaluation:
+    """:func:`evaluate_policy` on a deterministic model, where each state has one successor
+    under the policy: the chain from a state is a path that ends in a terminal move or enters
+    a cycle, so the linear systems reduce to walks. Each state is resolved once, in O(S).
+
+    A path ending in a terminal move gives success [it is the goal], its length as the steps,
+    and the value by the recurrence v = r + γ v(next) from its end. A cycle never terminates:
+    success 0, steps inf, and for γ < 1 the value of its first state
+    Σ_{k<L} γ^k r_k / (1 − γ^L), the others by the recurrence (NaN for γ = 1, as there)."""
+    S = model.n_states
+    idx = np.arange(S)
+    k = np.argmax(model.prob[idx, policy], axis=1)  # the one outcome of each move
+    nxt = model.next_state[idx, policy, k]
+    out = model.outcome[idx, policy, k]
+    rew = model.reward[idx, policy, k]
+    live = ~model.terminal
+    value = np.zeros(S)
+    success = np.zeros(S)
+    steps = np.full(S, np.inf)
+    done = ~live  # terminal states: value 0, success 0, steps inf
+    for s0 in range(S):
+        if done[s0]:
+            continue
+        path = []
+        on_path: dict[int, int] = {}
+        s = s0
+        while not done[s] and s not in on_path and out[s] == CONTINUE:
+            on_path[s] = len(path)
+            path.append(s)
+            s = int(nxt[s])
+        if s in on_path:  # a cycle from path[i] on; everything on the path never terminates
+            cycle = path[on_path[s]:]
+            if gamma < 1.0:
+                total, g = 0.0, 1.0
+                for c in cycle:
+                    total += g * rew[c]
+                    g *= gamma
+                v_next = total / (1.0 - g)
+                value[cycle[0]] = v_next
+                for c in reversed(cycle[1:]):  # v(c) = r(c) + γ v(next(c)), next of last = c0
+                    v_next = rew[c] + gamma * v_next
+                    value[c] = v_next
+                tail, v_next = path[:on_path[s]], value[cycle[0]]
+            else:
+                value[cycle] = np.nan
+                tail, v_next = path[:on_path[s]], np.nan
+            done[cycle] = True
+            for c in reversed(tail):
+                v_next = rew[c] + gamma * v_next
+                value[c] = v_next
+                done[c] = True
+            continue
+        if not done[s]:  # s makes a terminal move
+            value[s] = rew[s]
+            if out[s] == GOAL:
+                success[s], steps[s] = 1.0, 1.0
+            done[s] = True
+        v_next, x, t = value[s], success[s], steps[s]
+        for c in reversed(path):
+            v_next = rew[c] + gamma * v_next
+            value[c] = v_next
+            success[c] = x
+            t = t + 1.0
+            steps[c] = t if x > 0 else np.inf
+            done[c] = True
+    on = model.start > 0
+    start = model.start
+    return PolicyEvaluation(
+        value=value, success=success, expected_steps=steps,
+        value_start=float(start[on] @ value[on]),
+        success_start=float(start[on] @ success[on]),
+        expected_steps_start=float(start[on] @ steps[on]) if np.all(np.isfinite(steps[on]))
+        else float("inf"),
+    )
+
+
 def evaluate_policy(model_or_env, policy, gamma: float = GAMMA) -> PolicyEvaluation:
     """Exact value, success probability and expected steps to the goal of a deterministic policy
     (an action per state), on deterministic and slippery lakes alike.
@@ -127,6 +204,9 @@ def evaluate_policy(model_or_env, policy, gamma: float = GAMMA) -> PolicyEvaluat
       t = 1 + P' t on the states with x > 0;
     - the value solves v = r_π + γ P_π v (γ < 1; with γ = 1 on the states that terminate almost
       surely, the others get NaN).
+
+    On a deterministic model the same numbers come from walking each state's path
+    (:func:`_evaluate_deterministic`), equal to the linear solves to rounding.
     """
     model = resolve_model(model_or_env)[0]
     gamma = check_unit("gamma", gamma)
@@ -136,6 +216,13 @@ def evaluate_policy(model_or_env, policy, gamma: float = GAMMA) -> PolicyEvaluat
                          f"{policy.shape} of {policy.dtype}")
     if policy.min() < 0 or policy.max() >= model.n_actions:
         raise ValueError(f"policy: actions must be in 0..{model.n_actions - 1}")
+    if model.is_deterministic:
+        return _evaluate_deterministic(model, policy, gamma)
+    return _evaluate_linear(model, policy, gamma)
+
+
+def _evaluate_linear(model: TabularModel, policy: np.ndarray, gamma: float) -> PolicyEvaluation:
+    """:func:`evaluate_policy` by sparse linear solves, on any model."""
     P, p_goal, r_pi = _policy_matrix(model, policy)
     S = model.n_states
     eye = sp.identity(S, format="csr")
