@@ -406,3 +406,35 @@ def test_pure_refusals():
         calibrate(frame([run_row("original", "a", 0, 0.5, 10.0, alg="double_q")]), lenient)
     with pytest.raises(ValueError, match="lack the column"):
         calibrate(results.drop(columns="setting"), lenient)
+
+
+def test_a_large_grid_ranks_quickly_and_skips_incomplete_settings():
+    import time
+
+    gen = np.random.default_rng(3)
+    n_settings, seeds = 1500, 20
+    rows = []
+    for k in range(n_settings):
+        for env in ("original", "reshaped", "valid"):
+            if k == 7 and env == "valid":
+                continue  # setting s7 lacks an environment: not ranked
+            reach = gen.uniform(0, 1, seeds)
+            episodes = np.where(gen.random(seeds) < 0.8, gen.integers(10, 3000, seeds), np.nan)
+            rows += [run_row(env, f"s{k}", i, float(reach[i]), float(episodes[i]))
+                     for i in range(seeds)]
+    results = frame(rows)
+    target = parse_target({"tables": {"sarsa": {"4x4": {
+        env: [0.5, 0.5, 300, 6] for env in ("original", "reshaped", "valid")}}}}, "t")
+    start = time.perf_counter()
+    [choice] = calibrate(results, target).choices
+    assert time.perf_counter() - start < 20
+    assert len(choice.ranking) == n_settings - 1 and "s7" not in dict(choice.ranking)
+    distances = [d for _, d in choice.ranking]
+    assert distances == sorted(distances) and choice.distance == distances[0]
+    # the ranking's distances are those of the full aggregation
+    best = results[results["setting"] == choice.setting]
+    assert choice.distance == pytest.approx(sum(
+        cell_distance(target.tables["sarsa"]["4x4"][env],
+                      {k: v["value"] for k, v in aggregate_row(
+                          best[best["environment"] == env]).items()})[0]
+        for env in ("original", "reshaped", "valid")))

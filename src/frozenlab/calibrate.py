@@ -83,6 +83,7 @@ __all__ = [
     "shipped_target",
     "read_target",
     "parse_target",
+    "point_values",
     "aggregate_row",
     "cell_distance",
     "inside",
@@ -253,6 +254,22 @@ def _none(x: float) -> float | None:
     return None if x is None or not math.isfinite(x) else float(x)
 
 
+def point_values(rows) -> dict[str, float | None]:
+    """What the distance uses of one (lake, environment, algorithm, setting), ``rows`` a
+    DataFrame with a row a seed: the mean ratios; the median episode number and length over the
+    seeds that have one, None (never) when fewer than half do."""
+    out: dict[str, float | None] = {}
+    for key in COLUMNS:
+        values = np.asarray(rows[key], dtype=float)
+        finite = _finite(values)
+        if key.startswith("ratio"):
+            out[key] = float(finite.mean()) if finite.size else None
+        else:
+            out[key] = float(np.median(finite)) if values.size and 2 * finite.size >= \
+                values.size else None
+    return out
+
+
 def aggregate_row(rows) -> dict[str, dict[str, Any]]:
     """Our side of one (lake, environment, algorithm, setting): for each of :data:`COLUMNS`,
     ``value`` (what the distance uses: mean ratio; median episode number / length over the seeds
@@ -261,18 +278,14 @@ def aggregate_row(rows) -> dict[str, dict[str, Any]]:
     (seeds), and for the episode columns ``share_low``, ``share_high`` (the bootstrap interval of
     the share of seeds with a value). ``rows``: a DataFrame with the four columns, a row a seed."""
     out: dict[str, dict[str, Any]] = {}
+    point = point_values(rows)
     for key in COLUMNS:
         values = np.asarray(rows[key], dtype=float)
-        finite = _finite(values)
-        n, of = int(finite.size), int(values.size)
+        n, of = int(np.isfinite(values).sum()), int(values.size)
         mean, low, high = bootstrap_ci(values)
-        entry: dict[str, Any] = {"value": None, "mean": _none(mean), "low": _none(low),
+        entry: dict[str, Any] = {"value": point[key], "mean": _none(mean), "low": _none(low),
                                  "high": _none(high), "n": n, "of": of}
-        if key.startswith("ratio"):
-            entry["value"] = _none(mean)
-        else:
-            if of and 2 * n >= of:
-                entry["value"] = float(np.median(finite))
+        if not key.startswith("ratio"):
             _, s_low, s_high = bootstrap_ci(np.isfinite(values).astype(float))
             entry["share_low"], entry["share_high"] = _none(s_low), _none(s_high)
         out[key] = entry
@@ -285,11 +298,10 @@ def cell_distance(target: Row, ours: dict[str, float | None]) -> tuple[float, di
     terms: dict[str, float] = {}
     for key in COLUMNS:
         t, o = target[key], ours[key]
-        if key.startswith("ratio"):
-            assert t is not None and o is not None
-            terms[key] = 100.0 * abs(o - t)
-        elif t is None or o is None:
+        if t is None or o is None:  # (a ratio is never None in a valid target or a study)
             terms[key] = 0.0 if t is None and o is None else NULL_PENALTY
+        elif key.startswith("ratio"):
+            terms[key] = 100.0 * abs(o - t)
         elif key == "episodes_to_correct":
             terms[key] = POINTS_PER_DECADE * abs(math.log10(o) - math.log10(t))
         else:
@@ -415,31 +427,31 @@ def calibrate(results, target: Target) -> Calibration:
 
 def _choose(part, lake: str, alg: str, envs: list[str], rows: dict[str, Row],
             unused: list[str]) -> Choice:
+    # The distance needs only the point values; the bootstrap intervals are computed for the
+    # chosen setting alone, so a grid of thousands of settings ranks in a second.
+    part = part[part["environment"].isin(envs)]
+    groups = {key: g for key, g in part.groupby(["setting", "environment"], sort=False)}
     scored = []
     for order, setting in enumerate(_ordered(part["setting"])):
-        runs = part[part["setting"] == setting]
-        total = 0.0
-        cells = []
-        complete = True
-        for env in envs:
-            seeds = runs[runs["environment"] == env]
-            if len(seeds) == 0:
-                complete = False
-                break
-            ours = aggregate_row(seeds)
-            d, terms = cell_distance(rows[env], {k: ours[k]["value"] for k in COLUMNS})
-            total += d
-            cells.append({"environment": env, "target": dict(rows[env]), "ours": ours,
-                          "inside": {k: inside(rows[env][k], ours[k]) for k in COLUMNS},
-                          "distance": d, "terms": terms})
-        if complete:  # a setting lacking one of the environments is not comparable
-            scored.append((total, order, str(setting), cells))
+        if any((setting, env) not in groups for env in envs):
+            continue  # a setting lacking one of the environments is not comparable
+        total = sum(cell_distance(rows[env], point_values(groups[setting, env]))[0]
+                    for env in envs)
+        scored.append((total, order, setting))
     if not scored:
         raise ValueError(f"{alg} on lake {lake!r}: no setting has runs in every environment "
-                         f"{', '.join(envs)}")
+                         f"({', '.join(envs)})")
     scored.sort(key=lambda s: (s[0], s[1]))
-    best = scored[0]
-    return Choice(lake, alg, best[2], best[0], [(s[2], s[0]) for s in scored], best[3], unused)
+    _, _, best = scored[0]
+    cells = []
+    for env in envs:
+        ours = aggregate_row(groups[best, env])
+        d, terms = cell_distance(rows[env], {k: ours[k]["value"] for k in COLUMNS})
+        cells.append({"environment": env, "target": dict(rows[env]), "ours": ours,
+                      "inside": {k: inside(rows[env][k], ours[k]) for k in COLUMNS},
+                      "distance": d, "terms": terms})
+    return Choice(lake, alg, str(best), float(sum(c["distance"] for c in cells)),
+                  [(str(s), float(t)) for t, _, s in scored], cells, unused)
 
 
 # --------------------------------------------------------------------------- a study directory
