@@ -5,6 +5,7 @@ report.html, and `frozenlab report DIR` on a study written by `frozenlab run`.""
 from __future__ import annotations
 
 import heapq
+import io
 import json
 import math
 import re
@@ -403,6 +404,148 @@ def test_report_html_is_self_contained(built):
     for claim in load_reference()["claims"]:
         assert claim.replace("'", "&#x27;") in text
     assert build_report.__doc__
+
+
+#: Every figure of the report, by file name pattern, for a study of 3 algorithms × 2 lakes ×
+#: 3 environments (the built-in study's shape).
+FIGURE_NAMES = sorted(
+    [f"fig11_{a}_{lake}_{e}.png" for a in ALGORITHMS for lake in LAKES for e in ENVIRONMENTS]
+    + [f"{kind}_{lake}_{e}.png" for kind in ("paths", "curves", "values") for lake in LAKES
+       for e in ENVIRONMENTS]
+    + [f"episodes_to_correct_{lake}.png" for lake in LAKES])
+GIF_NAMES = sorted(f"{a}_{lake}_{e}.gif" for a in ALGORITHMS for lake in LAKES
+                   for e in ENVIRONMENTS)
+
+
+def _embedded(html: str) -> list[tuple[str, str, bytes]]:
+    """(mime, alt text, decoded bytes) of every image the page embeds, in order."""
+    import base64
+
+    found = re.findall(r'<img src="data:(image/[a-z]+);base64,([A-Za-z0-9+/=]+)" alt="([^"]*)"',
+                       html)
+    return [(mime, alt, base64.b64decode(data)) for mime, data, alt in found]
+
+
+def test_the_report_has_every_figure_and_the_page_embeds_the_files(built):
+    """The figures and GIFs the report has always had, each linked from report.md, written to
+    its file, decoding as what it claims to be, and embedded in report.html byte for byte."""
+    from html import unescape
+
+    assert sorted(p.name for p in built.figures) == FIGURE_NAMES
+    assert sorted(p.name for p in built.gifs) == GIF_NAMES
+    links = re.findall(r"!\[([^\]]*)\]\(([^)]+)\)", built.markdown.read_text())
+    by_title = {("image/gif" if link.endswith(".gif") else "image/png", title): link
+                for title, link in links}
+    assert len(by_title) == len(links) == len(FIGURE_NAMES) + len(GIF_NAMES)
+    assert sorted(link.rsplit("/", 1)[1] for link in by_title.values()) == \
+        sorted(FIGURE_NAMES + GIF_NAMES)
+    images = _embedded(built.html.read_text())
+    assert len(images) == len(links)
+    for mime, alt, data in images:
+        link = by_title.pop((mime, unescape(alt)))
+        path = built.out / link
+        assert path.read_bytes() == data, link
+        with Image.open(path) as img:
+            assert img.format == ("GIF" if mime == "image/gif" else "PNG")
+            img.load()
+            assert img.width > 50 and img.height > 50
+    assert by_title == {}
+
+
+def test_workers_draw_the_same_bytes_as_this_process(source, built, tmp_path):
+    """Drawn here (workers=1) or on worker processes, every file of the report is the same."""
+    here = make_report(built.out.parent, tmp_path / "here", source=source, dpi=60, workers=1)
+    pool = make_report(built.out.parent, tmp_path / "pool", source=source, dpi=60, workers=2)
+    names = sorted(str(p.relative_to(here.out)) for p in here.out.rglob("*") if p.is_file())
+    assert names == sorted(str(p.relative_to(pool.out)) for p in pool.out.rglob("*")
+                           if p.is_file())
+    assert len(names) == len(FIGURE_NAMES) + len(GIF_NAMES) + 5
+    for name in names:
+        assert (here.out / name).read_bytes() == (pool.out / name).read_bytes(), name
+    for name in FIGURE_NAMES:  # and the module fixture (default workers) drew them alike
+        assert (built.out / "figures" / name).read_bytes() == \
+            (here.out / "figures" / name).read_bytes(), name
+
+
+def test_figure11_drawn_in_turn_on_one_figure_equals_a_new_figure(source):
+    """A job draws several Figure 11s on one figure; each must be the picture a new figure
+    gives (a run that never reaches the goal included, whose panel says "never")."""
+    rows = source.load_results().sort_values(["lake", "algorithm", "environment", "seed"])
+    traces = [source.load_trace(None, rid) for rid in rows["run_id"][::2]]
+    never = pd.DataFrame({"episode": np.arange(1, 51), "outcome": np.full(50, 2, np.int8),
+                          "length": np.full(50, 3, np.int32), "return": np.full(50, -1.0)})
+    traces = traces[:3] + [never] + traces[3:6] + [never, traces[0]]
+    drawn = fig_mod.render_job("figure11", {"runs": [
+        {"trace": {k: t[k].to_numpy() for k in ("episode", "outcome", "length", "return")},
+         "title": f"run {i}"} for i, t in enumerate(traces)]}, dpi=50)
+    assert len(drawn) == len(traces)
+    for i, (trace, data) in enumerate(zip(traces, drawn, strict=True)):
+        assert data == fig_mod.figure_png(fig_mod.figure11(trace, f"run {i}"), dpi=50), i
+    fig = fig_mod.figure11(never, "never")
+    assert [t.get_text() for t in fig.axes[2].texts] == ["never"]
+    assert fig.axes[2].get_title() == "steps of each successful episode"
+
+
+def test_gif_frames_are_the_lake_frames(source):
+    """The GIFs hold exactly render.lake_frame's pictures (one exact palette, no
+    quantisation), one frame per state, the last one held longest."""
+    from frozenlab import render
+
+    lake = frozenlab.LakeMap.builtin("10x10")
+    states = [0, 1, 11, 12, 13, 23, 33, 43, 44, 45, 45]
+    for cell in (8, 32):
+        data = fig_mod.path_gif(lake, states, cell=cell)
+        with Image.open(io.BytesIO(data)) as img:
+            frames, durations = [], []
+            for k in range(img.n_frames):
+                img.seek(k)
+                frames.append(np.asarray(img.convert("RGB")))
+                durations.append(img.info["duration"])
+        # a repeated last state is one longer frame in the GIF
+        expected = [render.lake_frame(lake, robot=s, cell=cell) for s in states[:-1]]
+        assert len(frames) == len(expected)
+        for got, want in zip(frames, expected, strict=True):
+            np.testing.assert_array_equal(got, want)
+        assert durations[-1] > durations[0]
+    indexed = render.robot_frames_indexed(lake, states[:3], cell=16)
+    assert indexed is not None
+    palette, pictures = indexed
+    for s, picture in zip(states[:3], pictures, strict=True):
+        np.testing.assert_array_equal(palette[picture], render.lake_frame(lake, robot=s, cell=16))
+
+
+def test_band_skips_only_points_where_every_seed_agrees():
+    rng = np.random.default_rng(3)
+    values = (rng.random((7, 300)) < 0.4).astype(float)
+    values[:, :120] = 0.0  # nothing learned yet
+    values[:, 250:] = 1.0  # every seed has it
+    np.testing.assert_array_equal(np.stack(fig_mod._band(values, seed=2)),
+                                  np.stack(metrics.bootstrap_band(values, seed=2)))
+    ratio = fig_mod.moving_ratio(values, 10)
+    np.testing.assert_array_equal(np.stack(fig_mod._band(ratio, seed=0)),
+                                  np.stack(metrics.bootstrap_band(ratio, seed=0)))
+    keep = np.array([0, 5, 9, 10, 11, 150, 299])
+    np.testing.assert_array_equal(fig_mod.moving_ratio(values, 10, at=keep),
+                                  fig_mod.moving_ratio(values, 10)[:, keep])
+
+
+def test_a_worker_that_dies_leaves_its_jobs_to_this_process(monkeypatch):
+    """A broken pool (here: a future that fails as a dead worker's does) does not lose a
+    figure: the renderer draws the job itself."""
+    from concurrent.futures import Future
+    from concurrent.futures.process import BrokenProcessPool
+
+    renderer = fig_mod.Renderer(workers=1)
+    args = {"groups": [("sarsa", "original", np.array([3.0, 5.0]), 2)], "title": "t"}
+    broken: Future = Future()
+    broken.set_exception(BrokenProcessPool("a worker died"))
+    assert renderer.result(("episodes", args, broken)) == fig_mod.render_job("episodes", args)
+    with pytest.raises(KeyError):  # a job's own error is not retried: it is raised
+        failed: Future = Future()
+        failed.set_exception(KeyError("x"))
+        renderer.result(("episodes", args, failed))
+    with pytest.raises(ValueError, match="^workers:"):
+        fig_mod.Renderer(workers=0)
 
 
 def test_build_report_returns_the_html(source, tmp_path):

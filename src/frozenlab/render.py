@@ -40,6 +40,7 @@ __all__ = [
     "save_png",
     "policy_path",
     "record_policy",
+    "robot_frames_indexed",
     "path_figure",
 ]
 
@@ -188,6 +189,60 @@ def _draw_arrows(img: np.ndarray, ncols: int, cell: int, path: Sequence[int]) ->
     alpha = small[..., 3:4] / 255.0
     out = img.astype(np.float64) * (1.0 - alpha) + small[..., :3] * alpha
     return np.rint(out).astype(np.uint8)
+
+
+@lru_cache(maxsize=32)
+def _background_indexed(lake: LakeMap, cell: int) -> tuple[np.ndarray, np.ndarray]:
+    """The background's colours (packed ``0xRRGGBB``, sorted) and each pixel's index into
+    them (read-only)."""
+    colours, index = np.unique(_packed(_background(lake, cell)), return_inverse=True)
+    index = index.reshape(lake.nrows * cell, lake.ncols * cell)
+    colours.setflags(write=False)
+    index.setflags(write=False)
+    return colours, index
+
+
+def _packed(img: np.ndarray) -> np.ndarray:
+    """RGB pixels as ``0xRRGGBB`` integers."""
+    rgb = img.astype(np.uint32)
+    return (rgb[..., 0] << 16) | (rgb[..., 1] << 8) | rgb[..., 2]
+
+
+def robot_frames_indexed(lake, states: Sequence[int], cell: int = 64
+                         ) -> tuple[np.ndarray, list[np.ndarray]] | None:
+    """The frames of :func:`lake_frame` with the robot on each of ``states``, as one palette
+    (``(K, 3)`` uint8, K ≤ 256) and a ``uint8`` index picture per frame, or ``None`` if they
+    hold more than 256 colours. Exactly the pixels of ``lake_frame(lake, robot=s, cell=cell)``,
+    computed from the background once and the robot's cell per frame, so a GIF needs no colour
+    quantisation."""
+    lake = as_lake(lake)
+    cell = check_cell(cell)
+    bg = _background(lake, cell)
+    bg_colours, bg_index = _background_indexed(lake, cell)
+    cells: list[tuple[int, int]] = []
+    patches = []
+    for s in states:
+        where = robot_cell(lake, int(s))
+        if where is None:  # not reached: a state index always gives a cell
+            raise ValueError(f"states: {s!r} is not a state")
+        r, c = where
+        cells.append(where)
+        patch = np.array(bg[r * cell:(r + 1) * cell, c * cell:(c + 1) * cell])
+        _blend_disc(patch, 0, 0, cell, ROBOT_RADIUS, ROBOT)
+        patches.append(_packed(patch))
+    colours = np.union1d(bg_colours, np.concatenate([p.ravel() for p in patches])
+                         if patches else bg_colours)
+    if len(colours) > 256:
+        return None
+    palette = np.stack([(colours >> 16) & 255, (colours >> 8) & 255, colours & 255],
+                       axis=1).astype(np.uint8)
+    base = np.searchsorted(colours, bg_colours).astype(np.uint8)[bg_index]
+    frames = []
+    for (r, c), patch in zip(cells, patches, strict=True):
+        frame = base.copy()
+        frame[r * cell:(r + 1) * cell, c * cell:(c + 1) * cell] = np.searchsorted(colours, patch)
+        frames.append(frame)
+    return palette, frames
 
 
 # ---------------------------------------------------------------------------- frames

@@ -12,7 +12,9 @@ checked one by one, as ``report.md`` and one self-contained ``report.html``.
     figures/values_<lake>_<environment>.png              V* and learned values, with arrows
     gifs/<algorithm>_<lake>_<environment>.gif            the final policy's path
 
-Every file is written atomically (a temporary file, then rename).
+Every file is written atomically (a temporary file, then rename). The figures and GIFs are
+drawn on worker processes (one per core) while this process reads the runs and makes the tables
+and claims; the files are the same whichever process drew them.
 """
 
 from __future__ import annotations
@@ -34,7 +36,14 @@ from .claims import Claim, Evidence, check_claims
 from .html import FigureEntry, render_html, render_markdown
 from .reference import ALGORITHMS, ENVIRONMENTS, LAKES, load_reference
 from .source import MemorySource, ResultsSource, StoreSource, open_source
-from .tables import build_tables, ordered, table_summaries, tables_csv, tables_markdown
+from .tables import (
+    build_tables,
+    ordered,
+    table_blocks,
+    table_summaries,
+    tables_csv,
+    tables_markdown,
+)
 
 __all__ = ["build_report", "make_report", "ReportBuild", "ResultsSource", "StoreSource",
            "MemorySource"]
@@ -87,10 +96,10 @@ def _gamma(rows: pd.DataFrame) -> float:
     return GAMMA
 
 
-def _correct_curve(trace: pd.DataFrame, row: pd.Series) -> np.ndarray:
+def _correct_curve(trace: pd.DataFrame, row) -> np.ndarray:
     """After each episode: is the greedy policy correct (reaches the goal; on a slippery lake,
     success probability within ``CORRECT_TOLERANCE`` of the optimum, as the summary says)?"""
-    slip = float(row.get("slip", 0.0) or 0.0) if "slip" in row.index else 0.0
+    slip = float(row.get("slip", 0.0) or 0.0)
     success = trace["greedy_success"] if "greedy_success" in trace.columns else None
     if slip > 0 and success is not None and success.notna().any():
         optimum = row.get("optimal_success_probability")
@@ -134,39 +143,126 @@ class _Runs:
 
 
 # ---------------------------------------------------------------------------- the build
-def make_report(dir, out=None, *, source: ResultsSource | None = None,
-                dpi: int = fig_mod.DPI) -> ReportBuild:
-    """Build the whole report; see :func:`build_report`. Returns every path written, the tidy
-    table, the claims and a one-line summary per table."""
-    from ..planning import value_iteration
+@dataclass
+class _Figure:
+    """A figure of the report: where it goes, and the job (with its place in the job's output)
+    that draws it."""
 
+    section: str
+    title: str
+    path: str  # relative to the report directory, with forward slashes
+    mime: str = "image/png"
+    caption: str = ""
+    job: object = None
+    index: int = 0
+
+
+def _trace_arrays(trace: pd.DataFrame) -> dict[str, np.ndarray]:
+    """The columns Figure 11 draws, as plain arrays (cheap to send to a worker)."""
+    return {name: trace[name].to_numpy() for name in ("episode", "outcome", "length", "return")}
+
+
+def make_report(dir, out=None, *, source: ResultsSource | None = None,
+                dpi: int = fig_mod.DPI, workers: int | None = None) -> ReportBuild:
+    """Build the whole report; see :func:`build_report`. Returns every path written, the tidy
+    table, the claims and a one-line summary per table.
+
+    The figures and GIFs are drawn on ``workers`` processes (default: one per available core;
+    1 draws them in this process) while this one reads the runs and makes the tables and
+    claims; the files are the same either way. A script calling this must guard its top level
+    with ``if __name__ == "__main__":`` (see :class:`frozenlab.report.figures.Renderer`)."""
     results, source = open_source(dir, source)
     out = Path(dir) / "report" if out is None else Path(out)
     figures_dir, gifs_dir = out / "figures", out / "gifs"
     figures_dir.mkdir(parents=True, exist_ok=True)
     gifs_dir.mkdir(parents=True, exist_ok=True)
-    runs = _Runs(source, dir, results)
-    entries: list[FigureEntry] = []
-    written_figures, written_gifs = [], []
+    with fig_mod.Renderer(workers, dpi=dpi) as renderer:
+        figures, paths, lake_maps, optimal_paths = _collect(results, source, dir,
+                                                            renderer.submit)
+        # tables and claims while the figures are drawn
+        tables = build_tables(results)
+        blocks = table_blocks(tables)
+        tables_md = atomic_write_text(out / "tables.md", tables_markdown(tables, blocks=blocks))
+        tables_csv_path = atomic_write_text(out / "tables.csv", tables_csv(tables))
+        claims = check_claims(Evidence(results, paths, lake_maps, optimal_paths))
+        claims_json = atomic_write_text(
+            out / "claims.json", json.dumps([c.to_dict() for c in claims], indent=2) + "\n")
 
-    def add(section, name, figure, title, caption=""):
-        data = fig_mod.save_figure(figure, figures_dir / name, dpi=dpi)
-        written_figures.append(figures_dir / name)
-        entries.append(FigureEntry(section, title, f"figures/{name}", data, "image/png",
-                                   caption))
+        entries: list[FigureEntry] = []
+        written_figures, written_gifs = [], []
+        done: dict[int, list[bytes]] = {}
+        for fig in figures:
+            key = id(fig.job)
+            if key not in done:
+                done[key] = renderer.result(fig.job)
+            data = done[key][fig.index]
+            target = out / fig.path
+            atomic_write_bytes(target, data)
+            (written_gifs if fig.mime == "image/gif" else written_figures).append(target)
+            entries.append(FigureEntry(fig.section, fig.title, fig.path, data, fig.mime,
+                                       fig.caption))
+        del done
 
-    # tables
-    tables = build_tables(results)
-    tables_md = atomic_write_text(out / "tables.md", tables_markdown(tables))
-    tables_csv_path = atomic_write_text(out / "tables.csv", tables_csv(tables))
-
+    # the report
     algorithms = ordered(results["algorithm"], ALGORITHMS)
     lakes = ordered(results["lake"], LAKES)
+    seeds = results.groupby(["algorithm", "lake", "environment"]).size()
+    per_cell = (f"{seeds.min()}" if seeds.min() == seeds.max()
+                else f"{seeds.min()} to {seeds.max()}")
+    n_envs = results["environment"].nunique()
+    intro = [
+        f"{len(results)} finished runs from {str(dir)!r}: {len(algorithms)} algorithm"
+        f"{'s' if len(algorithms) != 1 else ''} × {len(lakes)} lake"
+        f"{'s' if len(lakes) != 1 else ''} × {n_envs} environment"
+        f"{'s' if n_envs != 1 else ''}, {per_cell} seeds per cell.",
+        "Each table cell shows our mean over seeds with its 95% bootstrap interval, beside the "
+        f"report's single-run number ({load_reference()['source']}).",
+    ]
+    parts = {"title": TITLE, "intro": intro, "tables": tables, "claims": claims,
+             "figures": entries, "blocks": blocks}
+    markdown = atomic_write_text(out / "report.md", render_markdown(**parts))
+    html = atomic_write_text(out / "report.html", render_html(**parts))
+    return ReportBuild(out=out, html=html, markdown=markdown, tables_md=tables_md,
+                       tables_csv=tables_csv_path, claims_json=claims_json,
+                       figures=written_figures, gifs=written_gifs, tables=tables,
+                       claims=claims, summaries=table_summaries(tables))
+
+
+#: A rough guess at each job's drawing time (seconds on one core, for the built-in study),
+#: used only to start the long ones first.
+_COST = {"figure11": 0.12, "curves": 0.2, "values": 0.13, "paths": 0.12, "episodes": 0.1,
+         "gif": 0.01}
+
+
+def _collect(results: pd.DataFrame, source: ResultsSource, dir, submit):
+    """Read what every figure shows and hand the drawing jobs to ``submit(kind, args)``, a
+    lake at a time, the longest first. Returns the figures in the report's order, every run's
+    final greedy path, the lakes and an optimal path per lake (for the claims).
+
+    The lake with the longest runs is read first, so the workers draw its figures while this
+    process reads the others; runs are read in the results' order, which is the store's."""
+    from ..planning import value_iteration
+
+    runs = _Runs(source, dir, results)
+    algorithms = ordered(results["algorithm"], ALGORITHMS)
+    lakes = ordered(results["lake"], LAKES)
+    episodes = (pd.to_numeric(results["episodes"], errors="coerce").fillna(0)
+                if "episodes" in results.columns else pd.Series(0, index=results.index))
+    work = episodes.groupby(results["lake"].astype(str)).sum()
     paths: dict[str, list[int]] = {}
     lake_maps, optimal_paths = {}, {}
-    gif_entries = []
+    by_lake: dict[str, tuple[list[_Figure], list[_Figure]]] = {}
 
-    for lake in lakes:
+    for lake in sorted(lakes, key=lambda lk: -float(work.get(lk, 0))):
+        figures, gif_figures = by_lake[lake] = ([], [])
+        jobs: list[tuple[float, str, dict, list[_Figure]]] = []  # cost, kind, args, figures
+        fig11_runs, fig11_figures = [], []
+
+        def add(section, name, kind, args, title, caption="", figures=figures, jobs=jobs):
+            fig = _Figure(section, title, f"figures/{name}", caption=caption)
+            figures.append(fig)
+            jobs.append((_COST[kind], kind, args, [fig]))
+
         envs = ordered(results.loc[results["lake"] == lake, "environment"], ENVIRONMENTS)
         for env in envs:
             cell_rows = results[(results["lake"] == lake) & (results["environment"] == env)]
@@ -183,8 +279,9 @@ def make_report(dir, out=None, *, source: ResultsSource | None = None,
             curves = {}
             for algorithm in algs:
                 rows = cell_rows[cell_rows["algorithm"] == algorithm]
+                records = rows.to_dict("records")
                 # every run's final greedy path (the path claims read them)
-                for _, row in rows.iterrows():
+                for row in records:
                     paths[row["run_id"]] = fig_mod.policy_path(runs.model(row), runs.policy(row))
                 rep = _representative(rows)
                 seed = int(rep["seed"])
@@ -199,12 +296,16 @@ def make_report(dir, out=None, *, source: ResultsSource | None = None,
                 # Figure 11 of the representative seed, and every seed's curves
                 where = f"{label}, {lake} lake, {env} environment"
                 trace = runs.trace(rep)
-                add("Figure 11 (one run per cell)", f"fig11_{_safe(algorithm, lake, env)}.png",
-                    fig_mod.figure11(trace, f"{where}: seed {seed} (median ratio of reaching "
-                                            f"of {len(rows)} seeds)"),
-                    f"{where}, seed {seed}")
+                fig = _Figure("Figure 11 (one run per cell)", f"{where}, seed {seed}",
+                              f"figures/fig11_{_safe(algorithm, lake, env)}.png",
+                              index=len(fig11_runs))
+                figures.append(fig)
+                fig11_figures.append(fig)
+                fig11_runs.append({"trace": _trace_arrays(trace),
+                                   "title": f"{where}: seed {seed} (median ratio of reaching "
+                                            f"of {len(rows)} seeds)"})
                 reached, correct = [], []
-                for _, row in rows.iterrows():
+                for row in records:
                     r, c = runs.curves(row, trace if row["run_id"] == rep["run_id"] else None)
                     reached.append(r)
                     correct.append(c)
@@ -212,31 +313,34 @@ def make_report(dir, out=None, *, source: ResultsSource | None = None,
                 curves[algorithm] = {"reached": np.array([r[:n] for r in reached]),
                                      "correct": np.array([c[:n] for c in correct])}
                 # the GIF of the final policy
-                name = f"{_safe(algorithm, lake, env)}.gif"
                 cell = 48 if max(lake_map.shape) <= 8 else 32
-                data = fig_mod.policy_gif(rep_model, policy, cell=cell)
-                atomic_write_bytes(gifs_dir / name, data)
-                written_gifs.append(gifs_dir / name)
-                gif_entries.append(FigureEntry("GIFs of the final policies", where +
-                                               f", seed {seed}", f"gifs/{name}", data,
-                                               "image/gif"))
+                gif = _Figure("GIFs of the final policies", f"{where}, seed {seed}",
+                              f"gifs/{_safe(algorithm, lake, env)}.gif", mime="image/gif")
+                gif_figures.append(gif)
+                jobs.append((_COST["gif"], "gif", {"lake": lake_map,
+                                                   "states": paths[rep["run_id"]],
+                                                   "cell": cell}, [gif]))
             path_panels["optimal (value iteration)"] = optimal_path
-            add("Paths of the final greedy policies", f"paths_{_safe(lake, env)}.png",
-                fig_mod.paths_figure(lake_map, path_panels, f"Final greedy paths, {lake} lake, "
-                                     f"{env} environment (median seed of each method)"),
+            add("Paths of the final greedy policies", f"paths_{_safe(lake, env)}.png", "paths",
+                {"lake": lake_map, "paths": path_panels,
+                 "title": f"Final greedy paths, {lake} lake, {env} environment (median seed of "
+                          "each method)"},
                 f"Paths, {lake} lake, {env} environment")
-            episodes = min(len(c["reached"][0]) for c in curves.values())
-            window = max(10, episodes // 50)
-            add("Learning curves", f"curves_{_safe(lake, env)}.png",
-                fig_mod.learning_curves_figure(curves, f"{lake} lake, {env} environment",
-                                               window),
+            shortest = min(len(c["reached"][0]) for c in curves.values())
+            window = max(10, shortest // 50)
+            add("Learning curves", f"curves_{_safe(lake, env)}.png", "curves",
+                {"curves": curves, "title": f"{lake} lake, {env} environment",
+                 "window": window},
                 f"Learning curves, {lake} lake, {env} environment")
-            add("Value functions", f"values_{_safe(lake, env)}.png",
-                fig_mod.value_figure(lake_map, value_panels,
-                                     f"State values and greedy actions, {lake} lake, {env} "
-                                     f"environment (γ = {gamma:g})"),
+            add("Value functions", f"values_{_safe(lake, env)}.png", "values",
+                {"lake": lake_map, "panels": value_panels,
+                 "title": f"State values and greedy actions, {lake} lake, {env} environment "
+                          f"(γ = {gamma:g})"},
                 f"Values, {lake} lake, {env} environment",
                 "optimal arrows break ties to the lowest action (left, down, right, up)")
+        # one job draws the lake's Figure 11s, one after another on one figure
+        jobs.append((_COST["figure11"] * len(fig11_runs), "figure11", {"runs": fig11_runs},
+                     fig11_figures))
         # distributions of episodes to a correct policy, per lake
         groups = []
         for algorithm in algorithms:
@@ -248,34 +352,13 @@ def make_report(dir, out=None, *, source: ResultsSource | None = None,
                 values = pd.to_numeric(rows["episodes_to_correct"], errors="coerce")
                 groups.append((algorithm, env, values.to_numpy(dtype=float), len(rows)))
         add("Episodes to a correct policy", f"episodes_to_correct_{_safe(lake)}.png",
-            fig_mod.episodes_distribution_figure(groups, f"Episodes to a correct policy, {lake} "
-                                                         "lake"),
+            "episodes",
+            {"groups": groups, "title": f"Episodes to a correct policy, {lake} lake"},
             f"Episodes to a correct policy, {lake} lake")
-    entries.extend(gif_entries)
-
-    # claims
-    claims = check_claims(Evidence(results, paths, lake_maps, optimal_paths))
-    claims_json = atomic_write_text(
-        out / "claims.json", json.dumps([c.to_dict() for c in claims], indent=2) + "\n")
-
-    # the report
-    seeds = results.groupby(["algorithm", "lake", "environment"]).size()
-    per_cell = (f"{seeds.min()}" if seeds.min() == seeds.max()
-                else f"{seeds.min()} to {seeds.max()}")
-    n_envs = results["environment"].nunique()
-    intro = [
-        f"{len(results)} finished runs from {str(dir)!r}: {len(algorithms)} algorithm"
-        f"{'s' if len(algorithms) != 1 else ''} × {len(lakes)} lake"
-        f"{'s' if len(lakes) != 1 else ''} × {n_envs} environment"
-        f"{'s' if n_envs != 1 else ''}, {per_cell} seeds per cell.",
-        "Each table cell shows our mean over seeds with its 95% bootstrap interval, beside the "
-        f"report's single-run number ({load_reference()['source']}).",
-    ]
-    parts = {"title": TITLE, "intro": intro, "tables": tables, "claims": claims,
-             "figures": entries}
-    markdown = atomic_write_text(out / "report.md", render_markdown(**parts))
-    html = atomic_write_text(out / "report.html", render_html(**parts))
-    return ReportBuild(out=out, html=html, markdown=markdown, tables_md=tables_md,
-                       tables_csv=tables_csv_path, claims_json=claims_json,
-                       figures=written_figures, gifs=written_gifs, tables=tables,
-                       claims=claims, summaries=table_summaries(tables))
+        for _cost, kind, args, drawn in sorted(jobs, key=lambda job: -job[0]):
+            handle = submit(kind, args)
+            for fig in drawn:
+                fig.job = handle
+    ordered_figures = [f for lake in lakes for f in by_lake[lake][0]]
+    ordered_figures += [f for lake in lakes for f in by_lake[lake][1]]
+    return ordered_figures, paths, lake_maps, optimal_paths

@@ -16,15 +16,22 @@ atomically.
 Lake pictures come from :mod:`frozenlab.render` (the report's look: black holes, a green frisbee,
 a red robot, red arrows); paths from :func:`frozenlab.rollout.policy_path` (re-exported here as
 :func:`policy_path`).
+
+The report draws them as jobs (:func:`render_job`: plain data in, PNG or GIF bytes out) on
+worker processes (:class:`Renderer`). Each figure is drawn once, with a fixed layout (no tight
+layout, which draws twice), and encoded once; its bytes go to the file and into the page.
+matplotlib is imported when the first figure is made.
 """
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import io
-import math
+import os
+from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from .. import render
 from .._files import atomic_write_bytes
@@ -32,6 +39,9 @@ from ..algorithms import LABELS
 from ..metrics import bootstrap_band
 from ..model import FAIL, GOAL
 from ..rollout import policy_path
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = [
     "DPI",
@@ -48,7 +58,31 @@ __all__ = [
 ]
 
 DPI = 110
+#: zlib level of the PNGs: level 3 encodes in about half the time of the default 6, for files
+#: a few percent larger.
+PNG_LEVEL = 3
 ARROWS = "←↓→↑"  # one per action: 0 left, 1 down, 2 right, 3 up
+
+
+def _arrow_marker(dx: float, dy: float):
+    """A filled arrow pointing along (dx, dy) on the screen, as a marker path of unit length
+    (drawn once and stamped, where a text arrow per cell would be laid out and drawn each)."""
+    from matplotlib.path import Path as MplPath
+
+    shaft, head, neck = 0.07, 0.24, 0.05
+    outline = np.array([(-0.5, -shaft), (neck, -shaft), (neck, -head), (0.5, 0.0),
+                        (neck, head), (neck, shaft), (-0.5, shaft), (-0.5, -shaft)])
+    rotation = np.array([[dx, -dy], [dy, dx]])
+    return MplPath(outline @ rotation.T, closed=True)
+
+
+@functools.cache
+def _arrow_markers() -> tuple:
+    """The markers of :data:`ARROWS`: pointing left, down, right and up."""
+    return (_arrow_marker(-1, 0), _arrow_marker(0, -1), _arrow_marker(1, 0),
+            _arrow_marker(0, 1))
+
+
 #: A colour per algorithm, the same in every figure.
 COLOURS = {"mc": "#1f77b4", "sarsa": "#d62728", "q_learning": "#2ca02c",
            "expected_sarsa": "#9467bd", "double_q": "#ff7f0e"}
@@ -72,19 +106,39 @@ def greedy_policy(q: np.ndarray, model) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------- curves
-def moving_ratio(hits: np.ndarray, window: int) -> np.ndarray:
+def moving_ratio(hits: np.ndarray, window: int, at: np.ndarray | None = None) -> np.ndarray:
     """Share of ``hits`` (bool, last axis = episodes) in a trailing window of ``window``
-    episodes; the first episodes average over the episodes so far."""
+    episodes; the first episodes average over the episodes so far. ``at``: only at these
+    (0-based) episode indices."""
     hits = np.asarray(hits, dtype=float)
     c = np.cumsum(hits, axis=-1)
     n = hits.shape[-1]
-    idx = np.arange(n)
+    idx = np.arange(n) if at is None else np.asarray(at, dtype=int)
     lo = idx - window
-    total = c.copy()
-    back = np.where(lo >= 0, lo, 0)
-    total[..., lo >= 0] -= c[..., back[lo >= 0]]
+    total = c[..., idx]
+    back = lo >= 0
+    total[..., back] -= c[..., lo[back]]
     count = np.minimum(idx + 1, window)
     return total / count
+
+
+def _band(values: np.ndarray, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`frozenlab.metrics.bootstrap_band` of ``values`` (seeds × points), resampling only
+    the points where the seeds differ: where they all agree every resample's mean is that
+    value, so the band is the value itself (a curve before anything is learned, or after
+    every seed has it, is often so for long stretches)."""
+    values = np.asarray(values, dtype=float)
+    same = (values == values[:1]).all(axis=0)
+    if values.shape[0] < 2 or not same.any():
+        return bootstrap_band(values, seed=seed)
+    mean = values.mean(axis=0)
+    lo, hi = mean.copy(), mean.copy()
+    differ = ~same
+    if differ.any():
+        # the resampled rows do not depend on the points kept, so these are the full band's
+        m, lo[differ], hi[differ] = bootstrap_band(values[:, differ], seed=seed)
+        mean[differ] = m
+    return mean, lo, hi
 
 
 def _thin(n: int, points: int = 400) -> np.ndarray:
@@ -94,38 +148,97 @@ def _thin(n: int, points: int = 400) -> np.ndarray:
     return np.unique(np.linspace(0, n - 1, points).round().astype(int))
 
 
+def _new_figure(**kwargs) -> Figure:
+    """A matplotlib figure (no pyplot); matplotlib is imported on first use, so importing
+    this module (and the report) does not load it."""
+    from matplotlib.figure import Figure
+
+    return Figure(**kwargs)
+
+
+def _margins(fig: Figure, left: float, right: float, bottom: float, top: float,
+             **spacing) -> None:
+    """Fixed margins in inches (a tight or constrained layout would draw every figure twice
+    to measure its text)."""
+    width, height = fig.get_size_inches()
+    fig.subplots_adjust(left=left / width, right=1 - right / width, bottom=bottom / height,
+                        top=1 - top / height, **spacing)
+
+
+def _title(ax, text: str, **kwargs) -> None:
+    """An axes title at a fixed height (``y`` given: matplotlib then skips measuring the tick
+    labels to lift it, which none of these axes have above them)."""
+    ax.set_title(text, y=1.0, **kwargs)
+
+
 # ---------------------------------------------------------------------------- figure 11
 def figure11(trace, title: str) -> Figure:
     """The report's Figure 11 for one run: cumulative goals, cumulative falls, steps of each
-    successful episode, and the return of each episode, against the episode number."""
-    episode = np.asarray(trace["episode"])
-    outcome = np.asarray(trace["outcome"])
-    length = np.asarray(trace["length"])
-    ret = np.asarray(trace["return"], dtype=float)
-    fig = Figure(figsize=(10, 6.4))
-    axes = fig.subplots(2, 2)
-    goal = outcome == GOAL
-    panels = [
-        (axes[0, 0], episode, np.cumsum(goal), "goals reached (cumulative)", "line", "C2"),
-        (axes[0, 1], episode, np.cumsum(outcome == FAIL), "falls into a hole (cumulative)",
-         "line", "C3"),
-        (axes[1, 0], episode[goal], length[goal], "steps of each successful episode", "dots",
-         "C0"),
-        (axes[1, 1], episode, ret, "return of each episode", "dots", "C4"),
-    ]
-    for ax, x, y, name, kind, colour in panels:
-        if kind == "line":
-            ax.plot(x, y, color=colour, lw=1.4)
-        elif len(x):
-            ax.plot(x, y, ".", color=colour, ms=2, alpha=0.5, rasterized=True)
-        else:
-            ax.text(0.5, 0.5, "never", ha="center", va="center", transform=ax.transAxes)
-        ax.set_title(name, fontsize=10)
-        ax.set_xlabel("episode")
-        ax.grid(alpha=0.3)
-    fig.suptitle(title, fontsize=11)
-    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.08, top=0.88, wspace=0.22, hspace=0.42)
-    return fig
+    successful episode, and the return of each episode, against the episode number (one
+    episode axis for the four panels)."""
+    return Figure11().draw(trace, title)
+
+
+class Figure11:
+    """Figure 11 for one run after another on one matplotlib figure: the axes, their ticks
+    and labels are made once (most of a figure's drawing time goes into making them), the
+    data, limits and titles anew for each run, so each picture is the one :func:`figure11`
+    draws on a new figure."""
+
+    #: (title, kind, colour) of the four panels, row by row
+    PANELS = (("goals reached (cumulative)", "line", "C2"),
+              ("falls into a hole (cumulative)", "line", "C3"),
+              ("steps of each successful episode", "dots", "C0"),
+              ("return of each episode", "dots", "C4"))
+
+    def __init__(self):
+        from matplotlib.ticker import MaxNLocator
+
+        fig = _new_figure(figsize=(10, 6.4))
+        axes = fig.subplots(2, 2, sharex=True)
+        for ax, (name, _kind, _colour) in zip(axes.flat, self.PANELS, strict=True):
+            _title(ax, name, fontsize=10)
+            ax.grid(alpha=0.3)
+            # at most 5 intervals of round steps: four to six labels an axis (matplotlib's
+            # default makes up to nine, and ticks are most of the drawing)
+            for axis in (ax.xaxis, ax.yaxis):
+                axis.set_major_locator(MaxNLocator(nbins=5, steps=[1, 2, 2.5, 5, 10]))
+        for ax in axes[1]:
+            ax.set_xlabel("episode")
+        self.suptitle = fig.suptitle("", fontsize=11)
+        fig.subplots_adjust(left=0.07, right=0.98, bottom=0.08, top=0.88, wspace=0.22,
+                            hspace=0.3)
+        self.fig = fig
+        self.axes = list(axes.flat)
+
+    def draw(self, trace, title: str) -> Figure:
+        """The figure, now showing ``trace`` (columns ``episode``, ``outcome``, ``length``,
+        ``return``) under ``title``."""
+        episode = np.asarray(trace["episode"])
+        outcome = np.asarray(trace["outcome"])
+        length = np.asarray(trace["length"])
+        ret = np.asarray(trace["return"], dtype=float)
+        goal = outcome == GOAL
+        data = [(episode, np.cumsum(goal)), (episode, np.cumsum(outcome == FAIL)),
+                (episode[goal], length[goal]), (episode, ret)]
+        for ax in self.axes:
+            for artist in [*ax.lines, *ax.texts]:
+                artist.remove()
+        for ax, (x, y), (_name, kind, colour) in zip(self.axes, data, self.PANELS, strict=True):
+            ax.set_autoscaley_on(True)
+            if kind == "line":
+                ax.plot(x, y, color=colour, lw=1.4)
+            elif len(x):
+                ax.plot(x, y, ".", color=colour, ms=2, alpha=0.5)
+            else:
+                ax.text(0.5, 0.5, "never", ha="center", va="center", transform=ax.transAxes)
+            ax.relim()  # the data limits of this run's lines only
+            if not len(x):
+                ax.set_ylim(0.0, 1.0)
+        for ax in self.axes:
+            ax.autoscale_view()
+        self.suptitle.set_text(title)
+        return self.fig
 
 
 # ---------------------------------------------------------------------------- paths
@@ -158,13 +271,13 @@ def paths_figure(lake, paths: dict[str, list[int]], title: str) -> Figure:
     side by side."""
     n = max(1, len(paths))
     side = 3.2 if max(lake.shape) <= 8 else 4.0
-    fig = Figure(figsize=(side * n, side + 0.9))
+    fig = _new_figure(figsize=(side * n, side + 0.9))
     axes = np.atleast_1d(fig.subplots(1, n))
     for ax, (label, path) in zip(axes, paths.items(), strict=False):
         _draw_lake(ax, lake, path)
-        ax.set_title(f"{label}\n{_path_note(lake, path)}", fontsize=9)
+        _title(ax, f"{label}\n{_path_note(lake, path)}", fontsize=9)
     fig.suptitle(title, fontsize=11)
-    fig.tight_layout()
+    _margins(fig, 0.15, 0.15, 0.15, 0.45, wspace=0.15 / side)
     return fig
 
 
@@ -177,8 +290,8 @@ def learning_curves_figure(curves: dict[str, dict[str, np.ndarray]], title: str,
 
     ``curves[algorithm]`` holds ``reached`` and ``correct``: bool arrays (seeds, episodes).
     """
-    fig = Figure(figsize=(11, 4.2))
-    ax_reach, ax_correct = fig.subplots(1, 2)
+    fig = _new_figure(figsize=(11, 4.2))
+    ax_reach, ax_correct = fig.subplots(1, 2, sharey=True)
     for i, (algorithm, data) in enumerate(curves.items()):
         reached = np.asarray(data["reached"])
         correct = np.asarray(data["correct"], dtype=float)
@@ -187,20 +300,20 @@ def learning_curves_figure(curves: dict[str, dict[str, np.ndarray]], title: str,
         x = keep + 1
         colour = _colour(algorithm, i)
         label = f"{_label(algorithm)} ({seeds} seeds)"
-        for ax, values in ((ax_reach, moving_ratio(reached, window)[:, keep]),
+        for ax, values in ((ax_reach, moving_ratio(reached, window, at=keep)),
                            (ax_correct, correct[:, keep])):
-            mean, lo, hi = bootstrap_band(values, seed=i)
+            mean, lo, hi = _band(values, seed=i)
             ax.plot(x, mean, color=colour, lw=1.5, label=label)
             ax.fill_between(x, lo, hi, color=colour, alpha=0.2, lw=0)
-    ax_reach.set_title(f"ratio of reaching (moving window of {window} episodes)", fontsize=10)
-    ax_correct.set_title("share of seeds with a correct greedy policy", fontsize=10)
+    _title(ax_reach, f"ratio of reaching (moving window of {window} episodes)", fontsize=10)
+    _title(ax_correct, "share of seeds with a correct greedy policy", fontsize=10)
+    ax_reach.set_ylim(-0.02, 1.02)
     for ax in (ax_reach, ax_correct):
         ax.set_xlabel("episode")
-        ax.set_ylim(-0.02, 1.02)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8, loc="lower right")
     fig.suptitle(f"{title} — mean over seeds, 95% bootstrap band", fontsize=11)
-    fig.tight_layout()
+    _margins(fig, 0.47, 0.15, 0.58, 0.65, wspace=0.04)
     return fig
 
 
@@ -212,7 +325,7 @@ def episodes_distribution_figure(groups: list[tuple[str, str, np.ndarray, int]],
     ``groups`` holds ``(algorithm, environment, values, seeds)``: the values of the seeds that
     found a correct policy, and how many seeds ran (shown as ``k/n``).
     """
-    fig = Figure(figsize=(max(6.0, 0.9 * len(groups) + 2), 4.6))
+    fig = _new_figure(figsize=(max(6.0, 0.9 * len(groups) + 2), 4.6))
     ax = fig.subplots()
     rng = np.random.default_rng(0)
     positions = np.arange(1, len(groups) + 1)
@@ -242,9 +355,9 @@ def episodes_distribution_figure(groups: list[tuple[str, str, np.ndarray, int]],
     ax.set_xlim(0.4, len(groups) + 0.6)
     ax.set_ylabel("episodes to a correct policy")
     ax.grid(alpha=0.3, axis="y")
-    ax.set_title(f"{title}\n(k/n above each box: seeds that found a correct policy)",
-                 fontsize=10, pad=18)
-    fig.tight_layout()
+    _title(ax, f"{title}\n(k/n above each box: seeds that found a correct policy)",
+           fontsize=10, pad=18)
+    _margins(fig, 0.72, 0.15, 0.53, 0.7)
     return fig
 
 
@@ -263,28 +376,37 @@ def value_figure(lake, panels: dict[str, tuple[np.ndarray, np.ndarray]], title: 
         vmin, vmax = vmin - 0.5, vmax + 0.5
     n = max(1, len(panels))
     side = 3.4 if max(lake.shape) <= 8 else 4.4
-    fig = Figure(figsize=(side * n + 1.0, side + 0.8))
+    fig = _new_figure(figsize=(side * n + 1.0, side + 0.8))
     axes = np.atleast_1d(fig.subplots(1, n))
     import matplotlib as mpl
 
     cmap = mpl.colormaps["viridis"].with_extremes(bad="black")
     image = None
     font = 11 if max(lake.shape) <= 8 else 8
+    goal_r, goal_c = lake.goal
+    live_states = [s for s in range(nrows * ncols) if grid[divmod(s, ncols)] not in ("H", "G")]
+    rows, cols = np.divmod(np.asarray(live_states, dtype=int), ncols)
     for ax, (label, (values, policy)) in zip(axes, panels.items(), strict=False):
         v = np.asarray(values, dtype=float).copy()
         v[(grid == "H").ravel()] = np.nan
         image = ax.imshow(v.reshape(nrows, ncols), cmap=cmap, vmin=vmin, vmax=vmax,
                           interpolation="nearest")
-        for s in range(nrows * ncols):
-            r, c = divmod(s, ncols)
-            if grid[r, c] == "G":
-                ax.text(c, r, "G", ha="center", va="center", color="white", fontsize=font,
-                        fontweight="bold")
-            elif grid[r, c] != "H":
-                shade = (v[s] - vmin) / (vmax - vmin) if math.isfinite(v[s]) else 0.0
-                ax.text(c, r, ARROWS[int(policy[s])], ha="center", va="center", fontsize=font,
-                        color="black" if shade > 0.6 else "white")
-        ax.set_title(label, fontsize=9)
+        ax.text(goal_c, goal_r, "G", ha="center", va="center", color="white", fontsize=font,
+                fontweight="bold")
+        if live_states:  # the greedy actions: a marker line per (action, colour)
+            live_v = v[live_states]
+            shade = np.where(np.isfinite(live_v), (live_v - vmin) / (vmax - vmin), 0.0)
+            on_light = shade > 0.6
+            actions = np.asarray(policy, dtype=int)[live_states]
+            for a, marker in enumerate(_arrow_markers()):
+                for light, colour in ((False, "white"), (True, "black")):
+                    sel = (actions == a) & (on_light == light)
+                    if sel.any():
+                        ax.plot(cols[sel], rows[sel], linestyle="none", marker=marker,
+                                markersize=0.9 * font, markeredgewidth=0, color=colour)
+        ax.set_xlim(-0.5, ncols - 0.5)
+        ax.set_ylim(nrows - 0.5, -0.5)
+        _title(ax, label, fontsize=9)
         ax.set_xticks([])
         ax.set_yticks([])
     # Fixed margins (tight or constrained layout would double the drawing time).
@@ -303,13 +425,27 @@ def value_figure(lake, panels: dict[str, tuple[np.ndarray, np.ndarray]], title: 
 def policy_gif(model, policy, cell: int = 32, fps: float = 4) -> bytes:
     """The robot following ``policy`` from the start (the states of :func:`policy_path`) as GIF
     bytes, one frame per state; the last frame is held three times as long."""
+    return path_gif(model.lake, policy_path(model, policy), cell=cell, fps=fps)
+
+
+def path_gif(lake, states, cell: int = 32, fps: float = 4) -> bytes:
+    """The robot visiting ``states`` in turn on ``lake`` as GIF bytes (see :func:`policy_gif`):
+    the frames of :func:`frozenlab.render.lake_frame`, on one exact palette."""
     from PIL import Image
 
-    lake = model.lake
-    states = policy_path(model, policy)
-    frames = [render.lake_frame(lake, robot=s, cell=cell) for s in states]
-    images = [Image.fromarray(np.ascontiguousarray(f[..., :3], dtype=np.uint8)).convert(
-        "P", palette=Image.Palette.ADAPTIVE, colors=64, dither=Image.Dither.NONE) for f in frames]
+    indexed = render.robot_frames_indexed(lake, states, cell=cell)
+    if indexed is not None:
+        palette, pictures = indexed
+        flat = palette.ravel().tolist()
+        images = []
+        for picture in pictures:
+            image = Image.fromarray(picture)  # "L", which putpalette makes "P"
+            image.putpalette(flat)
+            images.append(image)
+    else:  # more colours than a GIF palette holds: quantise each frame
+        images = [Image.fromarray(render.lake_frame(lake, robot=s, cell=cell)).convert(
+            "P", palette=Image.Palette.ADAPTIVE, colors=256, dither=Image.Dither.NONE)
+            for s in states]
     step = max(10, round(1000 / fps))
     buffer = io.BytesIO()
     images[0].save(buffer, format="GIF", save_all=True, append_images=images[1:],
@@ -319,9 +455,19 @@ def policy_gif(model, policy, cell: int = 32, fps: float = 4) -> bytes:
 
 # ---------------------------------------------------------------------------- files
 def figure_png(fig: Figure, dpi: int = DPI) -> bytes:
-    """A figure as PNG bytes."""
+    """A figure as PNG bytes: drawn once with Agg at ``dpi`` and encoded by Pillow (RGB when
+    the picture is opaque, as the report's are)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from PIL import Image
+
+    fig.set_dpi(dpi)
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    rgba = np.asarray(canvas.buffer_rgba())
+    pixels = rgba[..., :3] if bool((rgba[..., 3] == 255).all()) else rgba
     buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=dpi)
+    Image.fromarray(np.ascontiguousarray(pixels)).save(buffer, format="PNG",
+                                                       compress_level=PNG_LEVEL)
     return buffer.getvalue()
 
 
@@ -330,3 +476,158 @@ def save_figure(fig: Figure, path, dpi: int = DPI) -> bytes:
     data = figure_png(fig, dpi)
     atomic_write_bytes(path, data)
     return data
+
+
+# ---------------------------------------------------------------------------- jobs
+#: What a job may draw: a kind name for each figure function (and ``"gif"``, ``"figure11"``).
+BUILDERS = {"paths": paths_figure, "curves": learning_curves_figure,
+            "episodes": episodes_distribution_figure, "values": value_figure}
+
+
+def render_job(kind: str, args: dict, dpi: int = DPI) -> list[bytes]:
+    """Figures of the report as encoded bytes: ``[PNG of BUILDERS[kind](**args)]``; for
+    ``kind="gif"`` ``[path_gif(**args)]``; for ``kind="figure11"`` one PNG of Figure 11 per
+    item of ``args["runs"]`` (``trace`` and ``title``), drawn in turn on one
+    :class:`Figure11`. A pure function of its arguments (plain arrays, lakes and strings), so
+    it gives the same bytes in this process or in a worker."""
+    if kind == "gif":
+        return [path_gif(**args)]
+    if kind == "figure11":
+        canvas = Figure11()
+        return [figure_png(canvas.draw(run["trace"], run["title"]), dpi)
+                for run in args["runs"]]
+    return [figure_png(BUILDERS[kind](**args), dpi)]
+
+
+def _ignore_sigint() -> None:
+    """Worker initialiser: Ctrl-C reaches the report's process, which stops the workers."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _ready() -> int:
+    return os.getpid()
+
+
+def available_cores() -> int:
+    """The CPUs this process may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+class Renderer:
+    """Draws jobs (:func:`render_job`) on worker processes, or in this process when
+    ``workers`` is 1, and hands back their bytes.
+
+    The workers are forked from a fork server (``forkserver``; ``spawn`` where there is none)
+    that imports this module once, so each starts with matplotlib loaded; the server starts in
+    a background thread when the renderer is made, while the caller reads its data. As with
+    any ``multiprocessing`` start method but ``fork``, a script that builds a report must
+    guard its top level with ``if __name__ == "__main__":``. Jobs carry plain data, so their
+    bytes do not depend on the process that drew them; if the pool cannot start or breaks,
+    the jobs left are drawn here.
+    """
+
+    def __init__(self, workers: int | None = None, dpi: int = DPI):
+        import multiprocessing
+
+        if workers is None:
+            workers = available_cores()
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+            raise ValueError(f"workers: expected an integer >= 1, got {workers!r}")
+        if multiprocessing.current_process().daemon:
+            workers = 1  # a daemonic process may not have children
+        self.dpi = dpi
+        self.workers = workers
+        self._pool = None  # the executor while it can take jobs
+        self._owned = None  # the executor to shut down
+        self._warm = None
+        self._children_before: set = set()
+        if workers > 1:
+            self._start()
+
+    def _start(self) -> None:
+        import multiprocessing
+        import threading
+        from concurrent.futures import ProcessPoolExecutor
+
+        method = ("forkserver" if "forkserver" in multiprocessing.get_all_start_methods()
+                  else "spawn")
+        ctx = multiprocessing.get_context(method)
+        if method == "forkserver":
+            ctx.set_forkserver_preload([__name__, "matplotlib.figure",
+                                        "matplotlib.backends.backend_agg"])
+        self._children_before = set(multiprocessing.active_children())
+        try:
+            pool = ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=_ignore_sigint)
+        except (OSError, ValueError, NotImplementedError):
+            return
+        self._pool = self._owned = pool
+
+        def warm():
+            # Starts the fork server (which imports this module) and a first worker while the
+            # caller reads its data; a submit meanwhile waits for it. A failure here shows
+            # again, and is handled, at the caller's first submit.
+            with contextlib.suppress(Exception):
+                pool.submit(_ready)
+
+        self._warm = threading.Thread(target=warm, name="frozenlab-report-workers",
+                                      daemon=True)
+        self._warm.start()
+
+    def submit(self, kind: str, args: dict):
+        """Start a job; returns its handle for :meth:`result`."""
+        from concurrent.futures import BrokenExecutor
+
+        future = None
+        if self._pool is not None:
+            try:
+                future = self._pool.submit(render_job, kind, args, self.dpi)
+            except (BrokenExecutor, OSError):  # could not start a worker: draw here
+                self._pool = None
+        return (kind, args, future)
+
+    def result(self, handle) -> list[bytes]:
+        """The bytes of a job (drawn here now if it has no worker, or its worker died)."""
+        from concurrent.futures import BrokenExecutor
+
+        kind, args, future = handle
+        if future is not None:
+            try:
+                return future.result()
+            except BrokenExecutor:
+                self._pool = None
+        return render_job(kind, args, self.dpi)
+
+    def close(self, cancel: bool = False) -> None:
+        """Stop the workers: after their jobs, or at once (killed) with ``cancel``."""
+        import multiprocessing
+
+        if self._warm is not None:
+            self._warm.join()
+        pool, self._pool, self._owned = self._owned, None, None
+        if pool is None:
+            return
+        if not cancel:
+            pool.shutdown(wait=True)
+            return
+        # The executor has no public call that kills its workers (before Python 3.14); they
+        # are the child processes started since it was made, each killed by its own handle.
+        processes = [p for p in multiprocessing.active_children()
+                     if p not in self._children_before]
+        pool.shutdown(wait=False, cancel_futures=True)
+        for proc in processes:
+            with contextlib.suppress(Exception):
+                proc.kill()
+        for proc in processes:
+            with contextlib.suppress(Exception):
+                proc.join(5)
+
+    def __enter__(self) -> Renderer:
+        return self
+
+    def __exit__(self, exc_type, *_) -> None:
+        self.close(cancel=exc_type is not None)

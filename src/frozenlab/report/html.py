@@ -65,14 +65,15 @@ def _md_row(cells) -> str:
 
 
 def render_markdown(*, title: str, intro: list[str], tables, claims: list[Claim],
-                    figures: list[FigureEntry]) -> str:
-    """``report.md``: the metrics, the tables, the claims and links to the figures."""
+                    figures: list[FigureEntry], blocks: list[dict] | None = None) -> str:
+    """``report.md``: the metrics, the tables, the claims and links to the figures.
+    ``blocks``: :func:`~frozenlab.report.tables.table_blocks` of ``tables``, if already made."""
     out = [f"# {title}", ""]
     out += [line for p in intro for line in (p, "")]
     out += ["## Metrics", ""]
     out += [f"- **{name}**: {text}" for name, text in METRIC_NOTES]
     out += ["", "## Tables", ""]
-    for block in table_blocks(tables):
+    for block in table_blocks(tables) if blocks is None else blocks:
         out += [f"### {block['title']}", ""]
         for part in ("main", "extra"):
             head, rows = block[part]
@@ -158,8 +159,9 @@ def _slug(text: str) -> str:
 
 
 def render_html(*, title: str, intro: list[str], tables, claims: list[Claim],
-                figures: list[FigureEntry]) -> str:
-    """``report.html``: the same content as :func:`render_markdown`, with every figure inline."""
+                figures: list[FigureEntry], blocks: list[dict] | None = None) -> str:
+    """``report.html``: the same content as :func:`render_markdown`, with every figure inline.
+    ``blocks`` as for :func:`render_markdown`."""
     sections = list(dict.fromkeys(f.section for f in figures))
     out = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
            '<meta name="viewport" content="width=device-width, initial-scale=1">',
@@ -176,7 +178,7 @@ def render_html(*, title: str, intro: list[str], tables, claims: list[Claim],
     out.append("</dl>")
 
     out.append('<h2 id="tables">Tables</h2>')
-    for block in table_blocks(tables):
+    for block in table_blocks(tables) if blocks is None else blocks:
         out.append(f"<h3>{escape(block['title'])}</h3>")
         head, rows = block["main"]
         out.append(_html_table(head, rows, ref_columns=range(2, len(head), 2)))

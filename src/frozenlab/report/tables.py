@@ -95,6 +95,11 @@ def cell_values(results: pd.DataFrame, algorithm: str, lake: str, environment: s
     the seeds that found a correct (optimal) policy; ``found_correct`` is 0/1."""
     rows = results[(results["algorithm"] == algorithm) & (results["lake"] == lake)
                    & (results["environment"] == environment)]
+    return _values(rows, metric)
+
+
+def _values(rows: pd.DataFrame, metric: str) -> tuple[np.ndarray, int]:
+    """:func:`cell_values` of the cell whose runs are ``rows``."""
     n = len(rows)
     if n == 0 or metric not in rows.columns:
         return np.full(n, math.nan), n
@@ -112,13 +117,19 @@ def build_tables(results: pd.DataFrame) -> pd.DataFrame:
     metric, label, mean, low, high, n, of, report`` (the report's number, NaN if it has none or
     says never). ``n`` counts the seeds with a value, ``of`` the seeds run."""
     rows = []
+    cells = {key: group for key, group in
+             results.groupby(["algorithm", "lake", "environment"], sort=False)}
     for number, algorithm, lake in table_keys(results):
         envs = ordered(results.loc[(results["algorithm"] == algorithm)
                                    & (results["lake"] == lake), "environment"], ENVIRONMENTS)
         for environment in envs:
             ref = reference_cell(algorithm, lake, environment)
+            cell = cells.get((algorithm, lake, environment))
+            if cell is None:  # keys that groupby spells otherwise (not strings, missing)
+                cell = results[(results["algorithm"] == algorithm) & (results["lake"] == lake)
+                               & (results["environment"] == environment)]
             for metric in MAIN_METRICS + EXTRA_METRICS:
-                values, _ = cell_values(results, algorithm, lake, environment, metric)
+                values, _ = _values(cell, metric)
                 agg = aggregate(values.tolist())
                 rows.append({
                     "table": number, "algorithm": algorithm, "lake": lake,
@@ -187,22 +198,23 @@ def table_blocks(tables: pd.DataFrame) -> list[dict]:
     for key, block in tables.groupby(["table", "algorithm", "lake"], sort=True):
         number, algorithm, lake = cast("tuple[int, str, str]", key)
         envs = ordered(block["environment"], ENVIRONMENTS)
-
-        def cell(env, metric, block=block):
-            return block[(block["environment"] == env) & (block["metric"] == metric)].iloc[0]
+        # the first row of each (environment, metric), as a dict
+        cells: dict[tuple[str, str], dict] = {}
+        for record in block.to_dict("records"):
+            cells.setdefault((record["environment"], record["metric"]), record)
 
         main_head = [""]
         for metric in MAIN_METRICS:
             main_head += [f"{METRIC_LABELS[metric]} (ours)", "(report)"]
         main_rows = []
         for env in envs:
-            cells = [ROW_LABELS.get(env, env)]
+            row_cells = [ROW_LABELS.get(env, env)]
             for metric in MAIN_METRICS:
-                row = cell(env, metric)
-                cells += [format_ours(row), format_report(row)]
-            main_rows.append(cells)
+                row = cells[(env, metric)]
+                row_cells += [format_ours(row), format_report(row)]
+            main_rows.append(row_cells)
         extra_head = [""] + [METRIC_LABELS[m] for m in EXTRA_METRICS]
-        extra_rows = [[ROW_LABELS.get(env, env)] + [format_ours(cell(env, m))
+        extra_rows = [[ROW_LABELS.get(env, env)] + [format_ours(cells[(env, m)])
                                                      for m in EXTRA_METRICS] for env in envs]
         blocks.append({"number": int(number), "algorithm": algorithm, "lake": lake,
                        "title": _title(number, algorithm, lake, int(block["of"].max())),
@@ -210,11 +222,12 @@ def table_blocks(tables: pd.DataFrame) -> list[dict]:
     return blocks
 
 
-def tables_markdown(tables: pd.DataFrame, level: int = 3) -> str:
+def tables_markdown(tables: pd.DataFrame, level: int = 3, *,
+                    blocks: list[dict] | None = None) -> str:
     """Each table twice: the report's layout (ours beside the report's number), then the extra
-    columns."""
+    columns. ``blocks``: :func:`table_blocks` of ``tables``, if already made."""
     out = []
-    for block in table_blocks(tables):
+    for block in table_blocks(tables) if blocks is None else blocks:
         out.append(f"{'#' * level} {block['title']}\n")
         for part in ("main", "extra"):
             head, rows = block[part]

@@ -1,0 +1,171 @@
+"""Time ``make_report`` on a study directory: the report's tables, claims, 38 figures, 18 GIFs,
+report.md and report.html.
+
+    python benchmarks/bench_report.py [--dir DIR] [--repeats 3] [--workers W]
+                                      [--baseline SRC] [--json]
+
+``--dir`` is a study directory (``frozenlab run``/``reproduce`` output). Without it, or if it
+does not exist yet, the built-in study is run into it first (``frozenlab reproduce --no-report
+--out DIR``; a temporary directory without ``--dir``), which takes half a minute or so.
+
+Each repeat is a new Python process (as ``frozenlab report DIR`` is): it imports
+``frozenlab.report``, then times ``make_report(DIR, <fresh temporary directory>)``, so the
+time includes starting the worker processes and everything they draw. Printed per repeat:
+``make_report``'s wall time, the whole process's wall time (imports too), and CPU seconds:
+this process's, and its report workers' (read from the fork server's ``/proc`` entry, where
+there is one). On a machine where others take the cores, wall time exceeds what two free
+cores would give; the CPU seconds say how much work there was.
+
+``--baseline SRC`` (a ``src`` directory of another checkout, say ``git worktree add /tmp/old
+<commit>``) alternates runs of that tree and of this one on the same directory and prints both
+medians and their ratio. ``--workers`` is passed to ``make_report`` (a baseline that predates
+the option gets none). A measurement, not a test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+#: Runs in a new interpreter: argv = study directory, output directory, make_report's kwargs.
+CHILD = r"""
+import json, os, sys, time
+t0 = time.perf_counter()
+from frozenlab.report import make_report
+t1 = time.perf_counter()
+kwargs = json.loads(sys.argv[3])
+import inspect
+if "workers" not in inspect.signature(make_report).parameters:
+    kwargs.pop("workers", None)
+c0 = time.process_time()
+make_report(sys.argv[1], sys.argv[2], **kwargs)
+t2 = time.perf_counter()
+main_cpu = time.process_time() - c0
+
+
+def forkserver_cpu():
+    # utime + stime of the fork server and of the workers it has reaped (clock ticks)
+    try:
+        from multiprocessing import forkserver
+        pid = forkserver._forkserver._forkserver_pid
+        if pid is None:
+            return 0.0
+        for _ in range(50):  # the workers have exited; give the server time to reap them
+            fields = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
+            ticks = sum(int(x) for x in fields[11:15])
+            time.sleep(0.02)
+            again = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
+            if sum(int(x) for x in again[11:15]) == ticks:
+                break
+        return ticks / os.sysconf("SC_CLK_TCK")
+    except Exception:
+        return None
+
+
+print(json.dumps({"import": t1 - t0, "make_report": t2 - t1, "main_cpu": main_cpu,
+                  "workers_cpu": forkserver_cpu()}))
+"""
+
+
+def ensure_study(directory: Path | None) -> tuple[Path, Path | None]:
+    """The study directory to time, made with ``frozenlab reproduce`` if needed; and a
+    temporary directory to delete afterwards, if one was made."""
+    made = None
+    if directory is None:
+        made = Path(tempfile.mkdtemp(prefix="bench-report-"))
+        directory = made / "study"
+    if not (directory / "study.json").is_file():
+        print(f"running the built-in study into {directory} (frozenlab reproduce --no-report)",
+              file=sys.stderr, flush=True)
+        subprocess.run([sys.executable, "-m", "frozenlab", "reproduce", "--no-report", "-q",
+                        "--out", str(directory)], check=True)
+    return directory, made
+
+
+def run_once(directory: Path, pythonpath: str | None, kwargs: dict) -> dict:
+    env = dict(os.environ, MPLBACKEND="Agg")
+    if pythonpath:
+        env["PYTHONPATH"] = pythonpath + os.pathsep + env.get("PYTHONPATH", "")
+    out = Path(tempfile.mkdtemp(prefix="bench-report-out-"))
+    try:
+        t0 = time.perf_counter()
+        done = subprocess.run([sys.executable, "-c", CHILD, str(directory), str(out),
+                               json.dumps(kwargs)], env=env, check=True, capture_output=True,
+                              text=True)
+        result = json.loads(done.stdout.strip().splitlines()[-1])
+        result["process"] = time.perf_counter() - t0
+        result["files"] = sum(1 for p in out.rglob("*") if p.is_file())
+        return result
+    finally:
+        shutil.rmtree(out, ignore_errors=True)
+
+
+def _line(label: str, r: dict) -> str:
+    workers = "n/a" if r["workers_cpu"] is None else f"{r['workers_cpu']:.2f}"
+    return (f"{label:9s} make_report {r['make_report']:6.2f} s   process {r['process']:6.2f} s"
+            f"   CPU: main {r['main_cpu']:5.2f} s, workers {workers} s   ({r['files']} files)")
+
+
+def median(runs: list[dict], key: str) -> float | None:
+    values = [r[key] for r in runs if r[key] is not None]
+    return statistics.median(values) if values else None
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--dir", type=Path, default=None, help="study directory")
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--workers", type=int, default=None)
+    parser.add_argument("--baseline", default=None,
+                        help="src directory of another checkout, run alternately")
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args(argv)
+    directory, made = ensure_study(args.dir)
+    kwargs = {} if args.workers is None else {"workers": args.workers}
+    trees = [("baseline", args.baseline), ("current", str(ROOT / "src"))] if args.baseline \
+        else [("current", str(ROOT / "src"))]
+    runs: dict[str, list[dict]] = {label: [] for label, _ in trees}
+    try:
+        for i in range(args.repeats):
+            for label, src in trees:
+                r = run_once(directory, src, kwargs)
+                runs[label].append(r)
+                if not args.json:
+                    print(_line(f"{label} {i + 1}", r), flush=True)
+    finally:
+        if made is not None:
+            shutil.rmtree(made, ignore_errors=True)
+    summary = {label: {key: median(rs, key) for key in
+                       ("make_report", "process", "main_cpu", "workers_cpu", "import")}
+               for label, rs in runs.items()}
+    if args.baseline:
+        summary["ratio"] = summary["baseline"]["make_report"] / summary["current"]["make_report"]
+    if args.json:
+        print(json.dumps({"dir": str(directory), "cores": len(os.sched_getaffinity(0))
+                          if hasattr(os, "sched_getaffinity") else os.cpu_count(),
+                          "runs": runs, "medians": summary}))
+        return 0
+    for label, m in summary.items():
+        if label == "ratio":
+            continue
+        workers = "n/a" if m["workers_cpu"] is None else f"{m['workers_cpu']:.2f}"
+        print(f"median {label}: make_report {m['make_report']:.2f} s, process "
+              f"{m['process']:.2f} s, CPU main {m['main_cpu']:.2f} s + workers {workers} s "
+              f"({args.repeats} runs)")
+    if args.baseline:
+        print(f"baseline / current (make_report): {summary['ratio']:.2f}x")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
