@@ -1,7 +1,7 @@
 """Time ``make_report`` on a study directory: the report's tables, claims, 38 figures, 18 GIFs,
 report.md and report.html.
 
-    python benchmarks/bench_report.py [--dir DIR] [--repeats 3] [--workers W]
+    python benchmarks/bench_report.py [--dir DIR] [--repeats 3] [--warmup 1] [--workers W]
                                       [--baseline SRC] [--json]
 
 ``--dir`` is a study directory (``frozenlab run``/``reproduce`` output). Without it, or if it
@@ -16,10 +16,11 @@ this process's, and its report workers' (read from the fork server's ``/proc`` e
 there is one). On a machine where others take the cores, wall time exceeds what two free
 cores would give; the CPU seconds say how much work there was.
 
-``--baseline SRC`` (a ``src`` directory of another checkout, say ``git worktree add /tmp/old
-<commit>``) alternates runs of that tree and of this one on the same directory and prints both
-medians and their ratio. ``--workers`` is passed to ``make_report`` (a baseline that predates
-the option gets none). A measurement, not a test.
+One untimed run of each tree comes first (``--warmup``). ``--baseline SRC``, the ``src``
+directory of another checkout (``git worktree add /tmp/old <commit>``: ``/tmp/old/src``),
+alternates runs of that tree and this one on the same study directory and prints both medians
+and their ratio. ``--workers`` is passed to ``make_report`` (a baseline that predates the option
+gets none). A measurement, not a test.
 """
 
 from __future__ import annotations
@@ -125,6 +126,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--dir", type=Path, default=None, help="study directory")
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--warmup", type=int, default=1,
+                        help="untimed runs of each tree first (numba's cache, the page cache)")
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--baseline", default=None,
                         help="src directory of another checkout, run alternately")
@@ -136,6 +139,9 @@ def main(argv=None) -> int:
         else [("current", str(ROOT / "src"))]
     runs: dict[str, list[dict]] = {label: [] for label, _ in trees}
     try:
+        for _ in range(args.warmup):
+            for _label, src in trees:
+                run_once(directory, src, kwargs)
         for i in range(args.repeats):
             for label, src in trees:
                 r = run_once(directory, src, kwargs)

@@ -232,6 +232,9 @@ def make_report(dir, out=None, *, source: ResultsSource | None = None,
 #: used only to start the long ones first.
 _COST = {"figure11": 0.12, "curves": 0.2, "values": 0.13, "paths": 0.12, "episodes": 0.1,
          "gif": 0.01}
+#: Figure 11s drawn by one job: the first costs about twice the others (it makes the axes and
+#: ticks), and a study with many cells still spreads them over the workers.
+_FIG11_JOB = 9
 
 
 def _collect(results: pd.DataFrame, source: ResultsSource, dir, submit):
@@ -297,8 +300,7 @@ def _collect(results: pd.DataFrame, source: ResultsSource, dir, submit):
                 where = f"{label}, {lake} lake, {env} environment"
                 trace = runs.trace(rep)
                 fig = _Figure("Figure 11 (one run per cell)", f"{where}, seed {seed}",
-                              f"figures/fig11_{_safe(algorithm, lake, env)}.png",
-                              index=len(fig11_runs))
+                              f"figures/fig11_{_safe(algorithm, lake, env)}.png")
                 figures.append(fig)
                 fig11_figures.append(fig)
                 fig11_runs.append({"trace": _trace_arrays(trace),
@@ -338,9 +340,13 @@ def _collect(results: pd.DataFrame, source: ResultsSource, dir, submit):
                           f"(γ = {gamma:g})"},
                 f"Values, {lake} lake, {env} environment",
                 "optimal arrows break ties to the lowest action (left, down, right, up)")
-        # one job draws the lake's Figure 11s, one after another on one figure
-        jobs.append((_COST["figure11"] * len(fig11_runs), "figure11", {"runs": fig11_runs},
-                     fig11_figures))
+        # a job draws up to _FIG11_JOB of the lake's Figure 11s, in turn on one figure
+        for start in range(0, len(fig11_runs), _FIG11_JOB):
+            chunk = fig11_runs[start:start + _FIG11_JOB]
+            drawn = fig11_figures[start:start + _FIG11_JOB]
+            for i, fig in enumerate(drawn):
+                fig.index = i
+            jobs.append((_COST["figure11"] * len(chunk), "figure11", {"runs": chunk}, drawn))
         # distributions of episodes to a correct policy, per lake
         groups = []
         for algorithm in algorithms:

@@ -199,10 +199,10 @@ class Figure11:
         for ax, (name, _kind, _colour) in zip(axes.flat, self.PANELS, strict=True):
             _title(ax, name, fontsize=10)
             ax.grid(alpha=0.3)
-            # at most 5 intervals of round steps: four to six labels an axis (matplotlib's
-            # default makes up to nine, and ticks are most of the drawing)
-            for axis in (ax.xaxis, ax.yaxis):
-                axis.set_major_locator(MaxNLocator(nbins=5, steps=[1, 2, 2.5, 5, 10]))
+            # round steps, at most 6 intervals of episodes and 5 of values (matplotlib's
+            # default makes up to nine, and making and drawing ticks is most of the time)
+            for axis, bins in ((ax.xaxis, 6), (ax.yaxis, 5)):
+                axis.set_major_locator(MaxNLocator(nbins=bins, steps=[1, 2, 2.5, 5, 10]))
         for ax in axes[1]:
             ax.set_xlabel("episode")
         self.suptitle = fig.suptitle("", fontsize=11)
