@@ -187,7 +187,7 @@ def test_tables_csv_and_markdown(built):
     for n in range(1, 7):
         assert f"### Table {n}: " in text
     for label in ("reshape reward", "valid action", "ratio of reaching (ours)", "(report)",
-                  "ratio of timeouts", "first success", "episodes to optimal policy",
+                  "ratio of cut episodes", "first success", "episodes to optimal policy",
                   "final success probability", "seeds with a correct policy"):
         assert label in text
     assert re.search(r"\(\d+/2 seeds\)", text)

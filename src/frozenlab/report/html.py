@@ -20,8 +20,9 @@ __all__ = ["FigureEntry", "METRIC_NOTES", "render_markdown", "render_html"]
 #: The metric definitions (docs/design.md, "Metrics"; computed in frozenlab.metrics and
 #: TrainingResult.summary), as the report shows them.
 METRIC_NOTES = (
-    ("ratio of reaching / falling / timeouts",
-     "share of training episodes that ended at the goal, in a hole, or at the step limit."),
+    ("ratio of reaching / falling / cut episodes",
+     "share of training episodes that ended at the goal, in a hole, or cut by the step limit "
+     "(under the report's protocol, no step limit, by the safety cap)."),
     ("first success", "the first training episode that reached the goal."),
     ("episode number (episodes to a correct policy)",
      "the smallest episode count after which the greedy policy reaches the goal after every "

@@ -46,7 +46,7 @@ EXTRA_METRICS = ("ratio_timeout", "first_success", "episodes_to_optimal", "succe
                  "found_correct")
 METRIC_LABELS = {
     **TABLE_COLUMNS,
-    "ratio_timeout": "ratio of timeouts",
+    "ratio_timeout": "ratio of cut episodes",
     "first_success": "first success",
     "episodes_to_optimal": "episodes to optimal policy",
     "success_probability": "final success probability",
