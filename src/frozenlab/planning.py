@@ -117,6 +117,20 @@ def _reaches(P: sp.csr_matrix, targets: np.ndarray) -> np.ndarray:
     return reach
 
 
+def _evaluation(model: TabularModel, value: np.ndarray, success: np.ndarray,
+                steps: np.ndarray) -> PolicyEvaluation:
+    """The per-state arrays of an evaluation with their averages over the start distribution."""
+    start = model.start
+    on = start > 0
+    return PolicyEvaluation(
+        value=value, success=success, expected_steps=steps,
+        value_start=float(start[on] @ value[on]),
+        success_start=float(start[on] @ success[on]),
+        expected_steps_start=float(start[on] @ steps[on]) if np.all(np.isfinite(steps[on]))
+        else float("inf"),
+    )
+
+
 def _evaluate_deterministic(model: TabularModel, policy: np.ndarray,
                            gamma: float) -> PolicyEvaluation:
     """:func:`evaluate_policy` on a deterministic model, where each state has one successor
@@ -183,15 +197,7 @@ def _evaluate_deterministic(model: TabularModel, policy: np.ndarray,
             t = t + 1.0
             steps[c] = t if x > 0 else np.inf
             done[c] = True
-    on = model.start > 0
-    start = model.start
-    return PolicyEvaluation(
-        value=value, success=success, expected_steps=steps,
-        value_start=float(start[on] @ value[on]),
-        success_start=float(start[on] @ success[on]),
-        expected_steps_start=float(start[on] @ steps[on]) if np.all(np.isfinite(steps[on]))
-        else float("inf"),
-    )
+    return _evaluation(model, value, success, steps)
 
 
 def evaluate_policy(model_or_env, policy, gamma: float = GAMMA) -> PolicyEvaluation:
@@ -269,15 +275,7 @@ def _evaluate_linear(model: TabularModel, policy: np.ndarray, gamma: float) -> P
                 value[sure] = np.atleast_1d(spla.spsolve(A, r_pi[sure]))
         else:
             value[live] = np.nan
-    start = model.start
-    on = start > 0
-    return PolicyEvaluation(
-        value=value, success=success, expected_steps=steps,
-        value_start=float(start[on] @ value[on]),
-        success_start=float(start[on] @ success[on]),
-        expected_steps_start=float(start[on] @ steps[on]) if np.all(np.isfinite(steps[on]))
-        else float("inf"),
-    )
+    return _evaluation(model, value, success, steps)
 
 
 def optimal_success_probability(model_or_env, *, tol: float = 1e-12,
