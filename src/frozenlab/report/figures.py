@@ -35,6 +35,7 @@ import numpy as np
 
 from .. import render
 from .._files import atomic_write_bytes
+from .._system import available_cores
 from ..algorithms import LABELS
 from ..metrics import bootstrap_band
 from ..model import FAIL, GOAL
@@ -508,14 +509,6 @@ def _ignore_sigint() -> None:
 
 def _ready() -> int:
     return os.getpid()
-
-
-def available_cores() -> int:
-    """The CPUs this process may run on."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # not Linux
-        return max(1, os.cpu_count() or 1)
 
 
 class Renderer:

@@ -35,6 +35,7 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any
 
+from .._system import available_cores
 from .config import Study, run_id, train_kwargs
 from .store import TRACES, ResultsStore, make_record, write_batch
 
@@ -215,10 +216,8 @@ def make_batches(todo: list[dict], workers: int, traces: str = "binned") -> list
 
 
 def default_workers() -> int:
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # not Linux
-        return max(1, os.cpu_count() or 1)
+    """Every core this process may run on."""
+    return available_cores()
 
 
 # --------------------------------------------------------------------------- progress
