@@ -715,3 +715,51 @@ def test_docstring_grid_example():
     block = doc.split("replaces a lower layer's for that key::\n", 1)[1].split("\n\n", 1)[0]
     s = study(HEAD + textwrap.dedent(block))
     assert len(s.settings_of("4x4", "mc")) == 8 and len(s.settings_of("4x4", "sarsa")) == 2
+
+
+# --------------------------------------------------------------------------- episodes per algorithm
+def test_episodes_in_a_hyperparameter_table_replaces_the_lakes():
+    s = study("""
+        seeds = 1
+        algorithms = ["mc", "sarsa", "q_learning"]
+        [[lakes]]
+        map = "4x4"
+        episodes = 300
+        [hyperparameters.default]
+        epsilon = { kind = "linear", start = 1.0, end = 0.01, episodes = "50%" }
+        [hyperparameters.mc]
+        episodes = [500, 1000]
+        [hyperparameters."4x4".sarsa]
+        episodes = 700
+    """)
+    got = [(c["algorithm"], c["setting"], c["episodes"], c["epsilon"]["episodes"])
+           for c in s.cells]
+    # the share "50%" is of each run's own episodes
+    assert got == [("mc", "episodes=500", 500, 250), ("mc", "episodes=1000", 1000, 500),
+                   ("sarsa", "default", 700, 350), ("q_learning", "default", 300, 150)]
+    # a run is the same run whichever layer gave its training length
+    plain = study("""
+        seeds = 1
+        algorithms = "sarsa"
+        [[lakes]]
+        map = "4x4"
+        episodes = 700
+        [hyperparameters.default]
+        epsilon = { kind = "linear", start = 1.0, end = 0.01, episodes = "50%" }
+    """)
+    assert [run_id(r) for r in plain.runs] == [run_id(r) for r in s.runs
+                                               if r["algorithm"] == "sarsa"]
+
+
+@pytest.mark.parametrize("table, expected", [
+    ("[hyperparameters.mc]\nepisodes = -3",
+     "hyperparameters.mc.episodes: expected an integer from 1 to 100000000, got -3"),
+    ("[hyperparameters.mc]\nepisodes = [5, 5]",
+     "hyperparameters.mc.episodes[1]: value 5 given twice (also at [0]); each value of a grid "
+     "must differ"),
+    ("[hyperparameters.4x4.mc]\nepisodes = 'x'",
+     "hyperparameters.4x4.mc.episodes: expected an integer from 1 to 100000000, got 'x'"),
+])
+def test_bad_episodes_in_a_hyperparameter_table(table, expected):
+    head = "seeds = 1\nalgorithms = 'mc'\n[[lakes]]\nmap = '4x4'\nepisodes = 10\n"
+    assert errors(head + table + "\n") == [expected]

@@ -75,6 +75,8 @@ item is the same as ``[hyperparameters.<lake>]``; a key given in both is an erro
     check_every = 10                # stochastic lakes: exact greedy check every this many episodes
     first_visit = true              # Monte Carlo only
     learn_truncated = true          # Monte Carlo only
+    episodes    = 100000            # training length, in place of the lake's (e.g. a longer one
+                                    # for Monte Carlo); an array is a grid axis
 
 A schedule is a number, a string (``"linear:1:0.01:5000"``, ``"visit_count"``) or a table
 ``{ kind = "constant" | "linear" | "exponential" | "visit_count", ... }`` as
@@ -231,6 +233,9 @@ MAX_RANDOM_SIDE = 1000
 ENV_KEYS = ("rewards", "actions", "slip")
 HYPERPARAMETERS = ("gamma", "alpha", "epsilon", "q_init", "check_every", "first_visit",
                    "learn_truncated")
+#: The keys of a hyperparameter table: the hyperparameters and ``episodes`` (a training length
+#: of one algorithm, or of one (lake, algorithm), in place of the lake's).
+TABLE_KEYS = (*HYPERPARAMETERS, "episodes")
 #: The grid axes in the order of a setting id.
 AXES = ("episodes", "max_steps", "epsilon", "alpha", "gamma", "q_init", "check_every",
         "first_visit", "learn_truncated")
@@ -1060,8 +1065,11 @@ def _check_values(path: str, table: dict, algo: str, chk: _Checker) -> None:
     booleans."""
     for key, value in table.items():
         p = _key(path, key)
-        if key not in HYPERPARAMETERS:
-            chk.add(p, f"unknown hyperparameter, expected one of {', '.join(HYPERPARAMETERS)}")
+        if key not in TABLE_KEYS:
+            chk.add(p, f"unknown hyperparameter, expected one of {', '.join(TABLE_KEYS)}")
+            continue
+        if key == "episodes":
+            _lake_axis(p, value, MAX_EPISODES, chk)
             continue
         if key in MC_ONLY and algo not in ("mc", "default"):
             chk.add(p, "applies to Monte Carlo (mc) only")
@@ -1121,28 +1129,38 @@ def _plan(algorithm, lake, layers_global, layers_lake, chk: _Checker) -> dict | 
     unless it is an axis; ``_DEFAULT`` for train()'s default) and ``axes`` lists the axes in
     setting-id order. Each value is checked as train() checks it, errors reported at the key
     path it came from (``<key>[i]`` inside an array). None if anything is wrong."""
-    episodes_values = lake["episodes"] or [1]  # a broken lake still gets its tables checked
     merged: dict[str, tuple[str | None, object]] = {
         key: (None, _DEFAULT) for key in ("gamma", "alpha", "epsilon", "q_init", "check_every")}
     if algorithm == "mc":
         merged["first_visit"] = merged["learn_truncated"] = (None, _DEFAULT)
     layers = [layers_global.get("default", []), layers_global.get(algorithm, []),
               layers_lake.get("default", []), layers_lake.get(algorithm, [])]
+    own_episodes: tuple[str, object] | None = None  # an episodes key of a hyperparameter table
     for rank, layer in enumerate(layers):
         seen: dict[str, str] = {}
         for path, table in layer:
             for key, value in table.items():
-                if key not in HYPERPARAMETERS or (key in MC_ONLY and algorithm != "mc"):
+                if key not in TABLE_KEYS or (key in MC_ONLY and algorithm != "mc"):
                     continue
                 if key in seen and rank >= 2:
                     chk.add(_key(path, key), f"also given at {_key(seen[key], key)}; give it "
                             "once")
                 seen[key] = path
-                merged[key] = (_key(path, key), value)
+                if key == "episodes":
+                    own_episodes = (_key(path, key), value)
+                else:
+                    merged[key] = (_key(path, key), value)
     ok = True
+    episodes_values = lake["episodes"] or [1]  # a broken lake still gets its tables checked
+    episodes_grid = lake["episodes_grid"]
+    if own_episodes is not None:  # replaces the lake's (checked by _check_values)
+        own, episodes_grid = _lake_axis(own_episodes[0], own_episodes[1], MAX_EPISODES, chk)
+        ok = own is not None
+        episodes_values = own or [1]
     values: dict[str, list] = {"episodes": list(episodes_values),
                                "max_steps": list(lake["max_steps"] or [1])}
-    axes = [key for key in ("episodes", "max_steps") if lake[f"{key}_grid"]]
+    axes = ["episodes"] if episodes_grid else []
+    axes += ["max_steps"] if lake["max_steps_grid"] else []
     for key, (path, value) in merged.items():
         where = path or f"{lake['path']} ({algorithm} default {key})"
         grid = isinstance(value, list)
