@@ -67,7 +67,7 @@ from typing import Any, NoReturn
 import numpy as np
 
 from .algorithms import canonical
-from .metrics import bootstrap_ci
+from .metrics import bootstrap_ci, within_interval
 
 __all__ = [
     "COLUMNS",
@@ -312,13 +312,9 @@ def cell_distance(target: Row, ours: dict[str, float | None]) -> tuple[float, di
 def inside(target: float | None, entry: dict[str, Any]) -> bool:
     """Whether a target number lies inside our 95% interval (``entry`` from
     :func:`aggregate_row`); for a null target, whether 0 lies in the interval of the share of
-    seeds that have a value."""
-    if target is None:
-        low = entry.get("share_low")
-        return entry["n"] == 0 or (low is not None and low <= 0.0)
-    if entry["low"] is None or entry["high"] is None:
-        return False
-    return bool(entry["low"] <= target <= entry["high"])
+    seeds that have a value. The rule is :func:`frozenlab.metrics.within_interval`'s."""
+    return within_interval(target, entry["low"], entry["high"],
+                           share_low=entry.get("share_low"), count=entry["n"])
 
 
 # --------------------------------------------------------------------------- the choice

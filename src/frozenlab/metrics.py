@@ -13,7 +13,9 @@ one.
 
 Every confidence interval of the package is a seeded percentile bootstrap of a mean over seeds,
 computed here: :func:`bootstrap_ci` (one metric), :func:`bootstrap_band` (a curve, pointwise) and
-:func:`bootstrap_diff_ci` (the difference of two independent means).
+:func:`bootstrap_diff_ci` (the difference of two independent means). Whether another number
+(the report's, a calibration target) lies in such an interval is decided once, by
+:func:`within_interval`.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ __all__ = [
     "bootstrap_band",
     "bootstrap_diff_ci",
     "aggregate",
+    "within_interval",
     "CORRECT_TOLERANCE",
 ]
 
@@ -150,3 +153,39 @@ def aggregate(values, confidence: float = 0.95) -> dict[str, float]:
     mean, lo, hi = bootstrap_ci(arr, confidence)
     return {"mean": mean, "low": lo, "high": hi, "n": int(np.isfinite(arr).sum()),
             "of": int(arr.size)}
+
+
+def _bound(x) -> float | None:
+    """A finite float, or None for a missing bound (None or NaN)."""
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def within_interval(value: float | None, low: float | None, high: float | None, *,
+                    share_low: float | None = None, count: int | None = None) -> bool:
+    """Whether a number from elsewhere (the report's, a calibration target) lies inside our
+    interval ``[low, high]`` (from :func:`bootstrap_ci`): ``low <= value <= high``; False when
+    we have no interval (``low`` or ``high`` None or NaN: no seed has a value).
+
+    ``value`` None means *never* (the report's null episode number or length): it is inside when
+    0 lies in the bootstrap interval of the share of seeds that have a value, whose lower end is
+    ``share_low`` (``share_low <= 0``: no seed, or few enough, have one), or when ``count``, the
+    number of seeds with a value, is 0. Raises ``ValueError`` for a NaN ``value`` (write None for
+    never), ``low > high``, or a negative ``count``."""
+    if value is not None:
+        value = float(value)
+        if math.isnan(value):
+            raise ValueError("value: expected a number, or None for never, got nan")
+    lo, hi = _bound(low), _bound(high)
+    if lo is not None and hi is not None and lo > hi:
+        raise ValueError(f"low, high: expected low <= high, got {lo!r} > {hi!r}")
+    if count is not None and count < 0:
+        raise ValueError(f"count: expected a count of seeds >= 0, got {count!r}")
+    if value is None:
+        s_low = _bound(share_low)
+        return count == 0 or (s_low is not None and s_low <= 0.0)
+    if lo is None or hi is None:
+        return False
+    return lo <= value <= hi
