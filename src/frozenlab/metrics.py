@@ -37,11 +37,16 @@ __all__ = [
     "aggregate",
     "within_interval",
     "CORRECT_TOLERANCE",
+    "ROUNDING",
 ]
 
 #: On a stochastic model the greedy policy is *correct* when its success probability is within
 #: this of the optimum (on a deterministic one: when it reaches the goal).
 CORRECT_TOLERANCE = 0.01
+#: :func:`within_interval` counts a number this close (relative to ``max(1, |number|)``) to an
+#: end of the interval as inside: a mean over seeds that all equal the report's 0.928 is
+#: 0.9280000000000002 in floating point, and that is the report's number, not beside it.
+ROUNDING = 1e-12
 
 
 def outcome_counts(outcomes: np.ndarray) -> dict[str, int]:
@@ -166,8 +171,9 @@ def _bound(x) -> float | None:
 def within_interval(value: float | None, low: float | None, high: float | None, *,
                     share_low: float | None = None, count: int | None = None) -> bool:
     """Whether a number from elsewhere (the report's, a calibration target) lies inside our
-    interval ``[low, high]`` (from :func:`bootstrap_ci`): ``low <= value <= high``; False when
-    we have no interval (``low`` or ``high`` None or NaN: no seed has a value).
+    interval ``[low, high]`` (from :func:`bootstrap_ci`): ``low <= value <= high``, up to the
+    floating-point rounding of the means (:data:`ROUNDING`); False when we have no interval
+    (``low`` or ``high`` None or NaN: no seed has a value).
 
     ``value`` None means *never* (the report's null episode number or length): it is inside when
     0 lies in the bootstrap interval of the share of seeds that have a value, whose lower end is
@@ -188,4 +194,5 @@ def within_interval(value: float | None, low: float | None, high: float | None, 
         return count == 0 or (s_low is not None and s_low <= 0.0)
     if lo is None or hi is None:
         return False
-    return lo <= value <= hi
+    slack = ROUNDING * max(1.0, abs(value))
+    return lo - slack <= value <= hi + slack
