@@ -2,8 +2,14 @@
 (``report.html``, every figure and GIF embedded as a base64 data URI, no network, no files
 beside it).
 
-Both are printed from the same pieces: the tables (:func:`frozenlab.report.tables.table_blocks`),
-the checked claims (:mod:`frozenlab.report.claims`) and the figures (:class:`FigureEntry`).
+Both are printed from the same pieces: the tables (:func:`frozenlab.report.tables.table_blocks`,
+headed by how many of the report's numbers lie inside our intervals), for a grid study the best
+setting per lake, environment and algorithm (:func:`frozenlab.report.tables.best_settings`), the
+checked claims (:mod:`frozenlab.report.claims`) and the figures (:class:`FigureEntry`).
+
+In the HTML each cell of the report's layout holds our number and, under it, the report's, so
+Tables 1-6 fit a 1400-pixel-wide window without sideways scrolling; a cell's class says whether
+the report's number lies inside our interval (``inside``, ``outside``).
 """
 
 from __future__ import annotations
@@ -13,9 +19,19 @@ from dataclasses import dataclass
 from html import escape
 
 from .claims import NO_DATA, NOT_SUPPORTED, PARTLY, SUPPORTED, Claim
-from .tables import table_blocks
+from .tables import (
+    BEST_RULE,
+    INSIDE_MARK,
+    OUTSIDE_MARK,
+    best_rows,
+    table_blocks,
+    tables_preamble,
+)
 
-__all__ = ["FigureEntry", "METRIC_NOTES", "render_markdown", "render_html"]
+__all__ = ["FigureEntry", "METRIC_NOTES", "BEST_TITLE", "render_markdown", "render_html"]
+
+#: The heading of the best-setting section (a grid study's report).
+BEST_TITLE = "Best setting per lake, environment and algorithm"
 
 #: The metric definitions (docs/design.md, "Metrics"; computed in frozenlab.metrics and
 #: TrainingResult.summary), as the report shows them.
@@ -66,21 +82,35 @@ def _md_row(cells) -> str:
 
 
 def render_markdown(*, title: str, intro: list[str], tables, claims: list[Claim],
-                    figures: list[FigureEntry], blocks: list[dict] | None = None) -> str:
-    """``report.md``: the metrics, the tables, the claims and links to the figures.
-    ``blocks``: :func:`~frozenlab.report.tables.table_blocks` of ``tables``, if already made."""
+                    figures: list[FigureEntry], blocks: list[dict] | None = None,
+                    best=None) -> str:
+    """``report.md``: the metrics, the tables (headed by how many of the report's numbers lie
+    inside our intervals), the best settings (``best``, a DataFrame from
+    :func:`~frozenlab.report.tables.best_settings`, if given), the claims and links to the
+    figures. ``blocks``: :func:`~frozenlab.report.tables.table_blocks` of ``tables``, if
+    already made."""
     out = [f"# {title}", ""]
     out += [line for p in intro for line in (p, "")]
     out += ["## Metrics", ""]
     out += [f"- **{name}**: {text}" for name, text in METRIC_NOTES]
     out += ["", "## Tables", ""]
+    headline, *legend = tables_preamble(tables)
+    out += [f"**{headline}**", ""]
+    out += [line for text in legend for line in (text, "")]
     for block in table_blocks(tables) if blocks is None else blocks:
         out += [f"### {block['title']}", ""]
+        if block.get("note"):
+            out += [block["note"], ""]
         for part in ("main", "extra"):
             head, rows = block[part]
             out += [_md_row(head), _md_row(["---"] * len(head))]
             out += [_md_row(r) for r in rows]
             out.append("")
+    if best is not None:
+        head, rows = best_rows(best)
+        out += [f"## {BEST_TITLE}", "", BEST_RULE, "", _md_row(head), _md_row(["---"] * len(head))]
+        out += [_md_row(r) for r in rows]
+        out.append("")
     out += ["## The report's claims", ""]
     for claim in claims:
         out += [f"### Claim {claim.number}: {claim.verdict}", "", f"> {claim.text}", ""]
@@ -108,10 +138,21 @@ body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; margin: 0 
 h1 { border-bottom: 2px solid #ddd; padding-bottom: .3rem; }
 h2 { margin-top: 2.5rem; border-bottom: 1px solid #eee; }
 table { border-collapse: collapse; margin: .6rem 0 1.2rem; font-size: .85rem; }
-th, td { border: 1px solid #ddd; padding: .25rem .5rem; text-align: right; white-space: nowrap; }
-th:first-child, td:first-child { text-align: left; }
+th, td { border: 1px solid #ddd; padding: .25rem .5rem; text-align: right; vertical-align: top; }
+th:first-child, td:first-child { text-align: left; white-space: nowrap; }
 th { background: #f5f5f7; }
-td.ref { color: #555; background: #fafafa; }
+.nw { white-space: nowrap; }
+td .ref { display: block; color: #555; font-size: .92em; }
+td .mark { font-weight: bold; }
+td.inside .mark { color: #1b7f3b; }
+td.outside .mark { color: #b3261e; }
+td.outside { background: #fdf3f2; }
+td.text, th.text { text-align: left; }
+td.setting { text-align: left; overflow-wrap: break-word; max-width: 24rem; }
+.headline { font-size: 1.05rem; }
+.legend { font-size: .85rem; color: #555; }
+.legend .inside { color: #1b7f3b; font-weight: bold; }
+.legend .outside { color: #b3261e; font-weight: bold; }
 .scroll { overflow-x: auto; }
 .claim { border-left: 5px solid #999; padding: .4rem 1rem; margin: 1rem 0; background: #fafafa; }
 .verdict { font-weight: bold; text-transform: uppercase; font-size: .85rem; }
@@ -134,6 +175,14 @@ function frozenlabCountImages() {
   document.body.dataset.imagesTotal = String(images.length);
 }
 window.addEventListener("load", frozenlabCountImages);
+// Tables wider than their box (so scrolled sideways): counted as the images are.
+function frozenlabCountWideTables() {
+  var boxes = Array.prototype.slice.call(document.querySelectorAll(".scroll"));
+  var wide = boxes.filter(function (box) { return box.scrollWidth > box.clientWidth + 1; });
+  document.body.dataset.tablesWide = String(wide.length);
+  document.body.dataset.tablesTotal = String(boxes.length);
+}
+window.addEventListener("load", frozenlabCountWideTables);
 """
 
 
@@ -141,15 +190,60 @@ def _data_uri(fig: FigureEntry) -> str:
     return f"data:{fig.mime};base64,{base64.b64encode(fig.data).decode('ascii')}"
 
 
-def _html_table(head, rows, ref_columns=()) -> str:
-    parts = ['<div class="scroll"><table><thead><tr>']
-    parts += [f"<th>{escape(str(h))}</th>" for h in head]
+def _pieces(*texts: str) -> str:
+    """Pieces of a cell, each kept on one line, the line breaking between them if it must."""
+    return " ".join(f'<span class="nw">{escape(t)}</span>' for t in texts if t)
+
+
+def _main_table(block: dict) -> str:
+    """The report's layout, one cell per (environment, metric): our number and mark, and
+    under it the report's number; the cell's class says inside or outside."""
+    parts = ['<div class="scroll"><table class="main"><thead><tr><th></th>']
+    parts += [f"<th>{escape(c['label'])}</th>" for c in block["cells"][0][1]]
+    parts.append("</tr></thead><tbody>")
+    for label, cells in block["cells"]:
+        parts.append(f"<tr><td>{escape(label)}</td>")
+        for c in cells:
+            cls = "" if c["within"] is None else \
+                (' class="inside"' if c["within"] else ' class="outside"')
+            mark = f' <span class="mark">{escape(c["mark"])}</span>' if c["mark"] else ""
+            parts.append(f"<td{cls}>{_pieces(c['value'], c['seeds'])}{mark}"
+                         f'<span class="ref">report {escape(c["report"])}</span></td>')
+        parts.append("</tr>")
+    parts.append("</tbody></table></div>")
+    return "".join(parts)
+
+
+def _extra_table(block: dict) -> str:
+    parts = ['<div class="scroll"><table class="extra"><thead><tr><th></th>']
+    parts += [f"<th>{escape(c['label'])}</th>" for c in block["extra_cells"][0][1]]
+    parts.append("</tr></thead><tbody>")
+    for label, cells in block["extra_cells"]:
+        parts.append(f"<tr><td>{escape(label)}</td>")
+        parts += [f"<td>{_pieces(c['value'], c['seeds'])}</td>" for c in cells]
+        parts.append("</tr>")
+    parts.append("</tbody></table></div>")
+    return "".join(parts)
+
+
+def _best_table(best) -> str:
+    head, rows = best_rows(best)
+    setting = head.index("best setting")
+    parts = ['<div class="scroll"><table class="best"><thead><tr>']
+    parts += [f'<th class="text">{escape(h)}</th>' if i <= setting else f"<th>{escape(h)}</th>"
+              for i, h in enumerate(head)]
     parts.append("</tr></thead><tbody>")
     for row in rows:
         parts.append("<tr>")
         for i, cell in enumerate(row):
-            cls = ' class="ref"' if i in ref_columns else ""
-            parts.append(f"<td{cls}>{escape(str(cell))}</td>")
+            if i == setting:  # a long grid label may break after its commas
+                label = ",<wbr>".join(escape(p) for p in cell.split(","))
+                parts.append(f'<td class="setting">{label}</td>')
+            elif i < setting:
+                parts.append(f'<td class="text">{escape(cell)}</td>')
+            else:
+                value, _, seeds = cell.partition(" (")
+                parts.append(f"<td>{_pieces(value, '(' + seeds if seeds else '')}</td>")
         parts.append("</tr>")
     parts.append("</tbody></table></div>")
     return "".join(parts)
@@ -160,17 +254,20 @@ def _slug(text: str) -> str:
 
 
 def render_html(*, title: str, intro: list[str], tables, claims: list[Claim],
-                figures: list[FigureEntry], blocks: list[dict] | None = None) -> str:
+                figures: list[FigureEntry], blocks: list[dict] | None = None,
+                best=None) -> str:
     """``report.html``: the same content as :func:`render_markdown`, with every figure inline.
-    ``blocks`` as for :func:`render_markdown`."""
+    ``blocks`` and ``best`` as for :func:`render_markdown`."""
     sections = list(dict.fromkeys(f.section for f in figures))
     out = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
            '<meta name="viewport" content="width=device-width, initial-scale=1">',
            f"<title>{escape(title)}</title><style>{_CSS}</style></head><body>",
            f"<h1>{escape(title)}</h1>"]
     out += [f"<p>{escape(p)}</p>" for p in intro]
-    nav = ['<a href="#metrics">Metrics</a>', '<a href="#tables">Tables</a>',
-           '<a href="#claims">Claims</a>']
+    nav = ['<a href="#metrics">Metrics</a>', '<a href="#tables">Tables</a>']
+    if best is not None:
+        nav.append(f'<a href="#{_slug(BEST_TITLE)}">Best settings</a>')
+    nav.append('<a href="#claims">Claims</a>')
     nav += [f'<a href="#{_slug(s)}">{escape(s)}</a>' for s in sections]
     out.append(f"<nav>{''.join(nav)}</nav>")
 
@@ -179,12 +276,24 @@ def render_html(*, title: str, intro: list[str], tables, claims: list[Claim],
     out.append("</dl>")
 
     out.append('<h2 id="tables">Tables</h2>')
+    headline, *legend = tables_preamble(tables)
+    out.append(f'<p class="headline"><b>{escape(headline)}</b></p>')
+    for text in legend:
+        text = escape(text)
+        for mark, cls in ((INSIDE_MARK, "inside"), (OUTSIDE_MARK, "outside")):
+            text = text.replace(mark, f'<span class="{cls}">{mark}</span>', 1)
+        out.append(f'<p class="legend">{text}</p>')
     for block in table_blocks(tables) if blocks is None else blocks:
         out.append(f"<h3>{escape(block['title'])}</h3>")
-        head, rows = block["main"]
-        out.append(_html_table(head, rows, ref_columns=range(2, len(head), 2)))
-        head, rows = block["extra"]
-        out.append(_html_table(head, rows))
+        if block.get("note"):
+            out.append(f'<p class="note">{escape(block["note"])}</p>')
+        out.append(_main_table(block))
+        out.append(_extra_table(block))
+
+    if best is not None:
+        out.append(f'<h2 id="{_slug(BEST_TITLE)}">{escape(BEST_TITLE)}</h2>')
+        out.append(f"<p>{escape(BEST_RULE)}</p>")
+        out.append(_best_table(best))
 
     out.append('<h2 id="claims">The report\'s claims</h2>')
     for claim in claims:
