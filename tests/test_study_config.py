@@ -33,9 +33,9 @@ def errors(text: str, **kw) -> list[str]:
 
 
 # --------------------------------------------------------------------------- the built-in study
-def test_builtin_study_is_the_report_grid():
-    s = read_study(builtin_study_path())
-    assert s.name == "report"
+def test_builtin_common_study_is_the_report_grid_with_one_setting():
+    s = read_study(builtin_study_path("common"))
+    assert s.name == "common"
     assert s.algorithms == ("mc", "sarsa", "q_learning")
     assert [lake["name"] for lake in s.lakes] == ["4x4", "10x10"]
     assert [e["name"] for e in s.environments] == ["original", "reshaped", "valid"]
@@ -54,9 +54,9 @@ def test_builtin_study_is_the_report_grid():
 
 
 def test_seeds_override():
-    s = read_study(builtin_study_path(), seeds=3)
+    s = read_study(builtin_study_path("common"), seeds=3)
     assert s.seeds == (0, 1, 2) and len(s.runs) == 54
-    assert s.fingerprint == read_study(builtin_study_path()).fingerprint  # seeds not in it
+    assert s.fingerprint == read_study(builtin_study_path("common")).fingerprint  # seeds not in it
 
 
 # --------------------------------------------------------------------------- grid expansion

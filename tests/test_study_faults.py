@@ -435,6 +435,9 @@ BAD_ARGS = [
     (["reproduce", "--out", "{out}", "--seeds", "0"], "--seeds 0"),
     (["reproduce", "--out", "{out}", "--backend", "dask"], "--backend 'dask'"),
     (["reproduce", "--out", "{out}", "--workers", "-1"], "--workers -1"),
+    (["reproduce", "--out", "{out}", "--study", "mine"],
+     "--study 'mine': expected one of report, common, calibration"),
+    (["run", "calibrate", "--out", "{out}"], "no such file"),  # not a built-in name
 ]
 
 

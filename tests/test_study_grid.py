@@ -48,9 +48,11 @@ def without_setting(config: dict) -> dict:
 
 # --------------------------------------------------------------------------- nothing moved
 # Digests of the run ids (in order) and fingerprints of every valid study that existed before
-# grids, computed with the code of commit 20fbc5e: sha256(",".join(run ids))[:16].
+# grids, computed with the code of commit 20fbc5e: sha256(",".join(run ids))[:16]. The built-in
+# common.toml is the old report.toml under the name "common": the same runs, and a fingerprint
+# of its own (the study's name is in it).
 GOLDEN = {
-    "report.toml": ("1d14d433503c6330", "c370890057da081a", 360),
+    "common.toml": ("1d14d433503c6330", "41208a242948bc46", 360),
     "ok_aliases.toml": ("873eff26c70cf4d6", "65d055f916f33137", 2),
     "ok_all_algorithms.toml": ("429d30c46f4b1800", "d70663807a9a9876", 5),
     "ok_comments_unicode.toml": ("432d059d2860f93b", "af7bd28d23a72f12", 1),
@@ -69,7 +71,7 @@ GOLDEN = {
 
 @pytest.mark.parametrize("name", sorted(GOLDEN))
 def test_existing_studies_keep_their_run_ids_and_fingerprints(name):
-    path = Path(builtin_study_path()) if name == "report.toml" else CORPUS / name
+    path = Path(builtin_study_path("common")) if name == "common.toml" else CORPUS / name
     s = read_study(path)
     ids = [run_id(r) for r in s.runs]
     digest, fingerprint, n = GOLDEN[name]
@@ -82,11 +84,11 @@ def test_existing_studies_keep_their_run_ids_and_fingerprints(name):
 
 
 def test_traces_is_a_storage_option_not_part_of_any_run():
-    path = Path(builtin_study_path())
-    base = read_study(path)
+    text = Path(builtin_study_path("common")).read_text()
+    assert '\ntraces = "full"' in text
+    base = parse_study(text.replace('\ntraces = "full"', "\n", 1))
     assert base.traces == "binned"
-    text = path.read_text().replace('name = "report"', 'name = "report"\ntraces = "full"', 1)
-    full = parse_study(text, default_name="report")
+    full = parse_study(text)
     assert full.traces == "full"
     assert [run_id(r) for r in full.runs] == [run_id(r) for r in base.runs]
     assert full.fingerprint == base.fingerprint

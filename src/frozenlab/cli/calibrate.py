@@ -29,6 +29,15 @@ def calibrate(
         "--json", help="Print {choices: [{lake, algorithm, setting, distance, runner_up, "
                        "ranking, cells: [{environment, target, ours, inside, distance, terms}]}], "
                        "target, distance, skipped} as JSON.")] = False,
+    write_study: Annotated[Path | None, typer.Option(
+        "--write-study", metavar="FILE",
+        help="Also write a study file that runs each chosen setting (its resolved values, so "
+             "its runs are the grid's runs) on every environment, with --seeds seeds: how the "
+             "built-in report study is refitted.", show_default=False)] = None,
+    seeds: Annotated[int, typer.Option(
+        "--seeds", help="Seeds of the --write-study file (0..N-1).")] = 20,
+    name: Annotated[str, typer.Option("--name", help="Name of the --write-study file's study.")]
+        = "report",
 ) -> int:
     """Choose, for each (lake, algorithm), the setting closest to the target's rows: one setting
     for all the environments, as the report kept it.
@@ -50,9 +59,44 @@ def calibrate(
         calibration = run_calibration(results, goal)
     except ValueError as exc:
         raise CLIError(str(exc)) from None
+    if write_study is not None:
+        _write_study(write_study, directory, calibration, seeds, name)
     if json_out:
         typer.echo(json.dumps(calibration.to_dict()))
         return 0
     for line in calibration.lines():
         typer.echo(line)
+    if write_study is not None:
+        typer.echo(f"study file: {write_study}")
     return 0
+
+
+def _write_study(path: Path, directory: Path, calibration, seeds: int, name: str) -> None:
+    from .._files import atomic_write_text
+    from ..study.fitted import fitted_study_toml
+    from ..study.store import load_study
+
+    if not 1 <= seeds <= 1_000_000:
+        raise CLIError(f"--seeds {seeds}: expected an integer from 1 to 1000000", 2)
+    if not name.strip():
+        raise CLIError("--name: expected a non-empty study name", 2)
+    if path.exists() and path.is_dir():
+        raise CLIError(f"--write-study {str(path)!r}: is a directory, expected a file path")
+    if not path.parent.is_dir():
+        raise CLIError(f"--write-study {str(path)!r}: folder {str(path.parent)!r} does not "
+                       "exist")
+    study = load_study(directory)
+    header = (f"A study of fitted settings, written by\n"
+              f"    frozenlab calibrate {directory} --write-study {path.name} --seeds {seeds}"
+              f" --name {name}\nfrom the grid study {study.get('name')!r} "
+              f"({len(study.get('runs', []))} runs) and the target "
+              f"{calibration.target.get('shipped') or calibration.target.get('file')}.\n"
+              "Each (lake, algorithm) runs the setting closest to the target (distance in "
+              "points, see\nfrozenlab.calibrate), with the values its grid runs were trained "
+              "with.")
+    try:
+        text = fitted_study_toml(study, [c.to_dict() for c in calibration.choices], name=name,
+                                 seeds=seeds, header=header)
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    atomic_write_text(path, text)

@@ -76,7 +76,9 @@ def _execute(study_path, out: Path, workers, backend, address, seeds, quiet, jso
 
 @app.command()
 def run(
-    study: Annotated[Path, typer.Argument(help="The study file (TOML).", show_default=False)],
+    study: Annotated[Path, typer.Argument(
+        help="The study file (TOML), or the name of a built-in study: report, common, "
+             "calibration.", show_default=False)],
     out: Annotated[Path, typer.Option("--out", help="The results directory (created; rerun the "
                                       "same command to resume).", show_default=False)],
     workers: WorkersOpt = None,
@@ -90,8 +92,16 @@ def run(
     """Run a study: every (lake, environment, algorithm, setting, seed), in batched Parquet files.
 
     Finished runs are skipped, so rerunning the same command resumes an interrupted study, and
-    a study grown by new grid values or seeds computes only the new runs."""
-    report = _execute(study, out, workers, backend, address, seeds, quiet, json_out, traces)
+    a study grown by new grid values or seeds computes only the new runs. A name of a built-in
+    study (report, common, calibration) that is not a file here runs the shipped study."""
+    from ..study import BUILTIN_STUDIES, builtin_study_path
+
+    if not study.exists() and str(study) in BUILTIN_STUDIES:
+        with _builtin(builtin_study_path(str(study))) as path:
+            report = _execute(path, out, workers, backend, address, seeds, quiet, json_out,
+                              traces)
+    else:
+        report = _execute(study, out, workers, backend, address, seeds, quiet, json_out, traces)
     if json_out:
         typer.echo(json.dumps(report.to_dict()))
     return 0
@@ -99,8 +109,14 @@ def run(
 
 @app.command()
 def reproduce(
-    out: Annotated[Path, typer.Option("--out", help="The results directory.")] = Path(
-        "frozenlab-report"),
+    out: Annotated[Path | None, typer.Option(
+        "--out", help="The results directory. [default: frozenlab-report, or frozenlab-STUDY "
+                      "for another --study]", show_default=False)] = None,
+    study: Annotated[str, typer.Option(
+        "--study", help="The built-in study: report (each method at the setting fitted to the "
+                        "report's tables, under its protocol), common (one common setting for "
+                        "every method, the fair comparison) or calibration (the sweep the "
+                        "fitted settings come from).")] = "report",
     seeds: SeedsOpt = None,
     workers: WorkersOpt = None,
     backend: BackendOpt = "local",
@@ -109,15 +125,19 @@ def reproduce(
     quiet: QuietOpt = False,
     json_out: JsonOpt = False,
 ) -> int:
-    """Rerun the report's experiments (the built-in study report.toml), then build the report.
+    """Rerun the report's experiments (a built-in study, by default report.toml), then build the
+    report.
 
-    Keeps every run's full per-episode trace (the report draws Figure 11 and per-episode
-    learning curves from them)."""
-    from ..study import builtin_study_path
+    The report and common studies keep every run's full per-episode trace (the report draws
+    Figure 11 and per-episode learning curves from them)."""
+    from ..study import BUILTIN_STUDIES, builtin_study_path
 
-    with _builtin(builtin_study_path()) as path:
-        report = _execute(path, out, workers, backend, address, seeds, quiet, json_out,
-                          traces="full")
+    if study not in BUILTIN_STUDIES:
+        raise CLIError(f"--study {study!r}: expected one of {', '.join(BUILTIN_STUDIES)}", 2)
+    if out is None:
+        out = Path("frozenlab-report" if study == "report" else f"frozenlab-{study}")
+    with _builtin(builtin_study_path(study)) as path:
+        report = _execute(path, out, workers, backend, address, seeds, quiet, json_out)
     result = report.to_dict()
     result["report"] = None
     if not no_report:

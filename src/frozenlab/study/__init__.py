@@ -17,14 +17,25 @@ from .store import (
 
 __all__ = ["Study", "StudyError", "read_study", "parse_study", "run_id", "load_results",
            "load_trace", "load_curves", "load_q", "load_study", "load_run", "run_model",
-           "run_study", "builtin_study_path"]
+           "run_study", "builtin_study_path", "BUILTIN_STUDIES"]
 
 
-def builtin_study_path():
-    """The path of the built-in study, ``report.toml`` (the study of ``frozenlab reproduce``)."""
+#: The studies shipped with the package, by name (``frozenlab run NAME``,
+#: ``frozenlab reproduce --study NAME``): ``report`` (each method at the setting fitted to the
+#: report's tables, under its protocol; the default of ``frozenlab reproduce``), ``common`` (one
+#: common setting for every method: the fair comparison) and ``calibration`` (the sweep the
+#: fitted settings come from).
+BUILTIN_STUDIES = ("report", "common", "calibration")
+
+
+def builtin_study_path(name: str = "report"):
+    """The path (an ``importlib.resources`` traversable) of the built-in study ``name``, one of
+    :data:`BUILTIN_STUDIES`; ``ValueError`` for another name."""
     from importlib import resources
 
-    return resources.files(__name__).joinpath("report.toml")
+    if name not in BUILTIN_STUDIES:
+        raise ValueError(f"built-in study {name!r}: expected one of {', '.join(BUILTIN_STUDIES)}")
+    return resources.files(__name__).joinpath(f"{name}.toml")
 
 
 def run_study(*args, **kwargs):

@@ -1,0 +1,133 @@
+"""A study file of fitted settings: one setting per (lake, algorithm) chosen from a grid study
+(by :func:`frozenlab.calibrate.calibrate`), written as a TOML study that runs exactly those
+settings.
+
+Each chosen setting is written with its *resolved* values, the ones the grid study's runs were
+trained with (a linear schedule's ``"50%"`` as its number of episodes), so a run of the fitted
+study is the same run, with the same run id, as the grid study's run of that setting and seed:
+the fitted study grows the sweep's few seeds into many without recomputing them. The lakes,
+environments, protocol (``max_steps``, ``step_cap``) and algorithms are the grid study's.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterable
+
+from .config import HYPERPARAMETERS, NO_LIMIT
+
+__all__ = ["fitted_study_toml", "toml_value"]
+
+
+def toml_value(value) -> str:
+    """One TOML value: a boolean, a number (shortest round-trip form), a string, a list or an
+    inline table; ``ValueError`` for anything else (None, NaN, infinity)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise ValueError(f"cannot write {value!r} in TOML")
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)  # a TOML basic string
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{ " + ", ".join(f"{_key(k)} = {toml_value(v)}" for k, v in value.items()) + " }"
+    raise ValueError(f"cannot write {value!r} ({type(value).__name__}) in TOML")
+
+
+def _key(name: str) -> str:
+    bare = name.replace("_", "").replace("-", "").isalnum() and name.isascii()
+    return name if bare else json.dumps(name)
+
+
+def _lines(text: str, prefix: str = "# ") -> list[str]:
+    return [prefix + line if line else prefix.rstrip() for line in text.splitlines()]
+
+
+def fitted_study_toml(study: dict, choices: Iterable[dict], *, name: str = "report",
+                      description: str | None = None, seeds=20, header: str = "",
+                      traces: str = "full") -> str:
+    """The TOML text of a study that runs, for each ``choices`` item (``lake``, ``algorithm``,
+    ``setting``, and optionally ``distance``), that setting of the grid study ``study`` (its
+    ``study.json`` dict, :meth:`frozenlab.study.config.Study.to_dict`), on all its
+    environments, with ``seeds`` (N or a list). ``header`` becomes the file's opening comment.
+    Lakes without a choice are left out; an algorithm must have a choice on every lake written.
+    ``ValueError`` (one line) for a choice the study does not have."""
+    choices = list(choices)
+    if not choices:
+        raise ValueError("no chosen settings to write")
+    cells: dict[tuple[str, str, str], list[dict]] = {}
+    for cell in study["cells"]:
+        cells.setdefault((cell["lake"], cell["algorithm"], cell.get("setting", "default")),
+                         []).append(cell)
+    lakes = [lake for lake in study["lakes"] if any(c["lake"] == lake["name"] for c in choices)]
+    algorithms = [a for a in study["algorithms"] if any(c["algorithm"] == a for c in choices)]
+    chosen: dict[tuple[str, str], dict] = {}
+    for c in choices:
+        key = (c["lake"], c["algorithm"], c["setting"])
+        if key not in cells:
+            raise ValueError(f"choice {c['algorithm']} on lake {c['lake']!r}: the study has no "
+                             f"setting {c['setting']!r}")
+        if (c["lake"], c["algorithm"]) in chosen:
+            raise ValueError(f"choice {c['algorithm']} on lake {c['lake']!r}: given twice")
+        chosen[c["lake"], c["algorithm"]] = c
+    for lake in lakes:
+        for alg in algorithms:
+            if (lake["name"], alg) not in chosen:
+                raise ValueError(f"no chosen setting for {alg} on lake {lake['name']!r}")
+
+    out = _lines(header) + ([""] if header else [])
+    out.append(f"name = {toml_value(name)}")
+    out.append(f"description = {toml_value(description or study.get('description') or name)}")
+    out.append(f"seeds = {toml_value(list(seeds) if not isinstance(seeds, int) else seeds)}")
+    out.append(f"traces = {toml_value(traces)}")
+    out.append(f"algorithms = {toml_value(algorithms)}")
+    for lake in lakes:
+        out += ["", "[[lakes]]", f"name = {toml_value(lake['name'])}"]
+        source = lake.get("source")
+        builtin = isinstance(source, str) and source == lake["name"] and "/" not in source \
+            and not source.endswith(".txt")
+        out.append(f"map = {toml_value(source if builtin else list(lake['map']))}")
+        episodes = lake["episodes"]
+        episodes = episodes[0] if isinstance(episodes, list) else episodes
+        out.append(f"episodes = {toml_value(episodes)}   # each algorithm's own below")
+        max_steps = lake["max_steps"]
+        if isinstance(max_steps, list):  # an axis: the chosen settings must agree on one value
+            used = {cells[lake["name"], alg, chosen[lake["name"], alg]["setting"]][0]["max_steps"]
+                    for alg in algorithms}
+            if len(used) != 1:
+                raise ValueError(f"lake {lake['name']!r}: the chosen settings differ in max_steps "
+                                 f"({', '.join(sorted(map(str, used)))}), which a study gives "
+                                 "per lake")
+            max_steps = used.pop()
+            max_steps = NO_LIMIT if max_steps is None else max_steps
+        out.append(f"max_steps = {toml_value(max_steps)}")
+        if "step_cap" in lake:
+            out.append(f"step_cap = {toml_value(lake['step_cap'])}")
+    out += ["", "[environments]"]
+    for env in study["environments"]:
+        fields = {k: env[k] for k in ("rewards", "actions", "slip") if k in env}
+        out.append(f"{_key(env['name'])} = {toml_value(fields)}")
+    for lake in lakes:
+        for alg in algorithms:
+            c = chosen[lake["name"], alg]
+            runs = cells[lake["name"], alg, c["setting"]]
+            note = f"setting {c['setting']}"
+            if c.get("distance") is not None:
+                note += f", distance {float(c['distance']):.1f}"
+            out += ["", f"# {note}", f"[hyperparameters.{_key(lake['name'])}.{alg}]"]
+            first = runs[0]
+            out.append(f"episodes = {toml_value(first['episodes'])}")
+            for key in HYPERPARAMETERS:
+                if key not in first:
+                    continue
+                values = [json.dumps(r.get(key), sort_keys=True) for r in runs]
+                if len(set(values)) != 1:
+                    continue  # differs between environments (check_every): train()'s default
+                out.append(f"{key} = {toml_value(first[key])}")
+    return "\n".join(out) + "\n"
