@@ -25,6 +25,7 @@ from frozenlab.report.tables import (
     best_settings,
     best_settings_markdown,
     build_tables,
+    is_grid,
     table_blocks,
     tables_csv,
     tables_markdown,
@@ -223,6 +224,42 @@ def test_tables_not_in_the_report_have_no_marks():
     assert "| — |" in text  # no report number, not the report's None
 
 
+def test_tables_and_calibrate_agree():
+    """The tables and calibrate mark the report's numbers by the same rule: on a one-setting
+    study at random around the report's numbers, the same 72 marks."""
+    from frozenlab.calibrate import calibrate, shipped_target
+
+    gen = np.random.default_rng(5)
+    rows = []
+    for algorithm in ALGORITHMS:
+        for lake in LAKES:
+            for env in ENVIRONMENTS:
+                ref = reference_cell(algorithm, lake, env)
+                n = 8
+                found = gen.random(n) < (0.1 if math.isnan(ref["episodes_to_correct"]) else 0.8)
+                base = 1000.0 if math.isnan(ref["episodes_to_correct"]) else \
+                    ref["episodes_to_correct"]
+                reach = np.clip(ref["ratio_reaching"] + gen.normal(0, 0.03, n), 0, 1)
+                rows += runs(algorithm, lake, env, reach=reach.tolist(),
+                             fall=np.clip(1 - reach + gen.normal(0, 0.02, n), 0, 1).tolist(),
+                             episodes=np.where(found, np.round(base * gen.lognormal(0, 0.3, n)),
+                                               NAN).tolist(),
+                             length=np.where(found, gen.integers(6, 20, n), NAN).tolist(),
+                             setting="s")
+    results = pd.DataFrame(rows)
+    tables = build_tables(results)
+    marks = {}
+    for choice in calibrate(results, shipped_target()).choices:
+        for c in choice.cells:
+            for metric, ok in c["inside"].items():
+                marks[(choice.algorithm, choice.lake, c["environment"], metric)] = ok
+    assert len(marks) == 72
+    ours = {(r["algorithm"], r["lake"], r["environment"], r["metric"]): r["report_within_ci"]
+            for r in tables.to_dict("records") if r["metric"] in MAIN}
+    assert ours == marks
+    assert 0 < sum(marks.values()) < 72
+
+
 # --------------------------------------------------------------------------- the count
 def full_study(seeds: int = 3) -> pd.DataFrame:
     """Every row of the report's Tables 1-6, each seed at the report's own numbers (so every
@@ -414,6 +451,15 @@ def test_best_settings_markdown_and_report_section():
                         best=best.drop(columns="settings"))
     with pytest.raises(ValueError, match="^best: expected a pandas DataFrame"):
         best_settings_markdown([1, 2])  # type: ignore[arg-type]
+
+
+def test_is_grid():
+    assert is_grid(grid_results())
+    one_each = pd.DataFrame(runs(reach=[0.5], setting="a") + runs("mc", reach=[0.5], setting="b"))
+    assert not is_grid(one_each)  # one setting per (lake, algorithm)
+    assert not is_grid(pd.DataFrame(runs(reach=[0.5, 0.6])))  # no setting column
+    with pytest.raises(ValueError, match="^results: expected a pandas DataFrame"):
+        is_grid(None)  # type: ignore[arg-type]
 
 
 def test_best_settings_refuses_bad_input():

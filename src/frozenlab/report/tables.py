@@ -51,6 +51,7 @@ __all__ = [
     "tables_markdown",
     "tables_csv",
     "table_summaries",
+    "is_grid",
     "BEST_COLUMNS",
     "BEST_HEADER",
     "BEST_RULE",
@@ -468,6 +469,21 @@ BEST_COLUMNS = ("lake", "environment", "algorithm", "setting", "settings", "seed
 _BEST_NEEDS = ("lake", "environment", "algorithm", "setting", "ratio_reaching", "found_correct",
                "episodes_to_correct")
 _BEST_METRICS = ("found_correct", "ratio_reaching", "episodes_to_correct")
+
+
+def is_grid(results: pd.DataFrame) -> bool:
+    """Whether ``results`` come from a grid study: a ``setting`` column with more than one
+    setting for some (lake, algorithm), so the tables pool settings and :func:`best_settings`
+    has something to choose."""
+    if not isinstance(results, pd.DataFrame):
+        raise ValueError(f"results: expected a pandas DataFrame, got {type(results).__name__}")
+    if "setting" not in results.columns or len(results) == 0:
+        return False
+    missing = [c for c in ("lake", "algorithm") if c not in results.columns]
+    if missing:
+        raise ValueError(f"results: missing the column(s) {', '.join(missing)}")
+    labels = results[["lake", "algorithm", "setting"]].astype(str)
+    return bool((labels.groupby(["lake", "algorithm"])["setting"].nunique() > 1).any())
 
 
 def best_settings(results: pd.DataFrame) -> pd.DataFrame:
