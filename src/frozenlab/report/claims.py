@@ -775,11 +775,14 @@ def _across_line(claim: Claim) -> str:
     scope = _SCOPES[claim.number]
     if s is not None:
         unit = "grid points shared by the algorithms" if scope.compares else "settings"
-        text = f"Across {s['settings']} {unit}: holds in {s['holds']}"
-        if s["reversed"]:
-            text += f", reversed in {s['reversed']}"
-        if claim.robustness is not None:
-            text += f" ({claim.robustness})"
+        if s["settings"]:
+            text = f"Across {s['settings']} {unit}: holds in {s['holds']}"
+            if s["reversed"]:
+                text += f", reversed in {s['reversed']}"
+            if claim.robustness is not None:
+                text += f" ({claim.robustness})"
+        else:
+            text = f"Across {unit}: none evaluated"
         extra = [f"no data in {s['no_data']}"] if s["no_data"] else []
         if s.get("unpaired"):
             extra.append(f"{s['unpaired']} without a partner skipped")
@@ -795,11 +798,14 @@ def _across_line(claim: Claim) -> str:
         out.append(text)
         out.append(f"at each algorithm's best setting: {verdict}")
     if lk is not None:
-        text = f"across {lk['lakes']} random 10x10 lakes: holds in {lk['holds']}"
-        if lk["reversed"]:
-            text += f", reversed in {lk['reversed']}"
-        if lk["no_data"]:
-            text += f" [no data in {lk['no_data']}]"
+        if lk["lakes"]:
+            text = f"across {lk['lakes']} random 10x10 lakes: holds in {lk['holds']}"
+            if lk["reversed"]:
+                text += f", reversed in {lk['reversed']}"
+            if lk["no_data"]:
+                text += f" [no data in {lk['no_data']}]"
+        else:
+            text = f"across random 10x10 lakes: no data in any of the {lk['no_data']}"
         out.append(text)
     line = "; ".join(out)
     return line[:1].upper() + line[1:]
