@@ -35,8 +35,11 @@ from . import figures as fig_mod
 from .claims import Claim, Evidence, check_claims
 from .html import FigureEntry, render_html, render_markdown
 from .reference import ALGORITHMS, ENVIRONMENTS, LAKES, load_reference
+from .sensitivity import SECTION as SENSITIVITY_SECTION
+from .sensitivity import plan as sensitivity_plan
 from .source import MemorySource, ResultsSource, StoreSource, open_source
 from .tables import (
+    best_settings,
     build_tables,
     ordered,
     table_blocks,
@@ -45,8 +48,8 @@ from .tables import (
     tables_markdown,
 )
 
-__all__ = ["build_report", "make_report", "ReportBuild", "ResultsSource", "StoreSource",
-           "MemorySource"]
+__all__ = ["build_report", "make_report", "choose_settings", "ReportBuild", "ResultsSource",
+           "StoreSource", "MemorySource"]
 
 TITLE = "frozenlab: the ME5406 Frozen Lake study, rerun over many seeds"
 
@@ -171,27 +174,47 @@ def make_report(dir, out=None, *, source: ResultsSource | None = None,
     1 draws them in this process) while this one reads the runs and makes the tables and
     claims; the files are the same either way. A script calling this must guard its top level
     with ``if __name__ == "__main__":`` (see :class:`frozenlab.report.figures.Renderer`)."""
-    results, source = open_source(dir, source)
+    everything, source = open_source(dir, source)
     out = Path(dir) / "report" if out is None else Path(out)
     figures_dir, gifs_dir = out / "figures", out / "gifs"
     figures_dir.mkdir(parents=True, exist_ok=True)
     gifs_dir.mkdir(parents=True, exist_ok=True)
+    # A grid study: the tables, the per-run figures and the claims show one setting per (lake,
+    # algorithm), the one closest to the report's tables; the sensitivity figures, the best
+    # settings and the claims across settings use them all.
+    chosen = choose_settings(everything)
+    results = everything
+    if chosen:
+        keep = [chosen.get((lk, alg)) == st for lk, alg, st in
+                zip(everything["lake"], everything["algorithm"], everything["setting"],
+                    strict=True)]
+        results = everything[np.asarray(keep, dtype=bool)].reset_index(drop=True)
     with fig_mod.Renderer(workers, dpi=dpi) as renderer:
         figures, paths, lake_maps, optimal_paths = _collect(results, source, dir,
                                                             renderer.submit)
+        grid_figures = _sensitivity(everything, renderer.submit) if chosen else []
         # tables and claims while the figures are drawn
         tables = build_tables(results)
         blocks = table_blocks(tables)
         tables_md = atomic_write_text(out / "tables.md", tables_markdown(tables, blocks=blocks))
         tables_csv_path = atomic_write_text(out / "tables.csv", tables_csv(tables))
-        claims = check_claims(Evidence(results, paths, lake_maps, optimal_paths))
+        best = best_settings(everything) if chosen else None
+        if chosen:  # every run's final greedy path, for the path claims across settings
+            runs = _Runs(source, dir, everything)
+            for row in everything.to_dict("records"):
+                if row["run_id"] not in paths:
+                    paths[row["run_id"]] = fig_mod.policy_path(runs.model(row),
+                                                               runs.policy(row))
+        claims = check_claims(Evidence(results, paths, lake_maps, optimal_paths,
+                                       all_results=everything if chosen else None))
         claims_json = atomic_write_text(
             out / "claims.json", json.dumps([c.to_dict() for c in claims], indent=2) + "\n")
 
         entries: list[FigureEntry] = []
         written_figures, written_gifs = [], []
         done: dict[int, list[bytes]] = {}
-        for fig in figures:
+        gif_at = next((i for i, f in enumerate(figures) if f.mime == "image/gif"), len(figures))
+        for fig in figures[:gif_at] + grid_figures + figures[gif_at:]:
             key = id(fig.job)
             if key not in done:
                 done[key] = renderer.result(fig.job)
@@ -218,8 +241,18 @@ def make_report(dir, out=None, *, source: ResultsSource | None = None,
         "Each table cell shows our mean over seeds with its 95% bootstrap interval, beside the "
         f"report's single-run number ({load_reference()['source']}).",
     ]
+    if chosen:
+        n_settings = everything.groupby(["lake", "algorithm"])["setting"].nunique()
+        intro.insert(1, (
+            f"A grid study: {len(everything)} runs in all, {n_settings.min()} to "
+            f"{n_settings.max()} settings per lake and algorithm. The tables, the per-run "
+            "figures and the claims show, for each lake and algorithm, one setting, the one "
+            "closest to the report's tables (the distance of `frozenlab calibrate`; for a lake "
+            "or algorithm the report lacks, the setting that most often finds a correct policy, "
+            "then reaches the goal most often). The best settings, the sensitivity figures and "
+            "the claims across settings use every setting."))
     parts = {"title": TITLE, "intro": intro, "tables": tables, "claims": claims,
-             "figures": entries, "blocks": blocks}
+             "figures": entries, "blocks": blocks, "best": best}
     markdown = atomic_write_text(out / "report.md", render_markdown(**parts))
     html = atomic_write_text(out / "report.html", render_html(**parts))
     return ReportBuild(out=out, html=html, markdown=markdown, tables_md=tables_md,
@@ -231,7 +264,49 @@ def make_report(dir, out=None, *, source: ResultsSource | None = None,
 #: A rough guess at each job's drawing time (seconds on one core, for the built-in study),
 #: used only to start the long ones first.
 _COST = {"figure11": 0.12, "curves": 0.2, "values": 0.13, "paths": 0.12, "episodes": 0.1,
-         "gif": 0.01}
+         "gif": 0.01, "sensitivity": 0.2, "heatmap": 0.13}
+
+
+def choose_settings(results: pd.DataFrame) -> dict[tuple[str, str], str]:
+    """For a grid study (some (lake, algorithm) with more than one setting), the setting the
+    report shows for each (lake, algorithm): the one closest to the report's tables
+    (:func:`frozenlab.calibrate.calibrate` with the shipped target) where the report has that
+    lake and algorithm, else the one with the highest mean share of seeds that found a correct
+    policy over the environments, then the highest mean ratio of reaching, then the first in
+    grid order. Empty for a study with one setting per (lake, algorithm)."""
+    if "setting" not in results.columns or len(results) == 0:
+        return {}
+    if results.groupby(["lake", "algorithm"])["setting"].nunique().max() <= 1:
+        return {}
+    from ..calibrate import TargetError, calibrate, shipped_target
+
+    chosen: dict[tuple[str, str], str] = {}
+    try:
+        for choice in calibrate(results, shipped_target()).choices:
+            chosen[choice.lake, choice.algorithm] = choice.setting
+    except TargetError:
+        pass  # none of the report's (lake, algorithm) pairs is in the study
+    found = pd.to_numeric(results["found_correct"], errors="coerce").fillna(0.0)
+    frame = results.assign(_found=found.astype(float))
+    for (lake, alg), part in frame.groupby(["lake", "algorithm"], sort=False):
+        if (lake, alg) in chosen:
+            continue
+        order = {s: i for i, s in enumerate(dict.fromkeys(part["setting"]))}
+        score = part.groupby("setting", sort=False)[["_found", "ratio_reaching"]].mean()
+        best = min(score.index, key=lambda st: (-score.loc[st, "_found"],
+                                                -score.loc[st, "ratio_reaching"], order[st]))
+        chosen[str(lake), str(alg)] = str(best)
+    return chosen
+
+
+def _sensitivity(results: pd.DataFrame, submit) -> list[_Figure]:
+    """The sensitivity figures and heatmaps of a grid study, handed to the workers."""
+    figures = []
+    for job in sensitivity_plan(results):
+        fig = _Figure(SENSITIVITY_SECTION, job.title, f"figures/{job.file}", caption=job.caption)
+        fig.job = submit(job.kind, job.args)
+        figures.append(fig)
+    return figures
 #: Figure 11s drawn by one job: the first costs about twice the others (it makes the axes and
 #: ticks), and a study with many cells still spreads them over the workers.
 _FIG11_JOB = 9
