@@ -101,7 +101,8 @@ def test_the_command_writes_a_study_that_grows_the_grids_runs(grid, tmp_path, ca
             twin = by_id[run_id(r)]
             assert picked[twin["lake"], twin["algorithm"]] == twin["setting"]
     text = path.read_text()
-    assert text.startswith("# A study of fitted settings, written by")
+    assert text.startswith("# A study of fitted settings: each (lake, algorithm) runs")
+    assert f"#     frozenlab run {study['name']} --out {grid}" in text
     assert "--write-study fitted.toml --seeds 3 --name mine-fitted" in text
 
 

@@ -305,3 +305,35 @@ def test_mutated_study_text_is_valid_or_one_study_error(data):
         assert exc.errors and all("\n" not in e for e in exc.errors)
     else:
         assert s.runs and all(len(run_id(r)) == 16 for r in s.runs)
+
+
+def test_builtin_report_study_runs_the_calibration_sweeps_fitted_settings():
+    """report.toml is written by `frozenlab calibrate ... --write-study`: every run of its first
+    seeds is a run of the calibration sweep, at one setting per (lake, algorithm) shared by the
+    three environments, under the report's protocol."""
+    report = read_study(builtin_study_path("report"))
+    sweep = read_study(builtin_study_path("calibration"))
+    assert report.name == "report" and len(report.seeds) == 20 and report.traces == "full"
+    assert len(report.cells) == 18 and len(report.runs) == 360
+    sweep_runs = {run_id(r): r for r in sweep.runs}
+    settings: dict[tuple[str, str], set[str]] = {}
+    for run in report.runs:
+        assert run["max_steps"] is None and run["step_cap"] == 1000  # no step limit
+        if run["seed"] in sweep.seeds:
+            twin = sweep_runs[run_id(run)]  # the same run, so the sweep's results are its
+            settings.setdefault((twin["lake"], twin["algorithm"]), set()).add(twin["setting"])
+    assert len(settings) == 6 and all(len(s) == 1 for s in settings.values())
+    # the file names each fitted setting above its table
+    text = builtin_study_path("report").read_text()
+    for (lake, alg), (setting,) in settings.items():
+        assert f"# setting {setting}, distance " in text
+        assert f"[hyperparameters.{lake}.{alg}]" in text
+
+
+def test_builtin_calibration_sweep():
+    s = read_study(builtin_study_path("calibration"))
+    assert s.name == "calibration" and len(s.seeds) == 4 and len(s.runs) == 7200
+    assert all(c["max_steps"] is None for c in s.cells)
+    per = {(e["lake"], e["algorithm"]): e for e in s.settings}
+    assert len(per["4x4", "mc"]["settings"]) == 120 and len(per["10x10", "sarsa"]["settings"]) == 90
+    assert per["10x10", "mc"]["axes"] == ["episodes", "epsilon", "alpha", "gamma"]

@@ -86,17 +86,20 @@ def _write_study(path: Path, directory: Path, calibration, seeds: int, name: str
         raise CLIError(f"--write-study {str(path)!r}: folder {str(path.parent)!r} does not "
                        "exist")
     study = load_study(directory)
-    header = (f"A study of fitted settings, written by\n"
+    target = calibration.target.get("shipped") or calibration.target.get("file")
+    header = (f"A study of fitted settings: each (lake, algorithm) runs the setting of the grid "
+              f"study\n{study.get('name')!r} ({len(study.get('runs', []))} runs) closest to "
+              f"the target {target}\n(distance in points, see frozenlab.calibrate), with the "
+              "values its grid runs were trained with,\nso seeds the grid has are its runs. "
+              "Written (and refitted) by\n"
+              f"    frozenlab run {study.get('name')} --out {directory}\n"
               f"    frozenlab calibrate {directory} --write-study {path.name} --seeds {seeds}"
-              f" --name {name}\nfrom the grid study {study.get('name')!r} "
-              f"({len(study.get('runs', []))} runs) and the target "
-              f"{calibration.target.get('shipped') or calibration.target.get('file')}.\n"
-              "Each (lake, algorithm) runs the setting closest to the target (distance in "
-              "points, see\nfrozenlab.calibrate), with the values its grid runs were trained "
-              "with.")
+              f" --name {name}")
+    description = (f"Fitted settings: per (lake, algorithm) the setting of {study.get('name')!r} "
+                   f"closest to {target}")
     try:
         text = fitted_study_toml(study, [c.to_dict() for c in calibration.choices], name=name,
-                                 seeds=seeds, header=header)
+                                 seeds=seeds, header=header, description=description)
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     atomic_write_text(path, text)
