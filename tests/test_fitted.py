@@ -144,3 +144,32 @@ def test_toml_value_refuses_what_toml_cannot_hold():
         with pytest.raises(ValueError, match="cannot write"):
             toml_value(bad)
     assert json.dumps(toml_value({"a b": 1})) and toml_value({"a b": 1}) == '{ "a b" = 1 }'
+
+
+def test_random_lakes_take_the_settings_of_their_lake(grid, tmp_path, capsys):
+    study = load_study(grid)
+    text = fitted_study_toml(study, _choices(study), seeds=2, lakes=["4x4"], random_lakes=3,
+                             traces="binned")
+    fitted = parse_study(text)
+    names = [lake["name"] for lake in fitted.lakes]
+    assert names == ["4x4", "random4x4-0", "random4x4-1", "random4x4-2"]
+    assert fitted.traces == "binned"
+    for lake in fitted.lakes[1:]:  # 4 of 16 cells are holes, as on the 4x4 lake
+        assert sum(row.count("H") for row in lake["map"]) == 4
+    base = {(c["algorithm"], c["environment"]): {k: v for k, v in c.items()
+                                                 if k not in ("lake", "map")}
+            for c in fitted.cells if c["lake"] == "4x4"}
+    for c in fitted.cells:
+        assert {k: v for k, v in c.items() if k not in ("lake", "map")} == base[
+            c["algorithm"], c["environment"]]
+    with pytest.raises(ValueError, match="lake 'nope': not in the study"):
+        fitted_study_toml(study, _choices(study), lakes=["nope"])
+    with pytest.raises(ValueError, match="random lakes: expected an integer from 0 to 10000"):
+        fitted_study_toml(study, _choices(study), random_lakes=-1)
+    path = tmp_path / "lakes.toml"
+    assert main(["calibrate", str(grid), "--write-study", str(path), "--lake", "4x4",
+                 "--random-lakes", "2", "--traces", "binned", "--json"]) == 0
+    capsys.readouterr()
+    assert [lake["name"] for lake in read_study(path).lakes] == ["4x4", "random4x4-0",
+                                                                 "random4x4-1"]
+    assert "--lake 4x4 --random-lakes 2 --traces binned" in path.read_text()

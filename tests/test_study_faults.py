@@ -436,7 +436,7 @@ BAD_ARGS = [
     (["reproduce", "--out", "{out}", "--backend", "dask"], "--backend 'dask'"),
     (["reproduce", "--out", "{out}", "--workers", "-1"], "--workers -1"),
     (["reproduce", "--out", "{out}", "--study", "mine"],
-     "--study 'mine': expected one of report, common, calibration"),
+     "--study 'mine': expected one of report, common, calibration, lakes"),
     (["run", "calibrate", "--out", "{out}"], "no such file"),  # not a built-in name
 ]
 

@@ -38,6 +38,15 @@ def calibrate(
         "--seeds", help="Seeds of the --write-study file (0..N-1).")] = 20,
     name: Annotated[str, typer.Option("--name", help="Name of the --write-study file's study.")]
         = "report",
+    lake: Annotated[list[str] | None, typer.Option(
+        "--lake", help="Write only this lake (repeat for several). [default: every lake with "
+                       "a choice]", show_default=False)] = None,
+    traces: Annotated[str, typer.Option(
+        "--traces", help="What the --write-study file's runs keep: full (every episode) or "
+                         "binned (learning curves).")] = "full",
+    random_lakes: Annotated[int, typer.Option(
+        "--random-lakes", help="Also write, after each lake, N random lakes of its size and "
+                               "share of holes trained with its settings.")] = 0,
 ) -> int:
     """Choose, for each (lake, algorithm), the setting closest to the target's rows: one setting
     for all the environments, as the report kept it.
@@ -60,7 +69,8 @@ def calibrate(
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     if write_study is not None:
-        _write_study(write_study, directory, calibration, seeds, name)
+        _write_study(write_study, directory, calibration, seeds, name, lake, random_lakes,
+                     traces)
     if json_out:
         typer.echo(json.dumps(calibration.to_dict()))
         return 0
@@ -71,7 +81,8 @@ def calibrate(
     return 0
 
 
-def _write_study(path: Path, directory: Path, calibration, seeds: int, name: str) -> None:
+def _write_study(path: Path, directory: Path, calibration, seeds: int, name: str,
+                 lakes: list[str] | None, random_lakes: int, traces: str) -> None:
     from .._files import atomic_write_text
     from ..study.fitted import fitted_study_toml
     from ..study.store import load_study
@@ -80,6 +91,10 @@ def _write_study(path: Path, directory: Path, calibration, seeds: int, name: str
         raise CLIError(f"--seeds {seeds}: expected an integer from 1 to 1000000", 2)
     if not name.strip():
         raise CLIError("--name: expected a non-empty study name", 2)
+    if traces not in ("full", "binned"):
+        raise CLIError(f"--traces {traces!r}: expected full or binned", 2)
+    if not 0 <= random_lakes <= 10_000:
+        raise CLIError(f"--random-lakes {random_lakes}: expected an integer from 0 to 10000", 2)
     if path.exists() and path.is_dir():
         raise CLIError(f"--write-study {str(path)!r}: is a directory, expected a file path")
     if not path.parent.is_dir():
@@ -94,12 +109,15 @@ def _write_study(path: Path, directory: Path, calibration, seeds: int, name: str
               "Written (and refitted) by\n"
               f"    frozenlab run {study.get('name')} --out {directory}\n"
               f"    frozenlab calibrate {directory} --write-study {path.name} --seeds {seeds}"
-              f" --name {name}")
+              f" --name {name}" + "".join(f" --lake {lk}" for lk in lakes or ())
+              + (f" --random-lakes {random_lakes}" if random_lakes else "")
+              + (f" --traces {traces}" if traces != "full" else ""))
     description = (f"Fitted settings: per (lake, algorithm) the setting of {study.get('name')!r} "
                    f"closest to {target}")
     try:
         text = fitted_study_toml(study, [c.to_dict() for c in calibration.choices], name=name,
-                                 seeds=seeds, header=header, description=description)
+                                 seeds=seeds, header=header, description=description,
+                                 lakes=lakes or None, random_lakes=random_lakes, traces=traces)
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     atomic_write_text(path, text)

@@ -78,7 +78,7 @@ def _execute(study_path, out: Path, workers, backend, address, seeds, quiet, jso
 def run(
     study: Annotated[Path, typer.Argument(
         help="The study file (TOML), or the name of a built-in study: report, common, "
-             "calibration.", show_default=False)],
+             "calibration, lakes.", show_default=False)],
     out: Annotated[Path, typer.Option("--out", help="The results directory (created; rerun the "
                                       "same command to resume).", show_default=False)],
     workers: WorkersOpt = None,
@@ -93,7 +93,7 @@ def run(
 
     Finished runs are skipped, so rerunning the same command resumes an interrupted study, and
     a study grown by new grid values or seeds computes only the new runs. A name of a built-in
-    study (report, common, calibration) that is not a file here runs the shipped study."""
+    study (report, common, calibration, lakes) that is not a file here runs the shipped study."""
     from ..study import BUILTIN_STUDIES, builtin_study_path
 
     if not study.exists() and str(study) in BUILTIN_STUDIES:
@@ -115,8 +115,9 @@ def reproduce(
     study: Annotated[str, typer.Option(
         "--study", help="The built-in study: report (each method at the setting fitted to the "
                         "report's tables, under its protocol), common (one common setting for "
-                        "every method, the fair comparison) or calibration (the sweep the "
-                        "fitted settings come from).")] = "report",
+                        "every method, the fair comparison), calibration (the sweep the "
+                        "fitted settings come from) or lakes (the fitted 10x10 settings on 20 "
+                        "random 10x10 lakes too).")] = "report",
     seeds: SeedsOpt = None,
     workers: WorkersOpt = None,
     backend: BackendOpt = "local",

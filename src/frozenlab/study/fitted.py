@@ -15,6 +15,7 @@ import json
 import math
 from collections.abc import Iterable
 
+from ..maps import LakeMap
 from .config import HYPERPARAMETERS, NO_LIMIT
 
 __all__ = ["fitted_study_toml", "toml_value"]
@@ -49,14 +50,35 @@ def _lines(text: str, prefix: str = "# ") -> list[str]:
     return [prefix + line if line else prefix.rstrip() for line in text.splitlines()]
 
 
+def _other_maps(lake: dict, holes: float, n: int) -> int | list[int]:
+    """The seeds of ``n`` random lakes of ``lake``'s size and share of holes other than the lake
+    itself (the built-in 10x10 lake is the random lake of seed 2): 0..n-1 when none of them is
+    the lake (written as ``n``), else the first ``n`` seeds whose map is not."""
+    rows, cols = len(lake["map"]), len(lake["map"][0])
+    own = tuple(lake["map"])
+    seeds: list[int] = []
+    k = 0
+    while len(seeds) < n:
+        if tuple(LakeMap.random((rows, cols), holes, seed=k).rows) != own:
+            seeds.append(k)
+        k += 1
+    return n if seeds == list(range(n)) else seeds
+
+
 def fitted_study_toml(study: dict, choices: Iterable[dict], *, name: str = "report",
                       description: str | None = None, seeds=20, header: str = "",
-                      traces: str = "full") -> str:
+                      traces: str = "full", lakes: Iterable[str] | None = None,
+                      random_lakes: int = 0) -> str:
     """The TOML text of a study that runs, for each ``choices`` item (``lake``, ``algorithm``,
     ``setting``, and optionally ``distance``), that setting of the grid study ``study`` (its
     ``study.json`` dict, :meth:`frozenlab.study.config.Study.to_dict`), on all its
     environments, with ``seeds`` (N or a list). ``header`` becomes the file's opening comment.
     Lakes without a choice are left out; an algorithm must have a choice on every lake written.
+    ``lakes`` (names) keeps only those lakes. ``random_lakes`` N > 0 adds, after each lake, N
+    random lakes of its size and share of holes (:meth:`frozenlab.maps.LakeMap.random`, seeds
+    0..N-1, skipping a seed whose map is the lake itself; named ``random<rows>x<cols>-<k>``, or
+    ``random-<lake>-<k>`` when two lakes share a size) trained with that lake's settings: the
+    same methods on other maps.
     ``ValueError`` (one line) for a choice the study does not have."""
     choices = list(choices)
     if not choices:
@@ -65,6 +87,16 @@ def fitted_study_toml(study: dict, choices: Iterable[dict], *, name: str = "repo
     for cell in study["cells"]:
         cells.setdefault((cell["lake"], cell["algorithm"], cell.get("setting", "default")),
                          []).append(cell)
+    keep = None if lakes is None else list(lakes)
+    for lk in keep or ():
+        if not any(lake["name"] == lk for lake in study["lakes"]):
+            raise ValueError(f"lake {lk!r}: not in the study (it has "
+                             f"{', '.join(lake['name'] for lake in study['lakes'])})")
+    if isinstance(random_lakes, bool) or not isinstance(random_lakes, int) or not \
+            0 <= random_lakes <= 10_000:
+        raise ValueError(f"random lakes: expected an integer from 0 to 10000, got "
+                         f"{random_lakes!r}")
+    choices = [c for c in choices if keep is None or c["lake"] in keep]
     lakes = [lake for lake in study["lakes"] if any(c["lake"] == lake["name"] for c in choices)]
     algorithms = [a for a in study["algorithms"] if any(c["algorithm"] == a for c in choices)]
     chosen: dict[tuple[str, str], dict] = {}
@@ -87,12 +119,21 @@ def fitted_study_toml(study: dict, choices: Iterable[dict], *, name: str = "repo
     out.append(f"seeds = {toml_value(list(seeds) if not isinstance(seeds, int) else seeds)}")
     out.append(f"traces = {toml_value(traces)}")
     out.append(f"algorithms = {toml_value(algorithms)}")
-    for lake in lakes:
-        out += ["", "[[lakes]]", f"name = {toml_value(lake['name'])}"]
+    sizes = [(len(lake["map"]), len(lake["map"][0])) for lake in lakes]
+    written: list[tuple[str, dict, object]] = []  # (name, the lake, its map value)
+    for lake, (rows, cols) in zip(lakes, sizes, strict=True):
         source = lake.get("source")
         builtin = isinstance(source, str) and source == lake["name"] and "/" not in source \
             and not source.endswith(".txt")
-        out.append(f"map = {toml_value(source if builtin else list(lake['map']))}")
+        written.append((lake["name"], lake, source if builtin else list(lake["map"])))
+        if random_lakes:
+            holes = sum(row.count("H") for row in lake["map"]) / (rows * cols)
+            base = (f"random{rows}x{cols}" if sizes.count((rows, cols)) == 1
+                    else f"random-{lake['name']}")
+            written.append((base, lake, {"random": f"{rows}x{cols}", "holes": round(holes, 6),
+                                         "seeds": _other_maps(lake, holes, random_lakes)}))
+    for item, lake, map_value in written:
+        out += ["", "[[lakes]]", f"name = {toml_value(item)}", f"map = {toml_value(map_value)}"]
         episodes = lake["episodes"]
         episodes = episodes[0] if isinstance(episodes, list) else episodes
         out.append(f"episodes = {toml_value(episodes)}   # each algorithm's own below")
@@ -113,14 +154,16 @@ def fitted_study_toml(study: dict, choices: Iterable[dict], *, name: str = "repo
     for env in study["environments"]:
         fields = {k: env[k] for k in ("rewards", "actions", "slip") if k in env}
         out.append(f"{_key(env['name'])} = {toml_value(fields)}")
-    for lake in lakes:
+    for item, lake, _ in written:
         for alg in algorithms:
             c = chosen[lake["name"], alg]
             runs = cells[lake["name"], alg, c["setting"]]
             note = f"setting {c['setting']}"
             if c.get("distance") is not None:
                 note += f", distance {float(c['distance']):.1f}"
-            out += ["", f"# {note}", f"[hyperparameters.{_key(lake['name'])}.{alg}]"]
+            if item != lake["name"]:
+                note += f" (the setting of lake {lake['name']})"
+            out += ["", f"# {note}", f"[hyperparameters.{_key(item)}.{alg}]"]
             first = runs[0]
             out.append(f"episodes = {toml_value(first['episodes'])}")
             for key in HYPERPARAMETERS:
