@@ -153,7 +153,8 @@ def test_compared_claim_pairs_settings_by_id():
     grid = pd.DataFrame(rows)
     s = across_settings(Evidence(grid), 3)
     assert s is not None
-    assert (s["settings"], s["holds"], s["reversed"], s["unpaired"]) == (2, 1, 1, 2)
+    # the two ids without a partner, on each of the two lakes
+    assert (s["settings"], s["holds"], s["reversed"], s["unpaired"]) == (2, 1, 1, 4)
     assert s["robustness"] == REVERSED   # 1/2 hold < 75%, 1/2 reversed >= 50%
 
     def diff(setting):
@@ -170,7 +171,30 @@ def test_compared_claim_pairs_settings_by_id():
     assert claim.verdict == SUPPORTED and claim.robustness == REVERSED
     assert claim.details[-1].startswith(
         "Across 2 grid points shared by the algorithms: holds in 1, reversed in 1 (reversed) "
-        "[2 without a partner skipped]; at each algorithm's best setting: ")
+        "[4 without a partner skipped]; at each algorithm's best setting: ")
+
+
+def test_a_claim_about_two_lakes_pairs_their_settings_by_grid_index():
+    """The lakes' ids differ (their training lengths do): the k-th id shared by the algorithms
+    on 4x4 goes with the k-th on 10x10; an id beyond the shorter lake's has no partner."""
+    holds = c3(0.5, 0.9, 0.9, 0.1, 0.8, 0.6)
+    reverse = c3(0.5, 0.9, 0.9, 0.1, 0.5, 0.7)
+
+    def on(lake, ratios):
+        return {k: v for k, v in ratios.items() if k[1] == lake}
+
+    rows = (c3_rows("episodes=300,alpha=0.1", on("4x4", holds))
+            + c3_rows("episodes=300,alpha=0.5", on("4x4", reverse))
+            + c3_rows("episodes=300,alpha=0.9", on("4x4", holds))
+            + c3_rows("episodes=5000,alpha=0.1", on("10x10", holds))
+            + c3_rows("episodes=5000,alpha=0.5", on("10x10", reverse)))
+    s = across_settings(Evidence(pd.DataFrame(rows)), 3)
+    assert s is not None
+    assert (s["settings"], s["holds"], s["reversed"], s["unpaired"]) == (2, 1, 1, 1)
+    assert s["most_favourable"]["setting"] == (
+        "4x4: episodes=300,alpha=0.1 | 10x10: episodes=5000,alpha=0.1")
+    assert s["least_favourable"]["setting"] == (
+        "4x4: episodes=300,alpha=0.5 | 10x10: episodes=5000,alpha=0.5")
 
 
 def test_best_settings_compare_each_algorithm_at_its_own_best():

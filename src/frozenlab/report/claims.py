@@ -20,15 +20,19 @@ every setting of :attr:`Evidence.all_results` (the whole grid) and of every rand
 each time on an :class:`Evidence` restricted to those rows, and says how often the claim holds:
 
 - **Units.** A claim that compares algorithms (1, 2, 3) is evaluated (a) at each grid point the
-  algorithms share: the rows of every (lake, algorithm) the claim names with one setting id
-  (ids are equal when their axis values are); an id that one of them lacks (an axis of one
-  algorithm only, such as Monte Carlo's ``alpha = "visit_count"``) has no partner and is
-  skipped (``unpaired``); and (b) once at each (lake, algorithm)'s **best setting**: the
-  highest share of seeds that found a correct policy (``found_correct``, pooled over the
-  setting's environments), then the highest mean ratio of reaching, then the first in grid
-  order. A claim about each algorithm's own settings (4: each (lake, algorithm, setting) with
-  its environments; 5: each setting of Monte Carlo on 10x10) is evaluated per setting, and (b)
-  likewise at the best settings (claim 4: every (lake, algorithm) at its best setting, pooled).
+  algorithms share: on each lake the claim names, the rows of every algorithm it names with one
+  setting id (ids are equal when their axis values are); an id that one of them lacks (an axis
+  of one algorithm only, such as Monte Carlo's ``alpha = "visit_count"``) has no partner and is
+  skipped (``unpaired``); a claim about two lakes (3) pairs the lakes' shared ids by their place
+  in grid order (the k-th shared id of the 4x4 lake with the k-th of the 10x10 lake: the same
+  grid index, as the lakes' ids differ where their values do, e.g. in ``episodes``), and the ids
+  beyond the shorter lake's count as unpaired; and (b) once at each (lake, algorithm)'s **best
+  setting**: the highest share of seeds that found a correct policy (``found_correct``, pooled
+  over the setting's environments), then the highest mean ratio of reaching, then the first in
+  grid order. A claim about each algorithm's own settings (4: each (lake, algorithm, setting)
+  with its environments; 5: each setting of Monte Carlo on 10x10) is evaluated per setting, and
+  (b) likewise at the best settings (claim 4: every (lake, algorithm) at its best setting,
+  pooled).
 - **Counts.** A unit *holds* when its verdict is ``supported``; a unit whose verdict is ``no
   data`` (a missing environment or algorithm, or, for the path claims 1 and 2, a run without a
   final path in :attr:`Evidence.paths`) is not evaluated and is counted as ``no_data``.
@@ -639,13 +643,20 @@ def across_settings(evidence: Evidence, number: int, *, _grid: _Grid | None = No
     records, no_data, unpaired = [], 0, 0
     units: list[tuple[dict, list[np.ndarray]]] = []
     if scope.compares:
-        ids = dict.fromkeys(s for cell in cells for s in grid.cells.get(cell, {}))
-        for setting in ids:
-            if all(setting in grid.cells.get(cell, {}) for cell in cells):
-                units.append(({"setting": setting},
-                              [grid.cells[cell][setting] for cell in cells]))
-            else:
-                unpaired += 1
+        shared: dict[str, list[str]] = {}
+        for lake in dict.fromkeys(lk for lk, _ in cells):
+            mine = [cell for cell in cells if cell[0] == lake]
+            ids = dict.fromkeys(s for cell in mine for s in grid.cells.get(cell, {}))
+            shared[lake] = [s for s in ids if all(s in grid.cells.get(c, {}) for c in mine)]
+            unpaired += len(ids) - len(shared[lake])
+        n = min(len(v) for v in shared.values())
+        unpaired += sum(len(v) - n for v in shared.values())
+        for i in range(n):
+            at = {lake: ids[i] for lake, ids in shared.items()}
+            label = (next(iter(at.values())) if len(set(at.values())) == 1 else
+                     " | ".join(f"{lake}: {sid}" for lake, sid in at.items()))
+            units.append(({"setting": label},
+                          [grid.cells[cell][shared[cell[0]][i]] for cell in cells]))
     else:
         for lk, alg in cells:
             for setting, positions in grid.cells[lk, alg].items():
