@@ -162,6 +162,14 @@ def test_random_lakes_take_the_settings_of_their_lake(grid, tmp_path, capsys):
     for c in fitted.cells:
         assert {k: v for k, v in c.items() if k not in ("lake", "map")} == base[
             c["algorithm"], c["environment"]]
+    only = parse_study(fitted_study_toml(study, _choices(study), random_lakes=2,
+                                         random_of=["mine"]))
+    # two lakes of one size: the random ones are named after their lake
+    assert [lake["name"] for lake in only.lakes] == ["4x4", "mine", "random-mine-0",
+                                                     "random-mine-1"]
+    with pytest.raises(ValueError, match="random lakes of 'mine': not a lake written"):
+        fitted_study_toml(study, _choices(study), lakes=["4x4"], random_lakes=2,
+                          random_of=["mine"])
     with pytest.raises(ValueError, match="lake 'nope': not in the study"):
         fitted_study_toml(study, _choices(study), lakes=["nope"])
     with pytest.raises(ValueError, match="random lakes: expected an integer from 0 to 10000"):

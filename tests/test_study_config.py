@@ -343,17 +343,17 @@ def test_builtin_lakes_study_trains_the_fitted_10x10_settings_on_random_lakes():
     report = read_study(builtin_study_path("report"))
     lakes = read_study(builtin_study_path("lakes"))
     # 20 random lakes; the built-in 10x10 map is the random lake of seed 2, so seed 2 is skipped
-    assert [lake["name"] for lake in lakes.lakes] == ["10x10"] + [
+    assert [lake["name"] for lake in lakes.lakes] == ["4x4", "10x10"] + [
         f"random10x10-{k}" for k in (0, 1, *range(3, 21))]
 
     def hyper(cell):
         return {k: v for k, v in cell.items() if k not in ("lake", "map")}
 
-    fitted = {(c["algorithm"], c["environment"]): hyper(c) for c in report.cells
-              if c["lake"] == "10x10"}
-    assert len(lakes.cells) == 21 * 9
+    fitted = {(c["lake"], c["algorithm"], c["environment"]): hyper(c) for c in report.cells}
+    assert len(lakes.cells) == 22 * 9 and lakes.traces == "binned"
     for cell in lakes.cells:
-        assert hyper(cell) == fitted[cell["algorithm"], cell["environment"]]
-    for lake in lakes.lakes[1:]:
+        lake = "4x4" if cell["lake"] == "4x4" else "10x10"
+        assert hyper(cell) == fitted[lake, cell["algorithm"], cell["environment"]]
+    for lake in lakes.lakes[2:]:
         assert sum(row.count("H") for row in lake["map"]) == 25
-    assert len({tuple(lake["map"]) for lake in lakes.lakes}) == 21  # 21 different maps
+    assert len({tuple(lake["map"]) for lake in lakes.lakes}) == 22  # 22 different maps

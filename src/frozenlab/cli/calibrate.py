@@ -41,6 +41,9 @@ def calibrate(
     lake: Annotated[list[str] | None, typer.Option(
         "--lake", help="Write only this lake (repeat for several). [default: every lake with "
                        "a choice]", show_default=False)] = None,
+    random_of: Annotated[list[str] | None, typer.Option(
+        "--random-of", help="Random lakes only after this lake (repeat for several). "
+                            "[default: after every lake written]", show_default=False)] = None,
     traces: Annotated[str, typer.Option(
         "--traces", help="What the --write-study file's runs keep: full (every episode) or "
                          "binned (learning curves).")] = "full",
@@ -70,7 +73,7 @@ def calibrate(
         raise CLIError(str(exc)) from None
     if write_study is not None:
         _write_study(write_study, directory, calibration, seeds, name, lake, random_lakes,
-                     traces)
+                     random_of, traces)
     if json_out:
         typer.echo(json.dumps(calibration.to_dict()))
         return 0
@@ -82,7 +85,8 @@ def calibrate(
 
 
 def _write_study(path: Path, directory: Path, calibration, seeds: int, name: str,
-                 lakes: list[str] | None, random_lakes: int, traces: str) -> None:
+                 lakes: list[str] | None, random_lakes: int, random_of: list[str] | None,
+                 traces: str) -> None:
     from .._files import atomic_write_text
     from ..study.fitted import fitted_study_toml
     from ..study.store import load_study
@@ -111,13 +115,15 @@ def _write_study(path: Path, directory: Path, calibration, seeds: int, name: str
               f"    frozenlab calibrate {directory} --write-study {path.name} --seeds {seeds}"
               f" --name {name}" + "".join(f" --lake {lk}" for lk in lakes or ())
               + (f" --random-lakes {random_lakes}" if random_lakes else "")
+              + "".join(f" --random-of {lk}" for lk in random_of or ())
               + (f" --traces {traces}" if traces != "full" else ""))
     description = (f"Fitted settings: per (lake, algorithm) the setting of {study.get('name')!r} "
                    f"closest to {target}")
     try:
         text = fitted_study_toml(study, [c.to_dict() for c in calibration.choices], name=name,
                                  seeds=seeds, header=header, description=description,
-                                 lakes=lakes or None, random_lakes=random_lakes, traces=traces)
+                                 lakes=lakes or None, random_lakes=random_lakes,
+                                 random_of=random_of or None, traces=traces)
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     atomic_write_text(path, text)

@@ -116,8 +116,8 @@ def reproduce(
         "--study", help="The built-in study: report (each method at the setting fitted to the "
                         "report's tables, under its protocol), common (one common setting for "
                         "every method, the fair comparison), calibration (the sweep the "
-                        "fitted settings come from) or lakes (the fitted 10x10 settings on 20 "
-                        "random 10x10 lakes too).")] = "report",
+                        "fitted settings come from) or lakes (the fitted settings, the 10x10 ones "
+                        "on 20 random 10x10 lakes too).")] = "report",
     seeds: SeedsOpt = None,
     workers: WorkersOpt = None,
     backend: BackendOpt = "local",

@@ -24,8 +24,9 @@ __all__ = ["Study", "StudyError", "read_study", "parse_study", "run_id", "load_r
 #: ``frozenlab reproduce --study NAME``): ``report`` (each method at the setting fitted to the
 #: report's tables, under its protocol; the default of ``frozenlab reproduce``), ``common`` (one
 #: common setting for every method: the fair comparison), ``calibration`` (the sweep the
-#: fitted settings come from) and ``lakes`` (the fitted 10x10 settings on the 10x10 lake and on
-#: 20 random 10x10 lakes with 25% holes: do the claims hold on other maps?).
+#: fitted settings come from) and ``lakes`` (the fitted settings on the 4x4 and 10x10 lakes and,
+#: with the 10x10 ones, on 20 random 10x10 lakes with 25% holes: do the claims hold on other
+#: maps?).
 BUILTIN_STUDIES = ("report", "common", "calibration", "lakes")
 
 

@@ -68,7 +68,7 @@ def _other_maps(lake: dict, holes: float, n: int) -> int | list[int]:
 def fitted_study_toml(study: dict, choices: Iterable[dict], *, name: str = "report",
                       description: str | None = None, seeds=20, header: str = "",
                       traces: str = "full", lakes: Iterable[str] | None = None,
-                      random_lakes: int = 0) -> str:
+                      random_lakes: int = 0, random_of: Iterable[str] | None = None) -> str:
     """The TOML text of a study that runs, for each ``choices`` item (``lake``, ``algorithm``,
     ``setting``, and optionally ``distance``), that setting of the grid study ``study`` (its
     ``study.json`` dict, :meth:`frozenlab.study.config.Study.to_dict`), on all its
@@ -78,7 +78,7 @@ def fitted_study_toml(study: dict, choices: Iterable[dict], *, name: str = "repo
     random lakes of its size and share of holes (:meth:`frozenlab.maps.LakeMap.random`, seeds
     0..N-1, skipping a seed whose map is the lake itself; named ``random<rows>x<cols>-<k>``, or
     ``random-<lake>-<k>`` when two lakes share a size) trained with that lake's settings: the
-    same methods on other maps.
+    same methods on other maps; ``random_of`` (names) gives random lakes only after those.
     ``ValueError`` (one line) for a choice the study does not have."""
     choices = list(choices)
     if not choices:
@@ -96,6 +96,11 @@ def fitted_study_toml(study: dict, choices: Iterable[dict], *, name: str = "repo
             0 <= random_lakes <= 10_000:
         raise ValueError(f"random lakes: expected an integer from 0 to 10000, got "
                          f"{random_lakes!r}")
+    random_of = None if random_of is None else list(random_of)
+    for lk in random_of or ():
+        if not any(lake["name"] == lk for lake in study["lakes"]) or (keep and lk not in keep):
+            raise ValueError(f"random lakes of {lk!r}: not a lake written (they are "
+                             f"{', '.join(keep or [lake['name'] for lake in study['lakes']])})")
     choices = [c for c in choices if keep is None or c["lake"] in keep]
     lakes = [lake for lake in study["lakes"] if any(c["lake"] == lake["name"] for c in choices)]
     algorithms = [a for a in study["algorithms"] if any(c["algorithm"] == a for c in choices)]
@@ -126,7 +131,7 @@ def fitted_study_toml(study: dict, choices: Iterable[dict], *, name: str = "repo
         builtin = isinstance(source, str) and source == lake["name"] and "/" not in source \
             and not source.endswith(".txt")
         written.append((lake["name"], lake, source if builtin else list(lake["map"])))
-        if random_lakes:
+        if random_lakes and (random_of is None or lake["name"] in random_of):
             holes = sum(row.count("H") for row in lake["map"]) / (rows * cols)
             base = (f"random{rows}x{cols}" if sizes.count((rows, cols)) == 1
                     else f"random-{lake['name']}")
