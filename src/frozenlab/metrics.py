@@ -31,6 +31,7 @@ __all__ = [
     "outcome_counts",
     "first_success",
     "episodes_until_always",
+    "share_correct_late",
     "bootstrap_ci",
     "bootstrap_band",
     "bootstrap_diff_ci",
@@ -86,6 +87,17 @@ def episodes_until_always(ok: np.ndarray) -> int | None:
         return None
     bad = np.flatnonzero(~ok)
     return int(bad[-1]) + 2 if bad.size else 1
+
+
+def share_correct_late(ok: np.ndarray) -> float | None:
+    """The share of the last half of training (episodes ``n // 2 + 1`` to ``n``) after which
+    ``ok`` held (the greedy policy was correct); None with no episodes. Beside the episodes to a
+    correct policy it says how settled that policy was: a run whose policy flips until the end
+    has a late episode number *and* a share well below 1, one that settled early has 1."""
+    ok = np.asarray(ok, dtype=bool)
+    if ok.size == 0:
+        return None
+    return float(ok[ok.size // 2:].mean())
 
 
 def _resampled_means(x: np.ndarray, n_boot: int, rng: np.random.Generator) -> np.ndarray:

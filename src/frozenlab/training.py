@@ -334,14 +334,16 @@ class TrainingResult:
         if self.greedy_success is None:  # deterministic: read the per-episode path lengths
             ok = self.greedy_lengths >= 0
             out["episodes_to_correct"] = metrics.episodes_until_always(ok)
+            out["correct_late"] = metrics.share_correct_late(ok)
             out["episodes_to_optimal"] = (
                 metrics.episodes_until_always(self.greedy_lengths == shortest)
                 if shortest is not None else None)
             final = int(self.greedy_lengths[-1])
             out["final_path_length"] = final if final >= 0 else None
         else:  # stochastic: success probability within a tolerance of the optimum
-            out["episodes_to_correct"] = metrics.episodes_until_always(
-                self.greedy_success >= opt_success - metrics.CORRECT_TOLERANCE)
+            ok = self.greedy_success >= opt_success - metrics.CORRECT_TOLERANCE
+            out["episodes_to_correct"] = metrics.episodes_until_always(ok)
+            out["correct_late"] = metrics.share_correct_late(ok)
             out["episodes_to_optimal"] = metrics.episodes_until_always(
                 self.greedy_success >= opt_success - 1e-6)
             steps = evaluation.expected_steps_start

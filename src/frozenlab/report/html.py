@@ -45,6 +45,10 @@ METRIC_NOTES = (
      "later episode, to the end of training (on a slippery lake: its exact success probability "
      "stays within 0.01 of the optimum). Averaged over the seeds that found one; “k/n seeds” "
      "says how many did."),
+    ("greedy correct, last half",
+     "the share of the last half of training's episodes after which the greedy policy was "
+     "correct: 100% for a policy that settled before halfway, less for one that still flips, "
+     "whose episode number alone would look like a late success."),
     ("episodes to optimal policy",
      "likewise, with the greedy path as short as the shortest path (slippery lake: success "
      "probability at the optimum)."),

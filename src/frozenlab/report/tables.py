@@ -64,7 +64,7 @@ __all__ = [
 MAIN_METRICS = tuple(TABLE_COLUMNS)
 #: The columns the report lacked.
 EXTRA_METRICS = ("ratio_timeout", "first_success", "episodes_to_optimal", "success_probability",
-                 "found_correct")
+                 "found_correct", "correct_late")
 METRIC_LABELS = {
     **TABLE_COLUMNS,
     "ratio_timeout": "ratio of cut episodes",
@@ -72,10 +72,11 @@ METRIC_LABELS = {
     "episodes_to_optimal": "episodes to optimal policy",
     "success_probability": "final success probability",
     "found_correct": "seeds with a correct policy",
+    "correct_late": "greedy correct, last half",
 }
 #: Metrics shown as percentages.
 RATIOS = {"ratio_reaching", "ratio_falling", "ratio_timeout", "success_probability",
-          "found_correct"}
+          "found_correct", "correct_late"}
 #: Metrics averaged only over the seeds that found a correct (or optimal) policy; the table
 #: shows how many did ("k/n seeds").
 CONDITIONAL = {"episodes_to_correct": "found_correct", "final_path_length": "found_correct",
