@@ -11,6 +11,11 @@ A source may also offer ``binned_curves(directory, run_id)``: the run's learning
 (``frozenlab.study.store.load_curves``) when it keeps no per-episode trace, else None. The
 report draws the learning curves of such runs from the bins, and Figure 11 (one run per cell)
 from the trace :meth:`StoreSource.load_trace` recomputes from the run's config.
+
+And ``load_arrays(directory, run_ids, columns)``: many runs' stored arrays at once, as
+``frozenlab.study.store.load_arrays`` returns them ({run id: {column: array or None}};
+columns ``q``, ``curve.<name>``, ``trace.<name>``). The report then reads each run's Q table
+and learning curves, and Figure 11's columns, from one call each instead of a call per run.
 """
 
 from __future__ import annotations
@@ -67,6 +72,11 @@ class StoreSource:
 
     def load_q(self, directory, run_id) -> np.ndarray:
         return np.asarray(store.load_q(directory, run_id))
+
+    def load_arrays(self, directory, run_ids, columns, extra=None) -> dict[str, dict[str, Any]]:
+        """:func:`frozenlab.study.store.load_arrays`: one read per batch file, these columns
+        only (Parquet page checksums checked)."""
+        return store.load_arrays(directory, run_ids, columns, extra)
 
     def run_model(self, directory, run_id) -> TabularModel:
         return store.run_model(directory, run_id)
@@ -127,6 +137,35 @@ class MemorySource:
 
     def load_q(self, directory, run_id) -> np.ndarray:
         return np.asarray(self._run(run_id).q)
+
+    def load_arrays(self, directory, run_ids, columns, extra=None) -> dict[str, dict[str, Any]]:
+        """The arrays ``store.load_arrays`` would read had the runs been stored with full
+        traces: ``q``, ``trace.<name>`` (the result's own arrays, in the store's dtypes) and
+        ``curve.<name>`` (``store.bin_curves``); ``extra``: more columns for some runs."""
+        ids, common, more = store.array_request(run_ids, columns, extra)
+        found = {}
+        for rid in ids:
+            result = self._run(rid)
+            columns = list(dict.fromkeys([*common, *more.get(rid, ())]))
+            arrays: dict[str, Any] = {}
+            trace: dict[str, Any] = {
+                "outcome": result.outcomes, "length": result.lengths, "return": result.returns,
+                "greedy_length": result.greedy_lengths, "greedy_success": result.greedy_success,
+                "alpha_mean": result.alpha_means}
+            curves = (store.bin_curves(result) if any(c.startswith("curve.") for c in columns)
+                      else {})
+            for column in columns:
+                group, _, name = column.partition(".")
+                if column == "q":
+                    arrays[column] = np.asarray(result.q, dtype=np.float64)
+                elif group == "trace":
+                    a = trace[name]
+                    arrays[column] = (None if a is None else
+                                      np.asarray(a, dtype=dict(store.TRACE_ARRAYS)[name]))
+                else:
+                    arrays[column] = curves[name]
+            found[rid] = arrays
+        return found
 
     def run_model(self, directory, run_id) -> TabularModel:
         return self._run(run_id).model

@@ -42,7 +42,7 @@ import json
 import os
 import warnings
 from collections import OrderedDict
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -51,10 +51,11 @@ from .._files import atomic_write_text
 from ..metrics import CORRECT_TOLERANCE
 from .config import Study, canonical_json, run_id
 
-__all__ = ["load_results", "load_trace", "load_q", "load_curves", "load_study", "load_run",
-           "run_model", "recompute_run", "ResultsStore", "StoreError", "CorruptRun",
-           "make_record", "write_batch", "read_batch", "bin_curves", "bin_width", "run_config",
-           "COLUMNS", "CURVE_COLUMNS", "FORMAT", "STUDY_FORMAT", "TRACES", "MAX_BINS"]
+__all__ = ["load_results", "load_trace", "load_q", "load_curves", "load_arrays", "array_request",
+           "load_study", "load_run", "run_model", "recompute_run", "ResultsStore", "StoreError",
+           "CorruptRun", "make_record", "write_batch", "read_batch", "bin_curves", "bin_width",
+           "run_config", "COLUMNS", "CURVE_COLUMNS", "ARRAY_COLUMNS", "FORMAT", "STUDY_FORMAT",
+           "TRACES", "MAX_BINS"]
 
 FORMAT = "frozenlab.batch/1"
 STUDY_FORMAT = "frozenlab.study/2"
@@ -79,6 +80,12 @@ CURVE_ARRAYS = (("episode", np.int32), ("reached", np.int32), ("fell", np.int32)
 CURVE_COLUMNS = ("episode", "episodes", "reached", "fell", "cut", "length", "return", "correct",
                  "optimal")
 _JSON = ("config", "train_config", "summary")
+#: The stored arrays :func:`load_arrays` reads, and their dtypes: the final Q table, each curve
+#: column (``curve.<name>``) and each trace column (``trace.<name>``).
+_ARRAY_DTYPES = {"q": np.dtype(np.float64),
+                 **{f"curve.{name}": np.dtype(dtype) for name, dtype in CURVE_ARRAYS},
+                 **{f"trace.{name}": np.dtype(dtype) for name, dtype in TRACE_ARRAYS}}
+ARRAY_COLUMNS = tuple(_ARRAY_DTYPES)
 
 
 class StoreError(ValueError):
@@ -302,31 +309,32 @@ def _lists(column) -> list[np.ndarray | None]:
     return out
 
 
-def _batch_meta(path: Path) -> dict:
+def _read(path: Path, columns: list[str] | None = None, verify: bool = False):
+    """A batch file's metadata (checked to be a batch file's) and ``columns`` of it (all if
+    None) as an Arrow table, from one opening of the file; :class:`CorruptRun` if it is damaged,
+    ``FileNotFoundError`` if it is gone. ``verify``: check the Parquet page checksums.
+
+    Read through ``pyarrow.parquet.ParquetFile`` (``read_table`` would import
+    ``pyarrow.dataset``, a third of a second, for one file) on one thread (a batch file is a
+    single row group, which threads read with more CPU time and little less wall time)."""
     import pyarrow.parquet as pq
 
     try:
-        schema = pq.read_schema(path)
-        meta = json.loads((schema.metadata or {})[META_KEY])
-    except FileNotFoundError:
+        with pq.ParquetFile(path, page_checksum_verification=verify) as pf:
+            meta = json.loads((pf.metadata.metadata or {})[META_KEY])
+            if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+                raise CorruptRun("not a frozenlab batch file")
+            return meta, pf.read(columns=columns, use_threads=False)
+    except (FileNotFoundError, CorruptRun):
         raise
-    except Exception as exc:  # any damage: truncated footer, bad JSON, missing key
+    except Exception as exc:  # any damage: truncated footer, bad JSON, missing key, bad page
         raise CorruptRun(f"unreadable ({exc.__class__.__name__})") from None
-    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
-        raise CorruptRun("not a frozenlab batch file")
-    return meta
 
 
 def read_run_ids(path) -> list[str]:
     """The run ids a batch file holds (its ``run_id`` column only; no checksum)."""
-    import pyarrow.parquet as pq
-
-    path = Path(path)
-    _batch_meta(path)
-    try:
-        return [str(x) for x in pq.read_table(path, columns=["run_id"]).column(0).to_pylist()]
-    except Exception as exc:
-        raise CorruptRun(f"unreadable ({exc.__class__.__name__})") from None
+    _meta, table = _read(Path(path), ["run_id"])
+    return [str(x) for x in table.column(0).to_pylist()]
 
 
 def read_batch(path, verify: bool = True, columns: str = "all") -> list[dict]:
@@ -334,19 +342,16 @@ def read_batch(path, verify: bool = True, columns: str = "all") -> list[dict]:
 
     ``columns="meta"`` reads only the ids and the JSON (``q``, ``curves`` and ``trace`` are
     absent and nothing is verified)."""
-    import pyarrow.parquet as pq
-
     path = Path(path)
-    meta = _batch_meta(path)
+    meta, table = _read(path, ["run_id", "config", "summary"] if columns == "meta" else None,
+                        verify=verify and columns != "meta")
     try:
         if columns == "meta":
-            table = pq.read_table(path, columns=["run_id", "config", "summary"])
             ids = table.column("run_id").to_pylist()
             configs = table.column("config").to_pylist()
             summaries = table.column("summary").to_pylist()
             return [{"run_id": rid, "config": json.loads(c), "summary": json.loads(s)}
                     for rid, c, s in zip(ids, configs, summaries, strict=True)]
-        table = pq.read_table(path, page_checksum_verification=verify)
         n = table.num_rows
         if n != meta.get("runs"):
             raise ValueError("row count")
@@ -436,6 +441,25 @@ class _Reader:
             if path is not None and path.exists():
                 return path
         raise StoreError(f"run {rid!r}: no finished run in {str(out)!r}")
+
+    def locate(self, out, rids: list[str]) -> dict[Path, list[str]]:
+        """The batch file of each of ``rids``, as {file: its ids, in the order given}; one
+        look-up of the index (rebuilt once if an id or a file is missing)."""
+        for fresh in (False, True):
+            index = self._runs_index(out, fresh)
+            groups: dict[Path, list[str]] = {}
+            missing = None
+            for rid in rids:
+                path = index.get(rid)
+                if path is None:
+                    missing = rid
+                    break
+                groups.setdefault(path, []).append(rid)
+            if missing is None and all(path.exists() for path in groups):
+                return groups
+        if missing is None:
+            missing = next(r for path, ids in groups.items() if not path.exists() for r in ids)
+        raise StoreError(f"run {missing!r}: no finished run in {str(out)!r}")
 
     def record(self, out, rid: str, verify: bool = True) -> dict:
         path = self.where(out, rid)
@@ -694,6 +718,101 @@ def has_trace(out, rid: str) -> bool:
     return _READER.record(out, rid)["trace"] is not None
 
 
+def _read_columns(path: Path, columns: list[str], verify: bool) -> dict[str, dict]:
+    """``columns`` (names of :data:`ARRAY_COLUMNS`) of every run in one batch file, as
+    {run id: {column: array or None}}; :class:`CorruptRun` if the file is damaged."""
+    names = ["run_id", *columns] + (["q_actions"] if "q" in columns else [])
+    meta, table = _read(path, names, verify)
+    try:
+        if table.num_rows != meta.get("runs"):
+            raise ValueError("row count")
+        ids = [str(x) for x in table.column("run_id").to_pylist()]
+        runs: dict[str, dict] = {rid: {} for rid in ids}
+        q_actions = table.column("q_actions").to_pylist() if "q" in columns else None
+        for name in columns:
+            dtype = _ARRAY_DTYPES[name]
+            for i, a in enumerate(_lists(table.column(name))):
+                if a is not None and a.dtype != dtype:
+                    raise TypeError(f"{name} has dtype {a.dtype}")
+                if name == "q":
+                    if a is None or q_actions is None or q_actions[i] is None:
+                        raise TypeError("q")
+                    a = a.reshape(-1, int(q_actions[i]))
+                elif a is None and name.startswith("curve."):
+                    raise TypeError(f"{name} missing")
+                runs[ids[i]][name] = a
+    except FileNotFoundError:
+        raise
+    except Exception as exc:
+        raise CorruptRun(f"unreadable ({exc.__class__.__name__})") from None
+    return runs
+
+
+def array_request(run_ids, columns, extra=None) -> tuple[list[str], list[str],
+                                                         dict[str, list[str]]]:
+    """The arguments of :func:`load_arrays` checked and normalised: the ids (strings, in
+    order, each once), the columns, and the extra columns per id; ``ValueError`` naming an
+    unknown column, or an id of ``extra`` that is not in ``run_ids``."""
+    def names(what, given) -> list[str]:
+        what = [what] if isinstance(what, str) else list(dict.fromkeys(what))
+        unknown = [c for c in what if c not in _ARRAY_DTYPES]
+        if unknown:
+            raise ValueError(f"{given}: unknown column {unknown[0]!r}; expected names of "
+                             f"{', '.join(ARRAY_COLUMNS)}")
+        return what
+
+    ids = list(dict.fromkeys(str(r) for r in ([run_ids] if isinstance(run_ids, str)
+                                              else run_ids)))
+    more = {str(rid): names(what, f"extra[{rid!r}]") for rid, what in (extra or {}).items()}
+    known = set(ids)
+    stray = [rid for rid in more if rid not in known]
+    if stray:
+        raise ValueError(f"extra: run {stray[0]!r} is not one of run_ids")
+    return ids, names(columns, "columns"), more
+
+
+def load_arrays(out, run_ids: Iterable[str], columns: Iterable[str],
+                extra: Mapping[str, Iterable[str]] | None = None,
+                verify: bool = True) -> dict[str, dict[str, np.ndarray | None]]:
+    """Stored arrays of many runs at once: for each id of ``run_ids`` (in that order), a dict
+    from each of ``columns`` (and of ``extra[id]``, more columns for some of the runs, read in
+    the same pass) to the run's array, or None where the run has no such column (the
+    ``trace.*`` of a run kept as binned curves, ``trace.greedy_success`` on a deterministic
+    lake, ``trace.alpha_mean`` without visit-count α).
+
+    ``columns`` are names of :data:`ARRAY_COLUMNS`: ``"q"`` (the final Q table, states ×
+    actions, float64, as :func:`load_q`), ``"curve.<name>"`` (the stored counts and means of
+    the binned curves, :data:`CURVE_ARRAYS`; :func:`load_curves` makes shares of them) and
+    ``"trace.<name>"`` (:data:`TRACE_ARRAYS`: ``outcome``, ``length``, ``return``,
+    ``greedy_length``, ``greedy_success``, ``alpha_mean``, the arrays :func:`load_trace`
+    puts in its table). Each batch file that holds one of the runs is read once, and only
+    these columns, so the arrays of a whole study cost about one read of its files; they are
+    read-only views of one buffer per file and column.
+
+    ``verify`` checks the Parquet page checksums of what is read; the rows' SHA-256 checksums
+    cover every column, so only a whole read checks them (:func:`load_trace`, :func:`load_q`,
+    ``read_batch(path, verify=True)``). An unknown column raises ``ValueError``; an id with no
+    finished run, or a damaged file, :class:`StoreError`."""
+    ids, columns, more = array_request(run_ids, columns, extra)
+    found: dict[str, dict] = {}
+    for path, wanted in _READER.locate(out, ids).items():
+        read = list(dict.fromkeys([*columns, *(c for rid in wanted for c in more.get(rid, ()))]))
+        try:
+            runs = _read_columns(path, read, verify)
+        except FileNotFoundError:
+            raise StoreError(f"run {wanted[0]!r}: its batch file {path.name} disappeared "
+                             "while it was read") from None
+        except CorruptRun as exc:
+            raise StoreError(f"run {wanted[0]!r}: its batch file {path.name} is damaged "
+                             f"({exc}); rerun the study to recompute it") from None
+        for rid in wanted:
+            if rid not in runs:
+                raise StoreError(f"run {rid!r}: no finished run in {str(out)!r}")
+            keep = dict.fromkeys([*columns, *more.get(rid, ())])
+            found[rid] = {c: runs[rid][c] for c in keep}
+    return {rid: found[rid] for rid in ids}
+
+
 def _trace_frame(config: dict, trace: dict):
     import pandas as pd
 
@@ -751,12 +870,26 @@ def recompute_run(out, rid: str):
     return result
 
 
+def _stored_config(out, rid: str) -> dict:
+    """A run's stored config, read from its batch file's ``run_id`` and ``config`` columns only
+    (Parquet page checksums checked), so a model costs no decoding of the file's arrays."""
+    path = _READER.where(out, rid)
+    try:
+        _meta, table = _read(path, ["run_id", "config"], verify=True)
+        ids = table.column("run_id").to_pylist()
+        text = table.column("config")[ids.index(rid)].as_py()
+        return json.loads(text)
+    except (CorruptRun, FileNotFoundError, ValueError, OSError) as exc:
+        raise StoreError(f"run {rid!r}: its batch file {path.name} is damaged or gone "
+                         f"({exc.__class__.__name__}); rerun the study to recompute it") from None
+
+
 def run_model(out, rid: str):
     """The :class:`~frozenlab.TabularModel` a run trained on, rebuilt from its config."""
     from ..maps import LakeMap
     from ..model import TabularModel, resolve_rewards
 
-    c = load_run(out, rid)["config"]
+    c = _stored_config(out, rid)
     rewards = resolve_rewards(c["rewards"])  # a scheme name, or (goal, hole, step) as a list
     return TabularModel.from_lake(LakeMap.parse(c["map"]), rewards=rewards,
                                   actions=c["actions"], slip=c["slip"])
