@@ -7,6 +7,7 @@
 - ``frozenlab_cmd(*args)``: the argv of ``python -m frozenlab ARGS`` for a subprocess.
 - ``one_line_error(err)``: assert ``err`` is one ``frozenlab: error: ...`` line, no traceback.
 - ``write_study(directory, text, name)``: a study file written to a directory.
+- ``finished_study(directory, text)``: a study run by ``frozenlab run`` into a results directory.
 - ``snapshot(directory)``: every file and folder under a directory, with each file's hash and
   mtime, to assert that a refused command wrote nothing.
 - ``assert_same_bits(a, b)``: two :class:`~frozenlab.training.TrainingResult` with the same Q
@@ -26,6 +27,7 @@ import os
 import shutil
 import subprocess
 import sys
+import textwrap
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -139,6 +141,23 @@ def _snapshot(directory: Path) -> dict:
 def write_study():
     """``write_study(directory, text, name="study.toml")``: write a study file, return its path."""
     return _write_study
+
+
+def _finished_study(directory: Path, text: str) -> Path:
+    path = _write_study(directory, textwrap.dedent(text))
+    out = Path(directory) / "study"
+    done = subprocess.run(_frozenlab_cmd("run", str(path), "--out", str(out), "--workers", "1",
+                                         "--quiet"), capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    return out
+
+
+@pytest.fixture(scope="session")
+def finished_study():
+    """``finished_study(directory, text)``: write the study ``text`` (dedented) to
+    ``directory/study.toml``, run it with ``frozenlab run`` in a subprocess into
+    ``directory/study`` and return that results directory."""
+    return _finished_study
 
 
 @pytest.fixture(scope="session")

@@ -9,7 +9,6 @@ import json
 import math
 import shutil
 import subprocess
-import textwrap
 
 import numpy as np
 import pandas as pd
@@ -30,6 +29,7 @@ from frozenlab.calibrate import (
 )
 from frozenlab.cli import main
 from frozenlab.study.store import load_results
+from independent import numpy_interval
 
 ALGORITHMS = ("mc", "sarsa", "q_learning")
 ENVIRONMENTS = ("original", "reshaped", "valid")
@@ -49,15 +49,9 @@ STUDY = """\
 
 
 @pytest.fixture(scope="module")
-def grid(tmp_path_factory, write_study, frozenlab_cmd):
+def grid(tmp_path_factory, finished_study):
     """A finished grid study: 4x4 × 3 environments × 3 algorithms × 3 settings × 3 seeds."""
-    root = tmp_path_factory.mktemp("calibrate")
-    path = write_study(root, textwrap.dedent(STUDY))
-    out = root / "study"
-    done = subprocess.run(frozenlab_cmd("run", str(path), "--out", str(out), "--workers", "1",
-                                        "--quiet"), capture_output=True, text=True)
-    assert done.returncode == 0, done.stderr
-    return out
+    return finished_study(tmp_path_factory.mktemp("calibrate"), STUDY)
 
 
 @pytest.fixture(scope="module")
@@ -261,17 +255,6 @@ def test_a_setting_sums_over_the_environments_in_both(capsys):
 
 
 # --------------------------------------------------------------------------- inside the interval
-def numpy_interval(x: np.ndarray) -> tuple[float, float]:
-    """The seeded percentile bootstrap of the mean, written out with numpy."""
-    x = x[np.isfinite(x)]
-    if np.all(x == x[0]):
-        return float(x[0]), float(x[0])
-    rng = np.random.default_rng(0)
-    means = x[rng.integers(0, x.size, size=(10_000, x.size))].mean(axis=1)
-    lo, hi = np.quantile(means, [0.025, 0.975])
-    return float(lo), float(hi)
-
-
 def test_inside_flags_against_numpy():
     gen = np.random.default_rng(7)
     checked = 0

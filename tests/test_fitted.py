@@ -5,8 +5,6 @@ runs), on every environment, under the grid's protocol; bad choices and bad path
 from __future__ import annotations
 
 import json
-import subprocess
-import textwrap
 
 import pytest
 
@@ -42,14 +40,8 @@ STUDY = """\
 
 
 @pytest.fixture(scope="module")
-def grid(tmp_path_factory, write_study, frozenlab_cmd):
-    root = tmp_path_factory.mktemp("fitted")
-    path = write_study(root, textwrap.dedent(STUDY))
-    out = root / "study"
-    done = subprocess.run(frozenlab_cmd("run", str(path), "--out", str(out), "--workers", "1",
-                                        "--quiet"), capture_output=True, text=True)
-    assert done.returncode == 0, done.stderr
-    return out
+def grid(tmp_path_factory, finished_study):
+    return finished_study(tmp_path_factory.mktemp("fitted"), STUDY)
 
 
 def _choices(study: dict) -> list[dict]:

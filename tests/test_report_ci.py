@@ -32,25 +32,10 @@ from frozenlab.report.tables import (
     within_ci_count,
     within_ci_headline,
 )
+from independent import numpy_interval
 
 NAN = math.nan
 MAIN = ("ratio_reaching", "ratio_falling", "episodes_to_correct", "final_path_length")
-
-
-def numpy_interval(x) -> tuple[float, float]:
-    """metrics.bootstrap_ci's documented interval, written out with numpy: NaN dropped, one
-    value (or all equal) is its own interval, else percentiles 2.5 and 97.5 of the means of
-    10,000 resamples drawn by numpy.random.default_rng(0)."""
-    x = np.asarray(x, dtype=float)
-    x = x[np.isfinite(x)]
-    if x.size == 0:
-        return NAN, NAN
-    if np.all(x == x[0]):
-        return float(x[0]), float(x[0])
-    rng = np.random.default_rng(0)
-    means = x[rng.integers(0, x.size, size=(10_000, x.size))].mean(axis=1)
-    lo, hi = np.quantile(means, [0.025, 0.975])
-    return float(lo), float(hi)
 
 
 def runs(algorithm="sarsa", lake="4x4", environment="original", *, reach, fall=None,

@@ -5,8 +5,6 @@ settings, the sensitivity figures and the claims across settings use every setti
 from __future__ import annotations
 
 import json
-import subprocess
-import textwrap
 
 import pandas as pd
 import pytest
@@ -38,13 +36,8 @@ STUDY = """\
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory, write_study, frozenlab_cmd):
-    root = tmp_path_factory.mktemp("grid-report")
-    path = write_study(root, textwrap.dedent(STUDY))
-    out = root / "study"
-    done = subprocess.run(frozenlab_cmd("run", str(path), "--out", str(out), "--workers", "1",
-                                        "--quiet"), capture_output=True, text=True)
-    assert done.returncode == 0, done.stderr
+def built(tmp_path_factory, finished_study):
+    out = finished_study(tmp_path_factory.mktemp("grid-report"), STUDY)
     return out, make_report(out, workers=1)
 
 
