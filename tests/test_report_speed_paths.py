@@ -4,19 +4,26 @@
   run of a full-trace and of a binned store, the arrays of the per-run reads (``load_q``,
   ``load_trace``, the checked records of ``read_batch``); ``extra`` columns come only for their
   runs; bad requests and damaged files raise one-line errors.
-- ``MemorySource.load_arrays`` gives the results' own arrays.
+- The report's ``_Runs`` gives the same Q tables, learning curves and Figure 11 columns through
+  ``load_arrays`` as through the per-run reads of a source without it, on both stores; so does
+  ``MemorySource.load_arrays``.
+- The renderer's worker process draws the bytes this process draws, without importing numba,
+  SciPy, pandas or Gymnasium; a dead worker's job is drawn here; jobs nobody takes are drawn by
+  this process when it asks for them; ``close(cancel=True)`` kills the worker.
 """
 
 from __future__ import annotations
 
 import shutil
 import textwrap
+from concurrent.futures import BrokenExecutor
 
 import numpy as np
 import pytest
 
 import frozenlab
-from frozenlab.report import MemorySource
+from frozenlab.report import _FIG11_COLUMNS, _RUN_COLUMNS, MemorySource, StoreSource, _Runs
+from frozenlab.report import figures as fig_mod
 from frozenlab.study import read_study, run_study, store
 
 STUDY = textwrap.dedent("""
@@ -141,6 +148,54 @@ def test_load_arrays_bad_requests_and_damaged_files(stores, tmp_path):
         store.run_model(broken, victim)
 
 
+class _PerRun:
+    """A store source without ``load_arrays``: the report reads it run by run."""
+
+    def __init__(self):
+        self._store = StoreSource()
+
+    def __getattr__(self, name):
+        if name == "load_arrays":
+            raise AttributeError(name)
+        return getattr(self._store, name)
+
+
+def _reads(runs: _Runs, results) -> dict:
+    rows = results.to_dict("records")
+    return {row["run_id"]: (runs.q(row), *runs.curves(row), runs.figure11_trace(row))
+            for row in rows}
+
+
+@pytest.mark.parametrize("kind", ["full", "binned"])
+def test_report_reads_through_load_arrays_equal_the_per_run_reads(stores, kind):
+    out = stores[kind]
+    results = store.load_results(out)
+    fast = _Runs(StoreSource(), out, results)
+    fast.prefetch(results["run_id"], _RUN_COLUMNS,
+                  extra={rid: _FIG11_COLUMNS for rid in results["run_id"]})
+    slow = _Runs(_PerRun(), out, results)
+    got, want = _reads(fast, results), _reads(slow, results)
+    for rid, (q, reached, correct, fig11) in want.items():
+        f_q, f_reached, f_correct, f_fig11 = got[rid]
+        _same(f_q, q, f"{rid} q")
+        _same(f_reached, reached, f"{rid} reached")
+        _same(f_correct, correct, f"{rid} correct")
+        assert list(f_fig11) == ["episode", "outcome", "length", "return"]
+        for name in fig11:
+            _same(f_fig11[name], fig11[name], f"{rid} {name}")
+    # the binned store's curves are the bins' shares, episode by episode
+    if kind == "binned":
+        rid = results["run_id"].iloc[0]
+        bins = store.load_curves(out, rid)
+        np.testing.assert_array_equal(got[rid][1], np.repeat(bins["reached"], bins["episodes"]))
+    else:  # a slippery run's correct curve: success within the tolerance of the optimum
+        row = results[results["environment"] == "slippery"].iloc[0]
+        trace = store.load_trace(out, row["run_id"])
+        optimum = float(row["optimal_success_probability"])
+        expected = trace["greedy_success"].fillna(0.0).to_numpy(float) >= optimum - 0.01
+        np.testing.assert_array_equal(got[row["run_id"]][2], expected)
+
+
 def test_memory_source_arrays_are_the_results_arrays():
     source = MemorySource()
     results = [frozenlab.train("q_learning", "4x4", episodes=50, seed=s, slip=0.1)
@@ -160,3 +215,87 @@ def test_memory_source_arrays_are_the_results_arrays():
         source.load_arrays(None, ids, ["nope"])
     with pytest.raises(ValueError, match=r"^run_id 'x': no such run"):
         source.load_arrays(None, ["x"], ["q"])
+
+
+# ---------------------------------------------------------------------------- the renderer
+def _jobs() -> list[tuple[str, dict]]:
+    lake = frozenlab.LakeMap.builtin("4x4")
+    rng = np.random.default_rng(1)
+    n = 80
+    trace = {"episode": np.arange(1, n + 1, dtype=np.int32),
+             "outcome": rng.integers(0, 3, n).astype(np.int8),
+             "length": rng.integers(1, 20, n).astype(np.int32),
+             "return": rng.normal(size=n).astype(np.float32)}
+    return [("episodes", {"groups": [("sarsa", "original", np.array([3.0, 5.0]), 2)],
+                          "title": "t"}),
+            ("gif", {"lake": lake, "states": [0, 1, 2, 6], "cell": 16}),
+            ("figure11", {"runs": [{"trace": trace, "title": "a"},
+                                   {"trace": trace, "title": "b"}]})]
+
+
+PROBE = """
+import atexit, os, sys
+atexit.register(lambda: open(os.environ["FROZENLAB_PROBE"], "w").write("\\n".join(sys.modules)))
+"""
+
+
+def test_a_worker_draws_this_process_bytes_with_light_imports(tmp_path, monkeypatch):
+    (tmp_path / "probe_modules.py").write_text(PROBE)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("FROZENLAB_PROBE", str(tmp_path / "modules.txt"))
+    monkeypatch.setattr(fig_mod, "_PRELOAD", (*fig_mod._PRELOAD, "probe_modules"))
+    renderer = fig_mod.Renderer(workers=2, dpi=40)
+    assert len(renderer._pool) == 1
+    try:
+        handles = [renderer.submit(kind, args) for kind, args in _jobs()]
+        drawn = [handle[2].result(timeout=120) for handle in handles]  # by the worker
+    finally:
+        renderer.close()
+    assert renderer._pool == []
+    for (kind, args), data in zip(_jobs(), drawn, strict=True):
+        assert data == fig_mod.render_job(kind, args, dpi=40), kind
+    modules = set((tmp_path / "modules.txt").read_text().split())
+    assert "frozenlab.report.figures" in modules and "matplotlib.figure" in modules
+    heavy = {"numba", "scipy", "pandas", "gymnasium", "pyarrow", "frozenlab.env",
+             "frozenlab.planning", "frozenlab.report.claims"}
+    assert not heavy & modules, sorted(heavy & modules)
+
+
+def test_a_dead_workers_job_is_drawn_here():
+    renderer = fig_mod.Renderer(workers=2, dpi=40)
+    try:
+        worker = renderer._pool[0]
+        worker.proc.kill()
+        worker.proc.wait(30)
+        kind, args = _jobs()[0]
+        handle = renderer.submit(kind, args)
+        assert isinstance(handle[2].exception(timeout=60), fig_mod.WorkerDied)
+        assert isinstance(handle[2].exception(), BrokenExecutor)
+        assert renderer.result(handle) == fig_mod.render_job(kind, args, dpi=40)
+    finally:
+        renderer.close()
+
+
+def test_jobs_nobody_takes_are_drawn_by_this_process():
+    renderer = fig_mod.Renderer(workers=2, dpi=40)
+    try:
+        with renderer._lock:  # the worker cannot take a job while this thread holds the lock
+            handles = [renderer.submit(kind, args) for kind, args in _jobs()]
+            last = renderer.result(handles[-1])  # drawn here; nothing else meanwhile
+            assert last == fig_mod.render_job(*_jobs()[-1], dpi=40)
+            assert handles[-1][2].cancelled()
+            assert not any(h[2].done() for h in handles[:-1])
+            for handle, (kind, args) in zip(handles, _jobs(), strict=True):
+                assert renderer.result(handle) == fig_mod.render_job(kind, args, dpi=40), kind
+            assert all(h[2].cancelled() for h in handles)
+    finally:
+        renderer.close(cancel=True)
+
+
+def test_close_with_cancel_kills_the_worker():
+    renderer = fig_mod.Renderer(workers=2, dpi=40)
+    proc = renderer._pool[0].proc
+    renderer.close(cancel=True)
+    assert proc.poll() is not None
+    renderer.close()  # again: nothing left to stop
+    assert fig_mod.Renderer(workers=1)._pool == []

@@ -12,9 +12,11 @@ checked one by one, as ``report.md`` and one self-contained ``report.html``.
     figures/values_<lake>_<environment>.png              V* and learned values, with arrows
     gifs/<algorithm>_<lake>_<environment>.gif            the final policy's path
 
-Every file is written atomically (a temporary file, then rename). The figures and GIFs are
-drawn on worker processes (one per core) while this process reads the runs and makes the tables
-and claims; the files are the same whichever process drew them.
+Every file is written atomically (a temporary file, then rename), on a thread of its own. The
+figures and GIFs are drawn by one process per core, this one among them: worker processes
+start first and draw while this process reads the runs (one read per batch file, where the
+source has ``load_arrays``) and makes the tables and claims, then this one draws what is left;
+the files are the same whichever process drew them.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .._files import atomic_write_bytes, atomic_write_text
+from .._files import atomic_write_bytes
 from ..defaults import GAMMA
 from ..metrics import CORRECT_TOLERANCE
 from . import figures as fig_mod
@@ -99,24 +101,69 @@ def _gamma(rows: pd.DataFrame) -> float:
     return GAMMA
 
 
-def _correct_curve(trace: pd.DataFrame, row) -> np.ndarray:
+def _correct(greedy_length: np.ndarray, greedy_success: np.ndarray | None, row) -> np.ndarray:
     """After each episode: is the greedy policy correct (reaches the goal; on a slippery lake,
     success probability within ``CORRECT_TOLERANCE`` of the optimum, as the summary says)?"""
     slip = float(row.get("slip", 0.0) or 0.0)
-    success = trace["greedy_success"] if "greedy_success" in trace.columns else None
-    if slip > 0 and success is not None and success.notna().any():
-        optimum = row.get("optimal_success_probability")
-        optimum = 1.0 if optimum is None or not math.isfinite(float(optimum)) else float(optimum)
-        return success.fillna(0.0).to_numpy(dtype=float) >= optimum - CORRECT_TOLERANCE
-    return trace["greedy_length"].to_numpy() >= 0
+    if slip > 0 and greedy_success is not None:
+        success = np.asarray(greedy_success, dtype=float)
+        missing = np.isnan(success)
+        if not missing.all():
+            optimum = row.get("optimal_success_probability")
+            optimum = (1.0 if optimum is None or not math.isfinite(float(optimum))
+                       else float(optimum))
+            return np.where(missing, 0.0, success) >= optimum - CORRECT_TOLERANCE
+    return np.asarray(greedy_length) >= 0
+
+
+def _correct_curve(trace: pd.DataFrame, row) -> np.ndarray:
+    """:func:`_correct` of a trace table."""
+    success = (trace["greedy_success"].to_numpy() if "greedy_success" in trace.columns
+               else None)
+    return _correct(trace["greedy_length"].to_numpy(), success, row)
+
+
+def _bin_shares(arrays: dict, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """Episodes per bin and the share of them counted in ``curve.<name>`` of a run's stored
+    curves (the arithmetic of ``store.load_curves``)."""
+    end = arrays["curve.episode"].astype(np.int32)
+    counts = np.diff(np.concatenate([[0], end])).astype(np.int32)
+    return counts, arrays[f"curve.{name}"] / counts.astype(np.float64)
+
+
+#: What the report reads of every run (its final Q table, and what its learning curves need),
+#: and of each cell's representative run (Figure 11's columns), where the source reads many
+#: runs at once (``load_arrays``).
+_RUN_COLUMNS = ("q", "trace.outcome", "trace.greedy_length", "trace.greedy_success",
+                "curve.episode", "curve.reached", "curve.correct")
+_FIG11_COLUMNS = ("trace.outcome", "trace.length", "trace.return")
 
 
 class _Runs:
-    """Per-run reads with the model cached per (lake, environment, slip)."""
+    """Per-run reads with the model cached per (lake, environment, slip). Where the source
+    offers ``load_arrays`` (many runs' stored arrays in one read per file), :meth:`prefetch`
+    reads them first and the other reads use them; else each read asks the source."""
 
     def __init__(self, source, directory, results):
         self.source, self.directory, self.results = source, directory, results
         self._models = {}
+        self._arrays: dict[str, dict] = {}
+        self._batched = getattr(source, "load_arrays", None)
+
+    def prefetch(self, run_ids, columns, extra: dict | None = None) -> None:
+        """Read ``columns`` of these runs, and ``extra[id]`` of some, at once (if the source
+        can)."""
+        if self._batched is None:
+            return
+        for rid, arrays in self._batched(self.directory, list(run_ids), columns,
+                                         extra).items():
+            self._arrays.setdefault(rid, {}).update(arrays)
+
+    def _read(self, rid, *columns) -> dict | None:
+        arrays = self._arrays.get(rid)
+        if arrays is not None and all(c in arrays for c in columns):
+            return arrays
+        return None
 
     def model(self, row):
         key = (row["lake"], row["environment"], row.get("slip", 0.0))
@@ -124,24 +171,49 @@ class _Runs:
             self._models[key] = self.source.run_model(self.directory, row["run_id"])
         return self._models[key]
 
+    def q(self, row) -> np.ndarray:
+        arrays = self._read(row["run_id"], "q")
+        if arrays is not None:
+            return arrays["q"]
+        return self.source.load_q(self.directory, row["run_id"])
+
     def policy(self, row) -> np.ndarray:
-        q = self.source.load_q(self.directory, row["run_id"])
-        return fig_mod.greedy_policy(q, self.model(row))
+        return fig_mod.greedy_policy(self.q(row), self.model(row))
 
-    def trace(self, row) -> pd.DataFrame:
-        return self.source.load_trace(self.directory, row["run_id"])
+    def figure11_trace(self, row) -> dict[str, np.ndarray]:
+        """The columns Figure 11 draws (``episode``, ``outcome``, ``length``, ``return``), as
+        plain arrays (cheap to send to a worker); a trace the store does not keep is
+        recomputed by the source's ``load_trace``."""
+        arrays = self._read(row["run_id"], *_FIG11_COLUMNS)
+        if arrays is not None and arrays["trace.outcome"] is not None:
+            n = len(arrays["trace.outcome"])  # copies: views would keep whole files' columns
+            return {"episode": np.arange(1, n + 1, dtype=np.int32),
+                    **{name: np.array(arrays[f"trace.{name}"]) for name in ("outcome", "length",
+                                                                            "return")}}
+        trace = self.source.load_trace(self.directory, row["run_id"])
+        return {name: trace[name].to_numpy() for name in ("episode", "outcome", "length",
+                                                           "return")}
 
-    def curves(self, row, trace: pd.DataFrame | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def curves(self, row) -> tuple[np.ndarray, np.ndarray]:
         """Per episode: reached the goal, greedy policy correct. From the trace; for a run
         stored as binned curves, each episode gets its bin's shares (so a trailing window of
         whole bins gives exactly the windowed ratio at the bins' ends)."""
+        arrays = self._read(row["run_id"], *_RUN_COLUMNS[1:])
+        if arrays is not None:
+            if arrays["trace.outcome"] is not None:
+                return (arrays["trace.outcome"] == 1,
+                        _correct(arrays["trace.greedy_length"], arrays["trace.greedy_success"],
+                                 row))
+            counts, reached = _bin_shares(arrays, "reached")
+            _counts, correct = _bin_shares(arrays, "correct")
+            return np.repeat(reached, counts), np.repeat(correct, counts)
         binned = getattr(self.source, "binned_curves", None)
         bins = binned(self.directory, row["run_id"]) if binned is not None else None
         if bins is not None:
             counts = bins["episodes"].to_numpy()
             return (np.repeat(bins["reached"].to_numpy(), counts),
                     np.repeat(bins["correct"].to_numpy(), counts))
-        t = self.trace(row) if trace is None else trace
+        t = self.source.load_trace(self.directory, row["run_id"])
         return t["outcome"].to_numpy() == 1, _correct_curve(t, row)
 
 
@@ -160,54 +232,51 @@ class _Figure:
     index: int = 0
 
 
-def _trace_arrays(trace: pd.DataFrame) -> dict[str, np.ndarray]:
-    """The columns Figure 11 draws, as plain arrays (cheap to send to a worker)."""
-    return {name: trace[name].to_numpy() for name in ("episode", "outcome", "length", "return")}
-
-
 def make_report(dir, out=None, *, source: ResultsSource | None = None,
                 dpi: int = fig_mod.DPI, workers: int | None = None) -> ReportBuild:
     """Build the whole report; see :func:`build_report`. Returns every path written, the tidy
     table, the claims and a one-line summary per table.
 
-    The figures and GIFs are drawn on ``workers`` processes (default: one per available core;
-    1 draws them in this process) while this one reads the runs and makes the tables and
-    claims; the files are the same either way. A script calling this must guard its top level
-    with ``if __name__ == "__main__":`` (see :class:`frozenlab.report.figures.Renderer`)."""
-    everything, source = open_source(dir, source)
-    out = Path(dir) / "report" if out is None else Path(out)
-    figures_dir, gifs_dir = out / "figures", out / "gifs"
-    figures_dir.mkdir(parents=True, exist_ok=True)
-    gifs_dir.mkdir(parents=True, exist_ok=True)
-    # A grid study: the tables, the per-run figures and the claims show one setting per (lake,
-    # algorithm), the one closest to the report's tables; the sensitivity figures, the best
-    # settings and the claims across settings use them all.
-    chosen = choose_settings(everything)
-    results = everything
-    if chosen:
-        keep = [chosen.get((lk, alg)) == st for lk, alg, st in
-                zip(everything["lake"], everything["algorithm"], everything["setting"],
-                    strict=True)]
-        results = everything[np.asarray(keep, dtype=bool)].reset_index(drop=True)
-    with fig_mod.Renderer(workers, dpi=dpi) as renderer:
+    The figures and GIFs are drawn by ``workers`` processes, this one among them (default:
+    one per available core; 1 draws them all in this process, see
+    :class:`frozenlab.report.figures.Renderer`): the workers start first, and draw while this
+    process reads the runs and makes the tables and claims, and then this one draws what is
+    left; the files are the same either way. Files are written on a thread of their own."""
+    with fig_mod.Renderer(workers, dpi=dpi) as renderer, _Writer() as writer:
+        everything, source = open_source(dir, source)
+        out = Path(dir) / "report" if out is None else Path(out)
+        figures_dir, gifs_dir = out / "figures", out / "gifs"
+        figures_dir.mkdir(parents=True, exist_ok=True)
+        gifs_dir.mkdir(parents=True, exist_ok=True)
+        # A grid study: the tables, the per-run figures and the claims show one setting per
+        # (lake, algorithm), the one closest to the report's tables; the sensitivity figures,
+        # the best settings and the claims across settings use them all.
+        chosen = choose_settings(everything)
+        results = everything
+        if chosen:
+            keep = [chosen.get((lk, alg)) == st for lk, alg, st in
+                    zip(everything["lake"], everything["algorithm"], everything["setting"],
+                        strict=True)]
+            results = everything[np.asarray(keep, dtype=bool)].reset_index(drop=True)
         figures, paths, lake_maps, optimal_paths = _collect(results, source, dir,
                                                             renderer.submit)
         grid_figures = _sensitivity(everything, renderer.submit) if chosen else []
         # tables and claims while the figures are drawn
         tables = build_tables(results)
         blocks = table_blocks(tables)
-        tables_md = atomic_write_text(out / "tables.md", tables_markdown(tables, blocks=blocks))
-        tables_csv_path = atomic_write_text(out / "tables.csv", tables_csv(tables))
+        tables_md = writer.text(out / "tables.md", tables_markdown(tables, blocks=blocks))
+        tables_csv_path = writer.text(out / "tables.csv", tables_csv(tables))
         best = best_settings(everything) if chosen else None
         if chosen:  # every run's final greedy path, for the path claims across settings
             runs = _Runs(source, dir, everything)
+            runs.prefetch(everything["run_id"][~everything["run_id"].isin(paths)], ("q",))
             for row in everything.to_dict("records"):
                 if row["run_id"] not in paths:
                     paths[row["run_id"]] = fig_mod.policy_path(runs.model(row),
                                                                runs.policy(row))
         claims = check_claims(Evidence(results, paths, lake_maps, optimal_paths,
                                        all_results=everything if chosen else None))
-        claims_json = atomic_write_text(
+        claims_json = writer.text(
             out / "claims.json", json.dumps([c.to_dict() for c in claims], indent=2) + "\n")
 
         entries: list[FigureEntry] = []
@@ -220,13 +289,25 @@ def make_report(dir, out=None, *, source: ResultsSource | None = None,
                 done[key] = renderer.result(fig.job)
             data = done[key][fig.index]
             target = out / fig.path
-            atomic_write_bytes(target, data)
+            writer.write(target, data)
             (written_gifs if fig.mime == "image/gif" else written_figures).append(target)
             entries.append(FigureEntry(fig.section, fig.title, fig.path, data, fig.mime,
                                        fig.caption))
         del done
+        renderer.close()
 
-    # the report
+        # the report
+        markdown, html = _write_report(writer, out, dir, results, everything, chosen, tables,
+                                       claims, entries, blocks, best)
+    return ReportBuild(out=out, html=html, markdown=markdown, tables_md=tables_md,
+                       tables_csv=tables_csv_path, claims_json=claims_json,
+                       figures=written_figures, gifs=written_gifs, tables=tables,
+                       claims=claims, summaries=table_summaries(tables))
+
+
+def _write_report(writer, out, dir, results, everything, chosen, tables, claims, entries,
+                  blocks, best) -> tuple[Path, Path]:
+    """report.md and report.html."""
     algorithms = ordered(results["algorithm"], ALGORITHMS)
     lakes = ordered(results["lake"], LAKES)
     seeds = results.groupby(["algorithm", "lake", "environment"]).size()
@@ -253,12 +334,36 @@ def make_report(dir, out=None, *, source: ResultsSource | None = None,
             "the claims across settings use every setting."))
     parts = {"title": TITLE, "intro": intro, "tables": tables, "claims": claims,
              "figures": entries, "blocks": blocks, "best": best}
-    markdown = atomic_write_text(out / "report.md", render_markdown(**parts))
-    html = atomic_write_text(out / "report.html", render_html(**parts))
-    return ReportBuild(out=out, html=html, markdown=markdown, tables_md=tables_md,
-                       tables_csv=tables_csv_path, claims_json=claims_json,
-                       figures=written_figures, gifs=written_gifs, tables=tables,
-                       claims=claims, summaries=table_summaries(tables))
+    return (writer.text(out / "report.md", render_markdown(**parts)),
+            writer.text(out / "report.html", render_html(**parts)))
+
+
+class _Writer:
+    """Writes files atomically (``_files.atomic_write_bytes``) one after another on a thread
+    of its own, so their fsyncs overlap the drawing; leaving the ``with`` block waits for them
+    and raises the first error."""
+
+    def __init__(self):
+        from concurrent.futures import ThreadPoolExecutor
+
+        self._pool = ThreadPoolExecutor(1, thread_name_prefix="frozenlab-report-writer")
+        self._pending: list = []
+
+    def write(self, path: Path, data: bytes) -> Path:
+        self._pending.append(self._pool.submit(atomic_write_bytes, path, data))
+        return Path(path)
+
+    def text(self, path: Path, text: str) -> Path:
+        return self.write(path, text.encode("utf-8"))
+
+    def __enter__(self) -> _Writer:
+        return self
+
+    def __exit__(self, exc_type, *_) -> None:
+        self._pool.shutdown(wait=True, cancel_futures=exc_type is not None)
+        if exc_type is None:
+            for future in self._pending:
+                future.result()
 
 
 #: A rough guess at each job's drawing time (seconds on one core, for the built-in study),
@@ -317,38 +422,76 @@ def _collect(results: pd.DataFrame, source: ResultsSource, dir, submit):
     lake at a time, the longest first. Returns the figures in the report's order, every run's
     final greedy path, the lakes and an optimal path per lake (for the claims).
 
-    The lake with the longest runs is read first, so the workers draw its figures while this
-    process reads the others; runs are read in the results' order, which is the store's."""
+    The runs' arrays are read first, in one pass over the store's files (where the source can:
+    ``load_arrays``); then the Figure 11s, the longest jobs, which need only each cell's
+    representative run, are handed out, so the workers draw them while this process reads the
+    rest; then the other figures, the lake with the longest runs first."""
     from ..planning import value_iteration
 
     runs = _Runs(source, dir, results)
+    grouped = results.groupby(["lake", "environment", "algorithm"], sort=False)
+    cells = {key: rows for key, rows in grouped}
+    positions = grouped.indices  # each cell's rows, as positions in results
+    representatives = {key: _representative(rows) for key, rows in cells.items()}
+    runs.prefetch(results["run_id"], _RUN_COLUMNS,
+                  extra={rep["run_id"]: _FIG11_COLUMNS for rep in representatives.values()})
     algorithms = ordered(results["algorithm"], ALGORITHMS)
     lakes = ordered(results["lake"], LAKES)
     episodes = (pd.to_numeric(results["episodes"], errors="coerce").fillna(0)
                 if "episodes" in results.columns else pd.Series(0, index=results.index))
     work = episodes.groupby(results["lake"].astype(str)).sum()
+    by_work = sorted(lakes, key=lambda lk: -float(work.get(lk, 0)))
+    envs_of = {lake: ordered(results.loc[results["lake"] == lake, "environment"], ENVIRONMENTS)
+               for lake in lakes}
+    records = results.to_dict("records")
     paths: dict[str, list[int]] = {}
     lake_maps, optimal_paths = {}, {}
     by_lake: dict[str, tuple[list[_Figure], list[_Figure]]] = {}
 
-    for lake in sorted(lakes, key=lambda lk: -float(work.get(lk, 0))):
+    def cell_algorithms(lake, env) -> list:
+        return [a for a in algorithms if (lake, env, a) in cells]
+
+    def where(lake, env, algorithm) -> str:
+        return f"{fig_mod._label(algorithm)}, {lake} lake, {env} environment"
+
+    # Figure 11 of each cell's representative seed: a job draws up to _FIG11_JOB of a lake's,
+    # in turn on one figure
+    fig11: dict[tuple, _Figure] = {}
+    for lake in by_work:
+        batch = []
+        for env in envs_of[lake]:
+            for algorithm in cell_algorithms(lake, env):
+                rep = representatives[lake, env, algorithm]
+                seed = int(rep["seed"])
+                text = where(lake, env, algorithm)
+                fig = fig11[lake, env, algorithm] = _Figure(
+                    "Figure 11 (one run per cell)", f"{text}, seed {seed}",
+                    f"figures/fig11_{_safe(algorithm, lake, env)}.png")
+                batch.append((fig, {"trace": runs.figure11_trace(rep),
+                                    "title": f"{text}: seed {seed} (median ratio of reaching "
+                                             f"of {len(cells[lake, env, algorithm])} seeds)"}))
+        for start in range(0, len(batch), _FIG11_JOB):
+            chunk = batch[start:start + _FIG11_JOB]
+            handle = submit("figure11", {"runs": [run for _fig, run in chunk]})
+            for i, (fig, _run) in enumerate(chunk):
+                fig.job, fig.index = handle, i
+
+    for lake in by_work:
         figures, gif_figures = by_lake[lake] = ([], [])
         jobs: list[tuple[float, str, dict, list[_Figure]]] = []  # cost, kind, args, figures
-        fig11_runs, fig11_figures = [], []
 
         def add(section, name, kind, args, title, caption="", figures=figures, jobs=jobs):
             fig = _Figure(section, title, f"figures/{name}", caption=caption)
             figures.append(fig)
             jobs.append((_COST[kind], kind, args, [fig]))
 
-        envs = ordered(results.loc[results["lake"] == lake, "environment"], ENVIRONMENTS)
+        envs = envs_of[lake]
         for env in envs:
-            cell_rows = results[(results["lake"] == lake) & (results["environment"] == env)]
-            algs = [a for a in algorithms if (cell_rows["algorithm"] == a).any()]
-            model = runs.model(cell_rows.iloc[0])
+            algs = cell_algorithms(lake, env)
+            model = runs.model(cells[lake, env, algs[0]].iloc[0])
             lake_map = model.lake
             lake_maps.setdefault(lake, lake_map)
-            gamma = _gamma(cell_rows)
+            gamma = _gamma(results[(results["lake"] == lake) & (results["environment"] == env)])
             solution = value_iteration(model, gamma)
             optimal_path = fig_mod.policy_path(model, solution.policy)
             optimal_paths.setdefault(lake, optimal_path)
@@ -356,47 +499,39 @@ def _collect(results: pd.DataFrame, source: ResultsSource, dir, submit):
                                              (solution.v, solution.policy)}
             curves = {}
             for algorithm in algs:
-                rows = cell_rows[cell_rows["algorithm"] == algorithm]
-                records = rows.to_dict("records")
+                cell = [records[i] for i in positions[lake, env, algorithm]]
                 # every run's final greedy path (the path claims read them)
-                for row in records:
+                for row in cell:
                     paths[row["run_id"]] = fig_mod.policy_path(runs.model(row), runs.policy(row))
-                rep = _representative(rows)
+                rep = representatives[lake, env, algorithm]
                 seed = int(rep["seed"])
                 label = fig_mod._label(algorithm)
                 rep_model = runs.model(rep)
                 policy = runs.policy(rep)
-                q = source.load_q(dir, rep["run_id"])
+                q = runs.q(rep)
                 learned_v = np.where(rep_model.valid, q, -np.inf).max(axis=1)
                 learned_v[rep_model.terminal] = 0.0
                 value_panels[f"{label}, seed {seed}: max_a Q"] = (learned_v, policy)
                 path_panels[f"{label} (seed {seed})"] = paths[rep["run_id"]]
-                # Figure 11 of the representative seed, and every seed's curves
-                where = f"{label}, {lake} lake, {env} environment"
-                trace = runs.trace(rep)
-                fig = _Figure("Figure 11 (one run per cell)", f"{where}, seed {seed}",
-                              f"figures/fig11_{_safe(algorithm, lake, env)}.png")
-                figures.append(fig)
-                fig11_figures.append(fig)
-                fig11_runs.append({"trace": _trace_arrays(trace),
-                                   "title": f"{where}: seed {seed} (median ratio of reaching "
-                                            f"of {len(rows)} seeds)"})
+                figures.append(fig11[lake, env, algorithm])
+                # every seed's curves
                 reached, correct = [], []
-                for row in records:
-                    r, c = runs.curves(row, trace if row["run_id"] == rep["run_id"] else None)
+                for row in cell:
+                    r, c = runs.curves(row)
                     reached.append(r)
                     correct.append(c)
                 n = min(len(r) for r in reached)
                 curves[algorithm] = {"reached": np.array([r[:n] for r in reached]),
                                      "correct": np.array([c[:n] for c in correct])}
                 # the GIF of the final policy
-                cell = 48 if max(lake_map.shape) <= 8 else 32
-                gif = _Figure("GIFs of the final policies", f"{where}, seed {seed}",
+                size = 48 if max(lake_map.shape) <= 8 else 32
+                gif = _Figure("GIFs of the final policies",
+                              f"{where(lake, env, algorithm)}, seed {seed}",
                               f"gifs/{_safe(algorithm, lake, env)}.gif", mime="image/gif")
                 gif_figures.append(gif)
                 jobs.append((_COST["gif"], "gif", {"lake": lake_map,
                                                    "states": paths[rep["run_id"]],
-                                                   "cell": cell}, [gif]))
+                                                   "cell": size}, [gif]))
             path_panels["optimal (value iteration)"] = optimal_path
             add("Paths of the final greedy policies", f"paths_{_safe(lake, env)}.png", "paths",
                 {"lake": lake_map, "paths": path_panels,
@@ -415,20 +550,12 @@ def _collect(results: pd.DataFrame, source: ResultsSource, dir, submit):
                           f"(γ = {gamma:g})"},
                 f"Values, {lake} lake, {env} environment",
                 "optimal arrows break ties to the lowest action (left, down, right, up)")
-        # a job draws up to _FIG11_JOB of the lake's Figure 11s, in turn on one figure
-        for start in range(0, len(fig11_runs), _FIG11_JOB):
-            chunk = fig11_runs[start:start + _FIG11_JOB]
-            drawn = fig11_figures[start:start + _FIG11_JOB]
-            for i, fig in enumerate(drawn):
-                fig.index = i
-            jobs.append((_COST["figure11"] * len(chunk), "figure11", {"runs": chunk}, drawn))
         # distributions of episodes to a correct policy, per lake
         groups = []
         for algorithm in algorithms:
             for env in envs:
-                rows = results[(results["lake"] == lake) & (results["algorithm"] == algorithm)
-                               & (results["environment"] == env)]
-                if rows.empty:
+                rows = cells.get((lake, env, algorithm))
+                if rows is None or rows.empty:
                     continue
                 values = pd.to_numeric(rows["episodes_to_correct"], errors="coerce")
                 groups.append((algorithm, env, values.to_numpy(dtype=float), len(rows)))
