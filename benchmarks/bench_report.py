@@ -2,7 +2,7 @@
 report.md and report.html.
 
     python benchmarks/bench_report.py [--dir DIR] [--repeats 3] [--warmup 1] [--workers W]
-                                      [--baseline SRC] [--json]
+                                      [--baseline SRC] [--cli] [--json]
 
 ``--dir`` is a study directory (``frozenlab run``/``reproduce`` output). Without it, or if it
 does not exist yet, the built-in study is run into it first (``frozenlab reproduce --no-report
@@ -12,9 +12,15 @@ Each repeat is a new Python process (as ``frozenlab report DIR`` is): it imports
 ``frozenlab.report``, then times ``make_report(DIR, <fresh temporary directory>)``, so the
 time includes starting the worker processes and everything they draw. Printed per repeat:
 ``make_report``'s wall time, the whole process's wall time (imports too), and CPU seconds:
-this process's, and its report workers' (read from the fork server's ``/proc`` entry, where
-there is one). On a machine where others take the cores, wall time exceeds what two free
-cores would give; the CPU seconds say how much work there was.
+this process's (in ``make_report``), and its report workers' (the child processes it waited
+for; for a tree whose workers came from a fork server, read from the fork server's ``/proc``
+entry). On a machine where others take the cores, wall time exceeds what two free cores would
+give; the CPU seconds say how much work there was.
+
+``--cli`` times the command instead, ``frozenlab report DIR --out OUT`` (the console script
+next to this interpreter, with the tree on ``PYTHONPATH``): its wall time, and the CPU seconds
+of it and of the processes it waited for (``make_report`` is then the same wall time; a fork
+server's workers, reaped by the fork server, are not counted).
 
 One untimed run of each tree comes first (``--warmup``). ``--baseline SRC``, the ``src``
 directory of another checkout (``git worktree add /tmp/old <commit>``: ``/tmp/old/src``),
@@ -55,12 +61,15 @@ main_cpu = time.process_time() - c0
 
 
 def forkserver_cpu():
-    # utime + stime of the fork server and of the workers it has reaped (clock ticks)
+    # utime + stime of the fork server and of the workers it has reaped (clock ticks), or
+    # else of the worker processes this one waited for
     try:
         from multiprocessing import forkserver
         pid = forkserver._forkserver._forkserver_pid
         if pid is None:
-            return 0.0
+            import resource
+            usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+            return usage.ru_utime + usage.ru_stime
         for _ in range(50):  # the workers have exited; give the server time to reap them
             fields = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
             ticks = sum(int(x) for x in fields[11:15])
@@ -93,12 +102,45 @@ def ensure_study(directory: Path | None) -> tuple[Path, Path | None]:
     return directory, made
 
 
-def run_once(directory: Path, pythonpath: str | None, kwargs: dict) -> dict:
+def frozenlab_script() -> Path:
+    """The ``frozenlab`` console script of this interpreter's environment."""
+    for folder in (Path(sys.executable).parent, Path(sys.prefix) / "bin",
+                   Path(sys.prefix) / "Scripts"):
+        for name in ("frozenlab", "frozenlab.exe"):
+            if (folder / name).is_file():
+                return folder / name
+    found = shutil.which("frozenlab")
+    if found is None:
+        raise SystemExit("--cli: no frozenlab console script next to this interpreter")
+    return Path(found)
+
+
+def run_cli(directory: Path, env: dict, out: Path) -> dict:
+    """One ``frozenlab report DIR --out OUT``: wall time, and CPU seconds of the command and
+    of the processes it waited for."""
+    import resource
+
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    subprocess.run([str(frozenlab_script()), "report", str(directory), "--out", str(out)],
+                   env=env, check=True, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return {"import": None, "make_report": wall, "main_cpu": cpu, "workers_cpu": None,
+            "process": wall}
+
+
+def run_once(directory: Path, pythonpath: str | None, kwargs: dict, cli: bool = False) -> dict:
     env = dict(os.environ, MPLBACKEND="Agg")
     if pythonpath:
         env["PYTHONPATH"] = pythonpath + os.pathsep + env.get("PYTHONPATH", "")
     out = Path(tempfile.mkdtemp(prefix="bench-report-out-"))
     try:
+        if cli:
+            result = run_cli(directory, env, out)
+            result["files"] = sum(1 for p in out.rglob("*") if p.is_file())
+            return result
         t0 = time.perf_counter()
         done = subprocess.run([sys.executable, "-c", CHILD, str(directory), str(out),
                                json.dumps(kwargs)], env=env, check=True, capture_output=True,
@@ -112,6 +154,9 @@ def run_once(directory: Path, pythonpath: str | None, kwargs: dict) -> dict:
 
 
 def _line(label: str, r: dict) -> str:
+    if r["workers_cpu"] is None and r["import"] is None:  # --cli
+        return (f"{label:9s} frozenlab report {r['process']:6.2f} s   CPU (command and "
+                f"the processes it waited for) {r['main_cpu']:5.2f} s   ({r['files']} files)")
     workers = "n/a" if r["workers_cpu"] is None else f"{r['workers_cpu']:.2f}"
     return (f"{label:9s} make_report {r['make_report']:6.2f} s   process {r['process']:6.2f} s"
             f"   CPU: main {r['main_cpu']:5.2f} s, workers {workers} s   ({r['files']} files)")
@@ -131,8 +176,12 @@ def main(argv=None) -> int:
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--baseline", default=None,
                         help="src directory of another checkout, run alternately")
+    parser.add_argument("--cli", action="store_true",
+                        help="time 'frozenlab report DIR --out OUT' instead")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
+    if args.cli and args.workers is not None:
+        parser.error("--cli: the command takes no --workers (it uses one per core)")
     directory, made = ensure_study(args.dir)
     kwargs = {} if args.workers is None else {"workers": args.workers}
     trees = [("baseline", args.baseline), ("current", str(ROOT / "src"))] if args.baseline \
@@ -141,10 +190,10 @@ def main(argv=None) -> int:
     try:
         for _ in range(args.warmup):
             for _label, src in trees:
-                run_once(directory, src, kwargs)
+                run_once(directory, src, kwargs, args.cli)
         for i in range(args.repeats):
             for label, src in trees:
-                r = run_once(directory, src, kwargs)
+                r = run_once(directory, src, kwargs, args.cli)
                 runs[label].append(r)
                 if not args.json:
                     print(_line(f"{label} {i + 1}", r), flush=True)
@@ -164,12 +213,17 @@ def main(argv=None) -> int:
     for label, m in summary.items():
         if label == "ratio":
             continue
+        if args.cli:
+            print(f"median {label}: frozenlab report {m['process']:.2f} s, CPU "
+                  f"{m['main_cpu']:.2f} s ({args.repeats} runs)")
+            continue
         workers = "n/a" if m["workers_cpu"] is None else f"{m['workers_cpu']:.2f}"
         print(f"median {label}: make_report {m['make_report']:.2f} s, process "
               f"{m['process']:.2f} s, CPU main {m['main_cpu']:.2f} s + workers {workers} s "
               f"({args.repeats} runs)")
     if args.baseline:
-        print(f"baseline / current (make_report): {summary['ratio']:.2f}x")
+        what = "frozenlab report" if args.cli else "make_report"
+        print(f"baseline / current ({what}): {summary['ratio']:.2f}x")
     return 0
 
 
