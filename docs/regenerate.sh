@@ -1,14 +1,18 @@
 #!/usr/bin/env bash
 # Regenerate every number and picture the README shows, from scratch:
 #   bash docs/regenerate.sh [OUT]
-# Runs the built-in study (`frozenlab reproduce`, 360 runs), copies its tables and key figures
-# into docs/study/, draws the lakes and a training run's path, runs the benchmarks, and rewrites
-# the README's generated blocks (docs/update_readme.py). Run it on an otherwise idle machine.
+# Runs the built-in studies: `frozenlab reproduce` (the report's 360 runs at the fitted
+# settings), the calibration sweep the settings were fitted on (7200 runs, 8 to 15 minutes on 2
+# cores; an OUT/calibration left by an earlier call is resumed, so only missing runs are
+# computed) and the lakes study (the fitted settings on 20 random 10x10 lakes). Copies their
+# tables, claims and key figures into docs/study/, draws the lakes and a training run's path,
+# runs the benchmarks, and rewrites the README's generated blocks (docs/update_readme.py). Run it
+# on an otherwise idle machine.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-$(mktemp -d)}        # the study goes to $out/study, what the README quotes to $out
 if [ -e "$out/study" ]; then  # the timing quoted must be of a study computed from scratch
-  echo "regenerate.sh: $out/study exists; give a new or empty folder" >&2
+  echo "regenerate.sh: $out/study exists; give a folder without it (a calibration/ in it is resumed)" >&2
   exit 1
 fi
 mkdir -p "$out"
@@ -24,6 +28,16 @@ for f in paths_10x10_original paths_10x10_reshaped curves_10x10_reshaped fig11_m
          episodes_to_correct_10x10 values_10x10_reshaped; do
   cp "$report/figures/$f.png" "docs/study/$f.png"
 done
+# The calibration sweep (resumed if OUT/calibration holds part of it) and its grid report:
+# sensitivity figures, best settings, the claims across settings.
+frozenlab run calibration --out "$out/calibration" --quiet
+frozenlab report "$out/calibration" > /dev/null
+frozenlab calibrate "$out/calibration" --json > "$out/calibrate.json"
+cp "$out/calibration/report/claims.json" docs/study/claims_calibration.json
+cp "$out/calibration/report/figures/sensitivity_10x10_reshaped.png" docs/study/
+# The fitted settings on other maps: the claims across random lakes.
+frozenlab reproduce --study lakes --out "$out/lakes" --quiet
+cp "$out/lakes/report/claims.json" docs/study/claims_lakes.json
 frozenlab show --map 4x4 --out docs/lake-4x4.png >/dev/null
 frozenlab show --map 10x10 --out docs/lake-10x10.png >/dev/null
 frozenlab train --algorithm q-learning --map 10x10 --episodes 20000 --seed 1 \

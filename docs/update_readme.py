@@ -9,8 +9,12 @@ report wrote (``tables.md``, ``claims.json``); the scale table is the text
     python docs/update_readme.py OUT [--readme PATH]   # OUT: the folder regenerate.sh wrote
 
 Inputs in OUT: ``train.json``, ``reproduce.json``, ``reproduce_wall.json`` (``{"seconds": N}``,
-the wall time of the whole ``frozenlab reproduce``), ``bench.json``, ``scale.txt``; and in
-``docs/study/`` (next to this script): ``tables.md`` and ``claims.json``.
+the wall time of the whole ``frozenlab reproduce``), ``bench.json``, ``scale.txt``,
+``calibrate.json`` (``frozenlab calibrate OUT/calibration --json``) and the calibration sweep's
+results ``calibration/`` (for the best settings); and in ``docs/study/`` (next to this
+script): ``tables.md``, ``claims.json`` (the fitted reproduction), ``claims_calibration.json``
+(the sweep's report: the claims across settings) and ``claims_lakes.json`` (the lakes study's:
+the claims across random lakes).
 """
 
 from __future__ import annotations
@@ -97,12 +101,67 @@ def report_layout_tables(tables_md: str) -> str:
     return "\n".join(out)
 
 
-def claims_list(claims: list[dict]) -> str:
+def headline(tables_md: str) -> str:
+    """The first line of the report's tables: how many report numbers lie inside our
+    intervals."""
+    first = tables_md.strip().splitlines()[0]
+    if "report numbers inside our 95% intervals" not in first:
+        raise SystemExit(f"tables.md: expected the headline first, got {first!r}")
+    return f"**{first}** (each ✓ or ✗ below; an interval is over 20 seeds at the fitted settings)"
+
+
+def fitted_table(calibration: dict) -> str:
+    """The fitted setting of each (lake, algorithm), from ``frozenlab calibrate --json``."""
+    rows = ["| lake | algorithm | fitted setting (of the calibration sweep) | distance | "
+            "runner-up |", "| --- | --- | --- | ---: | ---: |"]
+    for c in calibration["choices"]:
+        ru = c.get("runner_up") or {}
+        rows.append(f"| {c['lake']} | {c['algorithm']} | `{c['setting']}` | "
+                    f"{c['distance']:.1f} | {ru.get('distance', float('nan')):.1f} |")
+    n = {len(c["ranking"]) for c in calibration["choices"]}
+    rows += ["", f"Distances in points over the three environments ({min(n)} to {max(n)} "
+             "settings compared per row; `frozenlab calibrate` prints the definition)."]
+    return "\n".join(rows)
+
+
+def best_table(calibration_dir: Path) -> str:
+    """The best setting per (lake, environment, algorithm) of the calibration sweep."""
+    from frozenlab.report.tables import best_settings, best_settings_markdown
+    from frozenlab.study.store import load_results
+
+    return best_settings_markdown(best_settings(load_results(calibration_dir)))
+
+
+def _across_line(name: str, entry: dict | None, count: str) -> str | None:
+    if not entry or not entry.get(count):
+        return None
+    text = (f"{name}: holds in {entry['holds']} of {entry[count]}, reversed in "
+            f"{entry['reversed']}")
+    if entry.get("robustness"):
+        text += f" (**{entry['robustness']}**)"
+    best = entry.get("best_settings")
+    if best:
+        text += "; at each algorithm's best setting: " + (
+            "holds" if best["holds"] else "reversed" if best["reversed"] else "does not hold")
+    return text
+
+
+def claims_list(claims: list[dict], grid: list[dict] | None = None,
+                lakes: list[dict] | None = None) -> str:
+    """The claims at the fitted settings, each with its verdict across the calibration sweep's
+    settings (``grid``) and across random lakes (``lakes``), when given."""
+    grid_by = {c["number"]: c for c in grid or []}
+    lakes_by = {c["number"]: c for c in lakes or []}
     out = []
     for c in claims:
         out.append(f"{c['number']}. *{c['text']}* — **{c['verdict']}**")
         for d in c.get("details", []):
             out.append(f"   - {d}")
+        extra = [_across_line("across the calibration sweep's settings",
+                              grid_by.get(c["number"], {}).get("across_settings"), "settings"),
+                 _across_line("across 20 random 10x10 lakes (fitted settings)",
+                              lakes_by.get(c["number"], {}).get("across_lakes"), "lakes")]
+        out += [f"   - {e}" for e in extra if e]
     return "\n".join(out)
 
 
@@ -128,8 +187,13 @@ def update(text: str, out: Path, docs_study: Path) -> str:
         read_json(out / "reproduce.json"), read_json(out / "reproduce_wall.json")))
     text = replace_block(text, "study-tables", report_layout_tables(
         (docs_study / "tables.md").read_text()))
+    tables_md = (docs_study / "tables.md").read_text()
+    text = replace_block(text, "study-headline", headline(tables_md))
+    text = replace_block(text, "study-fitted", fitted_table(read_json(out / "calibrate.json")))
+    text = replace_block(text, "study-best", best_table(out / "calibration"))
     text = replace_block(text, "study-claims", claims_list(
-        read_json(docs_study / "claims.json")))
+        read_json(docs_study / "claims.json"), read_json(docs_study / "claims_calibration.json"),
+        read_json(docs_study / "claims_lakes.json")))
     text = replace_block(text, "bench-table", bench_table(read_json(out / "bench.json")))
     scale = (out / "scale.txt").read_text().rstrip()
     return replace_block(text, "scale-table", "```\n" + scale + "\n```")
