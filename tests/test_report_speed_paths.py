@@ -234,8 +234,19 @@ def _jobs() -> list[tuple[str, dict]]:
 
 
 PROBE = """
-import atexit, os, sys
-atexit.register(lambda: open(os.environ["FROZENLAB_PROBE"], "w").write("\\n".join(sys.modules)))
+import os, sys
+figures = sys.modules["frozenlab.report.figures"]
+render_job = figures.render_job
+
+
+def probed(*args):  # each job, then the modules loaded so far
+    out = render_job(*args)
+    with open(os.environ["FROZENLAB_PROBE"], "w") as fh:
+        fh.write("\\n".join(sys.modules))
+    return out
+
+
+figures.render_job = probed
 """
 
 

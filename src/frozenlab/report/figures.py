@@ -173,6 +173,15 @@ def _margins(fig: Figure, left: float, right: float, bottom: float, top: float,
                         top=1 - top / height, **spacing)
 
 
+def _unlabelled(*axes) -> None:
+    """Of these axes (``ax.xaxis``, ``ax.yaxis``), those without a label get fixed label
+    coordinates: matplotlib then does not measure their tick labels again at each drawing to
+    place a label that is empty (a tenth of Figure 11's time; the picture is the same)."""
+    for axis in axes:
+        if not axis.get_label_text():
+            axis.set_label_coords(0.5, 0.5)
+
+
 def _title(ax, text: str, **kwargs) -> None:
     """An axes title at a fixed height (``y`` given: matplotlib then skips measuring the tick
     labels to lift it, which none of these axes have above them)."""
@@ -213,6 +222,8 @@ class Figure11:
                 axis.set_major_locator(MaxNLocator(nbins=bins, steps=[1, 2, 2.5, 5, 10]))
         for ax in axes[1]:
             ax.set_xlabel("episode")
+        for ax in axes.flat:
+            _unlabelled(ax.xaxis, ax.yaxis)
         self.suptitle = fig.suptitle("", fontsize=11)
         fig.subplots_adjust(left=0.07, right=0.98, bottom=0.08, top=0.88, wspace=0.22,
                             hspace=0.3)
@@ -320,6 +331,7 @@ def learning_curves_figure(curves: dict[str, dict[str, np.ndarray]], title: str,
         ax.set_xlabel("episode")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8, loc="lower right")
+        _unlabelled(ax.xaxis, ax.yaxis)
     fig.suptitle(f"{title} — mean over seeds, 95% bootstrap band", fontsize=11)
     _margins(fig, 0.47, 0.15, 0.58, 0.65, wspace=0.04)
     return fig
@@ -363,6 +375,7 @@ def episodes_distribution_figure(groups: list[tuple[str, str, np.ndarray, int]],
     ax.set_xlim(0.4, len(groups) + 0.6)
     ax.set_ylabel("episodes to a correct policy")
     ax.grid(alpha=0.3, axis="y")
+    _unlabelled(ax.xaxis, ax.yaxis)
     _title(ax, f"{title}\n(k/n above each box: seeds that found a correct policy)",
            fontsize=10, pad=18)
     _margins(fig, 0.72, 0.15, 0.53, 0.7)
@@ -742,13 +755,13 @@ for name, init, where in shells:
         spec = importlib.util.spec_from_file_location(name, init,
                                                       submodule_search_locations=where)
         sys.modules[name] = importlib.util.module_from_spec(spec)
-render_job = importlib.import_module(module).render_job
+figures = importlib.import_module(module)
 for name in preload:
     importlib.import_module(name)
 try:
     while (job := read()) is not None:
         try:
-            reply = (True, render_job(*job))
+            reply = (True, figures.render_job(*job))
         except Exception as exc:
             try:
                 pickle.dumps(exc)
@@ -758,6 +771,8 @@ try:
         write(reply)
 except (BrokenPipeError, EOFError, OSError):
     pass
+sys.stderr.flush()
+os._exit(0)  # as a multiprocessing child ends: the interpreter's teardown takes 0.1 s
 """
 
 #: Imported by each worker before its first job (while the report reads its runs).
