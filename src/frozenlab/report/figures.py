@@ -23,9 +23,10 @@ a red robot, red arrows); paths from :func:`frozenlab.rollout.policy_path` (re-e
 :func:`policy_path`).
 
 The report draws them as jobs (:func:`render_job`: plain data in, PNG or GIF bytes out) on
-worker processes (:class:`Renderer`). Each figure is drawn once, with a fixed layout (no tight
-layout, which draws twice), and encoded once; its bytes go to the file and into the page.
-matplotlib is imported when the first figure is made.
+worker processes that import this module, matplotlib and Pillow only, and in its own process
+(:class:`Renderer`). Each figure is drawn once, with a fixed layout (no tight layout, which
+draws twice), and encoded once; its bytes go to the file and into the page. matplotlib is
+imported when the first figure is made.
 """
 
 from __future__ import annotations
