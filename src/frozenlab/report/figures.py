@@ -444,8 +444,11 @@ def value_figure(lake, panels: dict[str, tuple[np.ndarray, np.ndarray]], title: 
 
 
 # ---------------------------------------------------------------------------- sensitivity
-#: Line style and marker of the i-th ε schedule on a sensitivity figure (cycled).
-EPS_STYLES = (("-", "o"), (":", "s"), ("-.", "^"), ((0, (1, 1)), "D"))
+#: Line style and marker of the i-th ε schedule on a sensitivity figure (cycled): eight, so the
+#: built-in calibration sweep's five schedules each have their own.
+EPS_STYLES = (("-", "o"), (":", "s"), ("-.", "^"), ((0, (1, 1)), "D"),
+              ((0, (5, 1, 1, 1, 1, 1)), "v"), ((0, (3, 2)), "P"), ((0, (6, 2, 1, 2)), "X"),
+              ((0, (1, 3)), "*"))
 
 
 def _text_inches(text: str, size: float) -> float:
