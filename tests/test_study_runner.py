@@ -433,3 +433,18 @@ def test_python_dash_m_frozenlab(tmp_path, write_study, frozenlab_cmd):
                           timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["computed"] == N_RUNS // 2
+
+
+@pytest.mark.slow
+def test_cli_run_takes_a_builtin_study_by_name(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # no file named "common" here: the name is the built-in study
+    out = tmp_path / "common-out"
+    assert main(["run", "common", "--out", str(out), "--seeds", "1", "--workers", "2",
+                 "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["runs"] == 18 and result["computed"] == 18
+    assert load_study(out)["name"] == "common"
+    # a file of that name wins over the built-in study
+    (tmp_path / "common").write_text("not a study")
+    assert main(["run", "common", "--out", str(tmp_path / "other")]) != 0
+    assert "common" in capsys.readouterr().err
