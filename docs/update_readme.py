@@ -107,7 +107,8 @@ def headline(tables_md: str) -> str:
     first = tables_md.strip().splitlines()[0]
     if "report numbers inside our 95% intervals" not in first:
         raise SystemExit(f"tables.md: expected the headline first, got {first!r}")
-    return f"**{first}** (each ✓ or ✗ below; an interval is over 20 seeds at the fitted settings)"
+    return (f"**{first}** (✓ and ✗ below mark the first count; the intervals are over 20 seeds "
+            "at the fitted settings)")
 
 
 def fitted_table(calibration: dict) -> str:

@@ -180,7 +180,8 @@ def test_tables_csv_and_markdown(built):
     csv = pd.read_csv(built.tables_csv)
     assert list(csv.columns) == ["table", "algorithm", "lake", "environment", "metric", "label",
                                  "mean", "low", "high", "n", "of", "report", "report_never",
-                                 "report_within_ci", "setting", "settings"]
+                                 "report_within_ci", "report_within_runs", "setting",
+                                 "settings"]
     merged = csv.merge(built.tables, on=["table", "environment", "metric"], suffixes=("", "_b"))
     assert len(merged) == len(built.tables)
     np.testing.assert_allclose(merged["mean"], merged["mean_b"], rtol=1e-9)

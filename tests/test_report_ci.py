@@ -265,7 +265,10 @@ def full_study(seeds: int = 3) -> pd.DataFrame:
 def test_headline_count_on_the_full_study_and_read_back_from_csv():
     tables = build_tables(full_study())
     assert within_ci_count(tables) == (72 - 9, 72)  # 18 rows x 4 numbers; 9 rows on 4x4
-    assert within_ci_headline(tables) == "63 of 72 report numbers inside our 95% intervals."
+    assert within_ci_headline(tables) == (
+        "63 of 72 report numbers inside our 95% intervals. 63 of 72 within the middle 95% of "
+        "our single runs (what one run, as the report has, could give).")
+    assert within_ci_count(tables, "report_within_runs") == (63, 72)  # every seed alike
     back = pd.read_csv(StringIO(tables_csv(tables)))
     assert list(back.columns) == list(TABLE_COLUMNS_OUT)
     assert within_ci_count(back) == (63, 72)
@@ -308,14 +311,19 @@ def test_marks_in_tables_md_report_md_and_report_html():
 
     md = render_markdown(title="t", intro=[], tables=tables, claims=[], figures=[])
     after = md.split("## Tables\n", 1)[1].lstrip("\n").splitlines()
-    assert after[0] == f"**{inside} of {total} report numbers inside our 95% intervals.**"
+    runs_in, runs_total = within_ci_count(tables, "report_within_runs")
+    assert after[0] == (f"**{inside} of {total} report numbers inside our 95% intervals. "
+                        f"{runs_in} of {runs_total} within the middle 95% of our single runs "
+                        "(what one run, as the report has, could give).**")
     assert INSIDE_MARK in after[2] and OUTSIDE_MARK in after[2]  # the legend
     assert BEST_TITLE not in md
 
     html = render_html(title="t", intro=[], tables=tables, claims=[], figures=[])
     section = html.split('<h2 id="tables">Tables</h2>', 1)[1]
     assert section.lstrip().startswith(f'<p class="headline"><b>{inside} of {total} report '
-                                       "numbers inside our 95% intervals.</b></p>")
+                                       f"numbers inside our 95% intervals. {runs_in} of "
+                                       f"{runs_total} within the middle 95% of our single runs "
+                                       "(what one run, as the report has, could give).</b></p>")
     assert len(re.findall(r'<td class="inside">', html)) == inside
     assert len(re.findall(r'<td class="outside">', html)) == total - inside
     # ours and the report's number share one cell: 1 + 4 columns per row of a main table
@@ -455,3 +463,30 @@ def test_best_settings_refuses_bad_input():
         best_settings(results.drop(columns="setting"))
     with pytest.raises(ValueError, match="^results: no runs to compare"):
         best_settings(results.iloc[:0])
+
+
+def test_within_runs_against_numpy_percentiles():
+    """The report's number against the middle 95% of our single runs: numpy's 2.5th and
+    97.5th percentiles of the seeds' values; its never against our seeds that never found
+    one."""
+    reach = [0.60, 0.62, 0.70, 0.71, 0.73, 0.80, 0.85, 0.90]  # SARSA 4x4 original: report 92.8%
+    episodes = [400, 500, 900, 1100, 1300, 1500, 2500, NAN]
+    tables = build_tables(pd.DataFrame(runs("sarsa", "4x4", "original", reach=reach,
+                                            episodes=episodes)))
+    cell = tables.set_index("metric")
+    lo, hi = np.percentile(reach, [2.5, 97.5])
+    assert hi < 0.928 and not cell.loc["ratio_reaching", "report_within_runs"]
+    assert not cell.loc["ratio_reaching", "report_within_ci"]
+    finite = [e for e in episodes if not math.isnan(e)]
+    lo, hi = np.percentile(finite, [2.5, 97.5])
+    assert lo <= 1000 <= hi and cell.loc["episodes_to_correct", "report_within_runs"]
+    # the report's never (MC 10x10 original): one of our 8 seeds never found one either
+    mc = build_tables(pd.DataFrame(runs("mc", "10x10", "original", reach=[0.0] * 8,
+                                        episodes=episodes))).set_index("metric")
+    assert mc.loc["episodes_to_correct", "report_never"]
+    assert mc.loc["episodes_to_correct", "report_within_runs"]
+    every = build_tables(pd.DataFrame(runs("mc", "10x10", "original", reach=[0.0] * 8,
+                                           episodes=finite + [700]))).set_index("metric")
+    assert every.loc["episodes_to_correct", "report_within_runs"] is False
+    # the other metrics have no report number, so no mark
+    assert cell.loc["first_success", "report_within_runs"] is None

@@ -137,7 +137,7 @@ def _values(rows: pd.DataFrame, metric: str) -> tuple[np.ndarray, int]:
 #: The columns of :func:`build_tables` (and of tables.csv), in order.
 TABLE_COLUMNS_OUT = ("table", "algorithm", "lake", "environment", "metric", "label", "mean",
                      "low", "high", "n", "of", "report", "report_never", "report_within_ci",
-                     "setting", "settings")
+                     "report_within_runs", "setting", "settings")
 
 
 def _missing(v) -> bool:
@@ -207,16 +207,37 @@ def build_tables(results: pd.DataFrame) -> pd.DataFrame:
                                              share_low=share_low, count=int(agg["n"]))
                 elif math.isfinite(report):
                     within = within_interval(report, agg["low"], agg["high"])
+                runs = None if within is None else _within_runs(report, values, never)
                 rows.append({
                     "table": number, "algorithm": algorithm, "lake": lake,
                     "environment": environment, "metric": metric,
                     "label": METRIC_LABELS[metric], **agg,
                     "report": report, "report_never": never, "report_within_ci": within,
-                    "setting": setting, "settings": n_settings,
+                    "report_within_runs": runs, "setting": setting, "settings": n_settings,
                 })
     frame = pd.DataFrame(rows, columns=list(TABLE_COLUMNS_OUT))
     frame["report_within_ci"] = frame["report_within_ci"].astype(object)
+    frame["report_within_runs"] = frame["report_within_runs"].astype(object)
     return frame
+
+
+#: The middle share of our single runs that :func:`_within_runs` asks the report's number to
+#: lie in.
+RUNS_SHARE = 0.95
+
+
+def _within_runs(report: float, values: np.ndarray, never: bool) -> bool:
+    """Whether the report's single run looks like one of ours: its number lies between the
+    2.5th and 97.5th percentiles of our seeds' values (numpy's linear interpolation; the seeds
+    that have a value); its "never" when at least one of our seeds has no value either."""
+    finite = values[np.isfinite(values)]
+    if never:
+        return bool(finite.size < values.size)
+    if finite.size == 0:
+        return False
+    tail = 100 * (1 - RUNS_SHARE) / 2
+    low, high = np.percentile(finite, [tail, 100 - tail])
+    return within_interval(report, float(low), float(high))
 
 
 #: The marks beside our number: the report's number inside or outside our 95% interval.
@@ -234,17 +255,17 @@ def _within(value, where: str = "report_within_ci") -> bool | None:
     raise ValueError(f"{where}: expected True, False or empty, got {value!r}")
 
 
-def within_ci_count(tables: pd.DataFrame) -> tuple[int, int]:
+def within_ci_count(tables: pd.DataFrame, column: str = "report_within_ci") -> tuple[int, int]:
     """(inside, total): how many of the report's numbers in ``tables`` (from
     :func:`build_tables`, or tables.csv read back) lie inside our 95% intervals, of how many
     it has there (rows whose ``report_within_ci`` is not None; 72 for the built-in study: 18
-    rows × 4 numbers)."""
+    rows × 4 numbers). ``column="report_within_runs"`` counts those within the middle 95% of
+    our single runs instead."""
     if not isinstance(tables, pd.DataFrame):
         raise ValueError(f"tables: expected a pandas DataFrame, got {type(tables).__name__}")
-    if "report_within_ci" not in tables.columns:
-        raise ValueError("tables: missing the column report_within_ci (make it with "
-                         "build_tables)")
-    marks = [_within(v) for v in tables["report_within_ci"]]
+    if column not in tables.columns:
+        raise ValueError(f"tables: missing the column {column} (make it with build_tables)")
+    marks = [_within(v, column) for v in tables[column]]
     return sum(m is True for m in marks), sum(m is not None for m in marks)
 
 
@@ -254,7 +275,12 @@ def within_ci_headline(tables: pd.DataFrame) -> str:
     inside, total = within_ci_count(tables)
     if total == 0:
         return "No report numbers to compare with: none of these tables is in the report."
-    return f"{inside} of {total} report numbers inside our 95% intervals."
+    text = f"{inside} of {total} report numbers inside our 95% intervals."
+    if "report_within_runs" in tables.columns:
+        runs, of = within_ci_count(tables, "report_within_runs")
+        text += (f" {runs} of {of} within the middle 95% of our single runs (what one run, as "
+                 "the report has, could give).")
+    return text
 
 
 def within_ci_legend() -> str:
@@ -263,7 +289,11 @@ def within_ci_legend() -> str:
             f"and episode length of each row it has. {INSIDE_MARK} inside: the report's number "
             f"lies in our 95% interval; {OUTSIDE_MARK} outside: it does not. The report's None "
             "(never) is inside when 0 lies in the interval of the share of seeds that have a "
-            "value.")
+            "value. An interval of a mean over many seeds is narrow, and the report's numbers "
+            "come from one run each: the second count asks only whether the report's number "
+            "lies between the 2.5th and 97.5th percentiles of our seeds' values (its never: "
+            "whether one of our seeds never found one either), as tables.csv's "
+            "report_within_runs.")
 
 
 # ---------------------------------------------------------------------------- formatting
