@@ -34,7 +34,7 @@ from .._files import atomic_write_bytes
 from ..defaults import GAMMA
 from ..metrics import CORRECT_TOLERANCE
 from . import figures as fig_mod
-from .claims import Claim, Evidence, check_claims
+from .claims import Claim, Evidence, best_settings_by_cell, check_claims
 from .html import FigureEntry, render_html, render_markdown
 from .reference import ALGORITHMS, ENVIRONMENTS, LAKES, load_reference
 from .sensitivity import SECTION as SENSITIVITY_SECTION
@@ -376,9 +376,10 @@ def choose_settings(results: pd.DataFrame) -> dict[tuple[str, str], str]:
     """For a grid study (some (lake, algorithm) with more than one setting), the setting the
     report shows for each (lake, algorithm): the one closest to the report's tables
     (:func:`frozenlab.calibrate.calibrate` with the shipped target) where the report has that
-    lake and algorithm, else the one with the highest mean share of seeds that found a correct
-    policy over the environments, then the highest mean ratio of reaching, then the first in
-    grid order. Empty for a study with one setting per (lake, algorithm)."""
+    lake and algorithm, else its best setting by the claims' rule
+    (:func:`frozenlab.report.claims.best_settings_by_cell`: the highest share of seeds that
+    found a correct policy over the environments, then the highest mean ratio of reaching, then
+    the first in grid order). Empty for a study with one setting per (lake, algorithm)."""
     if "setting" not in results.columns or len(results) == 0:
         return {}
     if results.groupby(["lake", "algorithm"])["setting"].nunique().max() <= 1:
@@ -391,16 +392,8 @@ def choose_settings(results: pd.DataFrame) -> dict[tuple[str, str], str]:
             chosen[choice.lake, choice.algorithm] = choice.setting
     except TargetError:
         pass  # none of the report's (lake, algorithm) pairs is in the study
-    found = pd.to_numeric(results["found_correct"], errors="coerce").fillna(0.0)
-    frame = results.assign(_found=found.astype(float))
-    for (lake, alg), part in frame.groupby(["lake", "algorithm"], sort=False):
-        if (lake, alg) in chosen:
-            continue
-        order = {s: i for i, s in enumerate(dict.fromkeys(part["setting"]))}
-        score = part.groupby("setting", sort=False)[["_found", "ratio_reaching"]].mean()
-        best = min(score.index, key=lambda st: (-score.loc[st, "_found"],
-                                                -score.loc[st, "ratio_reaching"], order[st]))
-        chosen[str(lake), str(alg)] = str(best)
+    for cell, best in best_settings_by_cell(results).items():
+        chosen.setdefault(cell, best)
     return chosen
 
 

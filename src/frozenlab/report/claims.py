@@ -82,7 +82,7 @@ from ..metrics import bootstrap_ci, bootstrap_diff_ci
 from .reference import claims as reference_claims
 
 __all__ = ["Claim", "Evidence", "check_claims", "CLAIM_CHECKS", "hole_adjacency",
-           "across_settings", "across_lakes", "random_lakes",
+           "across_settings", "across_lakes", "random_lakes", "best_settings_by_cell",
            "SUPPORTED", "NOT_SUPPORTED", "PARTLY", "NO_DATA", "ROBUST", "REVERSED", "FRAGILE"]
 
 SUPPORTED, NOT_SUPPORTED, PARTLY, NO_DATA = "supported", "not supported", "partly", "no data"
@@ -561,6 +561,14 @@ class _Grid:
 
     def take(self, positions: list[np.ndarray]) -> pd.DataFrame:
         return self.frame.iloc[np.concatenate(positions)] if positions else self.frame.iloc[:0]
+
+
+def best_settings_by_cell(results: pd.DataFrame) -> dict[tuple[str, str], str]:
+    """Each (lake, algorithm)'s best setting in ``results`` (one row per run), by the rule of
+    the claims' best-setting comparison: the highest share of seeds with a correct policy,
+    pooled over the environments, then the highest mean ratio of reaching, then grid order."""
+    grid = _Grid(results)
+    return {cell: grid.best(*cell) for cell in grid.cells}
 
 
 def _restricted(evidence: Evidence, results: pd.DataFrame, lakes=None,
