@@ -15,7 +15,7 @@ import json
 import math
 from collections.abc import Iterable
 
-from ..maps import LakeMap
+from ..maps import BUILTIN_NAMES, LakeMap
 from .config import HYPERPARAMETERS, NO_LIMIT
 
 __all__ = ["fitted_study_toml", "toml_value"]
@@ -128,8 +128,8 @@ def fitted_study_toml(study: dict, choices: Iterable[dict], *, name: str = "repo
     written: list[tuple[str, dict, object]] = []  # (name, the lake, its map value)
     for lake, (rows, cols) in zip(lakes, sizes, strict=True):
         source = lake.get("source")
-        builtin = isinstance(source, str) and source == lake["name"] and "/" not in source \
-            and not source.endswith(".txt")
+        builtin = source in BUILTIN_NAMES and list(lake["map"]) == list(
+            LakeMap.builtin(source).rows)
         written.append((lake["name"], lake, source if builtin else list(lake["map"])))
         if random_lakes and (random_of is None or lake["name"] in random_of):
             holes = sum(row.count("H") for row in lake["map"]) / (rows * cols)
