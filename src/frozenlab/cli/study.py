@@ -94,14 +94,13 @@ def run(
     Finished runs are skipped, so rerunning the same command resumes an interrupted study, and
     a study grown by new grid values or seeds computes only the new runs. A name of a built-in
     study (report, common, calibration, lakes) that is not a file here runs the shipped study."""
+    from contextlib import nullcontext
+
     from ..study import BUILTIN_STUDIES, builtin_study_path
 
-    if not study.exists() and str(study) in BUILTIN_STUDIES:
-        with _builtin(builtin_study_path(str(study))) as path:
-            report = _execute(path, out, workers, backend, address, seeds, quiet, json_out,
-                              traces)
-    else:
-        report = _execute(study, out, workers, backend, address, seeds, quiet, json_out, traces)
+    named = not study.exists() and str(study) in BUILTIN_STUDIES
+    with _builtin(builtin_study_path(str(study))) if named else nullcontext(study) as path:
+        report = _execute(path, out, workers, backend, address, seeds, quiet, json_out, traces)
     if json_out:
         typer.echo(json.dumps(report.to_dict()))
     return 0
