@@ -43,6 +43,7 @@ from .source import MemorySource, ResultsSource, StoreSource, open_source
 from .tables import (
     best_settings,
     build_tables,
+    is_grid,
     ordered,
     table_blocks,
     table_summaries,
@@ -380,9 +381,7 @@ def choose_settings(results: pd.DataFrame) -> dict[tuple[str, str], str]:
     (:func:`frozenlab.report.claims.best_settings_by_cell`: the highest share of seeds that
     found a correct policy over the environments, then the highest mean ratio of reaching, then
     the first in grid order). Empty for a study with one setting per (lake, algorithm)."""
-    if "setting" not in results.columns or len(results) == 0:
-        return {}
-    if results.groupby(["lake", "algorithm"])["setting"].nunique().max() <= 1:
+    if not is_grid(results):
         return {}
     from ..calibrate import TargetError, calibrate, shipped_target
 
