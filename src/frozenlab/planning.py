@@ -10,15 +10,16 @@ from __future__ import annotations
 from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from .defaults import GAMMA
 from .model import CONTINUE, GOAL, TabularModel, resolve_model
 from .validate import check_unit
+
+if TYPE_CHECKING:
+    import scipy.sparse as sp
 
 __all__ = ["value_iteration", "evaluate_policy", "optimal_success_probability", "Solution",
            "PolicyEvaluation", "cached_value_iteration", "cached_evaluate_policy",
@@ -89,6 +90,8 @@ class PolicyEvaluation:
 
 def _policy_matrix(model: TabularModel, policy: np.ndarray):
     """Sparse P_π restricted to continuing moves, plus the goal and reward vectors under π."""
+    import scipy.sparse as sp  # SciPy is imported by the solves that need it, not with the module
+
     S = model.n_states
     idx = np.arange(S)
     ns = model.next_state[idx, policy]  # (S, K)
@@ -229,6 +232,9 @@ def evaluate_policy(model_or_env, policy, gamma: float = GAMMA) -> PolicyEvaluat
 
 def _evaluate_linear(model: TabularModel, policy: np.ndarray, gamma: float) -> PolicyEvaluation:
     """:func:`evaluate_policy` by sparse linear solves, on any model."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
     P, p_goal, r_pi = _policy_matrix(model, policy)
     S = model.n_states
     eye = sp.identity(S, format="csr")

@@ -5,6 +5,10 @@ A :class:`Schedule` is a small, validated value object. Kernels never see the ob
 compiled function that :meth:`Schedule.values` uses, so the value a kernel used in episode ``k``
 can be recomputed exactly afterwards without being stored.
 
+numba is imported when a schedule is first evaluated (or a kernel module asks for
+:func:`schedule_value`), not with this module: the study files, the store and the report read
+schedules without it.
+
 Kinds:
     constant(v)                      v
     linear(start, end, episodes)     start → end linearly over ``episodes`` episodes, then end
@@ -16,21 +20,25 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
-from numba import njit
 
 __all__ = ["Schedule", "schedule_value", "CONSTANT", "LINEAR", "EXPONENTIAL", "VISIT_COUNT"]
+
+#: The compiled :func:`_schedule_value` (a numba dispatcher): declared here, made on first use
+#: by :func:`_compiled` (the module's ``__getattr__`` calls it), so numba is not imported with
+#: this module.
+schedule_value: Any
 
 CONSTANT, LINEAR, EXPONENTIAL, VISIT_COUNT = 0, 1, 2, 3
 KIND_NAMES = {"constant": CONSTANT, "linear": LINEAR, "exponential": EXPONENTIAL,
               "visit_count": VISIT_COUNT}
 
 
-@njit(cache=True)
-def schedule_value(kind, a, b, c, k):
+def _schedule_value(kind, a, b, c, k):
     """The value of an encoded schedule at episode ``k`` (0-based). ``VISIT_COUNT`` returns the
-    power; the kernel applies 1/n(s, a)^power itself."""
+    power; the kernel applies 1/n(s, a)^power itself. Compiled as :func:`schedule_value`."""
     if kind == CONSTANT:
         return a
     if kind == LINEAR:  # a = start, b = end, c = episodes over which to anneal
@@ -180,7 +188,7 @@ class Schedule:
         value depends on the state-action pair)."""
         if self.kind == "visit_count":
             return np.full(episodes, np.nan)
-        return _values(*self.encode(), episodes)
+        return _compiled("_values")(*self.encode(), episodes)
 
     def to_dict(self) -> dict:
         """The fields that define the schedule; ``Schedule.coerce`` reads it back."""
@@ -200,9 +208,31 @@ class Schedule:
         return "1/n" if self.power == 1.0 else f"1/n^{self.power:g}"
 
 
-@njit(cache=True)
-def _values(kind, a, b, c, episodes):
+def _schedule_values(kind, a, b, c, episodes):
+    """:func:`schedule_value` at episodes ``0 .. episodes - 1``. Compiled as ``_values``."""
     out = np.empty(episodes)
     for k in range(episodes):
-        out[k] = schedule_value(kind, a, b, c, k)
+        out[k] = schedule_value(kind, a, b, c, k)  # noqa: F821 - declared above, made in _compiled
     return out
+
+
+def _compiled(name: str) -> Any:
+    """The compiled ``schedule_value`` or ``_values`` (numba dispatchers, cached on disk),
+    made on first use and kept as module globals, where the kernels' and ``_values``'s
+    compilation look them up."""
+    found = globals().get(name)
+    if found is None:
+        from numba import njit
+
+        globals()["schedule_value"] = njit(cache=True)(_schedule_value)
+        globals()["_values"] = njit(cache=True)(_schedule_values)
+        found = globals()[name]
+    return found
+
+
+def __getattr__(name: str) -> Any:
+    """``schedule_value`` is compiled on first access (``from frozenlab.schedules import
+    schedule_value`` in a kernel module compiles it)."""
+    if name in ("schedule_value", "_values"):
+        return _compiled(name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

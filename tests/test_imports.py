@@ -1,0 +1,36 @@
+"""What importing the package costs: numba and SciPy come with the first kernel or solve that
+needs them, not with ``import frozenlab`` or the report (about 0.4 s on every command)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+HEAVY = ("numba", "scipy", "matplotlib")
+
+
+def _loaded(code: str) -> dict:
+    report = f"import json, sys\nprint(json.dumps({{m: m in sys.modules for m in {HEAVY!r}}}))"
+    out = subprocess.run([sys.executable, "-c", code + "\n" + report],
+                         check=True, capture_output=True, text=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def test_package_report_and_command_line_import_without_numba_scipy_or_matplotlib():
+    assert _loaded("import frozenlab, frozenlab.report, frozenlab.cli, frozenlab.study") == {
+        "numba": False, "scipy": False, "matplotlib": False}
+
+
+def test_schedules_compile_on_first_use_and_kernels_still_see_the_compiled_function():
+    loaded = _loaded(
+        "import frozenlab\n"
+        "from frozenlab.schedules import Schedule\n"
+        "v = Schedule.linear(1.0, 0.0, 4).values(6)\n"
+        "assert v.tolist() == [1.0, 0.75, 0.5, 0.25, 0.0, 0.0], v\n"
+        "r = frozenlab.train('q_learning', '4x4', episodes=50, seed=0)\n"
+        "hand = [1.0 + (0.01 - 1.0) * (k / 25) if k < 25 else 0.01 for k in range(50)]\n"
+        "assert r.epsilons.tolist() == hand, r.epsilons\n"
+        "from frozenlab.schedules import schedule_value\n"
+        "assert type(schedule_value).__name__ == 'CPUDispatcher'\n")
+    assert loaded["numba"]
