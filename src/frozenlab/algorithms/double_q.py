@@ -16,10 +16,16 @@ like the behaviour policy.
 
 from __future__ import annotations
 
-from numba import njit
+from collections.abc import Callable
+from typing import cast
+
+import numpy as np
+from numba import njit, types
+from numba.extending import intrinsic
 
 from ._core import (
     CONTINUE,
+    HELPER,
     KERNEL,
     begin_greedy_checks,
     check_greedy,
@@ -33,6 +39,93 @@ from ._core import (
     rng_uniform,
     step_size,
 )
+
+
+@intrinsic
+def _bits_of(typingctx, x):
+    """The bits of a float64 as an int64 (a reinterpretation, no conversion)."""
+    if x != types.float64:
+        return None
+
+    def codegen(context, builder, sig, args):
+        return builder.bitcast(args[0], context.get_value_type(types.int64))
+
+    return types.int64(types.float64), codegen
+
+
+@intrinsic
+def _float_of(typingctx, i):
+    """The float64 whose bits are the int64 ``i``."""
+    if i != types.int64:
+        return None
+
+    def codegen(context, builder, sig, args):
+        return builder.bitcast(args[0], context.get_value_type(types.float64))
+
+    return types.float64(types.int64), codegen
+
+
+# The intrinsics as the kernel calls them (the typing context is numba's argument).
+_bits = cast("Callable[[float], np.int64]", _bits_of)
+_from_bits = cast("Callable[[np.int64], float]", _float_of)
+
+_ABS_BITS = np.int64(0x7FFFFFFFFFFFFFFF)
+_SIGN_BIT = np.int64(-0x8000000000000000)
+_TINY_END = np.int64(1 << 53)  # the bits of 2**-1021: below it the unit is 2**-1074
+_TWO52 = 4503599627370496.0
+_SPLIT = 134217729.0  # 2**27 + 1
+
+
+@njit(**HELPER)
+def _product_error(a, b, p):
+    """a · b - p exactly, for p = fl(a · b) (Dekker's product with Veltkamp's splitting, in
+    plain multiplications and additions: exact when no partial product underflows, as here,
+    where 2⁻⁵⁴ <= a <= 1 <= b < 2⁵³)."""
+    t = _SPLIT * a
+    ah = t - (t - a)
+    al = a - ah
+    t = _SPLIT * b
+    bh = t - (t - b)
+    bl = b - bh
+    return ((ah * bh - p) + ah * bl + al * bh) + al * bl
+
+
+@njit(**HELPER)
+def mul_exact(c, x):
+    """``c * x``, bit for bit, without the CPU's slow path for a tiny ``x``.
+
+    A multiplication with a subnormal operand or result takes a microcode assist (about 40 ns
+    on the Xeon this was measured on, against under 1 ns; additions and comparisons of
+    subnormals take none), and Double Q's tables hold subnormal values on some seeds. Below
+    2⁻¹⁰²¹ (subnormals and the first normal binade) every float64 is a whole number u of units
+    2⁻¹⁰⁷⁴ and its bits, without the sign, are u itself; for |c| <= 1 the product is then
+    round-half-even(|c| · u) units, with the sign of c times x. |c| · u is computed in normal
+    floats (p, correctly rounded) and rounded to an integer by adding and subtracting 2⁵²;
+    rounding is monotone and every half-integer below 2⁵² is a float, so p lies on the same
+    side of each half-integer as the exact product unless p is one; then the sign of the exact
+    error of p (``_product_error``) decides, and a zero error is a true tie, rounded to even.
+    At or above 2⁵² units p is already a whole number. Everything else goes to the hardware:
+    x zero or not tiny, |c| > 1, NaN."""
+    bx = _bits(x)
+    ux = bx & _ABS_BITS
+    ac = abs(c)
+    if ux == 0 or ux >= _TINY_END or not ac <= 1.0:
+        return c * x
+    u = float(ux)
+    p = ac * u
+    if p < _TWO52:
+        r = (p + _TWO52) - _TWO52
+        d = r - p
+        if d == 0.5 or d == -0.5:
+            # p is a half-integer: the sign of the exact error |c| · u - p decides
+            err = _product_error(ac, u, p)
+            if err > 0.0:
+                r = p + 0.5
+            elif err < 0.0:
+                r = p - 0.5
+    else:
+        r = p
+    return _from_bits(np.int64(r) | ((_bits(c) ^ bx) & _SIGN_BIT))
 
 
 @njit(**KERNEL)
@@ -57,18 +150,19 @@ def double_q_kernel(env, params, Q, st, trace, work):
             T += 1
             G += R
             # The coin decides which table learns; each table keeps its own visit counts.
+            # Products go through mul_exact: the same bits, fast when an operand is tiny.
             if rng_uniform(st) < 0.5:
                 alpha = step_size(params, alpha_ep, work, S * nA + A)
                 target = R
                 if o == CONTINUE:
-                    target += gamma * Q2[S2, greedy_random_tie(Q1, S2, env, st)]
-                Q1[S, A] += alpha * (target - Q1[S, A])
+                    target += mul_exact(gamma, Q2[S2, greedy_random_tie(Q1, S2, env, st)])
+                Q1[S, A] += mul_exact(alpha, target - Q1[S, A])
             else:
                 alpha = step_size(params, alpha_ep, work, nSA + S * nA + A)
                 target = R
                 if o == CONTINUE:
-                    target += gamma * Q1[S2, greedy_random_tie(Q2, S2, env, st)]
-                Q2[S, A] += alpha * (target - Q2[S, A])
+                    target += mul_exact(gamma, Q1[S2, greedy_random_tie(Q2, S2, env, st)])
+                Q2[S, A] += mul_exact(alpha, target - Q2[S, A])
             alpha_sum += alpha
             q_old = Q[S, A]
             Q[S, A] = Q1[S, A] + Q2[S, A]
