@@ -159,10 +159,12 @@ def _background(lake: LakeMap, cell: int) -> np.ndarray:
 
 def _draw_arrows(img: np.ndarray, ncols: int, cell: int, path: Sequence[int]) -> np.ndarray:
     """Red arrows from each cell centre of ``path`` to the next, drawn at SUPERSAMPLE times the
-    size on a transparent layer, downsampled and composited (so they are anti-aliased)."""
+    size as a coverage mask, downsampled and composited in the arrows' colour (so they are
+    anti-aliased). The mask is one channel: the arrows all have one colour, and an RGBA layer
+    costs four times the pixels and Pillow's premultiplied-alpha round trip on resizing."""
     k = SUPERSAMPLE
     h, w = img.shape[:2]
-    layer = Image.new("RGBA", (w * k, h * k), (0, 0, 0, 0))
+    layer = Image.new("L", (w * k, h * k), 0)
     draw = ImageDraw.Draw(layer)
     width = max(k, round(cell * k * 0.06))
     head = cell * k * 0.22
@@ -180,14 +182,14 @@ def _draw_arrows(img: np.ndarray, ncols: int, cell: int, path: Sequence[int]) ->
         tail, tip = a + u * cell * k * 0.12, b - u * cell * k * 0.12
         base = tip - u * head
         normal = np.array([-u[1], u[0]])
-        draw.line([tuple(tail), tuple(base + u * width * 0.5)], fill=(*ARROW, 255), width=width)
+        draw.line([tuple(tail), tuple(base + u * width * 0.5)], fill=255, width=width)
         draw.polygon(
             [tuple(tip), tuple(base + normal * head * 0.55), tuple(base - normal * head * 0.55)],
-            fill=(*ARROW, 255),
+            fill=255,
         )
-    small = np.asarray(layer.resize((w, h), Image.Resampling.BOX), dtype=np.float64)
-    alpha = small[..., 3:4] / 255.0
-    out = img.astype(np.float64) * (1.0 - alpha) + small[..., :3] * alpha
+    alpha = np.asarray(layer.resize((w, h), Image.Resampling.BOX), dtype=np.float64)[..., None]
+    alpha /= 255.0
+    out = img.astype(np.float64) * (1.0 - alpha) + np.asarray(ARROW, dtype=np.float64) * alpha
     return np.rint(out).astype(np.uint8)
 
 
