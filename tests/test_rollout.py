@@ -165,6 +165,15 @@ def test_record_policy_frames_follow_the_rollouts():
 
 
 # ---------------------------------------------------------------------------- the report
+def png_of(data: bytes) -> str:
+    import io
+
+    from PIL import Image
+
+    with Image.open(io.BytesIO(data)) as img:
+        return img.format
+
+
 def test_report_figures_draw_the_rollout_path():
     """The report's path figure and GIF: render.py's pictures of policy_path's states."""
     import io
@@ -173,14 +182,31 @@ def test_report_figures_draw_the_rollout_path():
 
     model = TabularModel.from_lake("4x4", slip=2 / 3)
     path = figures.policy_path(model, SHORTEST)
-    fig = figures.paths_figure(model.lake, {"Q": path, "loop": [0, 1, 0]}, "paths")
-    shown = fig.axes[0].images[0].get_array()
-    np.testing.assert_array_equal(shown, render.lake_frame(model.lake, robot=None, cell=40,
-                                                           path=SHORTEST_PATH))
-    assert fig.axes[0].get_title() == "Q\n6 steps to the goal"
-    assert fig.axes[1].get_title() == "loop\ngoes round in a loop after 2 steps"
-    with Image.open(io.BytesIO(figures.figure_png(fig, dpi=40))) as img:
-        assert img.format == "PNG"
+    assert path == SHORTEST_PATH
+    picture = figures.paths_figure(model.lake, {"Q": path, "loop": [0, 1, 0]}, "paths", dpi=80)
+    size, boxes = figures.paths_layout(model.lake, 2, dpi=80)
+    assert picture.size == size == (512, 328) and picture.mode == "RGB"
+    pixels = np.asarray(picture).astype(int)
+
+    def at(box, r, c):  # the pixel at the centre of cell (r, c) of a panel, or between cells
+        left, top, right, bottom = box
+        return pixels[round(top + (r + 0.5) * (bottom - top) / 4),
+                      round(left + (c + 0.5) * (right - left) / 4)]
+
+    def red(p):
+        return p[0] > 180 and p[1] < 90 and p[2] < 90
+
+    for box, states in ((boxes[0], SHORTEST_PATH), (boxes[1], [0, 1, 0])):
+        for s0, s1 in zip(states[:-1], states[1:], strict=True):  # each move's arrow
+            (r0, c0), (r1, c1) = divmod(s0, 4), divmod(s1, 4)
+            assert red(at(box, (r0 + r1) / 2, (c0 + c1) / 2)), (box, s0, s1)
+        for r, c in ((1, 1), (1, 3), (2, 3), (3, 0)):  # the holes
+            assert (at(box, r, c) < 40).all()
+        assert (at(box, 0, 3) > 230).all()  # ice off both paths
+    # the labels and the title: dark pixels above the panels only where text is drawn
+    assert (pixels[:boxes[0][1] - 2] < 100).any()
+    assert png_of(figures.render_job("paths", {"lake": model.lake, "paths": {"Q": path},
+                                               "title": "t"}, dpi=40)[0]) == "PNG"
     gif = figures.policy_gif(model, SHORTEST, cell=16)
     with Image.open(io.BytesIO(gif)) as img:
         assert img.n_frames == len(SHORTEST_PATH)

@@ -414,10 +414,10 @@ def _collect(results: pd.DataFrame, source: ResultsSource, dir, submit):
     lake at a time, the longest first. Returns the figures in the report's order, every run's
     final greedy path, the lakes and an optimal path per lake (for the claims).
 
-    The runs' arrays are read first, in one pass over the store's files (where the source can:
-    ``load_arrays``); then the Figure 11s, the longest jobs, which need only each cell's
-    representative run, are handed out, so the workers draw them while this process reads the
-    rest; then the other figures, the lake with the longest runs first."""
+    The runs' arrays are read in two passes over the store's files (where the source can:
+    ``load_arrays``): first what the Figure 11s need, the longest jobs, which show only each
+    cell's representative run; they are handed out, so the workers draw them while this
+    process reads the rest; then the other figures, the lake with the longest runs first."""
     from ..planning import value_iteration
 
     runs = _Runs(source, dir, results)
@@ -425,8 +425,11 @@ def _collect(results: pd.DataFrame, source: ResultsSource, dir, submit):
     cells = {key: rows for key, rows in grouped}
     positions = grouped.indices  # each cell's rows, as positions in results
     representatives = {key: _representative(rows) for key, rows in cells.items()}
-    runs.prefetch(results["run_id"], _RUN_COLUMNS,
-                  extra={rep["run_id"]: _FIG11_COLUMNS for rep in representatives.values()})
+    # Figure 11's columns first (every run's outcomes, which the curves need too, and the
+    # representatives' other columns, read in the same pass), so its jobs go out before the
+    # rest is read
+    runs.prefetch(results["run_id"], _FIG11_COLUMNS[:1],
+                  extra={rep["run_id"]: _FIG11_COLUMNS[1:] for rep in representatives.values()})
     algorithms = ordered(results["algorithm"], ALGORITHMS)
     lakes = ordered(results["lake"], LAKES)
     episodes = (pd.to_numeric(results["episodes"], errors="coerce").fillna(0)
@@ -467,6 +470,7 @@ def _collect(results: pd.DataFrame, source: ResultsSource, dir, submit):
             handle = submit("figure11", {"runs": [run for _fig, run in chunk]})
             for i, (fig, _run) in enumerate(chunk):
                 fig.job, fig.index = handle, i
+    runs.prefetch(results["run_id"], [c for c in _RUN_COLUMNS if c not in _FIG11_COLUMNS])
 
     for lake in by_work:
         figures, gif_figures = by_lake[lake] = ([], [])

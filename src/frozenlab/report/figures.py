@@ -1,10 +1,11 @@
 """The report's figures, from numbers: each function takes traces, policies or value tables and
-returns a matplotlib ``Figure`` (no pyplot, no global state); :func:`save_figure` writes a PNG
-atomically.
+returns a matplotlib ``Figure`` (no pyplot, no global state), except :func:`paths_figure`, a
+Pillow picture; :func:`save_figure` writes a PNG atomically.
 
 - :func:`figure11`: the report's Figure 11, four panels of one run (cumulative goals, cumulative
   falls, steps of each successful episode, return of each episode);
-- :func:`paths_figure`: final greedy paths as red arrows on the lake, side by side;
+- :func:`paths_figure`: final greedy paths as red arrows on the lake, side by side (drawn with
+  Pillow: lake pictures and labels need no axes);
 - :func:`learning_curves_figure`: ratio of reaching in a moving window and the share of seeds whose
   greedy policy is correct, per episode, mean over seeds with a 95% bootstrap band;
 - :func:`episodes_distribution_figure`: episodes to a correct policy, box and strip per
@@ -286,19 +287,64 @@ def _path_note(lake, path) -> str:
     return f"goes round in a loop after {steps}"
 
 
-def paths_figure(lake, paths: dict[str, list[int]], title: str) -> Figure:
-    """Each labelled path (states from the start) as red arrows on its own copy of the lake,
-    side by side."""
-    n = max(1, len(paths))
+def paths_layout(lake, n: int, dpi: int = DPI) -> tuple[tuple[int, int], list[tuple]]:
+    """The pixel layout of :func:`paths_figure` with ``n`` panels: the picture's (width,
+    height) and each panel's lake box (left, top, right, bottom). A panel is 3.2 inches wide
+    (4 for lakes wider or taller than 8 cells) with the lake as large as fits under its
+    label, 0.95 inch above for the title and labels."""
     side = 3.2 if max(lake.shape) <= 8 else 4.0
-    fig = _new_figure(figsize=(side * n, side + 0.9))
-    axes = np.atleast_1d(fig.subplots(1, n))
-    for ax, (label, path) in zip(axes, paths.items(), strict=False):
-        _draw_lake(ax, lake, path)
-        _title(ax, f"{label}\n{_path_note(lake, path)}", fontsize=9)
-    fig.suptitle(title, fontsize=11)
-    _margins(fig, 0.15, 0.15, 0.15, 0.45, wspace=0.15 / side)
-    return fig
+    n = max(1, n)
+    column, width, height = round(side * dpi), round(side * n * dpi), round((side + 0.9) * dpi)
+    room = round((side - 0.2) * dpi)  # the lake's box: its longer side fills it
+    nrows, ncols = lake.shape
+    w, h = (room, max(1, round(room * nrows / ncols))) if ncols >= nrows else \
+        (max(1, round(room * ncols / nrows)), room)
+    bottom = height - round(0.15 * dpi)
+    boxes = []
+    for i in range(n):
+        left = i * column + (column - w) // 2
+        boxes.append((left, bottom - h, left + w, bottom))
+    return (width, height), boxes
+
+
+@functools.cache
+def _font(size: int):
+    """matplotlib's DejaVu Sans at ``size`` pixels, for pictures drawn with Pillow (the font
+    of the other figures)."""
+    from pathlib import Path
+
+    import matplotlib
+    from PIL import ImageFont
+
+    return ImageFont.truetype(str(Path(matplotlib.get_data_path()) / "fonts" / "ttf"
+                                  / "DejaVuSans.ttf"), size)
+
+
+def paths_figure(lake, paths: dict[str, list[int]], title: str, dpi: int = DPI):
+    """Each labelled path (states from the start) as red arrows on its own copy of the lake,
+    side by side, under ``title``: a Pillow image (RGB) laid out by :func:`paths_layout`.
+
+    The lakes are :func:`frozenlab.render.lake_frame`'s pictures (40 pixels a cell up to 8
+    cells a side, else 24) scaled to their boxes, each framed in black under its label and
+    what its path does. Drawn with Pillow, not matplotlib: the picture has no axes to measure
+    or lay out, and draws in about a fifth of the time."""
+    from PIL import Image, ImageDraw
+
+    (width, height), boxes = paths_layout(lake, len(paths), dpi)
+    image = Image.new("RGB", (width, height), "white")
+    draw = ImageDraw.Draw(image)
+    cell = 40 if max(lake.shape) <= 8 else 24
+    small, large = _font(round(9 * dpi / 72)), _font(round(11 * dpi / 72))
+    for (left, top, right, bottom), (label, path) in zip(boxes, paths.items(), strict=False):
+        frame = Image.fromarray(render.lake_frame(lake, robot=None, cell=cell, path=path))
+        image.paste(frame.resize((right - left, bottom - top), Image.Resampling.LANCZOS),
+                    (left, top))
+        draw.rectangle((left - 1, top - 1, right, bottom), outline="black")
+        draw.multiline_text(((left + right) / 2, top - round(0.06 * dpi)),
+                            f"{label}\n{_path_note(lake, path)}", fill="black", font=small,
+                            anchor="md", align="center", spacing=round(2 * dpi / 72))
+    draw.text((width / 2, round(0.08 * dpi)), title, fill="black", font=large, anchor="ma")
+    return image
 
 
 # ---------------------------------------------------------------------------- learning curves
@@ -690,9 +736,13 @@ def figure_png(fig: Figure, dpi: int = DPI) -> bytes:
     canvas.draw()
     rgba = np.asarray(canvas.buffer_rgba())
     pixels = rgba[..., :3] if bool((rgba[..., 3] == 255).all()) else rgba
+    return image_png(Image.fromarray(np.ascontiguousarray(pixels)))
+
+
+def image_png(image) -> bytes:
+    """A Pillow image as PNG bytes, at the report's zlib level (:data:`PNG_LEVEL`)."""
     buffer = io.BytesIO()
-    Image.fromarray(np.ascontiguousarray(pixels)).save(buffer, format="PNG",
-                                                       compress_level=PNG_LEVEL)
+    image.save(buffer, format="PNG", compress_level=PNG_LEVEL)
     return buffer.getvalue()
 
 
@@ -705,19 +755,22 @@ def save_figure(fig: Figure, path, dpi: int = DPI) -> bytes:
 
 # ---------------------------------------------------------------------------- jobs
 #: What a job may draw: a kind name for each figure function (and ``"gif"``, ``"figure11"``).
-BUILDERS = {"paths": paths_figure, "curves": learning_curves_figure,
+BUILDERS = {"curves": learning_curves_figure,
             "episodes": episodes_distribution_figure, "values": value_figure,
             "sensitivity": sensitivity_figure, "heatmap": heatmap_figure}
 
 
 def render_job(kind: str, args: dict, dpi: int = DPI) -> list[bytes]:
     """Figures of the report as encoded bytes: ``[PNG of BUILDERS[kind](**args)]``; for
+    ``kind="paths"`` the PNG of :func:`paths_figure` (a Pillow picture) at ``dpi``; for
     ``kind="gif"`` ``[path_gif(**args)]``; for ``kind="figure11"`` one PNG of Figure 11 per
     item of ``args["runs"]`` (``trace`` and ``title``), drawn in turn on one
     :class:`Figure11`. A pure function of its arguments (plain arrays, lakes and strings), so
     it gives the same bytes in this process or in a worker."""
     if kind == "gif":
         return [path_gif(**args)]
+    if kind == "paths":
+        return [image_png(paths_figure(**args, dpi=dpi))]
     if kind == "figure11":
         canvas = Figure11()
         return [figure_png(canvas.draw(run["trace"], run["title"]), dpi)
