@@ -369,7 +369,7 @@ class _Writer:
 
 #: A rough guess at each job's drawing time (seconds on one core, for the built-in study),
 #: used only to start the long ones first.
-_COST = {"figure11": 0.12, "curves": 0.2, "values": 0.13, "paths": 0.12, "episodes": 0.1,
+_COST = {"figure11": 0.12, "curves": 0.2, "values": 0.04, "paths": 0.05, "episodes": 0.1,
          "gif": 0.01, "sensitivity": 0.2, "heatmap": 0.13}
 
 

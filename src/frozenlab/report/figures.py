@@ -1,11 +1,11 @@
 """The report's figures, from numbers: each function takes traces, policies or value tables and
-returns a matplotlib ``Figure`` (no pyplot, no global state), except :func:`paths_figure`, a
-Pillow picture; :func:`save_figure` writes a PNG atomically.
+returns a matplotlib ``Figure`` (no pyplot, no global state), except :func:`paths_figure` and
+:func:`value_figure`, pictures of the lake's cells, which are Pillow images (no axes to lay
+out; a fifth of the time); :func:`save_figure` writes a PNG atomically.
 
 - :func:`figure11`: the report's Figure 11, four panels of one run (cumulative goals, cumulative
   falls, steps of each successful episode, return of each episode);
-- :func:`paths_figure`: final greedy paths as red arrows on the lake, side by side (drawn with
-  Pillow: lake pictures and labels need no axes);
+- :func:`paths_figure`: final greedy paths as red arrows on the lake, side by side;
 - :func:`learning_curves_figure`: ratio of reaching in a moving window and the share of seeds whose
   greedy policy is correct, per episode, mean over seeds with a 95% bootstrap band;
 - :func:`episodes_distribution_figure`: episodes to a correct policy, box and strip per
@@ -72,25 +72,6 @@ DPI = 110
 #: a few percent larger.
 PNG_LEVEL = 3
 ARROWS = "←↓→↑"  # one per action: 0 left, 1 down, 2 right, 3 up
-
-
-def _arrow_marker(dx: float, dy: float):
-    """A filled arrow pointing along (dx, dy) on the screen, as a marker path of unit length
-    (drawn once and stamped, where a text arrow per cell would be laid out and drawn each)."""
-    from matplotlib.path import Path as MplPath
-
-    shaft, head, neck = 0.07, 0.24, 0.05
-    outline = np.array([(-0.5, -shaft), (neck, -shaft), (neck, -head), (0.5, 0.0),
-                        (neck, head), (neck, shaft), (-0.5, shaft), (-0.5, -shaft)])
-    rotation = np.array([[dx, -dy], [dy, dx]])
-    return MplPath(outline @ rotation.T, closed=True)
-
-
-@functools.cache
-def _arrow_markers() -> tuple:
-    """The markers of :data:`ARROWS`: pointing left, down, right and up."""
-    return (_arrow_marker(-1, 0), _arrow_marker(0, -1), _arrow_marker(1, 0),
-            _arrow_marker(0, 1))
 
 
 #: A colour per algorithm, the same in every figure.
@@ -308,16 +289,17 @@ def paths_layout(lake, n: int, dpi: int = DPI) -> tuple[tuple[int, int], list[tu
 
 
 @functools.cache
-def _font(size: int):
-    """matplotlib's DejaVu Sans at ``size`` pixels, for pictures drawn with Pillow (the font
-    of the other figures)."""
+def _font(size: int, bold: bool = False):
+    """matplotlib's DejaVu Sans (bold: DejaVu Sans Bold) at ``size`` pixels, for pictures
+    drawn with Pillow (the font of the other figures)."""
     from pathlib import Path
 
     import matplotlib
     from PIL import ImageFont
 
-    return ImageFont.truetype(str(Path(matplotlib.get_data_path()) / "fonts" / "ttf"
-                                  / "DejaVuSans.ttf"), size)
+    name = "DejaVuSans-Bold.ttf" if bold else "DejaVuSans.ttf"
+    return ImageFont.truetype(str(Path(matplotlib.get_data_path()) / "fonts" / "ttf" / name),
+                              size)
 
 
 def paths_figure(lake, paths: dict[str, list[int]], title: str, dpi: int = DPI):
@@ -430,63 +412,122 @@ def episodes_distribution_figure(groups: list[tuple[str, str, np.ndarray, int]],
 
 
 # ---------------------------------------------------------------------------- values
-def value_figure(lake, panels: dict[str, tuple[np.ndarray, np.ndarray]], title: str) -> Figure:
-    """Heatmaps of state values with the policy's action in each non-terminal state as an arrow;
-    ``panels[label] = (values (S,), policy (S,))``. Holes are black, the goal is marked G; all
-    panels share one colour scale."""
-    nrows, ncols = lake.shape
-    grid = lake.grid
-    terminal = np.isin(grid, ["H", "G"]).ravel()
+def _value_range(lake, panels) -> tuple[float, float]:
+    """The colour scale of :func:`value_figure`: the finite values of every panel's
+    non-terminal states (a half unit either side of a single value)."""
+    terminal = np.isin(lake.grid, ["H", "G"]).ravel()
     live = [np.asarray(v, dtype=float)[~terminal] for v, _ in panels.values()]
     stacked = np.concatenate([x[np.isfinite(x)] for x in live]) if live else np.array([0.0])
     vmin, vmax = (float(stacked.min()), float(stacked.max())) if stacked.size else (0.0, 1.0)
     if vmin == vmax:
         vmin, vmax = vmin - 0.5, vmax + 0.5
+    return vmin, vmax
+
+
+def _ticks(vmin: float, vmax: float) -> list[tuple[float, str]]:
+    """Round tick values within [vmin, vmax] (matplotlib's ``MaxNLocator``, steps of 1, 2,
+    2.5 or 5) with labels of one number of decimals, minus signs as matplotlib writes them."""
+    from matplotlib.ticker import MaxNLocator
+
+    span = vmax - vmin
+    values = [float(t) for t in MaxNLocator(nbins=8, steps=[1, 2, 2.5, 5, 10]).tick_values(
+        vmin, vmax) if vmin - 1e-9 * span <= t <= vmax + 1e-9 * span]
+    decimals = next((d for d in range(7) if all(abs(round(t, d) - t) <= 1e-9 * max(span, 1e-300)
+                                                 for t in values)), 6)
+    return [(t, f"{0.0 if abs(t) <= 1e-12 * span else t:.{decimals}f}".replace("-", "\u2212"))
+            for t in values]
+
+
+@functools.cache
+def _arrow_sprite(action: int, size: int, colour: tuple) -> tuple:
+    """An anti-aliased arrow of ``size`` pixels pointing along ``action`` (left, down, right,
+    up) in ``colour``: (colour image, coverage mask), drawn at 4x and reduced."""
+    from PIL import Image, ImageDraw
+
+    k = 4
+    shaft, head, neck = 0.07, 0.24, 0.05
+    outline = np.array([(-0.5, -shaft), (neck, -shaft), (neck, -head), (0.5, 0.0),
+                        (neck, head), (neck, shaft), (-0.5, shaft)])
+    dx, dy = ((-1, 0), (0, 1), (1, 0), (0, -1))[action]  # on the picture, y grows down
+    turned = outline @ np.array([[dx, -dy], [dy, dx]]).T
+    mask = Image.new("L", (size * k, size * k), 0)
+    ImageDraw.Draw(mask).polygon([tuple(p) for p in (turned + 0.5) * size * k], fill=255)
+    return Image.new("RGB", (size, size), colour), mask.resize((size, size),
+                                                              Image.Resampling.BOX)
+
+
+def value_figure(lake, panels: dict[str, tuple[np.ndarray, np.ndarray]], title: str,
+                 dpi: int = DPI):
+    """Heatmaps of state values with the policy's action in each non-terminal state as an
+    arrow (white on dark cells, black on light ones); ``panels[label] = (values (S,),
+    policy (S,))``. Holes are black, the goal is marked G; all panels share one colour scale
+    (viridis, with a colour bar). A Pillow image (RGB): a heatmap is a picture of cells, so it
+    is painted cell by cell, not laid out by matplotlib."""
+    import matplotlib as mpl
+    from PIL import Image, ImageDraw
+
+    nrows, ncols = lake.shape
+    grid = lake.grid
+    vmin, vmax = _value_range(lake, panels)
     n = max(1, len(panels))
     side = 3.4 if max(lake.shape) <= 8 else 4.4
-    fig = _new_figure(figsize=(side * n + 1.0, side + 0.8))
-    axes = np.atleast_1d(fig.subplots(1, n))
-    import matplotlib as mpl
-
-    cmap = mpl.colormaps["viridis"].with_extremes(bad="black")
-    image = None
+    width, height = round((side * n + 1.0) * dpi), round((side + 0.8) * dpi)
+    cell = round((side - 0.2) * dpi) // max(nrows, ncols)
+    w, h = cell * ncols, cell * nrows
+    top = height - round(0.2 * dpi) - h
+    column = (width - round(1.15 * dpi) - round(0.2 * dpi)) / n
+    image = Image.new("RGB", (width, height), "white")
+    draw = ImageDraw.Draw(image)
+    small, large = _font(round(9 * dpi / 72)), _font(round(11 * dpi / 72))
+    ticks_font = _font(round(10 * dpi / 72))
+    viridis = mpl.colormaps["viridis"]
     font = 11 if max(lake.shape) <= 8 else 8
+    arrow = max(3, round(0.9 * font * dpi / 72))
+    holes = (grid == "H").ravel()
     goal_r, goal_c = lake.goal
-    live_states = [s for s in range(nrows * ncols) if grid[divmod(s, ncols)] not in ("H", "G")]
-    rows, cols = np.divmod(np.asarray(live_states, dtype=int), ncols)
-    for ax, (label, (values, policy)) in zip(axes, panels.items(), strict=False):
-        v = np.asarray(values, dtype=float).copy()
-        v[(grid == "H").ravel()] = np.nan
-        image = ax.imshow(v.reshape(nrows, ncols), cmap=cmap, vmin=vmin, vmax=vmax,
-                          interpolation="nearest")
-        ax.text(goal_c, goal_r, "G", ha="center", va="center", color="white", fontsize=font,
-                fontweight="bold")
-        if live_states:  # the greedy actions: a marker line per (action, colour)
-            live_v = v[live_states]
-            shade = np.where(np.isfinite(live_v), (live_v - vmin) / (vmax - vmin), 0.0)
-            on_light = shade > 0.6
-            actions = np.asarray(policy, dtype=int)[live_states]
-            for a, marker in enumerate(_arrow_markers()):
-                for light, colour in ((False, "white"), (True, "black")):
-                    sel = (actions == a) & (on_light == light)
-                    if sel.any():
-                        ax.plot(cols[sel], rows[sel], linestyle="none", marker=marker,
-                                markersize=0.9 * font, markeredgewidth=0, color=colour)
-        ax.set_xlim(-0.5, ncols - 0.5)
-        ax.set_ylim(nrows - 0.5, -0.5)
-        _title(ax, label, fontsize=9)
-        ax.set_xticks([])
-        ax.set_yticks([])
-    # Fixed margins (tight or constrained layout would double the drawing time).
-    right = 1.0 - 1.15 / fig.get_figwidth()
-    fig.subplots_adjust(left=0.2 / fig.get_figwidth(), right=right, bottom=0.04, top=0.84,
-                        wspace=0.06)
-    if image is not None:
-        cax = fig.add_axes((right + 0.1 / fig.get_figwidth(), 0.1, 0.14 / fig.get_figwidth(),
-                            0.7))
-        fig.colorbar(image, cax=cax, label="state value")
-    fig.suptitle(title, fontsize=11)
-    return fig
+    live = [s for s in range(nrows * ncols) if grid[divmod(s, ncols)] not in ("H", "G")]
+    for i, (label, (values, policy)) in enumerate(panels.items()):
+        left = round(0.2 * dpi + (i + 0.5) * column - w / 2)
+        v = np.asarray(values, dtype=float)
+        shade = np.clip(np.nan_to_num((v - vmin) / (vmax - vmin), nan=0.0), 0.0, 1.0)
+        colours = (viridis(shade)[:, :3] * 255).round().astype(np.uint8)
+        colours[holes | ~np.isfinite(v)] = 0
+        cells = colours.reshape(nrows, ncols, 3)
+        picture = np.repeat(np.repeat(cells, cell, axis=0), cell, axis=1)
+        image.paste(Image.fromarray(picture), (left, top))
+        for s in live:  # the greedy actions
+            r, c = divmod(s, ncols)
+            colour = (0, 0, 0) if shade[s] > 0.6 else (255, 255, 255)
+            fill, mask = _arrow_sprite(int(policy[s]), arrow, colour)
+            image.paste(fill, (left + c * cell + (cell - arrow) // 2,
+                               top + r * cell + (cell - arrow) // 2), mask)
+        draw.text((left + goal_c * cell + cell / 2, top + goal_r * cell + cell / 2), "G",
+                  fill="white", font=_font(round(font * dpi / 72), bold=True), anchor="mm")
+        draw.rectangle((left - 1, top - 1, left + w, top + h), outline="black")
+        draw.text((left + w / 2, top - round(0.06 * dpi)), label, fill="black", font=small,
+                  anchor="md")
+    # the colour bar: the scale from vmin (bottom) to vmax, its ticks and its label
+    bar_left, bar_w = width - round(0.95 * dpi), round(0.14 * dpi)
+    ramp = (viridis(np.linspace(1.0, 0.0, h))[:, :3] * 255).round().astype(np.uint8)
+    image.paste(Image.fromarray(np.repeat(ramp[:, None], bar_w, axis=1)), (bar_left, top))
+    draw.rectangle((bar_left - 1, top - 1, bar_left + bar_w, top + h), outline="black")
+    tick = round(3.5 * dpi / 72)
+    widest = 0.0
+    for value, text in _ticks(vmin, vmax):
+        y = top + (h - 1) * (vmax - value) / (vmax - vmin)
+        draw.line((bar_left + bar_w, y, bar_left + bar_w + tick, y), fill="black")
+        draw.text((bar_left + bar_w + tick + 3, y), text, fill="black", font=ticks_font,
+                  anchor="lm")
+        widest = max(widest, draw.textlength(text, font=ticks_font))
+    name = Image.new("L", (round(draw.textlength("state value", font=ticks_font)) + 4,
+                           round(14 * dpi / 72)), 255)
+    ImageDraw.Draw(name).text((2, name.height / 2), "state value", fill=0, font=ticks_font,
+                              anchor="lm")
+    name = name.rotate(90, expand=True)
+    image.paste(name.convert("RGB"), (round(bar_left + bar_w + tick + 8 + widest),
+                                      round(top + (h - name.height) / 2)))
+    draw.text((width / 2, round(0.08 * dpi)), title, fill="black", font=large, anchor="ma")
+    return image
 
 
 # ---------------------------------------------------------------------------- sensitivity
@@ -746,9 +787,12 @@ def image_png(image) -> bytes:
     return buffer.getvalue()
 
 
-def save_figure(fig: Figure, path, dpi: int = DPI) -> bytes:
-    """Write ``fig`` as a PNG at ``path`` atomically; returns the bytes written."""
-    data = figure_png(fig, dpi)
+def save_figure(fig, path, dpi: int = DPI) -> bytes:
+    """Write ``fig`` (a matplotlib figure, drawn at ``dpi``, or a Pillow image) as a PNG at
+    ``path`` atomically; returns the bytes written."""
+    from PIL import Image
+
+    data = image_png(fig) if isinstance(fig, Image.Image) else figure_png(fig, dpi)
     atomic_write_bytes(path, data)
     return data
 
@@ -756,7 +800,7 @@ def save_figure(fig: Figure, path, dpi: int = DPI) -> bytes:
 # ---------------------------------------------------------------------------- jobs
 #: What a job may draw: a kind name for each figure function (and ``"gif"``, ``"figure11"``).
 BUILDERS = {"curves": learning_curves_figure,
-            "episodes": episodes_distribution_figure, "values": value_figure,
+            "episodes": episodes_distribution_figure,
             "sensitivity": sensitivity_figure, "heatmap": heatmap_figure}
 
 
@@ -769,8 +813,8 @@ def render_job(kind: str, args: dict, dpi: int = DPI) -> list[bytes]:
     it gives the same bytes in this process or in a worker."""
     if kind == "gif":
         return [path_gif(**args)]
-    if kind == "paths":
-        return [image_png(paths_figure(**args, dpi=dpi))]
+    if kind in ("paths", "values"):
+        return [image_png((paths_figure if kind == "paths" else value_figure)(**args, dpi=dpi))]
     if kind == "figure11":
         canvas = Figure11()
         return [figure_png(canvas.draw(run["trace"], run["title"]), dpi)

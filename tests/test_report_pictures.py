@@ -1,0 +1,77 @@
+"""The report's pictures drawn with Pillow (the value functions): colours, arrows, holes and the
+colour bar's ticks, checked against hand-made values."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from frozenlab import LakeMap
+from frozenlab.report import figures
+
+LAKE = LakeMap.builtin("4x4")  # SFFF / FHFH / FFFH / HFFG
+HOLES = [5, 7, 11, 12]
+YELLOW, PURPLE = (253, 231, 37), (68, 1, 84)  # viridis at 1 and at 0
+
+
+def test_value_figure_paints_the_scale_the_holes_and_the_greedy_arrows():
+    values = np.arange(16, dtype=float)  # state s has value s: 14 is the largest live one
+    policy = np.full(16, 2)  # right everywhere
+    policy[0] = 0  # left at the start
+    picture = figures.value_figure(LAKE, {"a": (values, policy)}, "t", dpi=60)
+    pixels = np.asarray(picture).astype(int)
+    nrows = ncols = 4
+    side = 3.4
+    cell = round((side - 0.2) * 60) // 4
+    top = picture.height - round(0.2 * 60) - cell * nrows
+    column = picture.width - round(1.15 * 60) - round(0.2 * 60)
+    left = round(0.2 * 60 + 0.5 * column - cell * ncols / 2)
+
+    def corner(s):  # a pixel near the cell's corner, away from its arrow
+        r, c = divmod(s, ncols)
+        return tuple(pixels[top + r * cell + 2, left + c * cell + 2])
+
+    assert corner(14) == YELLOW and corner(0) == PURPLE
+    for s in HOLES:
+        assert corner(s) == (0, 0, 0)
+    # the arrows: on state 0 (dark, so white) pointing left, its head (the wide end) on the left
+    for s, head_left in ((0, True), (1, False), (2, False)):
+        r, c = divmod(s, ncols)
+        patch = pixels[top + r * cell:top + (r + 1) * cell, left + c * cell:left + (c + 1) * cell]
+        background = np.array(corner(s))
+        drawn = np.abs(patch - background).sum(axis=2) > 60
+        rows_per_column = drawn.sum(axis=0)
+        half = cell // 2
+        wide_left = rows_per_column[:half].max() > rows_per_column[half:].max()
+        assert drawn.any() and wide_left == head_left, s
+    # no arrow on a hole: its cell is black inside its grid lines
+    r, c = divmod(5, ncols)
+    assert (pixels[top + r * cell + 1:top + (r + 1) * cell - 1,
+                   left + c * cell + 1:left + (c + 1) * cell - 1] == 0).all()
+
+
+def test_colour_bar_ticks_are_round_and_written_alike():
+    assert figures._ticks(3.0, 10.0) == [(float(v), str(v)) for v in range(3, 11)]
+    ticks = figures._ticks(-1.0, 1.0)
+    assert [t for t, _ in ticks] == [-1.0, -0.75, -0.5, -0.25, 0.0, 0.25, 0.5, 0.75, 1.0]
+    assert [label for _, label in ticks][:2] == ["\u22121.00", "\u22120.75"]
+    assert ticks[4][1] == "0.00" and ticks[-1][1] == "1.00"
+
+
+def test_render_job_encodes_the_value_figure_as_png():
+    import io
+
+    from PIL import Image
+
+    data = figures.render_job("values", {"lake": LAKE, "panels": {
+        "a": (np.zeros(16), np.zeros(16, dtype=int))}, "title": "t"}, dpi=40)[0]
+    with Image.open(io.BytesIO(data)) as img:
+        assert img.format == "PNG" and img.mode == "RGB"
+
+
+def test_save_figure_writes_a_pillow_picture_as_png(tmp_path):
+    from PIL import Image
+
+    picture = figures.paths_figure(LAKE, {"a": [0, 4]}, "t", dpi=40)
+    data = figures.save_figure(picture, tmp_path / "p.png")
+    with Image.open(tmp_path / "p.png") as img:
+        assert img.size == picture.size and (tmp_path / "p.png").read_bytes() == data
