@@ -1,13 +1,16 @@
-"""Double Q's exact multiplication for tiny operands (``double_q.mul_exact``) against the
-hardware's own product, bit for bit, on constructed inputs: subnormals, the first normal binade,
-both signs, the products whose rounding is a tie, and the operands it leaves to the hardware."""
+"""Double Q's fast paths against the code they replace, bit for bit, on constructed inputs: the
+exact multiplication for tiny operands (``double_q.mul_exact``) against the hardware's product
+(subnormals, the first normal binade, both signs, products whose rounding is a tie, the operands
+it leaves to the hardware), and the bootstrap read (``double_q.bootstrap_value``) against
+``QO[s, greedy_random_tie(QL, s)]`` and its random draws."""
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
 
-from frozenlab.algorithms.double_q import mul_exact
+from frozenlab.algorithms._core import greedy_random_tie
+from frozenlab.algorithms.double_q import bootstrap_value, mul_exact
 
 TINY = np.finfo(np.float64).tiny  # 2**-1022
 
@@ -76,3 +79,49 @@ def test_operands_left_to_the_hardware():
     rng = np.random.default_rng(2)
     x = _units(rng, 10_000)
     assert _mismatches(rng.uniform(1.0, 4.0, x.size), x) == 0  # |c| > 1
+
+
+# ----------------------------------------------------------------------------- bootstrap_value
+@njit(cache=False)
+def _both(QL, QO, env, st_new, st_old, out):
+    """For each state s: bootstrap_value's result and the value the old code read,
+    QO[s, greedy_random_tie(QL, s)], each with its own copy of the generator."""
+    for s in range(QL.shape[0]):
+        out[s, 0] = bootstrap_value(QL, QO, s, env, st_new)
+        out[s, 1] = QO[s, greedy_random_tie(QL, s, env, st_old)]
+
+
+def _rows(rng, n, n_actions):
+    """QL and QO rows built to hit every case: ties among all or some actions of QL (zeros, a
+    repeated value, a repeated subnormal, NaN beside them), QO equal or not at the maximisers
+    (including +0 against -0, which compare equal but are different bits), some actions
+    masked, and a row with no valid action."""
+    levels = np.array([0.0, -0.0, 5e-324, 3 * 5e-324, 0.5, -1.0, np.nan])
+    QL = levels[rng.integers(0, 6, (n, n_actions))]
+    QL[rng.random((n, n_actions)) < 0.02] = np.nan
+    QO = levels[rng.integers(0, 4, (n, n_actions))]
+    same = rng.random(n) < 0.5
+    QO[same] = QO[same, :1]  # QO constant on the row
+    valid = rng.random((n, n_actions)) < 0.8
+    valid[0] = False
+    return QL, QO, valid
+
+
+def test_bootstrap_value_is_the_old_read_with_the_same_draws():
+    from frozenlab.algorithms._call import Env
+
+    rng = np.random.default_rng(3)
+    for n_actions in (1, 2, 4, 6):
+        n = 4000
+        QL, QO, valid = _rows(rng, n, n_actions)
+        zi, zf = np.zeros(1, np.int64), np.zeros(1)
+        env = Env(zi, zf, zf, np.zeros(1, np.int8), valid.ravel(), zf, n_actions, 1, 0)
+        st_new = np.array([11, 22, 33, 44], np.uint64)
+        st_old = st_new.copy()
+        out = np.empty((n, 2))
+        _both(QL, QO, env, st_new, st_old, out)
+        np.testing.assert_array_equal(out[:, 0].view(np.int64), out[:, 1].view(np.int64))
+        np.testing.assert_array_equal(st_new, st_old)  # the same random numbers were drawn
+        assert not np.array_equal(st_new, [11, 22, 33, 44])
+    # The rows did hold the cases: ties with QO equal, ties with QO different, ±0 in QO.
+    assert np.isnan(QL).any() and (np.signbit(QO) & (QO == 0)).any()

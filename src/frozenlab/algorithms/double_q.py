@@ -11,7 +11,14 @@
 The kernel's ``Q`` is Q1 + Q2 (``work.q1``, ``work.q2``) kept up to date (recomputed at each
 update, never accumulated), so the behaviour policy and the greedy checks read one table; the
 result reports (Q1 + Q2) / 2. The argmax inside the target breaks ties uniformly at random,
-like the behaviour policy.
+like the behaviour policy (``bootstrap_value``, which draws that random number but skips the
+search for the drawn maximiser when the other table agrees at all of them).
+
+On this package's 10x10 workload the tables of some seeds keep values of a few units of
+2⁻¹⁰⁷⁴ (subnormals: values that shrink geometrically toward 0 under updates and stay once
+α · error rounds to 0), and the CPU multiplies a subnormal about 60 times slower than a normal float; the two
+products of an update go through ``mul_exact``, the hardware's product bit for bit without that
+slow path.
 """
 
 from __future__ import annotations
@@ -32,10 +39,11 @@ from ._core import (
     env_step,
     episode_rates,
     epsilon_greedy,
-    greedy_random_tie,
     note_update,
     record_episode,
     reset_state,
+    rng_below,
+    rng_next,
     rng_uniform,
     step_size,
 )
@@ -128,6 +136,47 @@ def mul_exact(c, x):
     return _from_bits(np.int64(r) | ((_bits(c) ^ bx) & _SIGN_BIT))
 
 
+@njit(**HELPER)
+def bootstrap_value(QL, QO, s, env, st):
+    """``QO[s, greedy_random_tie(QL, s, env, st)]``, drawing the same random numbers (one when
+    QL(s, ·) has several maximisers), and skipping the search for the drawn maximiser when QO
+    holds the same bits at all of them (the all-zero rows of a table that has learned nothing
+    there): then any of them gives the same value.
+
+    One pass over the valid actions, as in ``greedy_random_tie``, finds the maximum of QL(s, ·),
+    its first maximiser and how many there are, and whether QO agrees bit for bit at all of
+    them."""
+    nA, valid = env.n_actions, env.valid
+    base = s * nA
+    best = -np.inf
+    best_a = -1
+    count = 0
+    same = True
+    vb = _bits(0.0)
+    for a in range(nA):
+        if valid[base + a]:
+            q = QL[s, a]
+            if q > best:
+                best, best_a, count, same = q, a, 1, True
+                vb = _bits(QO[s, a])
+            elif q == best:
+                count += 1
+                if _bits(QO[s, a]) != vb:
+                    same = False
+    if count == 1:
+        return QO[s, best_a]
+    if same:
+        rng_next(st)  # the draw of rng_below(st, count)
+        return QO[s, best_a]
+    j = rng_below(st, count)
+    for a in range(nA):
+        if valid[base + a] and QL[s, a] == best:
+            if j == 0:
+                return QO[s, a]
+            j -= 1
+    return QO[s, best_a]  # not reached
+
+
 @njit(**KERNEL)
 def double_q_kernel(env, params, Q, st, trace, work):
     """Train ``work.q1``, ``work.q2`` and ``Q = q1 + q2`` in place for ``params.episodes``
@@ -155,13 +204,13 @@ def double_q_kernel(env, params, Q, st, trace, work):
                 alpha = step_size(params, alpha_ep, work, S * nA + A)
                 target = R
                 if o == CONTINUE:
-                    target += mul_exact(gamma, Q2[S2, greedy_random_tie(Q1, S2, env, st)])
+                    target += mul_exact(gamma, bootstrap_value(Q1, Q2, S2, env, st))
                 Q1[S, A] += mul_exact(alpha, target - Q1[S, A])
             else:
                 alpha = step_size(params, alpha_ep, work, nSA + S * nA + A)
                 target = R
                 if o == CONTINUE:
-                    target += mul_exact(gamma, Q1[S2, greedy_random_tie(Q2, S2, env, st)])
+                    target += mul_exact(gamma, bootstrap_value(Q2, Q1, S2, env, st))
                 Q2[S, A] += mul_exact(alpha, target - Q2[S, A])
             alpha_sum += alpha
             q_old = Q[S, A]
