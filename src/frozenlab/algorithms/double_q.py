@@ -14,11 +14,11 @@ result reports (Q1 + Q2) / 2. The argmax inside the target breaks ties uniformly
 like the behaviour policy (``bootstrap_value``, which draws that random number but skips the
 search for the drawn maximiser when the other table agrees at all of them).
 
-On this package's 10x10 workload the tables of some seeds keep values of a few units of
-2⁻¹⁰⁷⁴ (subnormals: values that shrink geometrically toward 0 under updates and stay once
-α · error rounds to 0), and the CPU multiplies a subnormal about 60 times slower than a normal float; the two
-products of an update go through ``mul_exact``, the hardware's product bit for bit without that
-slow path.
+On this package's 10x10 workload the tables of some seeds keep values of a few hundred units
+of 2⁻¹⁰⁷⁴ (subnormals: values that shrink geometrically toward 0 under updates and stay once
+α · error rounds to 0), and the CPU multiplies a subnormal about 60 times slower than a normal
+float; the two products of an update go through ``mul_exact``, the hardware's product bit for
+bit without that slow path.
 """
 
 from __future__ import annotations
@@ -214,8 +214,13 @@ def double_q_kernel(env, params, Q, st, trace, work):
                 Q2[S, A] += mul_exact(alpha, target - Q2[S, A])
             alpha_sum += alpha
             q_old = Q[S, A]
-            Q[S, A] = Q1[S, A] + Q2[S, A]
-            dirty = note_update(dirty, Q, S, A, q_old, env, work, base)
+            q_new = Q1[S, A] + Q2[S, A]
+            # Most updates leave Q(S, A) as it was (a table still at 0, or a subnormal value
+            # whose α · error rounds to 0); with the same bits, note_update would return
+            # ``dirty`` unchanged (the greedy action at S is the same), so it is not asked.
+            if _bits(q_new) != _bits(q_old):
+                Q[S, A] = q_new
+                dirty = note_update(dirty, Q, S, A, q_old, env, work, base)
             if o != CONTINUE:
                 end = o
                 break
