@@ -410,14 +410,16 @@ _FIG11_JOB = 9
 
 
 def _collect(results: pd.DataFrame, source: ResultsSource, dir, submit):
-    """Read what every figure shows and hand the drawing jobs to ``submit(kind, args)``, a
-    lake at a time, the longest first. Returns the figures in the report's order, every run's
-    final greedy path, the lakes and an optimal path per lake (for the claims).
+    """Read what every figure shows and hand the drawing jobs to ``submit(kind, args)``.
+    Returns the figures in the report's order, every run's final greedy path, the lakes and an
+    optimal path per lake (for the claims).
 
-    The runs' arrays are read in two passes over the store's files (where the source can:
-    ``load_arrays``): first what the Figure 11s need, the longest jobs, which show only each
-    cell's representative run; they are handed out, so the workers draw them while this
-    process reads the rest; then the other figures, the lake with the longest runs first."""
+    The runs' arrays are read in three passes over the store's files (where the source can:
+    ``load_arrays``), each followed by the jobs it allows, so the workers draw from the start
+    while this process reads: the Q tables (small) for the paths, value functions and GIFs;
+    then what the Figure 11s need, the longest jobs, which show only each cell's
+    representative run; then what the learning curves need. Within a pass the lake with the
+    longest runs goes first, and its longest jobs."""
     from ..planning import value_iteration
 
     runs = _Runs(source, dir, results)
@@ -425,11 +427,6 @@ def _collect(results: pd.DataFrame, source: ResultsSource, dir, submit):
     cells = {key: rows for key, rows in grouped}
     positions = grouped.indices  # each cell's rows, as positions in results
     representatives = {key: _representative(rows) for key, rows in cells.items()}
-    # Figure 11's columns first (every run's outcomes, which the curves need too, and the
-    # representatives' other columns, read in the same pass), so its jobs go out before the
-    # rest is read
-    runs.prefetch(results["run_id"], _FIG11_COLUMNS[:1],
-                  extra={rep["run_id"]: _FIG11_COLUMNS[1:] for rep in representatives.values()})
     algorithms = ordered(results["algorithm"], ALGORITHMS)
     lakes = ordered(results["lake"], LAKES)
     episodes = (pd.to_numeric(results["episodes"], errors="coerce").fillna(0)
@@ -441,7 +438,7 @@ def _collect(results: pd.DataFrame, source: ResultsSource, dir, submit):
     records = results.to_dict("records")
     paths: dict[str, list[int]] = {}
     lake_maps, optimal_paths = {}, {}
-    by_lake: dict[str, tuple[list[_Figure], list[_Figure]]] = {}
+    shown: dict[tuple, _Figure] = {}  # (kind, lake, env[, algorithm]) -> figure
 
     def cell_algorithms(lake, env) -> list:
         return [a for a in algorithms if (lake, env, a) in cells]
@@ -449,40 +446,22 @@ def _collect(results: pd.DataFrame, source: ResultsSource, dir, submit):
     def where(lake, env, algorithm) -> str:
         return f"{fig_mod._label(algorithm)}, {lake} lake, {env} environment"
 
-    # Figure 11 of each cell's representative seed: a job draws up to _FIG11_JOB of a lake's,
-    # in turn on one figure
-    fig11: dict[tuple, _Figure] = {}
+    def hand_out(jobs: list[tuple[float, str, dict, list[_Figure]]]) -> None:
+        for _cost, kind, args, drawn in sorted(jobs, key=lambda job: -job[0]):
+            handle = submit(kind, args)
+            for fig in drawn:
+                fig.job = handle
+
+    def add(jobs, key, section, name, kind, args, title, caption="") -> None:
+        fig = shown[key] = _Figure(section, title, f"figures/{name}", caption=caption)
+        jobs.append((_COST[kind], kind, args, [fig]))
+
+    # 1. the Q tables: every run's final greedy path (the path claims read them), the paths,
+    # value functions and GIFs
+    runs.prefetch(results["run_id"], ("q",))
     for lake in by_work:
-        batch = []
+        jobs: list[tuple[float, str, dict, list[_Figure]]] = []
         for env in envs_of[lake]:
-            for algorithm in cell_algorithms(lake, env):
-                rep = representatives[lake, env, algorithm]
-                seed = int(rep["seed"])
-                text = where(lake, env, algorithm)
-                fig = fig11[lake, env, algorithm] = _Figure(
-                    "Figure 11 (one run per cell)", f"{text}, seed {seed}",
-                    f"figures/fig11_{_safe(algorithm, lake, env)}.png")
-                batch.append((fig, {"trace": runs.figure11_trace(rep),
-                                    "title": f"{text}: seed {seed} (median ratio of reaching "
-                                             f"of {len(cells[lake, env, algorithm])} seeds)"}))
-        for start in range(0, len(batch), _FIG11_JOB):
-            chunk = batch[start:start + _FIG11_JOB]
-            handle = submit("figure11", {"runs": [run for _fig, run in chunk]})
-            for i, (fig, _run) in enumerate(chunk):
-                fig.job, fig.index = handle, i
-    runs.prefetch(results["run_id"], [c for c in _RUN_COLUMNS if c not in _FIG11_COLUMNS])
-
-    for lake in by_work:
-        figures, gif_figures = by_lake[lake] = ([], [])
-        jobs: list[tuple[float, str, dict, list[_Figure]]] = []  # cost, kind, args, figures
-
-        def add(section, name, kind, args, title, caption="", figures=figures, jobs=jobs):
-            fig = _Figure(section, title, f"figures/{name}", caption=caption)
-            figures.append(fig)
-            jobs.append((_COST[kind], kind, args, [fig]))
-
-        envs = envs_of[lake]
-        for env in envs:
             algs = cell_algorithms(lake, env)
             model = runs.model(cells[lake, env, algs[0]].iloc[0])
             lake_map = model.lake
@@ -493,76 +472,111 @@ def _collect(results: pd.DataFrame, source: ResultsSource, dir, submit):
             optimal_paths.setdefault(lake, optimal_path)
             path_panels, value_panels = {}, {"optimal V* (value iteration)":
                                              (solution.v, solution.policy)}
-            curves = {}
             for algorithm in algs:
-                cell = [records[i] for i in positions[lake, env, algorithm]]
-                # every run's final greedy path (the path claims read them)
-                for row in cell:
+                for i in positions[lake, env, algorithm]:
+                    row = records[i]
                     paths[row["run_id"]] = fig_mod.policy_path(runs.model(row), runs.policy(row))
                 rep = representatives[lake, env, algorithm]
                 seed = int(rep["seed"])
                 label = fig_mod._label(algorithm)
                 rep_model = runs.model(rep)
-                policy = runs.policy(rep)
                 q = runs.q(rep)
                 learned_v = np.where(rep_model.valid, q, -np.inf).max(axis=1)
                 learned_v[rep_model.terminal] = 0.0
-                value_panels[f"{label}, seed {seed}: max_a Q"] = (learned_v, policy)
+                value_panels[f"{label}, seed {seed}: max_a Q"] = (learned_v, runs.policy(rep))
                 path_panels[f"{label} (seed {seed})"] = paths[rep["run_id"]]
-                figures.append(fig11[lake, env, algorithm])
-                # every seed's curves
-                reached, correct = [], []
-                for row in cell:
-                    r, c = runs.curves(row)
-                    reached.append(r)
-                    correct.append(c)
-                n = min(len(r) for r in reached)
-                curves[algorithm] = {"reached": np.array([r[:n] for r in reached]),
-                                     "correct": np.array([c[:n] for c in correct])}
                 # the GIF of the final policy
                 size = 48 if max(lake_map.shape) <= 8 else 32
-                gif = _Figure("GIFs of the final policies",
-                              f"{where(lake, env, algorithm)}, seed {seed}",
-                              f"gifs/{_safe(algorithm, lake, env)}.gif", mime="image/gif")
-                gif_figures.append(gif)
+                gif = shown["gif", lake, env, algorithm] = _Figure(
+                    "GIFs of the final policies", f"{where(lake, env, algorithm)}, seed {seed}",
+                    f"gifs/{_safe(algorithm, lake, env)}.gif", mime="image/gif")
                 jobs.append((_COST["gif"], "gif", {"lake": lake_map,
                                                    "states": paths[rep["run_id"]],
                                                    "cell": size}, [gif]))
             path_panels["optimal (value iteration)"] = optimal_path
-            add("Paths of the final greedy policies", f"paths_{_safe(lake, env)}.png", "paths",
+            add(jobs, ("paths", lake, env), "Paths of the final greedy policies",
+                f"paths_{_safe(lake, env)}.png", "paths",
                 {"lake": lake_map, "paths": path_panels,
                  "title": f"Final greedy paths, {lake} lake, {env} environment (median seed of "
                           "each method)"},
                 f"Paths, {lake} lake, {env} environment")
-            shortest = min(len(c["reached"][0]) for c in curves.values())
-            window = max(10, shortest // 50)
-            add("Learning curves", f"curves_{_safe(lake, env)}.png", "curves",
-                {"curves": curves, "title": f"{lake} lake, {env} environment",
-                 "window": window},
-                f"Learning curves, {lake} lake, {env} environment")
-            add("Value functions", f"values_{_safe(lake, env)}.png", "values",
+            add(jobs, ("values", lake, env), "Value functions", f"values_{_safe(lake, env)}.png",
+                "values",
                 {"lake": lake_map, "panels": value_panels,
                  "title": f"State values and greedy actions, {lake} lake, {env} environment "
                           f"(γ = {gamma:g})"},
                 f"Values, {lake} lake, {env} environment",
                 "optimal arrows break ties to the lowest action (left, down, right, up)")
-        # distributions of episodes to a correct policy, per lake
+        hand_out(jobs)
+
+    # 2. Figure 11 of each cell's representative seed (every run's outcomes, which the curves
+    # need too, come in the same pass): a job draws up to _FIG11_JOB of a lake's, in turn on
+    # one figure
+    runs.prefetch(results["run_id"], _FIG11_COLUMNS[:1],
+                  extra={rep["run_id"]: _FIG11_COLUMNS[1:] for rep in representatives.values()})
+    for lake in by_work:
+        batch = []
+        for env in envs_of[lake]:
+            for algorithm in cell_algorithms(lake, env):
+                rep = representatives[lake, env, algorithm]
+                seed = int(rep["seed"])
+                text = where(lake, env, algorithm)
+                fig = shown["fig11", lake, env, algorithm] = _Figure(
+                    "Figure 11 (one run per cell)", f"{text}, seed {seed}",
+                    f"figures/fig11_{_safe(algorithm, lake, env)}.png")
+                batch.append((fig, {"trace": runs.figure11_trace(rep),
+                                    "title": f"{text}: seed {seed} (median ratio of reaching "
+                                             f"of {len(cells[lake, env, algorithm])} seeds)"}))
+        for start in range(0, len(batch), _FIG11_JOB):
+            chunk = batch[start:start + _FIG11_JOB]
+            handle = submit("figure11", {"runs": [run for _fig, run in chunk]})
+            for i, (fig, _run) in enumerate(chunk):
+                fig.job, fig.index = handle, i
+
+    # 3. every seed's learning curves, and the distributions of episodes to a correct policy
+    runs.prefetch(results["run_id"], [c for c in _RUN_COLUMNS if c not in _FIG11_COLUMNS
+                                      and c != "q"])
+    for lake in by_work:
+        jobs = []
+        for env in envs_of[lake]:
+            curves = {}
+            for algorithm in cell_algorithms(lake, env):
+                reached, correct = [], []
+                for i in positions[lake, env, algorithm]:
+                    r, c = runs.curves(records[i])
+                    reached.append(r)
+                    correct.append(c)
+                n = min(len(r) for r in reached)
+                curves[algorithm] = {"reached": np.array([r[:n] for r in reached]),
+                                     "correct": np.array([c[:n] for c in correct])}
+            shortest = min(len(c["reached"][0]) for c in curves.values())
+            window = max(10, shortest // 50)
+            add(jobs, ("curves", lake, env), "Learning curves", f"curves_{_safe(lake, env)}.png",
+                "curves", {"curves": curves, "title": f"{lake} lake, {env} environment",
+                           "window": window},
+                f"Learning curves, {lake} lake, {env} environment")
         groups = []
         for algorithm in algorithms:
-            for env in envs:
+            for env in envs_of[lake]:
                 rows = cells.get((lake, env, algorithm))
                 if rows is None or rows.empty:
                     continue
                 values = pd.to_numeric(rows["episodes_to_correct"], errors="coerce")
                 groups.append((algorithm, env, values.to_numpy(dtype=float), len(rows)))
-        add("Episodes to a correct policy", f"episodes_to_correct_{_safe(lake)}.png",
-            "episodes",
+        add(jobs, ("episodes", lake), "Episodes to a correct policy",
+            f"episodes_to_correct_{_safe(lake)}.png", "episodes",
             {"groups": groups, "title": f"Episodes to a correct policy, {lake} lake"},
             f"Episodes to a correct policy, {lake} lake")
-        for _cost, kind, args, drawn in sorted(jobs, key=lambda job: -job[0]):
-            handle = submit(kind, args)
-            for fig in drawn:
-                fig.job = handle
-    ordered_figures = [f for lake in lakes for f in by_lake[lake][0]]
-    ordered_figures += [f for lake in lakes for f in by_lake[lake][1]]
+        hand_out(jobs)
+
+    # the report's order: per lake and environment Figure 11 of each algorithm, the paths, the
+    # curves and the values; per lake the distributions; then every GIF
+    ordered_figures = []
+    for lake in lakes:
+        for env in envs_of[lake]:
+            ordered_figures += [shown["fig11", lake, env, a] for a in cell_algorithms(lake, env)]
+            ordered_figures += [shown[kind, lake, env] for kind in ("paths", "curves", "values")]
+        ordered_figures.append(shown["episodes", lake])
+    ordered_figures += [shown["gif", lake, env, a] for lake in lakes for env in envs_of[lake]
+                        for a in cell_algorithms(lake, env)]
     return ordered_figures, paths, lake_maps, optimal_paths

@@ -101,8 +101,9 @@ def moving_ratio(hits: np.ndarray, window: int, at: np.ndarray | None = None) ->
     """Share of ``hits`` (bool, last axis = episodes) in a trailing window of ``window``
     episodes; the first episodes average over the episodes so far. ``at``: only at these
     (0-based) episode indices."""
-    hits = np.asarray(hits, dtype=float)
-    c = np.cumsum(hits, axis=-1)
+    hits = np.asarray(hits)
+    # counts of bool hits in integers (exact either way; a quarter of the memory of floats)
+    c = np.cumsum(hits, axis=-1, dtype=np.int64 if hits.dtype == bool else float)
     n = hits.shape[-1]
     idx = np.arange(n) if at is None else np.asarray(at, dtype=int)
     lo = idx - window
@@ -342,14 +343,14 @@ def learning_curves_figure(curves: dict[str, dict[str, np.ndarray]], title: str,
     ax_reach, ax_correct = fig.subplots(1, 2, sharey=True)
     for i, (algorithm, data) in enumerate(curves.items()):
         reached = np.asarray(data["reached"])
-        correct = np.asarray(data["correct"], dtype=float)
         seeds, n = reached.shape
         keep = _thin(n)
+        correct = np.asarray(data["correct"])[:, keep].astype(float)
         x = keep + 1
         colour = _colour(algorithm, i)
         label = f"{_label(algorithm)} ({seeds} seeds)"
         for ax, values in ((ax_reach, moving_ratio(reached, window, at=keep)),
-                           (ax_correct, correct[:, keep])):
+                           (ax_correct, correct)):
             mean, lo, hi = _band(values, seed=i)
             ax.plot(x, mean, color=colour, lw=1.5, label=label)
             ax.fill_between(x, lo, hi, color=colour, alpha=0.2, lw=0)
