@@ -14,11 +14,11 @@ result reports (Q1 + Q2) / 2. The argmax inside the target breaks ties uniformly
 like the behaviour policy (``bootstrap_value``, which draws that random number but skips the
 search for the drawn maximiser when the other table agrees at all of them).
 
-On this package's 10x10 workload the tables of some seeds keep values of a few hundred units
-of 2⁻¹⁰⁷⁴ (subnormals: values that shrink geometrically toward 0 under updates and stay once
-α · error rounds to 0), and the CPU multiplies a subnormal about 60 times slower than a normal
-float; the two products of an update go through ``mul_exact``, the hardware's product bit for
-bit without that slow path.
+On this package's 10x10 workload the tables of some seeds keep values of 1 to a few hundred
+units of 2⁻¹⁰⁷⁴ (subnormals: values that shrink geometrically toward 0 under updates and stay
+once α · error rounds to 0), and the CPU multiplies a subnormal about 60 times slower than a
+normal float; the two products of an update go through ``mul_exact``, the hardware's product
+bit for bit without that slow path.
 """
 
 from __future__ import annotations
@@ -84,7 +84,7 @@ _TWO52 = 4503599627370496.0
 _SPLIT = 134217729.0  # 2**27 + 1
 
 
-@njit(**HELPER)
+@njit(cache=True, error_model="numpy")  # called, not inlined: a rare path
 def _product_error(a, b, p):
     """a · b - p exactly, for p = fl(a · b) (Dekker's product with Veltkamp's splitting, in
     plain multiplications and additions: exact when no partial product underflows, as here,
