@@ -23,8 +23,10 @@ A batch file has one row per run:
 - ``trace.*`` (only with ``traces = "full"``; null otherwise): the per-episode trace as
   ``train()`` returned it: ``outcome`` (int8), ``length`` (int32), ``return`` (float32),
   ``greedy_length`` (int32), ``greedy_success`` (float32, stochastic lakes) and ``alpha_mean``
-  (float32, visit-count α). ε and α are recomputed from the config's schedules by the kernels'
-  own schedule function, as :class:`~frozenlab.TrainingResult` does;
+  (float32, visit-count α), each the array's little-endian bytes (files of format
+  ``frozenlab.batch/1``, which are still read, kept them as list columns). ε and α are
+  recomputed from the config's schedules by the kernels' own schedule function, as
+  :class:`~frozenlab.TrainingResult` does;
 - ``checksum``: a SHA-256 over all of the row's content (ids, JSON, Q, curves, trace).
 
 A file is written to ``DIR/runs/.batch-<digest>.<pid>.tmp``, flushed, fsync'ed and renamed into
@@ -57,7 +59,11 @@ __all__ = ["load_results", "load_trace", "load_q", "load_curves", "load_arrays",
            "run_config", "COLUMNS", "CURVE_COLUMNS", "ARRAY_COLUMNS", "FORMAT", "STUDY_FORMAT",
            "TRACES", "MAX_BINS"]
 
-FORMAT = "frozenlab.batch/1"
+FORMAT = "frozenlab.batch/2"
+#: Batch formats this version reads: /1 kept the trace as list columns, /2 keeps each run's
+#: trace arrays as raw little-endian bytes (``large_binary``), which read three times faster
+#: (a list column decodes a repetition and a definition level per element).
+READ_FORMATS = ("frozenlab.batch/1", FORMAT)
 STUDY_FORMAT = "frozenlab.study/2"
 META_KEY = b"frozenlab"
 RUNS = "runs"
@@ -226,6 +232,21 @@ def _list_array(pa, arrays: list, dtype):
                                  [validity, pa.py_buffer(offsets)], children=[values])
 
 
+def _bytes_array(pa, arrays: list, dtype):
+    """A large_binary Arrow column of each array's little-endian bytes as ``dtype`` (None
+    entries become nulls); :func:`_lists` reads it back."""
+    kind = np.dtype(dtype).newbyteorder("<")
+    data = [b"" if a is None else np.ascontiguousarray(a, dtype=kind).tobytes() for a in arrays]
+    offsets = np.zeros(len(arrays) + 1, dtype=np.int64)
+    np.cumsum([len(d) for d in data], out=offsets[1:])
+    validity = None
+    if any(a is None for a in arrays):
+        valid = np.array([a is not None for a in arrays])
+        validity = pa.py_buffer(np.packbits(valid, bitorder="little"))
+    return pa.Array.from_buffers(pa.large_binary(), len(arrays),
+                                 [validity, pa.py_buffer(offsets), pa.py_buffer(b"".join(data))])
+
+
 def write_batch(out, records: list[dict]) -> Path:
     """Write ``records`` as one batch file in ``out/runs`` atomically (temp file, fsync, rename)
     and return its path."""
@@ -244,7 +265,7 @@ def write_batch(out, records: list[dict]) -> Path:
     for name, dtype in CURVE_ARRAYS:
         columns[f"curve.{name}"] = _list_array(pa, [r["curves"][name] for r in records], dtype)
     for name, dtype in TRACE_ARRAYS:
-        columns[f"trace.{name}"] = _list_array(
+        columns[f"trace.{name}"] = _bytes_array(
             pa, [None if r["trace"] is None else r["trace"][name] for r in records], dtype)
     columns["checksum"] = _strings(pa, [_checksum(r, t)
                                         for r, t in zip(records, texts, strict=True)])
@@ -255,13 +276,12 @@ def write_batch(out, records: list[dict]) -> Path:
     name = batch_name(r["run_id"] for r in records)
     path = runs / name
     tmp = runs / f".{name[:-len('.parquet')]}.{os.getpid()}.tmp"
-    floats = [c for c in table.column_names
-              if c in ("q", "curve.length", "curve.return", "trace.return",
-                       "trace.greedy_success", "trace.alpha_mean")]
+    floats = [c for c in table.column_names if c in ("q", "curve.length", "curve.return")]
     try:
         with open(tmp, "wb") as fh:
             # store_schema=False: the metadata lives once, in the Parquet footer. Floats are
-            # byte-stream-split (no dictionary), the rest dictionary- or RLE-encoded, all zstd.
+            # byte-stream-split (no dictionary), the rest dictionary- or RLE-encoded (the
+            # trace's bytes plain), all zstd.
             with pq.ParquetWriter(
                     fh, table.schema, compression="zstd", store_schema=False,
                     use_dictionary=[c for c in table.column_names  # pyright: ignore[reportArgumentType]
@@ -294,12 +314,31 @@ def _fsync_dir(path: Path) -> None:
         os.close(fd)
 
 
-def _lists(column) -> list[np.ndarray | None]:
-    """A list<T> Arrow column as one numpy array per row (None for a null)."""
+def _lists(column, dtype=None) -> list[np.ndarray | None]:
+    """A list<T> Arrow column as one numpy array per row (None for a null); a binary column
+    (:func:`_bytes_array`) as the arrays of ``dtype`` its rows' bytes hold."""
     import pyarrow as pa
 
     arr = column.combine_chunks() if isinstance(column, pa.ChunkedArray) else column
     nulls = arr.is_null().to_numpy(zero_copy_only=False)
+    large = pa.types.is_large_binary(arr.type)
+    if large or pa.types.is_binary(arr.type):  # binary as Parquet reads it back
+        if dtype is None:
+            raise TypeError("a binary column needs its dtype")
+        kind = np.dtype(dtype).newbyteorder("<")
+        _validity, offsets_buffer, data_buffer = arr.buffers()
+        offsets = np.frombuffer(offsets_buffer, dtype=np.int64 if large else np.int32)[
+            arr.offset:arr.offset + len(arr) + 1]
+        data = (np.frombuffer(data_buffer, dtype=np.uint8) if data_buffer is not None
+                else np.zeros(0, dtype=np.uint8))
+        rows: list[np.ndarray | None] = []
+        for i in range(len(arr)):
+            if nulls[i]:
+                rows.append(None)
+                continue
+            a = data[offsets[i]:offsets[i + 1]].view(kind)
+            rows.append(a if kind.isnative else a.astype(np.dtype(dtype)))
+        return rows
     lengths = arr.value_lengths().fill_null(0).to_numpy()
     values = arr.flatten().to_numpy(zero_copy_only=False)
     ends = np.cumsum(lengths)
@@ -322,7 +361,7 @@ def _read(path: Path, columns: list[str] | None = None, verify: bool = False):
     try:
         with pq.ParquetFile(path, page_checksum_verification=verify) as pf:
             meta = json.loads((pf.metadata.metadata or {})[META_KEY])
-            if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+            if not isinstance(meta, dict) or meta.get("format") not in READ_FORMATS:
                 raise CorruptRun("not a frozenlab batch file")
             return meta, pf.read(columns=columns, use_threads=False)
     except (FileNotFoundError, CorruptRun):
@@ -360,7 +399,8 @@ def read_batch(path, verify: bool = True, columns: str = "all") -> list[dict]:
         qs = _lists(table.column("q"))
         q_actions = table.column("q_actions").to_pylist()
         curves = {name: _lists(table.column(f"curve.{name}")) for name, _ in CURVE_ARRAYS}
-        traces = {name: _lists(table.column(f"trace.{name}")) for name, _ in TRACE_ARRAYS}
+        traces = {name: _lists(table.column(f"trace.{name}"), dtype)
+                  for name, dtype in TRACE_ARRAYS}
         checksums = table.column("checksum").to_pylist()
         records = []
         for i in range(n):
@@ -731,7 +771,7 @@ def _read_columns(path: Path, columns: list[str], verify: bool) -> dict[str, dic
         q_actions = table.column("q_actions").to_pylist() if "q" in columns else None
         for name in columns:
             dtype = _ARRAY_DTYPES[name]
-            for i, a in enumerate(_lists(table.column(name))):
+            for i, a in enumerate(_lists(table.column(name), dtype)):
                 if a is not None and a.dtype != dtype:
                     raise TypeError(f"{name} has dtype {a.dtype}")
                 if name == "q":
