@@ -7,10 +7,13 @@ all episodes, γ 0.99, a step limit of 200, the per-episode trace and greedy che
 (``qlearning_loop.c``, built here with the system C compiler, ``-O3 -march=native
 -ffp-contract=off``) is Q-learning step for step as the TD-control kernel does it, from the same
 seed: the script first checks that its Q table and trace equal ``train()``'s bit for bit, so the
-two do the same work. Then, ``repeats`` times in turn, the C loop and every learner run the
-workload; each figure is the median of its repeats, and each ratio is a learner's median speed
-over the C loop's (the C loop's own timer and the kernel's, both around the learning only).
-Without a C compiler it says so and exits 0.
+two do the same work. Then, ``repeats`` times (repeat r uses seed r), each learner runs the
+workload right after a run of the C loop on the same seed; a learner's ratio is the median over
+the repeats of its speed over that C run's (the C loop's own timer and the kernel's, both around
+the learning only), so a change in the machine's load between learners moves both sides of a
+ratio; the lowest and highest of a learner's ratios are shown beside it (the seeds differ: on
+some, Double Q's tables hold subnormal values and it wanders where ties are broken at random),
+and each speed shown is the median of its runs. Without a C compiler it says so and exits 0.
 """
 
 from __future__ import annotations
@@ -110,23 +113,27 @@ def main(argv=None) -> int:
                   file=sys.stderr)
             return 1
         speeds: dict[str, list[float]] = {"c": [], **{a: [] for a in ALGORITHMS}}
+        ratios: dict[str, list[float]] = {a: [] for a in ALGORITHMS}
         for a in ALGORITHMS:
             run_learner(a, model, 200, 0)  # load the kernels
         for r in range(args.repeats):
-            seconds, *_rest, c_lengths, _r, _g = run_c(exe, model, args.episodes, r, tmp_dir)
-            speeds["c"].append(int(c_lengths.sum(dtype=np.int64)) / seconds)
             for a in ALGORITHMS:
+                seconds, *_rest, c_lengths, _r, _g = run_c(exe, model, args.episodes, r, tmp_dir)
+                c_speed = int(c_lengths.sum(dtype=np.int64)) / seconds
                 res = run_learner(a, model, args.episodes, r)
+                speeds["c"].append(c_speed)
                 speeds[a].append(res.steps / res.elapsed)
+                ratios[a].append(speeds[a][-1] / c_speed)
     c_med = statistics.median(speeds["c"])
-    print(f"10x10, {args.episodes:,} episodes, medians of {args.repeats}; the C loop's results "
-          "equal the Q-learning kernel's bit for bit")
-    print("| learner | M steps/s | × the C loop |")
-    print("| --- | ---: | ---: |")
-    print(f"| C loop (Q-learning, {Path(cc).name} -O3 -march=native) | {c_med / 1e6:.1f} | 1 |")
+    print(f"10x10, {args.episodes:,} episodes, {args.repeats} repeats (seeds 0-"
+          f"{args.repeats - 1}); the C loop's results equal the Q-learning kernel's bit for bit")
+    print("| learner | M steps/s | × the C loop | lowest – highest |")
+    print("| --- | ---: | ---: | ---: |")
+    print(f"| C loop (Q-learning, {Path(cc).name} -O3 -march=native) | {c_med / 1e6:.1f} | 1 | |")
     for a in ALGORITHMS:
         med = statistics.median(speeds[a])
-        print(f"| {LABELS[a]} | {med / 1e6:.1f} | {med / c_med:.2f} |")
+        print(f"| {LABELS[a]} | {med / 1e6:.1f} | {statistics.median(ratios[a]):.2f} | "
+              f"{min(ratios[a]):.2f} – {max(ratios[a]):.2f} |")
     return 0
 
 
