@@ -2,7 +2,7 @@
 report.md and report.html.
 
     python benchmarks/bench_report.py [--dir DIR] [--repeats 3] [--warmup 1] [--workers W]
-                                      [--baseline SRC] [--cli] [--json]
+                                      [--baseline SRC [--baseline-dir DIR]] [--cli] [--json]
 
 ``--dir`` is a study directory (``frozenlab run``/``reproduce`` output). Without it, or if it
 does not exist yet, the built-in study is run into it first (``frozenlab reproduce --no-report
@@ -24,9 +24,10 @@ server's workers, reaped by the fork server, are not counted).
 
 One untimed run of each tree comes first (``--warmup``). ``--baseline SRC``, the ``src``
 directory of another checkout (``git worktree add /tmp/old <commit>``: ``/tmp/old/src``),
-alternates runs of that tree and this one on the same study directory and prints both medians
-and their ratio. ``--workers`` is passed to ``make_report`` (a baseline that predates the option
-gets none). A measurement, not a test.
+alternates runs of that tree and this one on the same study directory (or the baseline on
+``--baseline-dir``: the same study as the baseline's own store format wrote it) and prints both
+medians and their ratio. ``--workers`` is passed to ``make_report`` (a baseline that predates
+the option gets none). A measurement, not a test.
 """
 
 from __future__ import annotations
@@ -176,6 +177,9 @@ def main(argv=None) -> int:
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--baseline", default=None,
                         help="src directory of another checkout, run alternately")
+    parser.add_argument("--baseline-dir", type=Path, default=None,
+                        help="the study directory the baseline reads (default: --dir), e.g. "
+                             "the same study written by the baseline's store format")
     parser.add_argument("--cli", action="store_true",
                         help="time 'frozenlab report DIR --out OUT' instead")
     parser.add_argument("--json", action="store_true")
@@ -184,16 +188,21 @@ def main(argv=None) -> int:
         parser.error("--cli: the command takes no --workers (it uses one per core)")
     directory, made = ensure_study(args.dir)
     kwargs = {} if args.workers is None else {"workers": args.workers}
-    trees = [("baseline", args.baseline), ("current", str(ROOT / "src"))] if args.baseline \
-        else [("current", str(ROOT / "src"))]
-    runs: dict[str, list[dict]] = {label: [] for label, _ in trees}
+    if args.baseline_dir is not None and not args.baseline:
+        parser.error("--baseline-dir: needs --baseline")
+    if args.baseline_dir is not None and not (args.baseline_dir / "study.json").is_file():
+        parser.error(f"--baseline-dir: {str(args.baseline_dir)!r} holds no study")
+    trees = [("baseline", args.baseline, args.baseline_dir or directory),
+             ("current", str(ROOT / "src"), directory)] if args.baseline \
+        else [("current", str(ROOT / "src"), directory)]
+    runs: dict[str, list[dict]] = {label: [] for label, _, _ in trees}
     try:
         for _ in range(args.warmup):
-            for _label, src in trees:
-                run_once(directory, src, kwargs, args.cli)
+            for _label, src, study in trees:
+                run_once(study, src, kwargs, args.cli)
         for i in range(args.repeats):
-            for label, src in trees:
-                r = run_once(directory, src, kwargs, args.cli)
+            for label, src, study in trees:
+                r = run_once(study, src, kwargs, args.cli)
                 runs[label].append(r)
                 if not args.json:
                     print(_line(f"{label} {i + 1}", r), flush=True)
