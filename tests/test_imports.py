@@ -1,5 +1,6 @@
 """What importing the package costs: numba and SciPy come with the first kernel or solve that
-needs them, not with ``import frozenlab`` or the report (about 0.4 s on every command)."""
+needs them, not with ``import frozenlab`` (about 0.4 s on every command); pandas and pyarrow
+with the first results read or report built; matplotlib with the first figure."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import json
 import subprocess
 import sys
 
-HEAVY = ("numba", "scipy", "matplotlib")
+HEAVY = ("numba", "scipy", "matplotlib", "pandas", "pyarrow")
 
 
 def _loaded(code: str) -> dict:
@@ -17,9 +18,13 @@ def _loaded(code: str) -> dict:
     return json.loads(out.strip().splitlines()[-1])
 
 
-def test_package_report_and_command_line_import_without_numba_scipy_or_matplotlib():
-    assert _loaded("import frozenlab, frozenlab.report, frozenlab.cli, frozenlab.study") == {
-        "numba": False, "scipy": False, "matplotlib": False}
+def test_package_report_and_command_line_import_without_the_heavy_libraries():
+    """The report's drawing module too: ``frozenlab report`` starts its workers before it
+    imports pandas and the rest of the report (``frozenlab.report.build``)."""
+    assert _loaded("import frozenlab, frozenlab.report, frozenlab.report.figures, frozenlab.cli, "
+                   "frozenlab.study") == dict.fromkeys(HEAVY, False)
+    loaded = _loaded("from frozenlab.report import make_report")
+    assert loaded["pandas"] and not loaded["matplotlib"]
 
 
 def test_schedules_compile_on_first_use_and_kernels_still_see_the_compiled_function():

@@ -457,10 +457,10 @@ def test_the_report_has_every_figure_and_the_page_embeds_the_files(built):
 def test_workers_draw_the_same_bytes_as_this_process(source, built, tmp_path, monkeypatch):
     """Drawn here (workers=1) or on worker processes, with the Figure 11s shared out among
     jobs one way or another, every file of the report is the same."""
-    import frozenlab.report as report
+    from frozenlab.report import build
 
     here = make_report(built.out.parent, tmp_path / "here", source=source, dpi=60, workers=1)
-    monkeypatch.setattr(report, "_FIG11_JOB", 2)
+    monkeypatch.setattr(build, "_FIG11_JOB", 2)
     pool = make_report(built.out.parent, tmp_path / "pool", source=source, dpi=60, workers=2)
     names = sorted(str(p.relative_to(here.out)) for p in here.out.rglob("*") if p.is_file())
     assert names == sorted(str(p.relative_to(pool.out)) for p in pool.out.rglob("*")

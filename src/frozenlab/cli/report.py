@@ -25,16 +25,22 @@ def report(
 ) -> int:
     """Build the report of a study: tables (Markdown, CSV), figures (PNG), GIFs, the report's
     claims checked against the results, report.md and a self-contained report.html."""
-    from ..report import make_report
+    from ..report.figures import Renderer
 
     if not directory.exists():
         raise CLIError(f"study directory {str(directory)!r} does not exist")
     if not directory.is_dir():
         raise CLIError(f"study directory {str(directory)!r} is not a directory")
+    # the drawing workers start (and import matplotlib) while this process imports the rest
+    renderer = Renderer()
     try:
-        built = make_report(directory, out)
+        from ..report import make_report
+
+        built = make_report(directory, out, renderer=renderer)
     except ValueError as exc:
         raise CLIError(str(exc)) from None
+    finally:
+        renderer.close(cancel=True)  # at once if make_report failed; else already closed
     if json_out:
         typer.echo(json.dumps({
             "out": str(built.out), "html": str(built.html), "markdown": str(built.markdown),
