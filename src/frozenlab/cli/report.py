@@ -4,6 +4,7 @@ a study directory written by ``frozenlab run`` (or ``frozenlab reproduce``)."""
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 from typing import Annotated
 
@@ -31,6 +32,10 @@ def report(
         raise CLIError(f"study directory {str(directory)!r} does not exist")
     if not directory.is_dir():
         raise CLIError(f"study directory {str(directory)!r} is not a directory")
+    # pyarrow's default allocator (mimalloc) took 0.2-0.4 s more than the system's for the
+    # first read of the runs' traces here (about 100 MB decoded once); set before pyarrow is
+    # imported, and only if the user has not chosen one
+    os.environ.setdefault("ARROW_DEFAULT_MEMORY_POOL", "system")
     # the drawing workers start (and import matplotlib) while this process imports the rest
     renderer = Renderer()
     try:
