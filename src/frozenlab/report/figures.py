@@ -71,7 +71,6 @@ DPI = 110
 #: zlib level of the PNGs (:func:`png_bytes`): level 3 deflates in about half the time of the
 #: default 6, for files a few percent larger.
 PNG_LEVEL = 3
-ARROWS = "←↓→↑"  # one per action: 0 left, 1 down, 2 right, 3 up
 
 
 #: A colour per algorithm, the same in every figure.
@@ -245,15 +244,6 @@ class Figure11:
 
 
 # ---------------------------------------------------------------------------- paths
-def _draw_lake(ax, lake, path=None) -> None:
-    """The lake with ``path`` as red arrows (render.py's picture)."""
-    cell = 40 if max(lake.shape) <= 8 else 24
-    ax.imshow(render.lake_frame(lake, robot=None, cell=cell, path=path),
-              interpolation="antialiased")
-    ax.set_xticks([])
-    ax.set_yticks([])
-
-
 def _path_note(lake, path) -> str:
     end = path[-1]
     r, c = divmod(end, lake.ncols)
@@ -790,10 +780,10 @@ def png_bytes(pixels: np.ndarray) -> bytes:
     PNG's Up filter (its difference from the row above, which suits plots: long runs of
     zeros), deflated by zlib at :data:`PNG_LEVEL`.
 
-    Written here, three chunks (IHDR, IDAT, IEND) after the signature, because Pillow, which
-    reads them back in the tests, always chooses a filter for each row by trying all five:
-    that search cost more than the compression, about twice this function's time for the
-    report's pictures, for files about 5% smaller."""
+    Written here (the signature and three chunks: IHDR, IDAT, IEND) because Pillow always
+    chooses each row's filter by trying all five, and has no option to choose one: that search
+    cost more than the compression, twice this function's time for the report's pictures, for
+    files about 5% smaller. The tests read these files back with Pillow."""
     import struct
     import zlib
 
