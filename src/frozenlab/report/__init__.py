@@ -14,9 +14,12 @@ checked one by one, as ``report.md`` and one self-contained ``report.html``.
 
 Every file is written atomically (a temporary file, then rename), on a thread of its own. The
 figures and GIFs are drawn by one process per core, this one among them: worker processes
-start first and draw while this process reads the runs (one read per batch file, where the
-source has ``load_arrays``) and makes the tables and claims, then this one draws what is left;
-the files are the same whichever process drew them.
+start first and draw while this process reads the runs (in three passes over the batch files,
+where the source has ``load_arrays``, each followed by the jobs it allows) and makes the tables
+and claims, then this one draws what is left; the files are the same whichever process drew
+them. The building code is in :mod:`frozenlab.report.build`, imported on first use of one of
+its names, so that importing this package (or :mod:`frozenlab.report.figures`) does not import
+pandas.
 """
 
 from __future__ import annotations
