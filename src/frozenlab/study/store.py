@@ -280,12 +280,12 @@ def write_batch(out, records: list[dict]) -> Path:
     try:
         with open(tmp, "wb") as fh:
             # store_schema=False: the metadata lives once, in the Parquet footer. Floats are
-            # byte-stream-split (no dictionary), the rest dictionary- or RLE-encoded (the
-            # trace's bytes plain), all zstd.
+            # byte-stream-split (no dictionary), the trace's bytes plain (a dictionary of
+            # whole runs' arrays never repeats), the rest dictionary- or RLE-encoded, all zstd.
             with pq.ParquetWriter(
                     fh, table.schema, compression="zstd", store_schema=False,
                     use_dictionary=[c for c in table.column_names  # pyright: ignore[reportArgumentType]
-                                    if c not in floats],
+                                    if c not in floats and not c.startswith("trace.")],
                     column_encoding={c: "BYTE_STREAM_SPLIT" for c in floats},
                     write_page_checksum=True) as writer:
                 writer.write_table(table)
