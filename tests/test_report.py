@@ -625,6 +625,39 @@ def test_report_command_on_a_stored_study(study_dir, capsys):
     assert len(list((out / "figures").glob("*.png"))) == 9 + 3 + 3 + 3 + 1
 
 
+def test_report_script_ends_at_once_with_its_output_whole(study_dir, tmp_path):
+    """As a script, ``frozenlab report`` ends the process when it is done, without the
+    interpreter's teardown (an object of ``__main__`` is never deleted), after its output
+    reached the pipe and the atexit handlers ran; an error takes the usual way out."""
+    import subprocess
+    import sys
+
+    def script(directory) -> subprocess.CompletedProcess:
+        code = ("import atexit, sys\n"
+                "atexit.register(lambda: sys.stderr.write('atexit ran\\n'))\n"
+                "class Gone:\n"
+                "    def __del__(self):\n"
+                "        sys.stderr.write('teardown\\n')\n"
+                "gone = Gone()\n"
+                "from frozenlab.cli import main\n"
+                f"sys.argv = ['frozenlab', 'report', {str(directory)!r}, '--out', "
+                f"{str(tmp_path / 'r')!r}, '--json']\n"
+                "main()\n")
+        return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                              timeout=300)
+
+    done = script(study_dir)
+    assert done.returncode == 0, done.stderr
+    assert done.stderr.endswith("atexit ran\n") and "teardown" not in done.stderr
+    built = json.loads(done.stdout)  # the whole of it
+    assert built["html"] == str(tmp_path / "r" / "report.html")
+    for path in (built["html"], built["markdown"], built["claims_json"], *built["figures"]):
+        assert Path(path).stat().st_size > 0, path
+    failed = script(tmp_path / "missing")
+    assert failed.returncode == 1 and "does not exist" in failed.stderr
+    assert failed.stderr.endswith("atexit ran\nteardown\n")
+
+
 @pytest.fixture(scope="module")
 def study_dir_full(tmp_path_factory):
     """The same study, stored with every episode's trace."""

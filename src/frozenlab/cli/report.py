@@ -10,7 +10,7 @@ from typing import Annotated
 
 import typer
 
-from ._app import CLIError, app
+from ._app import CLIError, app, end_at_once
 
 
 @app.command()
@@ -46,6 +46,8 @@ def report(
         raise CLIError(str(exc)) from None
     finally:
         renderer.close(cancel=True)  # at once if make_report failed; else already closed
+    # every file is written and synced, the workers have ended: skip the interpreter's teardown
+    end_at_once()
     if json_out:
         typer.echo(json.dumps({
             "out": str(built.out), "html": str(built.html), "markdown": str(built.markdown),
