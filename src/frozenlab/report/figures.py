@@ -35,6 +35,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import io
+import threading
 from concurrent.futures import BrokenExecutor, Future
 from typing import TYPE_CHECKING, Any
 
@@ -329,32 +330,54 @@ def learning_curves_figure(curves: dict[str, dict[str, np.ndarray]], title: str,
 
     ``curves[algorithm]`` holds ``reached`` and ``correct``: bool arrays (seeds, episodes).
     """
-    fig = _new_figure(figsize=(11, 4.2))
-    ax_reach, ax_correct = fig.subplots(1, 2, sharey=True)
-    for i, (algorithm, data) in enumerate(curves.items()):
-        reached = np.asarray(data["reached"])
-        seeds, n = reached.shape
-        keep = _thin(n)
-        correct = np.asarray(data["correct"])[:, keep].astype(float)
-        x = keep + 1
-        colour = _colour(algorithm, i)
-        label = f"{_label(algorithm)} ({seeds} seeds)"
-        for ax, values in ((ax_reach, moving_ratio(reached, window, at=keep)),
-                           (ax_correct, correct)):
-            mean, lo, hi = _band(values, seed=i)
-            ax.plot(x, mean, color=colour, lw=1.5, label=label)
-            ax.fill_between(x, lo, hi, color=colour, alpha=0.2, lw=0)
-    _title(ax_reach, f"ratio of reaching (moving window of {window} episodes)", fontsize=10)
-    _title(ax_correct, "share of seeds with a correct greedy policy", fontsize=10)
-    ax_reach.set_ylim(-0.02, 1.02)
-    for ax in (ax_reach, ax_correct):
-        ax.set_xlabel("episode")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, loc="lower right")
-        _unlabelled(ax.xaxis, ax.yaxis)
-    fig.suptitle(f"{title} — mean over seeds, 95% bootstrap band", fontsize=11)
-    _margins(fig, 0.47, 0.15, 0.58, 0.65, wspace=0.04)
-    return fig
+    return LearningCurves().draw(curves, title, window)
+
+
+class LearningCurves:
+    """The learning-curves figure for one lake and environment after another on one matplotlib
+    figure, as :class:`Figure11` does: the axes, grid and labels are made once, the lines,
+    bands, legends and titles anew, so each picture is the one :func:`learning_curves_figure`
+    draws on a new figure."""
+
+    def __init__(self):
+        fig = _new_figure(figsize=(11, 4.2))
+        self.ax_reach, self.ax_correct = fig.subplots(1, 2, sharey=True)
+        _title(self.ax_correct, "share of seeds with a correct greedy policy", fontsize=10)
+        for ax in (self.ax_reach, self.ax_correct):
+            ax.set_xlabel("episode")
+            ax.grid(alpha=0.3)
+            _unlabelled(ax.xaxis, ax.yaxis)
+        self.suptitle = fig.suptitle("", fontsize=11)
+        _margins(fig, 0.47, 0.15, 0.58, 0.65, wspace=0.04)
+        self.fig = fig
+
+    def draw(self, curves: dict[str, dict[str, np.ndarray]], title: str, window: int) -> Figure:
+        """The figure, now showing ``curves`` (see :func:`learning_curves_figure`)."""
+        ax_reach, ax_correct = self.ax_reach, self.ax_correct
+        for ax in (ax_reach, ax_correct):
+            for artist in [*ax.lines, *ax.collections]:
+                artist.remove()
+            ax.set_autoscalex_on(True)
+            ax.relim()
+        for i, (algorithm, data) in enumerate(curves.items()):
+            reached = np.asarray(data["reached"])
+            seeds, n = reached.shape
+            keep = _thin(n)
+            correct = np.asarray(data["correct"])[:, keep].astype(float)
+            x = keep + 1
+            colour = _colour(algorithm, i)
+            label = f"{_label(algorithm)} ({seeds} seeds)"
+            for ax, values in ((ax_reach, moving_ratio(reached, window, at=keep)),
+                               (ax_correct, correct)):
+                mean, lo, hi = _band(values, seed=i)
+                ax.plot(x, mean, color=colour, lw=1.5, label=label)
+                ax.fill_between(x, lo, hi, color=colour, alpha=0.2, lw=0)
+        _title(ax_reach, f"ratio of reaching (moving window of {window} episodes)", fontsize=10)
+        ax_reach.set_ylim(-0.02, 1.02)
+        for ax in (ax_reach, ax_correct):
+            ax.legend(fontsize=8, loc="lower right")  # in place of the last one
+        self.suptitle.set_text(f"{title} — mean over seeds, 95% bootstrap band")
+        return self.fig
 
 
 # ---------------------------------------------------------------------------- distributions
@@ -824,22 +847,40 @@ BUILDERS = {"curves": learning_curves_figure,
             "episodes": episodes_distribution_figure,
             "sensitivity": sensitivity_figure, "heatmap": heatmap_figure}
 
+#: The figures this thread draws one picture after another on (:func:`_reused`).
+_REUSED = threading.local()
+
+
+def _reused(cls):
+    """This thread's instance of ``cls`` (:class:`Figure11` or :class:`LearningCurves`), made on
+    first use: a job draws on the one the jobs before it in this process drew on, which saves
+    making its axes and ticks again (each picture is still a new figure's)."""
+    made = getattr(_REUSED, "figures", None)
+    if made is None:
+        made = _REUSED.figures = {}
+    if cls not in made:
+        made[cls] = cls()
+    return made[cls]
+
 
 def render_job(kind: str, args: dict, dpi: int = DPI) -> list[bytes]:
     """Figures of the report as encoded bytes: ``[PNG of BUILDERS[kind](**args)]``; for
     ``kind="paths"`` the PNG of :func:`paths_figure` (a Pillow picture) at ``dpi``; for
     ``kind="gif"`` ``[path_gif(**args)]``; for ``kind="figure11"`` one PNG of Figure 11 per
     item of ``args["runs"]`` (``trace`` and ``title``), drawn in turn on one
-    :class:`Figure11`. A pure function of its arguments (plain arrays, lakes and strings), so
-    it gives the same bytes in this process or in a worker."""
+    :class:`Figure11`; the learning curves are drawn on one :class:`LearningCurves` too. A pure
+    function of its arguments (plain arrays, lakes and strings), so it gives the same bytes in
+    this process or in a worker."""
     if kind == "gif":
         return [path_gif(**args)]
     if kind in ("paths", "values"):
         return [image_png((paths_figure if kind == "paths" else value_figure)(**args, dpi=dpi))]
     if kind == "figure11":
-        canvas = Figure11()
+        canvas = _reused(Figure11)
         return [figure_png(canvas.draw(run["trace"], run["title"]), dpi)
                 for run in args["runs"]]
+    if kind == "curves":
+        return [figure_png(_reused(LearningCurves).draw(**args), dpi)]
     return [figure_png(BUILDERS[kind](**args), dpi)]
 
 
