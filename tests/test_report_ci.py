@@ -88,6 +88,29 @@ def test_within_interval_numbers_and_never():
     assert not within_interval(None, 100.0, 200.0, share_low=NAN, count=8)
 
 
+def test_intervals_are_numpys_draw_for_draw():
+    """``bootstrap_ci`` keeps the resampled rows of each seed and sample size (every cell with
+    as many seeds draws the same): the intervals are still numpy's, for sizes seen before or
+    not, NaNs dropped; ``bootstrap_band`` the same with a seed of any integer type. (Up to the
+    last bits: the package's tails are ``(1 - 0.95) / 2``, not 0.025; another draw would move
+    the ends by about 1e-3.)"""
+    from frozenlab.metrics import bootstrap_band, bootstrap_ci
+    from independent import numpy_interval
+
+    rng = np.random.default_rng(11)
+    for size in (20, 7, 20, 2, 7, 20, 3):
+        x = rng.normal(size=size)
+        x[rng.random(size) < 0.2] = np.nan
+        assert bootstrap_ci(x)[1:] == pytest.approx(numpy_interval(x), rel=0, abs=1e-12)
+        assert bootstrap_ci(x) == bootstrap_ci(x.copy())  # again, from the kept rows
+    curves = rng.random((6, 40))
+    rows = np.random.default_rng(3).integers(0, 6, size=(400, 6))
+    expected = np.quantile(curves[rows].mean(axis=1), [0.025, 0.975], axis=0)
+    for seed in (3, np.int64(3), np.uint8(3)):
+        _mean, lo, hi = bootstrap_band(curves, seed=seed)
+        assert np.stack([lo, hi]) == pytest.approx(expected, rel=0, abs=1e-12)
+
+
 def test_within_interval_refuses_bad_input():
     with pytest.raises(ValueError, match="^value: .*None for never"):
         within_interval(NAN, 0.0, 1.0)

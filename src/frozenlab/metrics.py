@@ -20,6 +20,7 @@ computed here: :func:`bootstrap_ci` (one metric), :func:`bootstrap_band` (a curv
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -100,11 +101,28 @@ def share_correct_late(ok: np.ndarray) -> float | None:
     return float(ok[ok.size // 2:].mean())
 
 
-def _resampled_means(x: np.ndarray, n_boot: int, rng: np.random.Generator) -> np.ndarray:
+def _resampled_means(x: np.ndarray, n_boot: int, rng) -> np.ndarray:
     """Means of ``n_boot`` resamples (with replacement) of the rows of ``x``: shape
-    ``(n_boot,) + x.shape[1:]``."""
-    idx = rng.integers(0, x.shape[0], size=(n_boot, x.shape[0]))
+    ``(n_boot,) + x.shape[1:]``. ``rng``: a generator, or a seed for a new one (an integer
+    seed's draws are kept, see :func:`_first_resamples`)."""
+    n = x.shape[0]
+    if isinstance(rng, np.random.Generator):
+        idx = rng.integers(0, n, size=(n_boot, n))
+    elif isinstance(rng, int | np.integer) and not isinstance(rng, bool):
+        idx = _first_resamples(n, n_boot, int(rng))
+    else:
+        idx = np.random.default_rng(rng).integers(0, n, size=(n_boot, n))
     return x[idx].mean(axis=1)
+
+
+@functools.lru_cache(maxsize=8)
+def _first_resamples(n: int, n_boot: int, seed: int) -> np.ndarray:
+    """The rows of ``n_boot`` resamples of ``n`` rows, the first draw of a new generator seeded
+    ``seed`` (read-only), kept: every table cell with as many seeds resamples the same rows,
+    and drawing them took half of each interval's time."""
+    idx = np.random.default_rng(seed).integers(0, n, size=(n_boot, n))
+    idx.flags.writeable = False
+    return idx
 
 
 def _tails(confidence: float) -> tuple[float, float]:
@@ -129,7 +147,7 @@ def bootstrap_ci(values, confidence: float = 0.95, n_boot: int = 10_000,
     mean = float(x.mean())
     if x.size == 1 or np.all(x == x[0]):
         return mean, mean, mean
-    lo, hi = np.quantile(_resampled_means(x, n_boot, np.random.default_rng(seed)), tails)
+    lo, hi = np.quantile(_resampled_means(x, n_boot, seed), tails)
     return mean, float(lo), float(hi)
 
 
@@ -142,7 +160,7 @@ def bootstrap_band(curves, confidence: float = 0.95, n_boot: int = 400,
     mean = curves.mean(axis=0)
     if curves.shape[0] < 2:
         return mean, mean.copy(), mean.copy()
-    means = _resampled_means(curves, n_boot, np.random.default_rng(seed))  # (n_boot, points)
+    means = _resampled_means(curves, n_boot, seed)  # (n_boot, points)
     lo, hi = np.quantile(means, tails, axis=0)
     return mean, lo, hi
 
