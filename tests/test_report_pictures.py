@@ -95,3 +95,43 @@ def test_png_bytes_decode_to_the_same_pixels_in_pillow():
                 np.zeros((0, 2, 3), dtype=np.uint8)):
         with pytest.raises(ValueError, match="pixels: expected"):
             figures.png_bytes(bad)
+
+
+def test_episodes_figure_boxes_colours_and_labels_inside():
+    """One box per group that has values, at its place, in its algorithm's colour; episode
+    counts with thousands separators (no mathtext on a log scale either); every label, the
+    longest tick label and the axis label included, inside the picture."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.colors import to_hex
+
+    rng = np.random.default_rng(1)
+    linear = [("mc", "original", 90_000 + rng.integers(0, 9_000, 5), 20),
+              ("mc", "valid", np.array([np.nan]), 20),  # no seed found one: no box
+              ("sarsa", "original", 15_000 + rng.integers(0, 4_000, 20), 20),
+              ("q_learning", "original", 4_000 + rng.integers(0, 4_000, 20), 20)]
+    log = [("mc", "original", np.array([900.0, 2_000.0, 2_500.0]), 3),
+           ("q_learning", "reshaped", np.array([30.0, 80.0, 150.0]), 3)]
+    for groups, scale in ((linear, "linear"), (log, "log")):
+        fig = figures.episodes_distribution_figure(groups, "t")
+        FigureCanvasAgg(fig).draw()
+        (ax,) = fig.axes
+        assert ax.get_yscale() == scale
+        medians = [line for line in ax.lines if to_hex(line.get_color()) == "#000000"]
+        with_values = [i + 1 for i, g in enumerate(groups) if np.isfinite(g[2]).any()]
+        assert sorted(float(np.mean(m.get_xdata())) for m in medians) == with_values
+        outlines = [line for line in ax.lines  # a box: a closed line of 5 points
+                    if line.get_linestyle() != "None" and len(line.get_xdata()) == 5]
+        boxes = {float(np.ptp(line.get_xdata()) / 2 + np.min(line.get_xdata())):
+                 to_hex(line.get_color()) for line in outlines}
+        assert boxes == {float(i): figures.COLOURS[groups[i - 1][0]] for i in with_values}
+        low, high = ax.get_ylim()
+        shown = [t for t in ax.get_yticklabels()
+                 if t.get_text() and low <= t.get_position()[1] <= high]
+        assert shown and all("$" not in t.get_text() for t in shown)
+        if scale == "linear":
+            assert "100,000" in {t.get_text() for t in shown}
+        picture = fig.bbox
+        for text in [*shown, ax.yaxis.label, ax.title, *ax.get_xticklabels()]:
+            box = text.get_window_extent()
+            assert picture.x0 <= box.x0 and box.x1 <= picture.x1, text.get_text()
+            assert picture.y0 <= box.y0 and box.y1 <= picture.y1, text.get_text()

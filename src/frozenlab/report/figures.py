@@ -383,30 +383,39 @@ class LearningCurves:
 # ---------------------------------------------------------------------------- distributions
 def episodes_distribution_figure(groups: list[tuple[str, str, np.ndarray, int]],
                                  title: str) -> Figure:
-    """Episodes to a correct policy: a box and the seeds as dots per group.
+    """Episodes to a correct policy: a box and the seeds as dots per group (a log scale when
+    the values span more than a factor of 50), the episode counts with thousands separators.
 
     ``groups`` holds ``(algorithm, environment, values, seeds)``: the values of the seeds that
     found a correct policy, and how many seeds ran (shown as ``k/n``).
     """
+    from matplotlib.ticker import NullFormatter, StrMethodFormatter
+
     fig = _new_figure(figsize=(max(6.0, 0.9 * len(groups) + 2), 4.6))
     ax = fig.subplots()
     rng = np.random.default_rng(0)
     positions = np.arange(1, len(groups) + 1)
     finite = [np.asarray(v, dtype=float)[np.isfinite(v)] for _, _, v, _ in groups]
     algorithms = list(dict.fromkeys(a for a, _, _, _ in groups))
+    boxes: dict[str, tuple[list, list]] = {a: ([], []) for a in algorithms}
     for pos, (algorithm, _env, _v, _n), values in zip(positions, groups, finite, strict=True):
-        colour = _colour(algorithm, algorithms.index(algorithm))
         if values.size:
-            ax.boxplot([values], positions=[pos], widths=0.55, showfliers=False,
-                       medianprops={"color": "black"},
-                       boxprops={"color": colour}, whiskerprops={"color": colour},
-                       capprops={"color": colour})
+            boxes[algorithm][0].append(values)
+            boxes[algorithm][1].append(pos)
             ax.plot(pos + rng.uniform(-0.18, 0.18, values.size), values, "o", ms=3.5,
-                    color=colour, alpha=0.7)
+                    color=_colour(algorithm, algorithms.index(algorithm)), alpha=0.7)
+    for i, (algorithm, (data, where)) in enumerate(boxes.items()):
+        if data:  # one call per colour: the boxes of an algorithm's groups
+            colour = _colour(algorithm, i)
+            ax.boxplot(data, positions=where, widths=0.55, showfliers=False,
+                       medianprops={"color": "black"}, boxprops={"color": colour},
+                       whiskerprops={"color": colour}, capprops={"color": colour})
     everything = np.concatenate(finite) if finite else np.array([])
     positive = everything[everything > 0]
     if positive.size and positive.max() / positive.min() > 50:
-        ax.set_yscale("log")
+        ax.set_yscale("log")  # a factor of 50 holds a whole decade: a labelled tick
+        ax.yaxis.set_minor_formatter(NullFormatter())
+    ax.yaxis.set_major_formatter(StrMethodFormatter("{x:,.0f}"))
     top = ax.get_ylim()[1]
     for pos, (_a, _e, _v, seeds), values in zip(positions, groups, finite, strict=True):
         ax.annotate(f"{values.size}/{seeds}", (pos, 1.0), xycoords=("data", "axes fraction"),
@@ -421,7 +430,11 @@ def episodes_distribution_figure(groups: list[tuple[str, str, np.ndarray, int]],
     _unlabelled(ax.xaxis, ax.yaxis)
     _title(ax, f"{title}\n(k/n above each box: seeds that found a correct policy)",
            fontsize=10, pad=18)
-    _margins(fig, 0.72, 0.15, 0.53, 0.7)
+    # room on the left for the longest tick label in view and the axis label beside it
+    low, high = ax.get_ylim()
+    labels = [ax.yaxis.get_major_formatter()(v) for v in ax.yaxis.get_major_locator()()
+              if low <= v <= high]
+    _margins(fig, 0.4 + _text_inches(max(labels, key=len, default=""), 10), 0.15, 0.53, 0.7)
     return fig
 
 
