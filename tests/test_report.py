@@ -495,7 +495,8 @@ def test_figure11_drawn_in_turn_on_one_figure_equals_a_new_figure(source):
 def test_curves_and_figure11_jobs_drawn_in_turn_equal_new_figures():
     """The learning-curves and Figure 11 jobs of one process draw on the figure the jobs before
     them drew on; each picture must be a new figure's, whatever came before (longer or shorter
-    runs, more or fewer algorithms, another window, a run that never reaches the goal)."""
+    runs, more or fewer algorithms, another window, a run that never reaches the goal, a job
+    that failed half-way)."""
     rng = np.random.default_rng(5)
 
     def curves(algorithms, seeds, episodes):
@@ -508,7 +509,13 @@ def test_curves_and_figure11_jobs_drawn_in_turn_equal_new_figures():
             {"curves": curves(["double_q"], 2, 150), "title": "b", "window": 10},
             {"curves": curves(["sarsa", "expected_sarsa"], 3, 800), "title": "c",
              "window": 50}]
-    for args in jobs:
+    broken = {"curves": {"mc": jobs[0]["curves"]["mc"], "sarsa": {"reached": np.ones(3)}},
+              "title": "d", "window": 5}  # fails half-way, after drawing a line
+    for args in [jobs[0], broken, *jobs[1:]]:
+        if args is broken:
+            with pytest.raises(ValueError):
+                fig_mod.render_job("curves", args, dpi=40)
+            continue
         assert fig_mod.render_job("curves", args, dpi=40) == \
             [fig_mod.figure_png(fig_mod.LearningCurves().draw(**args), dpi=40)]
 

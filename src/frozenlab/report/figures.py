@@ -888,12 +888,17 @@ def render_job(kind: str, args: dict, dpi: int = DPI) -> list[bytes]:
         return [path_gif(**args)]
     if kind in ("paths", "values"):
         return [image_png((paths_figure if kind == "paths" else value_figure)(**args, dpi=dpi))]
-    if kind == "figure11":
-        canvas = _reused(Figure11)
-        return [figure_png(canvas.draw(run["trace"], run["title"]), dpi)
-                for run in args["runs"]]
-    if kind == "curves":
-        return [figure_png(_reused(LearningCurves).draw(**args), dpi)]
+    if kind in ("figure11", "curves"):
+        cls = Figure11 if kind == "figure11" else LearningCurves
+        canvas = _reused(cls)
+        try:
+            if kind == "curves":
+                return [figure_png(canvas.draw(**args), dpi)]
+            return [figure_png(canvas.draw(run["trace"], run["title"]), dpi)
+                    for run in args["runs"]]
+        except BaseException:
+            _REUSED.figures.pop(cls, None)  # a job that failed half-way: a new figure next
+            raise
     return [figure_png(BUILDERS[kind](**args), dpi)]
 
 
