@@ -737,6 +737,83 @@ def test_report_on_binned_and_full_stores(study_dir, study_dir_full, tmp_path):
                 (tmp_path / "b" / "figures" / name).read_bytes(), name
 
 
+def test_recompute_traces_in_order_on_processes_as_a_full_store_keeps_them(
+        study_dir, study_dir_full, monkeypatch):
+    """``store.recompute_traces`` trains binned runs again, here or on two processes: the
+    arrays a full store keeps of the same runs (values and dtypes), in the order asked; a Q
+    table that differs from the stored one is an error; closing it early ends its workers."""
+    import multiprocessing
+    import os
+
+    from frozenlab.study import runner, store
+
+    ids = list(store.load_results(study_dir)["run_id"])[::-3]  # out of the store's order
+    names = [name for name, _dtype in store.TRACE_ARRAYS]
+    kept = store.load_arrays(study_dir_full, ids, [f"trace.{n}" for n in names])
+    for workers in (1, 2):
+        got = list(store.recompute_traces(study_dir, ids, workers))
+        assert [rid for rid, _ in got] == ids
+        for rid, arrays in got:
+            for name in names:
+                want = kept[rid][f"trace.{name}"]
+                if want is None:
+                    assert arrays[name] is None, (rid, name)
+                else:
+                    assert arrays[name].dtype == want.dtype and np.array_equal(
+                        arrays[name], want, equal_nan=True), (rid, name)
+    before = set(multiprocessing.active_children())
+    running = store.recompute_traces(study_dir, ids, 2)
+    next(running)
+    workers = set(multiprocessing.active_children()) - before
+    assert len(workers) == 2
+    running.close()
+    for proc in workers:  # gone (the pool's own thread may be the one that reaps them)
+        proc.join(10)
+        with pytest.raises(ProcessLookupError):
+            os.kill(proc.pid, 0)
+
+    real = runner.compute_result
+
+    def other_bits(config):
+        result = real(config)
+        result.q[0, 0] += 1e-12
+        return result
+
+    monkeypatch.setattr(runner, "compute_result", other_bits)
+    with pytest.raises(store.StoreError, match="its Q table differs"):
+        list(store.recompute_traces(study_dir, ids[:1]))
+
+
+@pytest.mark.slow
+def test_report_recomputes_figure11_runs_on_processes(study_dir, study_dir_full, tmp_path,
+                                                      monkeypatch):
+    """With Figure 11's runs recomputed on two processes, the report of a binned store draws
+    the Figure 11s of the full store, byte for byte; a bad number of processes is refused."""
+    from frozenlab.report import build
+    from frozenlab.study import runner
+
+    monkeypatch.setattr(build, "_PARALLEL_STEPS", 0)
+    asked = []
+    real = runner.compute_results
+
+    def spy(configs, workers=1):
+        asked.append((len(configs), workers))
+        return real(configs, workers)
+
+    monkeypatch.setattr(runner, "compute_results", spy)
+    a = make_report(study_dir, tmp_path / "a", dpi=40, recompute_workers=2)
+    assert asked == [(9, 2)]  # the 9 representatives, on two processes
+    make_report(study_dir_full, tmp_path / "b", dpi=40)
+    names = sorted(p.name for p in a.figures if p.name.startswith("fig11_"))
+    assert len(names) == 9
+    for name in names:
+        assert (tmp_path / "a" / "figures" / name).read_bytes() == \
+            (tmp_path / "b" / "figures" / name).read_bytes(), name
+    for bad in (0, 1.5, True, "2"):
+        with pytest.raises(ValueError, match="recompute_workers: expected an integer >= 1"):
+            make_report(study_dir, tmp_path / "c", recompute_workers=bad)
+
+
 def test_report_curves_from_wide_bins(tmp_path):
     """A binned store whose bins hold several episodes still gives its learning curves."""
     study = tmp_path / "wide.toml"

@@ -41,7 +41,7 @@ def report(
     try:
         from ..report import make_report
 
-        built = make_report(directory, out, renderer=renderer)
+        built = make_report(directory, out, renderer=renderer, recompute_workers=None)
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     finally:

@@ -141,9 +141,9 @@ def reproduce(
     result = report.to_dict()
     result["report"] = None
     if not no_report:
-        from ..report import build_report
+        from ..report import make_report
 
-        result["report"] = str(build_report(out))
+        result["report"] = str(make_report(out, recompute_workers=None).html)
         if not quiet and not json_out:
             typer.echo(f"report: {result['report']}")
     if json_out:

@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from .._files import atomic_write_bytes
+from .._system import available_cores
 from ..defaults import GAMMA
 from ..metrics import CORRECT_TOLERANCE
 from . import figures as fig_mod
@@ -121,6 +122,10 @@ def _bin_shares(arrays: dict, name: str) -> tuple[np.ndarray, np.ndarray]:
 _RUN_COLUMNS = ("q", "trace.outcome", "trace.greedy_length", "trace.greedy_success",
                 "curve.episode", "curve.reached", "curve.correct")
 _FIG11_COLUMNS = ("trace.outcome", "trace.length", "trace.return")
+#: Figure 11's runs whose trace the store does not keep are trained again on every core when
+#: they take more steps than this in all (about 1.5 s on one core here), else in this process
+#: (starting a worker takes about 2 s).
+_PARALLEL_STEPS = 10**8
 
 
 class _Runs:
@@ -133,6 +138,8 @@ class _Runs:
         self._models = {}
         self._arrays: dict[str, dict] = {}
         self._batched = getattr(source, "load_arrays", None)
+        self._recomputing = None  # (run ids to come, the iterator of recompute_traces)
+        self._recomputed: dict[str, dict] = {}
 
     def prefetch(self, run_ids, columns, extra: dict | None = None) -> None:
         """Read ``columns`` of these runs, and ``extra[id]`` of some, at once (if the source
@@ -164,16 +171,57 @@ class _Runs:
     def policy(self, row) -> np.ndarray:
         return fig_mod.greedy_policy(self.q(row), self.model(row))
 
+    def recompute(self, rows, workers: int) -> None:
+        """Start training again, in this order, those of ``rows`` whose trace the store does not
+        keep (where the source can: ``recompute_traces``), on ``workers`` processes if they
+        take more than :data:`_PARALLEL_STEPS` steps in all; :meth:`figure11_trace` takes them
+        as they come. Call after :meth:`prefetch` of ``trace.outcome``."""
+        recompute = getattr(self.source, "recompute_traces", None)
+        todo = [row for row in rows if (arrays := self._read(row["run_id"], "trace.outcome"))
+                is not None and arrays["trace.outcome"] is None]
+        if recompute is None or not todo:
+            return
+        steps = pd.to_numeric(pd.Series([row.get("steps") for row in todo]),
+                              errors="coerce").fillna(0).sum()
+        ids = [str(row["run_id"]) for row in todo]
+        self._recomputing = (set(ids), recompute(self.directory, ids,
+                                                 workers if steps > _PARALLEL_STEPS else 1))
+
+    def close(self) -> None:
+        """Stop a recomputation still running (its workers end at once)."""
+        if self._recomputing is not None:
+            self._recomputing[1].close()
+            self._recomputing = None
+
+    def _recomputed_trace(self, rid: str) -> dict | None:
+        if self._recomputing is None or rid not in self._recomputing[0]:
+            return None
+        waiting, iterator = self._recomputing
+        while rid not in self._recomputed:
+            got, arrays = next(iterator)
+            self._recomputed[got] = arrays
+        waiting.discard(rid)
+        if not waiting:  # the last one: the iterator ends, and its workers with it
+            for _ in iterator:
+                pass
+            self._recomputing = None
+        return self._recomputed.pop(rid)
+
     def figure11_trace(self, row) -> dict[str, np.ndarray]:
         """The columns Figure 11 draws (``episode``, ``outcome``, ``length``, ``return``), as
         plain arrays (cheap to send to a worker); a trace the store does not keep is
-        recomputed by the source's ``load_trace``."""
+        recomputed (:meth:`recompute`, or by the source's ``load_trace``)."""
         arrays = self._read(row["run_id"], *_FIG11_COLUMNS)
         if arrays is not None and arrays["trace.outcome"] is not None:
             n = len(arrays["trace.outcome"])  # copies: views would keep whole files' columns
             return {"episode": np.arange(1, n + 1, dtype=np.int32),
                     **{name: np.array(arrays[f"trace.{name}"]) for name in ("outcome", "length",
                                                                             "return")}}
+        recomputed = self._recomputed_trace(str(row["run_id"]))
+        if recomputed is not None:
+            n = len(recomputed["outcome"])
+            return {"episode": np.arange(1, n + 1, dtype=np.int32),
+                    **{name: recomputed[name] for name in ("outcome", "length", "return")}}
         trace = self.source.load_trace(self.directory, row["run_id"])
         return {name: trace[name].to_numpy() for name in ("episode", "outcome", "length",
                                                            "return")}
@@ -218,7 +266,8 @@ class _Figure:
 
 def make_report(dir, out=None, *, source: ResultsSource | None = None,
                 dpi: int = fig_mod.DPI, workers: int | None = None,
-                renderer: fig_mod.Renderer | None = None) -> ReportBuild:
+                renderer: fig_mod.Renderer | None = None,
+                recompute_workers: int | None = 1) -> ReportBuild:
     """Build the whole report; see :func:`build_report`. Returns every path written, the tidy
     table, the claims and a one-line summary per table.
 
@@ -229,7 +278,20 @@ def make_report(dir, out=None, *, source: ResultsSource | None = None,
     left; the files are the same either way. Files are written on a thread of their own.
     ``renderer``: one started earlier (``frozenlab report`` starts it before importing this
     module, so the workers import while this process does), used instead of ``workers`` and
-    ``dpi`` and closed when the figures are drawn."""
+    ``dpi`` and closed when the figures are drawn.
+
+    ``recompute_workers``: processes that train again the runs Figure 11 shows when the store
+    keeps only their binned curves and they are long (more than :data:`_PARALLEL_STEPS` steps
+    in all); None for one per available core. They are spawned by ``multiprocessing``, which
+    imports the caller's ``__main__`` again: a script that asks for more than 1 needs the
+    ``if __name__ == "__main__":`` guard (``frozenlab report`` and ``frozenlab reproduce``
+    use every core)."""
+    if recompute_workers is None:
+        recompute_workers = available_cores()
+    if (isinstance(recompute_workers, bool) or not isinstance(recompute_workers, int)
+            or recompute_workers < 1):
+        raise ValueError(f"recompute_workers: expected an integer >= 1 or None, got "
+                         f"{recompute_workers!r}")
     if renderer is None:
         renderer = fig_mod.Renderer(workers, dpi=dpi)
     with renderer, _Writer() as writer:
@@ -249,7 +311,7 @@ def make_report(dir, out=None, *, source: ResultsSource | None = None,
                         strict=True)]
             results = everything[np.asarray(keep, dtype=bool)].reset_index(drop=True)
         figures, paths, lake_maps, optimal_paths = _collect(results, source, dir,
-                                                            renderer.submit)
+                                                            renderer.submit, recompute_workers)
         grid_figures = _sensitivity(everything, renderer.submit) if chosen else []
         # tables and claims while the figures are drawn
         tables = build_tables(results)
@@ -398,7 +460,8 @@ def _sensitivity(results: pd.DataFrame, submit) -> list[_Figure]:
 _FIG11_JOB = 9
 
 
-def _collect(results: pd.DataFrame, source: ResultsSource, dir, submit):
+def _collect(results: pd.DataFrame, source: ResultsSource, dir, submit,
+             recompute_workers: int = 1):
     """Read what every figure shows and hand the drawing jobs to ``submit(kind, args)``.
     Returns the figures in the report's order, every run's final greedy path, the lakes and an
     optimal path per lake (for the claims).
@@ -407,8 +470,9 @@ def _collect(results: pd.DataFrame, source: ResultsSource, dir, submit):
     ``load_arrays``), each followed by the jobs it allows, so the workers draw from the start
     while this process reads: the Q tables (small) for the paths, value functions and GIFs;
     then what the Figure 11s need, the longest jobs, which show only each cell's
-    representative run; then what the learning curves need. Within a pass the lake with the
-    longest runs goes first, and its longest jobs."""
+    representative run (trained again on ``recompute_workers`` processes where the store
+    keeps only binned curves, see :meth:`_Runs.recompute`); then what the learning curves
+    need. Within a pass the lake with the longest runs goes first, and its longest jobs."""
     from ..planning import value_iteration
 
     runs = _Runs(source, dir, results)
@@ -503,24 +567,30 @@ def _collect(results: pd.DataFrame, source: ResultsSource, dir, submit):
     # one figure
     runs.prefetch(results["run_id"], _FIG11_COLUMNS[:1],
                   extra={rep["run_id"]: _FIG11_COLUMNS[1:] for rep in representatives.values()})
-    for lake in by_work:
-        batch = []
-        for env in envs_of[lake]:
-            for algorithm in cell_algorithms(lake, env):
-                rep = representatives[lake, env, algorithm]
-                seed = int(rep["seed"])
-                text = where(lake, env, algorithm)
-                fig = shown["fig11", lake, env, algorithm] = _Figure(
-                    "Figure 11 (one run per cell)", f"{text}, seed {seed}",
-                    f"figures/fig11_{_safe(algorithm, lake, env)}.png")
-                batch.append((fig, {"trace": runs.figure11_trace(rep),
-                                    "title": f"{text}: seed {seed} (median ratio of reaching "
-                                             f"of {len(cells[lake, env, algorithm])} seeds)"}))
-        for start in range(0, len(batch), _FIG11_JOB):
-            chunk = batch[start:start + _FIG11_JOB]
-            handle = submit("figure11", {"runs": [run for _fig, run in chunk]})
-            for i, (fig, _run) in enumerate(chunk):
-                fig.job, fig.index = handle, i
+    runs.recompute([representatives[lake, env, algorithm] for lake in by_work
+                    for env in envs_of[lake] for algorithm in cell_algorithms(lake, env)],
+                   recompute_workers)
+    try:
+        for lake in by_work:
+            batch = []
+            for env in envs_of[lake]:
+                for algorithm in cell_algorithms(lake, env):
+                    rep = representatives[lake, env, algorithm]
+                    seed = int(rep["seed"])
+                    text = where(lake, env, algorithm)
+                    fig = shown["fig11", lake, env, algorithm] = _Figure(
+                        "Figure 11 (one run per cell)", f"{text}, seed {seed}",
+                        f"figures/fig11_{_safe(algorithm, lake, env)}.png")
+                    batch.append((fig, {"trace": runs.figure11_trace(rep),
+                                        "title": f"{text}: seed {seed} (median ratio of reaching "
+                                                 f"of {len(cells[lake, env, algorithm])} seeds)"}))
+            for start in range(0, len(batch), _FIG11_JOB):
+                chunk = batch[start:start + _FIG11_JOB]
+                handle = submit("figure11", {"runs": [run for _fig, run in chunk]})
+                for i, (fig, _run) in enumerate(chunk):
+                    fig.job, fig.index = handle, i
+    finally:
+        runs.close()  # after an error: stop the recomputation
 
     # 3. every seed's learning curves, and the distributions of episodes to a correct policy
     runs.prefetch(results["run_id"], [c for c in _RUN_COLUMNS if c not in _FIG11_COLUMNS

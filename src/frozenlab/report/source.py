@@ -16,6 +16,11 @@ And ``load_arrays(directory, run_ids, columns)``: many runs' stored arrays at on
 ``frozenlab.study.store.load_arrays`` returns them ({run id: {column: array or None}};
 columns ``q``, ``curve.<name>``, ``trace.<name>``). The report then reads each run's Q table
 and learning curves, and Figure 11's columns, from one call each instead of a call per run.
+
+And ``recompute_traces(directory, run_ids, workers)``: the traces of runs kept as binned
+curves, trained again on ``workers`` processes, as ``(run id, arrays)`` in order
+(``frozenlab.study.store.recompute_traces``). The report recomputes Figure 11's runs so when
+they are long enough to be worth starting processes for.
 """
 
 from __future__ import annotations
@@ -77,6 +82,10 @@ class StoreSource:
         """:func:`frozenlab.study.store.load_arrays`: one read per batch file, these columns
         only (Parquet page checksums checked)."""
         return store.load_arrays(directory, run_ids, columns, extra)
+
+    def recompute_traces(self, directory, run_ids, workers: int = 1):
+        """:func:`frozenlab.study.store.recompute_traces`."""
+        return store.recompute_traces(directory, run_ids, workers)
 
     def run_model(self, directory, run_id) -> TabularModel:
         return store.run_model(directory, run_id)

@@ -31,7 +31,7 @@ import sys
 import threading
 import time
 from collections import OrderedDict, deque
-from collections.abc import Callable
+from collections.abc import Callable, Generator
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -39,8 +39,8 @@ from .._system import available_cores
 from .config import Study, run_id, train_kwargs
 from .store import TRACES, ResultsStore, make_record, write_batch
 
-__all__ = ["run_study", "compute", "compute_result", "make_batches", "RunReport",
-           "StudyInterrupted", "BACKENDS"]
+__all__ = ["run_study", "compute", "compute_result", "compute_results", "make_batches",
+           "RunReport", "StudyInterrupted", "BACKENDS"]
 
 BACKENDS = ("local", "ray")
 #: Batches per worker (load balance against per-task overhead) and runs per batch at most.
@@ -362,26 +362,58 @@ def _here(store: ResultsStore, batch: list[dict], traces: str, bar: _Progress,
     _done(report, bar, len(records), _steps(records))
 
 
-def _run_local(store: ResultsStore, batches: list[list[dict]], workers: int, traces: str,
-               bar: _Progress, report: RunReport) -> None:
+@contextlib.contextmanager
+def _pool(procs: int):
+    """``procs`` spawned worker processes (:func:`_worker_init`), as a
+    ``ProcessPoolExecutor``: never forked (numba and threads), and started while SIGINT is
+    ignored, so they inherit "ignored" through exec and a Ctrl-C during their start-up reaches
+    only this process. Leaving the block normally waits for their tasks; leaving it by an
+    exception (Ctrl-C, a failed task) stops them at once."""
     import multiprocessing
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures import ProcessPoolExecutor
 
-    # Workers are spawned (never forked: numba and threads) while SIGINT is ignored, so they
-    # inherit "ignored" through exec and a Ctrl-C during their start-up reaches only the parent.
     main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main_thread else None
-    children_before = set(multiprocessing.active_children())
-    procs = min(workers - 1, len(batches) - 1)
-    pool = ProcessPoolExecutor(max_workers=procs, mp_context=multiprocessing.get_context("spawn"),
-                               initializer=_worker_init)
+    try:
+        children_before = set(multiprocessing.active_children())
+        pool = ProcessPoolExecutor(max_workers=procs,
+                                   mp_context=multiprocessing.get_context("spawn"),
+                                   initializer=_worker_init)
+        pings = [pool.submit(_ping) for _ in range(procs)]  # start them importing now
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGINT, previous)
     clean = False
     try:
-        try:
-            pings = [pool.submit(_ping) for _ in range(procs)]  # start them importing now
-        finally:
-            if main_thread:
-                signal.signal(signal.SIGINT, previous)
+        yield pool
+        for ping in pings:
+            ping.result()
+        clean = True
+    finally:
+        if clean:
+            pool.shutdown(wait=True)
+        else:  # stop the workers now
+            # The pool's workers are the child processes started since it was made (the
+            # executor has no public call that kills its workers before Python 3.14's
+            # kill_workers()); each is a multiprocessing.Process, killed and joined by its own
+            # handle, so a pid reused after a worker was reaped is never signalled.
+            processes = [p for p in multiprocessing.active_children()
+                         if p not in children_before]
+            pool.shutdown(wait=False, cancel_futures=True)
+            for proc in processes:
+                with contextlib.suppress(Exception):
+                    proc.kill()
+            for proc in processes:
+                with contextlib.suppress(Exception):
+                    proc.join(5)
+
+
+def _run_local(store: ResultsStore, batches: list[list[dict]], workers: int, traces: str,
+               bar: _Progress, report: RunReport) -> None:
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    procs = min(workers - 1, len(batches) - 1)
+    with _pool(procs) as pool:
         warm_up([c for batch in batches for c in batch])
         queue = deque(batches)
         pending: dict = {}
@@ -400,26 +432,23 @@ def _run_local(store: ResultsStore, batches: list[list[dict]], workers: int, tra
                 pending.pop(fut)
                 runs, steps = fut.result()
                 _done(report, bar, runs, steps)
-        for ping in pings:
-            ping.result()
-        clean = True
-    finally:
-        if clean:
-            pool.shutdown(wait=True)
-        else:  # Ctrl-C or a failed run: stop the workers now, keep what finished
-            # The pool's workers are the child processes started since it was made (the
-            # executor has no public call that kills its workers before Python 3.14's
-            # kill_workers()); each is a multiprocessing.Process, killed and joined by its own
-            # handle, so a pid reused after a worker was reaped is never signalled.
-            processes = [p for p in multiprocessing.active_children()
-                         if p not in children_before]
-            pool.shutdown(wait=False, cancel_futures=True)
-            for proc in processes:
-                with contextlib.suppress(Exception):
-                    proc.kill()
-            for proc in processes:
-                with contextlib.suppress(Exception):
-                    proc.join(5)
+
+
+def compute_results(configs: list[dict], workers: int = 1) -> Generator:
+    """:func:`compute_result` of each config, in their order: here with ``workers`` 1 (or one
+    config), else on ``min(workers, len(configs))`` spawned processes while this one waits (a
+    run's result does not depend on where it ran; the kernels are compiled or loaded here
+    first, as :func:`run_study` does). Closing the iterator early, or an error, stops the
+    workers at once."""
+    if workers <= 1 or len(configs) <= 1:
+        for config in configs:
+            yield compute_result(config)
+        return
+    with _pool(min(workers, len(configs))) as pool:
+        warm_up(configs)  # compiled here once (or loaded), while the workers import
+        futures = [pool.submit(compute_result, config) for config in configs]
+        for future in futures:
+            yield future.result()
 
 
 def _check_reachable(address: str, timeout: float = 5.0) -> None:

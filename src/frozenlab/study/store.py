@@ -44,7 +44,7 @@ import json
 import os
 import warnings
 from collections import OrderedDict
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Generator, Iterable, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -54,10 +54,10 @@ from ..metrics import CORRECT_TOLERANCE
 from .config import Study, canonical_json, run_id
 
 __all__ = ["load_results", "load_trace", "load_q", "load_curves", "load_arrays", "array_request",
-           "load_study", "load_run", "run_model", "recompute_run", "ResultsStore", "StoreError",
-           "CorruptRun", "make_record", "write_batch", "read_batch", "bin_curves", "bin_width",
-           "run_config", "COLUMNS", "CURVE_COLUMNS", "ARRAY_COLUMNS", "FORMAT", "STUDY_FORMAT",
-           "TRACES", "MAX_BINS"]
+           "load_study", "load_run", "run_model", "recompute_run", "recompute_traces",
+           "ResultsStore", "StoreError", "CorruptRun", "make_record", "write_batch", "read_batch",
+           "bin_curves", "bin_width", "run_config", "COLUMNS", "CURVE_COLUMNS", "ARRAY_COLUMNS",
+           "FORMAT", "STUDY_FORMAT", "TRACES", "MAX_BINS"]
 
 FORMAT = "frozenlab.batch/2"
 #: Batch formats this version reads: /1 kept the trace as list columns, /2 keeps each run's
@@ -157,14 +157,7 @@ def make_record(config: dict, result, traces: str = "binned") -> dict:
         raise ValueError(f"traces: expected one of {', '.join(TRACES)}, got {traces!r}")
     config = run_config(config)
     summary = result.summary()
-    trace = None
-    if traces == "full":
-        trace = {"outcome": result.outcomes, "length": result.lengths, "return": result.returns,
-                 "greedy_length": result.greedy_lengths,
-                 "greedy_success": result.greedy_success, "alpha_mean": result.alpha_means}
-        trace = {name: None if trace[name] is None
-                 else np.ascontiguousarray(trace[name], dtype=dtype)
-                 for name, dtype in TRACE_ARRAYS}
+    trace = _stored_trace(result) if traces == "full" else None
     return {"run_id": run_id(config), "config": config, "train_config": result.config,
             "summary": summary, "q": np.ascontiguousarray(result.q, dtype=np.float64),
             "curves": bin_curves(result, summary), "trace": trace}
@@ -879,7 +872,8 @@ def load_trace(out, rid: str, verify: bool = True, recompute: bool = False):
 
     Stored only for studies run with ``traces = "full"``; for a run kept as binned curves,
     ``recompute=True`` trains it again from its stored config (a run is a pure function of its
-    config) and checks the final Q table against the stored one (:func:`recompute_run`), else a
+    config) and checks the final Q table against the stored one (:func:`recompute_run`): the
+    table a full store would give (its arrays kept in the stored dtypes), else a
     :class:`StoreError` says so."""
     record = _READER.record(out, rid, verify=verify)
     if record["trace"] is not None:
@@ -889,11 +883,23 @@ def load_trace(out, rid: str, verify: bool = True, recompute: bool = False):
                          "ran with traces = \"binned\"); use load_curves, load_trace(..., "
                          "recompute=True), or rerun the study with traces = \"full\" into a new "
                          "directory")
-    result = recompute_run(out, rid)
-    trace = {"outcome": result.outcomes, "length": result.lengths, "return": result.returns,
-             "greedy_length": result.greedy_lengths, "greedy_success": result.greedy_success,
-             "alpha_mean": result.alpha_means}
-    return _trace_frame(record["config"], trace)
+    return _trace_frame(record["config"], _stored_trace(recompute_run(out, rid)))
+
+
+def _stored_trace(result) -> dict:
+    """A :class:`~frozenlab.TrainingResult`'s per-episode arrays as a full store keeps them:
+    the names and dtypes of :data:`TRACE_ARRAYS` (None where the run has no such array)."""
+    arrays = {"outcome": result.outcomes, "length": result.lengths, "return": result.returns,
+              "greedy_length": result.greedy_lengths, "greedy_success": result.greedy_success,
+              "alpha_mean": result.alpha_means}
+    return {name: None if arrays[name] is None else np.ascontiguousarray(arrays[name], dtype=dtype)
+            for name, dtype in TRACE_ARRAYS}
+
+
+def _check_recomputed(rid: str, record: dict, result) -> None:
+    if result.q.tobytes() != np.ascontiguousarray(record["q"], dtype=np.float64).tobytes():
+        raise StoreError(f"run {rid!r}: recomputed from its config, its Q table differs from "
+                         "the stored one (a different frozenlab or numpy?)")
 
 
 def recompute_run(out, rid: str):
@@ -904,10 +910,29 @@ def recompute_run(out, rid: str):
 
     record = _READER.record(out, rid)
     result = compute_result(record["config"])
-    if result.q.tobytes() != np.ascontiguousarray(record["q"], dtype=np.float64).tobytes():
-        raise StoreError(f"run {rid!r}: recomputed from its config, its Q table differs from "
-                         "the stored one (a different frozenlab or numpy?)")
+    _check_recomputed(rid, record, result)
     return result
+
+
+def recompute_traces(out, run_ids: Iterable[str], workers: int = 1,
+                     ) -> Generator[tuple[str, dict[str, np.ndarray | None]], None, None]:
+    """:func:`recompute_run` of many runs, on ``workers`` processes
+    (:func:`frozenlab.study.runner.compute_results`): yields ``(run id, arrays)`` in the order
+    of ``run_ids``, the arrays of each run's trace as a full store keeps them (the
+    ``trace.<name>`` arrays of :func:`load_arrays`, named without the prefix, in the dtypes of
+    :data:`TRACE_ARRAYS`). Each Q table is checked against the stored one
+    (:class:`StoreError`); closing the iterator early stops the workers."""
+    from .runner import compute_results
+
+    ids = [str(rid) for rid in run_ids]
+    records = [_READER.record(out, rid) for rid in ids]
+    results = compute_results([record["config"] for record in records], workers)
+    try:
+        for rid, record, result in zip(ids, records, results, strict=True):
+            _check_recomputed(rid, record, result)
+            yield rid, _stored_trace(result)
+    finally:
+        results.close()
 
 
 def _stored_config(out, rid: str) -> dict:
