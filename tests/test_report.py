@@ -665,6 +665,20 @@ def test_report_command_on_a_stored_study(study_dir, capsys):
     assert len(list((out / "figures").glob("*.png"))) == 9 + 3 + 3 + 3 + 1
 
 
+def test_ctrl_c_in_the_report_says_interrupted(study_dir, tmp_path, capsys, monkeypatch,
+                                               one_line_error):
+    """Ctrl-C while the report is built: status 130 and one line, no traceback (Typer turns
+    the KeyboardInterrupt into an exit status)."""
+    import frozenlab.report
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(frozenlab.report, "make_report", interrupted)
+    assert main(["report", str(study_dir), "--out", str(tmp_path / "r")]) == 130
+    assert one_line_error(capsys.readouterr().err) == "frozenlab: error: interrupted"
+
+
 def test_report_script_ends_at_once_with_its_output_whole(study_dir, tmp_path):
     """As a script, ``frozenlab report`` ends the process when it is done, without the
     interpreter's teardown (an object of ``__main__`` is never deleted), after its output

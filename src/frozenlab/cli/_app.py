@@ -70,7 +70,10 @@ def main(argv: list[str] | None = None) -> int:
         args = ["--help"]
     try:
         rv = app(args=args, prog_name="frozenlab", standalone_mode=False)
-        code = rv if isinstance(rv, int) else 0
+        if rv == 130:  # Ctrl-C: Typer turns KeyboardInterrupt into Exit(130), returned here
+            code = _fail("interrupted", 130)
+        else:
+            code = rv if isinstance(rv, int) else 0
     except typer.Exit as exc:
         code = exc.exit_code
     except typer.Abort:
