@@ -49,33 +49,27 @@ from ._core import (
 )
 
 
-@intrinsic
-def _bits_of(typingctx, x):
-    """The bits of a float64 as an int64 (a reinterpretation, no conversion)."""
-    if x != types.float64:
-        return None
+def _bitcast(source, target):
+    """A numba intrinsic that reinterprets the bits of a ``source`` value as a ``target``
+    (the same width; no conversion)."""
 
-    def codegen(context, builder, sig, args):
-        return builder.bitcast(args[0], context.get_value_type(types.int64))
+    @intrinsic
+    def reinterpret(typingctx, x):
+        if x != source:
+            return None
 
-    return types.int64(types.float64), codegen
+        def codegen(context, builder, sig, args):
+            return builder.bitcast(args[0], context.get_value_type(target))
 
+        return target(source), codegen
 
-@intrinsic
-def _float_of(typingctx, i):
-    """The float64 whose bits are the int64 ``i``."""
-    if i != types.int64:
-        return None
-
-    def codegen(context, builder, sig, args):
-        return builder.bitcast(args[0], context.get_value_type(types.float64))
-
-    return types.float64(types.int64), codegen
+    return reinterpret
 
 
-# The intrinsics as the kernel calls them (the typing context is numba's argument).
-_bits = cast("Callable[[float], np.int64]", _bits_of)
-_from_bits = cast("Callable[[np.int64], float]", _float_of)
+# As the kernel calls them (the typing context is numba's argument): the bits of a float64
+# as an int64, and the float64 whose bits are an int64.
+_bits = cast("Callable[[float], np.int64]", _bitcast(types.float64, types.int64))
+_from_bits = cast("Callable[[np.int64], float]", _bitcast(types.int64, types.float64))
 
 _ABS_BITS = np.int64(0x7FFFFFFFFFFFFFFF)
 _SIGN_BIT = np.int64(-0x8000000000000000)
