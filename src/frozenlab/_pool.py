@@ -1,0 +1,63 @@
+"""The package's one kind of worker pool: a :class:`concurrent.futures.ProcessPoolExecutor`
+whose processes are forked by multiprocessing's fork server (spawned where there is none).
+
+The study runner computes batches on it, the study store recomputes traces on it and the
+report draws its figures on it. What every worker does first (:func:`_start_worker`):
+
+- it ignores SIGINT: Ctrl-C reaches every process of the terminal's process group, and the
+  parent is the one that stops the pool (``shutdown(cancel_futures=True)``); a Ctrl-C that
+  arrives before this line runs ends that worker, and the parent sees a broken pool;
+- it ends when its parent does, watching the parent's sentinel
+  (:func:`multiprocessing.parent_process`): a worker whose parent was killed (``kill -9``)
+  does not go on computing, nor wait forever for work that will never come.
+
+The fork server is started once per process, with the modules of the first pool's
+``preload`` imported in it; later pools fork from the same server (their ``preload`` is then
+imported by each worker on first use). Like every multiprocessing start method but fork, a
+worker imports the caller's ``__main__`` again, so a script that makes a pool needs the usual
+``if __name__ == "__main__":`` guard.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+import threading
+from collections.abc import Callable, Iterable
+from concurrent.futures import ProcessPoolExecutor
+
+__all__ = ["process_pool"]
+
+
+def process_pool(workers: int, *, preload: Iterable[str] = (),
+                 initializer: Callable[[], object] | None = None) -> ProcessPoolExecutor:
+    """A pool of ``workers`` processes; ``preload`` names modules the fork server imports
+    before it forks the first worker, ``initializer`` runs in each worker after
+    :func:`_start_worker`'s set-up."""
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers: expected an integer >= 1, got {workers!r}")
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload(list(preload))
+    else:  # Windows, macOS builds without it
+        context = multiprocessing.get_context("spawn")
+    return ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                               initializer=_start_worker, initargs=(initializer,))
+
+
+def _start_worker(initializer: Callable[[], object] | None) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = multiprocessing.parent_process()
+    if parent is not None:
+        threading.Thread(target=_end_with, args=(parent,), daemon=True,
+                         name="frozenlab-parent-watch").start()
+    if initializer is not None:
+        initializer()
+
+
+def _end_with(parent) -> None:
+    """Wait for ``parent`` to end, then end this worker at once: nothing it computes after
+    that could be delivered."""
+    parent.join()
+    os._exit(1)
