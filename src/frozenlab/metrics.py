@@ -38,13 +38,19 @@ __all__ = [
     "bootstrap_diff_ci",
     "aggregate",
     "within_interval",
+    "greedy_correct",
+    "greedy_optimal",
     "CORRECT_TOLERANCE",
+    "OPTIMAL_TOLERANCE",
     "ROUNDING",
 ]
 
 #: On a stochastic model the greedy policy is *correct* when its success probability is within
 #: this of the optimum (on a deterministic one: when it reaches the goal).
 CORRECT_TOLERANCE = 0.01
+#: On a stochastic model the greedy policy is *optimal* when its success probability is within
+#: this of the optimum (on a deterministic one: when its path is a shortest path).
+OPTIMAL_TOLERANCE = 1e-6
 #: :func:`within_interval` counts a number this close (relative to ``max(1, |number|)``) to an
 #: end of the interval as inside: a mean over seeds that all equal the report's 0.928 is
 #: 0.9280000000000002 in floating point, and that is the report's number, not beside it.
@@ -78,6 +84,31 @@ def first_success(outcomes: np.ndarray) -> int | None:
     """The 1-based number of the first episode that reached the goal, or None."""
     hits = np.flatnonzero(np.asarray(outcomes) == GOAL)
     return int(hits[0]) + 1 if hits.size else None
+
+
+def greedy_correct(greedy_lengths: np.ndarray, greedy_success: np.ndarray | None = None,
+                   optimal_success: float = 1.0) -> np.ndarray:
+    """After each episode, whether the greedy policy was *correct*: on a deterministic model
+    (``greedy_success`` None) its walk from the start reached the goal (greedy length >= 0); on
+    a stochastic one its exact success probability is within :data:`CORRECT_TOLERANCE` of
+    ``optimal_success`` (compared in the trace's float32; a NaN, an episode not checked, is
+    not correct)."""
+    if greedy_success is None:
+        return np.asarray(greedy_lengths) >= 0
+    return np.asarray(greedy_success) >= float(optimal_success) - CORRECT_TOLERANCE
+
+
+def greedy_optimal(greedy_lengths: np.ndarray, shortest: int | None,
+                   greedy_success: np.ndarray | None = None,
+                   optimal_success: float = 1.0) -> np.ndarray:
+    """After each episode, whether the greedy policy was *optimal*: on a deterministic model its
+    path is as short as the shortest path (never, if the goal cannot be reached); on a
+    stochastic one its success probability is within :data:`OPTIMAL_TOLERANCE` of
+    ``optimal_success``."""
+    if greedy_success is None:
+        lengths = np.asarray(greedy_lengths)
+        return lengths == shortest if shortest is not None else np.zeros(lengths.shape, bool)
+    return np.asarray(greedy_success) >= float(optimal_success) - OPTIMAL_TOLERANCE
 
 
 def episodes_until_always(ok: np.ndarray) -> int | None:

@@ -350,6 +350,16 @@ class TabularModel:
         """The actions offered in ``state``, ascending."""
         return np.flatnonzero(self.valid[state])
 
+    def offered_q(self, q: np.ndarray) -> np.ndarray:
+        """``q`` (S, A) over the offered actions only: -inf where an action is not offered, so
+        a max or an argmax over actions sees only the moves the robot is offered."""
+        return np.where(self.valid, np.asarray(q, dtype=float), -np.inf)
+
+    def greedy_policy(self, q: np.ndarray) -> np.ndarray:
+        """The greedy action of every state over the offered actions, ties to the lowest action
+        (as ``numpy.argmax``): the rule of every greedy check, in the kernels and here."""
+        return np.argmax(self.offered_q(q), axis=1)
+
     def to_gymnasium_P(self) -> dict[int, dict[int, list[tuple[float, int, float, bool]]]]:
         """The transition table in Gymnasium's ``P[s][a]`` format."""
         P = {}

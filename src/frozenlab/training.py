@@ -276,8 +276,7 @@ class TrainingResult:
     def greedy_policy(self) -> np.ndarray:
         """The greedy action in every state over the valid actions, ties to the lowest action
         (the rule of every greedy check)."""
-        q = np.where(self.model.valid, self.q, -np.inf)
-        return np.argmax(q, axis=1)
+        return self.model.greedy_policy(self.q)
 
     def greedy_path(self) -> list[int]:
         """States visited following the final greedy policy from the start, as
@@ -331,21 +330,15 @@ class TrainingResult:
         out["step_cap"] = self.config.get("step_cap")
         out["first_success"] = metrics.first_success(self.outcomes)
         shortest = _shortest_path_moves(self.model)
-        if self.greedy_success is None:  # deterministic: read the per-episode path lengths
-            ok = self.greedy_lengths >= 0
-            out["episodes_to_correct"] = metrics.episodes_until_always(ok)
-            out["correct_late"] = metrics.share_correct_late(ok)
-            out["episodes_to_optimal"] = (
-                metrics.episodes_until_always(self.greedy_lengths == shortest)
-                if shortest is not None else None)
+        ok = metrics.greedy_correct(self.greedy_lengths, self.greedy_success, opt_success)
+        out["episodes_to_correct"] = metrics.episodes_until_always(ok)
+        out["correct_late"] = metrics.share_correct_late(ok)
+        out["episodes_to_optimal"] = metrics.episodes_until_always(metrics.greedy_optimal(
+            self.greedy_lengths, shortest, self.greedy_success, opt_success))
+        if self.greedy_success is None:  # deterministic: the last greedy walk's length
             final = int(self.greedy_lengths[-1])
             out["final_path_length"] = final if final >= 0 else None
-        else:  # stochastic: success probability within a tolerance of the optimum
-            ok = self.greedy_success >= opt_success - metrics.CORRECT_TOLERANCE
-            out["episodes_to_correct"] = metrics.episodes_until_always(ok)
-            out["correct_late"] = metrics.share_correct_late(ok)
-            out["episodes_to_optimal"] = metrics.episodes_until_always(
-                self.greedy_success >= opt_success - 1e-6)
+        else:  # stochastic: the final policy's expected number of steps
             steps = evaluation.expected_steps_start
             out["final_path_length"] = steps if math.isfinite(steps) else None
         out["shortest_path_length"] = shortest
