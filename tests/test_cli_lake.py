@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from frozenlab import render
+from frozenlab import render, rollout
 from frozenlab.cli import main
+from frozenlab.window import LakeWindow
 
 FROZENLAB = Path(sys.executable).with_name("frozenlab")
 
@@ -114,7 +115,7 @@ def test_show_policy_draws_the_greedy_path(run_file, tmp_path, capsys):
     gif = tmp_path / "q4.gif"
     assert main(["show", "--policy", str(path), "--gif", str(gif), "--cell", "16"]) == 0
     out = capsys.readouterr().out
-    states = render.policy_path(result.model, result.greedy_policy())
+    states = rollout.policy_path(result.model, result.greedy_policy())
     assert f"greedy path: {len(states) - 1} moves to the goal" in out
     png = path.with_name("q4_path.png")  # the default: beside the policy file
     assert f"wrote {png}" in out and f"wrote {gif}" in out
@@ -169,7 +170,7 @@ def test_play_session_moves_with_keys(display):
     from frozenlab.cli.lake import PlaySession
 
     env = FrozenLakeEnv(actions="valid")
-    window = render.LakeWindow(env.lake, cell=16)
+    window = LakeWindow(env.lake, cell=16)
     try:
         game = PlaySession(env, window)
         assert game.press("Left")  # not valid at the start: the robot stays
@@ -203,7 +204,7 @@ def test_play_command_runs_the_window(display, monkeypatch):
         self.update()
         seen["robot"] = self.robot_cell()
 
-    monkeypatch.setattr(render.LakeWindow, "mainloop", fake_mainloop)
+    monkeypatch.setattr(LakeWindow, "mainloop", fake_mainloop)
     assert main(["play", "--map", "4x4", "--cell", "16"]) == 0
     assert "arrow keys move" in seen["title"]
     assert seen["robot"] == (2, 1)

@@ -13,6 +13,7 @@ from PIL import Image
 
 from frozenlab import FrozenLakeEnv, LakeMap, TabularModel
 from frozenlab import render as R
+from frozenlab.rollout import path_figure, record_policy
 from frozenlab.window import LakeWindow
 
 LAKE4 = LakeMap.builtin("4x4")
@@ -82,14 +83,6 @@ def test_path_arrows_are_red_and_follow_the_path():
     # Arrow heads are anti-aliased too (intermediate shades of red).
     reds = {tuple(p) for p in img[changed]}
     assert len(reds) > 10
-
-
-def test_lake_window_is_still_importable_from_render():
-    from frozenlab.render import LakeWindow as from_render
-
-    assert from_render is R.LakeWindow is LakeWindow
-    with pytest.raises(AttributeError, match="no attribute 'Nothing'"):
-        R.Nothing  # noqa: B018
 
 
 def test_check_cell_is_public():
@@ -166,7 +159,7 @@ def test_save_png_is_atomic(tmp_path):
 
 
 def test_save_gif_from_frames(tmp_path):
-    frames = R.record_policy(TabularModel.from_lake("4x4"), SHORTEST, cell=16)
+    frames = record_policy(TabularModel.from_lake("4x4"), SHORTEST, cell=16)
     out = R.save_gif(frames, tmp_path / "run.gif", fps=5)
     with Image.open(out) as gif:
         assert gif.n_frames == len(SHORTEST_PATH)
@@ -206,14 +199,14 @@ def test_save_gif_errors(tmp_path):
 # ---------------------------------------------------------------------------- policies
 def test_record_policy_on_a_slippery_lake_is_seeded(tmp_path):
     model = TabularModel.from_lake("4x4", slip=2 / 3)
-    a = R.record_policy(model, SHORTEST, cell=8, seed=1)
-    b = R.record_policy(model, SHORTEST, cell=8, seed=1, path=tmp_path / "s.gif")
+    a = record_policy(model, SHORTEST, cell=8, seed=1)
+    b = record_policy(model, SHORTEST, cell=8, seed=1, path=tmp_path / "s.gif")
     assert len(a) == len(b) and all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
     assert (tmp_path / "s.gif").is_file()
 
 
 def test_path_figure(tmp_path):
-    fig = R.path_figure(LAKE4, SHORTEST, title="Q-learning, 4x4")
+    fig = path_figure(LAKE4, SHORTEST, title="Q-learning, 4x4")
     ax = fig.axes[0]
     assert ax.get_title() == "Q-learning, 4x4"
     assert list(ax.get_xticks()) == [] and list(ax.get_yticks()) == []

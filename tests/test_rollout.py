@@ -17,9 +17,9 @@ SHORTEST_PATH = [0, 4, 8, 9, 13, 14, 15]
 
 
 def test_one_implementation():
-    assert render.policy_path is rollout.policy_path
-    assert figures.policy_path is rollout.policy_path
-    assert not hasattr(figures, "_render")
+    """A policy's path is defined in rollout only: the pictures of the lake know no policy."""
+    assert not hasattr(render, "policy_path") and not hasattr(render, "record_policy")
+    assert rollout.record_policy.__module__ == rollout.policy_path.__module__ == "frozenlab.rollout"
 
 
 def test_policy_path_to_goal_hole_and_loop():
@@ -68,8 +68,6 @@ def test_policy_path_of_q_learning_on_the_slippery_lake():
     policy = result.greedy_policy()
     assert policy[0] == 0
     assert policy_path(result.model, policy) == [0, 0]
-    assert figures.policy_path(result.model, policy) == render.policy_path(result.model,
-                                                                            policy) == [0, 0]
 
 
 @pytest.mark.parametrize("slip", [0.0, 2 / 3])
@@ -151,17 +149,17 @@ def test_policy_episode_limits():
 
 def test_record_policy_frames_follow_the_rollouts():
     slippery = TabularModel.from_lake("4x4", slip=2 / 3)
-    frames = render.record_policy(slippery, SHORTEST, cell=8, seed=2)
+    frames = rollout.record_policy(slippery, SHORTEST, cell=8, seed=2)
     states = policy_episode(slippery, SHORTEST, seed=2)
     assert len(frames) == len(states)
     for frame, s in zip(frames, states, strict=True):
         np.testing.assert_array_equal(frame, render.lake_frame("4x4", robot=s, cell=8))
-    plain = render.record_policy("4x4", np.full(16, 2), cell=8)
+    plain = rollout.record_policy("4x4", np.full(16, 2), cell=8)
     assert len(plain) == len(policy_path("4x4", np.full(16, 2))) == 5
     with pytest.raises(ValueError, match="^model_or_env: expected a map name"):
-        render.record_policy(3, SHORTEST)
+        rollout.record_policy(3, SHORTEST)
     with pytest.raises(ValueError, match="^cell:"):
-        render.record_policy("4x4", SHORTEST, cell=3)
+        rollout.record_policy("4x4", SHORTEST, cell=3)
 
 
 # ---------------------------------------------------------------------------- the report
@@ -181,7 +179,7 @@ def test_report_figures_draw_the_rollout_path():
     from PIL import Image
 
     model = TabularModel.from_lake("4x4", slip=2 / 3)
-    path = figures.policy_path(model, SHORTEST)
+    path = policy_path(model, SHORTEST)
     assert path == SHORTEST_PATH
     picture = figures.paths_figure(model.lake, {"Q": path, "loop": [0, 1, 0]}, "paths", dpi=80)
     size, boxes = figures.paths_layout(model.lake, 2, dpi=80)

@@ -15,6 +15,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
+from . import render as draw
 from .maps import LakeMap
 from .model import (
     ACTION_NAMES,
@@ -26,6 +27,7 @@ from .model import (
     check_step_limit,
     default_max_steps,
 )
+from .window import LakeWindow
 
 __all__ = ["FrozenLakeEnv", "register_envs", "VARIANTS", "ENTRY_POINT"]
 
@@ -182,8 +184,6 @@ class FrozenLakeEnv(gym.Env):
         if isinstance(max_steps, str) and max_steps.strip().lower() == "default":
             max_steps = default_max_steps(model.n_states)
         limit, cap = check_step_limit(max_steps, step_cap)
-        from .render import check_cell
-
         self.model = model
         self.lake = model.lake
         self.max_steps = limit  # None: the report's protocol, truncated only by the cap
@@ -191,7 +191,7 @@ class FrozenLakeEnv(gym.Env):
         # Truncation after this many steps: the limit, or else the cap (one is always set).
         self._limit = limit if limit is not None else int(cap or 0)
         self.render_mode = render_mode
-        self.cell = check_cell(cell)
+        self.cell = draw.check_cell(cell)
         self.masked = model.actions == "valid"
         self.observation_space = spaces.Discrete(model.n_states)
         self.action_space = spaces.Discrete(model.n_actions)
@@ -334,8 +334,6 @@ class FrozenLakeEnv(gym.Env):
                 'gym.make("frozenlab/FrozenLake-v0", render_mode="rgb_array")'
             )
             return None
-        from . import render as draw
-
         robot = self.model.start_state if self.s is None else self.s
         if self.render_mode == "ansi":
             return draw.lake_text(self.lake, robot=robot, last_action=self.lastaction)
@@ -343,8 +341,6 @@ class FrozenLakeEnv(gym.Env):
             return draw.lake_frame(self.lake, robot=robot, cell=self.cell)
         # human
         if self._window is None:
-            from .window import LakeWindow
-
             self._window = LakeWindow(self.lake, cell=self.cell, title=self._title(),
                                       fps=self.metadata["render_fps"])
         self._window.show(robot, title=self._title())

@@ -5,9 +5,8 @@ frisbee (the goal) and a red circle for the robot. Frames are drawn with numpy (
 anti-aliased by sub-pixel coverage) and, for the red path arrows, with Pillow at four times the
 size and then downsampled, so every picture is crisp at any cell size from 8 pixels up.
 
-Following a policy is :mod:`frozenlab.rollout` (:func:`policy_path` is re-exported here); the
-tkinter window is :mod:`frozenlab.window` (:class:`LakeWindow`, also importable from here).
-Nothing here needs matplotlib except :func:`path_figure`, which imports it when called.
+Nothing here knows policies: following one, and its GIFs and path figures, are
+:mod:`frozenlab.rollout`; the tkinter window is :mod:`frozenlab.window`.
 """
 
 from __future__ import annotations
@@ -21,8 +20,7 @@ from PIL import Image, ImageDraw
 
 from ._files import atomic_write
 from .maps import LakeMap
-from .model import ACTION_NAMES
-from .rollout import check_policy, model_of, policy_episode, policy_path
+from .model import ACTION_NAMES, resolve_model
 
 __all__ = [
     "ICE",
@@ -38,10 +36,7 @@ __all__ = [
     "lake_text",
     "save_gif",
     "save_png",
-    "policy_path",
-    "record_policy",
     "robot_frames_indexed",
-    "path_figure",
 ]
 
 # The report's colours (RGB).
@@ -69,7 +64,7 @@ def as_lake(lake) -> LakeMap:
     one (see :func:`frozenlab.model.resolve_model`)."""
     if isinstance(lake, LakeMap | str | list | tuple):
         return LakeMap.resolve(lake)
-    model, _ = model_of(lake, "lake")
+    model, _ = resolve_model(lake, name="lake")
     if model.lake is None:
         raise ValueError(f"lake: {model.name} has no lake map to draw")
     return model.lake
@@ -366,67 +361,3 @@ def save_gif(frames_or_env, path, fps: float = 4) -> Path:
                        duration=duration, loop=0)
 
     return atomic_write(path, write)
-
-
-# ---------------------------------------------------------------------------- policies
-def record_policy(
-    model_or_env,
-    policy,
-    path=None,
-    cell: int = 64,
-    *,
-    fps: float = 4,
-    seed: int | None = 0,
-    max_steps: int | None = None,
-) -> list[np.ndarray]:
-    """Frames of the robot following ``policy`` from the start; writes a GIF if ``path``.
-
-    On a deterministic model the frames follow :func:`~frozenlab.rollout.policy_path` (at most
-    ``max_steps`` moves); on a slippery one they are one episode of
-    :func:`~frozenlab.rollout.policy_episode`, sampled reproducibly from ``seed``, until it
-    ends or ``max_steps`` moves (default: the step limit of the env or model).
-    """
-    model, own_limit = model_of(model_or_env, "model_or_env")
-    lake = as_lake(model)
-    cell = check_cell(cell)
-    check_policy(policy, model)
-    if model.is_deterministic:
-        states = policy_path(model, policy, max_len=max_steps)
-    else:
-        states = policy_episode(model, policy, seed=seed,
-                                max_steps=own_limit if max_steps is None else max_steps)
-    frames = [lake_frame(lake, robot=s, cell=cell) for s in states]
-    if path is not None:
-        save_gif(frames, path, fps=fps)
-    return frames
-
-
-def path_figure(lake, policy, title: str | None = None):
-    """A matplotlib ``Figure`` of the lake with the greedy path of ``policy`` as red arrows (the
-    report's path figures). ``lake`` is a lake, a model or an env."""
-    from matplotlib.figure import Figure
-
-    model, _ = model_of(lake, "lake")
-    lake_map = as_lake(model)
-    states = policy_path(model, policy)
-    img = lake_frame(lake_map, robot=None, cell=64, path=states)
-    side = 0.45 * max(lake_map.shape) ** 0.5 + 2.5
-    fig = Figure(figsize=(side * lake_map.ncols / max(lake_map.shape),
-                          side * lake_map.nrows / max(lake_map.shape) + (0.3 if title else 0)))
-    ax = fig.add_subplot()
-    ax.imshow(img, interpolation="lanczos")
-    ax.set_xticks([])
-    ax.set_yticks([])
-    if title:
-        ax.set_title(title)
-    fig.tight_layout()
-    return fig
-
-
-def __getattr__(name: str):
-    # The window lives in frozenlab.window; ``frozenlab.render.LakeWindow`` still works.
-    if name == "LakeWindow":
-        from .window import LakeWindow
-
-        return LakeWindow
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -7,7 +7,10 @@ of it.
 - :func:`policy_episode`: one sampled episode of the policy, stepped by
   :class:`frozenlab.FrozenLakeEnv` itself (so it moves exactly as the env does, slips included).
 
-Both take a :class:`TabularModel`, a frozenlab env, any Gymnasium env with ``unwrapped.P``, or a
+- :func:`record_policy` and :func:`path_figure`: its pictures (the frames of its path or
+  episode, as a GIF; the lake with its path as red arrows), drawn by :mod:`frozenlab.render`.
+
+All take a :class:`TabularModel`, a frozenlab env, any Gymnasium env with ``unwrapped.P``, or a
 lake (a built-in name, a file, rows or a :class:`LakeMap`): whatever
 :func:`frozenlab.model.resolve_model` takes.
 """
@@ -16,9 +19,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import render
+from .env import FrozenLakeEnv
 from .model import TabularModel, resolve_model
 
-__all__ = ["policy_path", "policy_episode", "check_policy", "model_of"]
+__all__ = ["policy_path", "policy_episode", "check_policy", "model_of", "record_policy",
+           "path_figure"]
 
 
 def model_of(obj, name: str = "model") -> tuple[TabularModel, int | None]:
@@ -106,8 +112,6 @@ def policy_episode(model, policy, *, seed: int | None = 0,
     the goal, a hole, or ``max_steps`` moves (default: the env's own step limit when ``model``
     is an env, else the env's default ``max(100, 2 * states)``).
     """
-    from .env import FrozenLakeEnv
-
     model, own_limit = model_of(model)
     pi = check_policy(policy, model)
     limit = _check_limit(max_steps, "max_steps")
@@ -123,3 +127,58 @@ def policy_episode(model, policy, *, seed: int | None = 0,
         s = env.step(int(pi[s]))[0]
         states.append(s)
     return states
+
+
+# ---------------------------------------------------------------------------- pictures
+def record_policy(
+    model_or_env,
+    policy,
+    path=None,
+    cell: int = 64,
+    *,
+    fps: float = 4,
+    seed: int | None = 0,
+    max_steps: int | None = None,
+) -> list[np.ndarray]:
+    """Frames of the robot following ``policy`` from the start; writes a GIF if ``path``.
+
+    On a deterministic model the frames follow :func:`~frozenlab.rollout.policy_path` (at most
+    ``max_steps`` moves); on a slippery one they are one episode of
+    :func:`~frozenlab.rollout.policy_episode`, sampled reproducibly from ``seed``, until it
+    ends or ``max_steps`` moves (default: the step limit of the env or model).
+    """
+    model, own_limit = model_of(model_or_env, "model_or_env")
+    lake = render.as_lake(model)
+    cell = render.check_cell(cell)
+    check_policy(policy, model)
+    if model.is_deterministic:
+        states = policy_path(model, policy, max_len=max_steps)
+    else:
+        states = policy_episode(model, policy, seed=seed,
+                                max_steps=own_limit if max_steps is None else max_steps)
+    frames = [render.lake_frame(lake, robot=s, cell=cell) for s in states]
+    if path is not None:
+        render.save_gif(frames, path, fps=fps)
+    return frames
+
+
+def path_figure(lake, policy, title: str | None = None):
+    """A matplotlib ``Figure`` of the lake with the greedy path of ``policy`` as red arrows (the
+    report's path figures). ``lake`` is a lake, a model or an env."""
+    from matplotlib.figure import Figure
+
+    model, _ = model_of(lake, "lake")
+    lake_map = render.as_lake(model)
+    states = policy_path(model, policy)
+    img = render.lake_frame(lake_map, robot=None, cell=64, path=states)
+    side = 0.45 * max(lake_map.shape) ** 0.5 + 2.5
+    fig = Figure(figsize=(side * lake_map.ncols / max(lake_map.shape),
+                          side * lake_map.nrows / max(lake_map.shape) + (0.3 if title else 0)))
+    ax = fig.add_subplot()
+    ax.imshow(img, interpolation="lanczos")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    if title:
+        ax.set_title(title)
+    fig.tight_layout()
+    return fig

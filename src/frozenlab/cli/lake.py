@@ -103,8 +103,7 @@ def show(
     json_out: Annotated[bool, typer.Option("--json", help="Print the facts as JSON.")] = False,
 ) -> int:
     """Print a lake as text (rows, shape, holes, shortest path) and optionally draw it."""
-    from .. import render
-    from ..rollout import policy_path
+    from .. import render, rollout
 
     scheme = _rewards(rewards)
     cell = _cell(cell)
@@ -141,7 +140,7 @@ def show(
     path = None
     if result is not None:
         greedy = result.greedy_policy()
-        path = policy_path(result.model, greedy)
+        path = rollout.policy_path(result.model, greedy)
         model = result.model
         end = path[-1]
         if model.terminal[end] and model.state_kind[end] == GOAL_STATE:
@@ -158,7 +157,7 @@ def show(
     if gif is not None:
         if result is None:  # refused above already; kept so the check sits next to its use
             raise CLIError("--gif: needs --policy (the policy whose path to record)")
-        render.record_policy(result.model, result.greedy_policy(), path=gif, cell=cell)
+        rollout.record_policy(result.model, result.greedy_policy(), path=gif, cell=cell)
         facts["gif"] = str(gif)
 
     if json_out:
