@@ -6,8 +6,7 @@ from __future__ import annotations
 
 import contextlib
 import os
-import tempfile
-import threading
+import secrets
 from collections.abc import Callable
 from pathlib import Path
 
@@ -17,29 +16,41 @@ __all__ = ["atomic_write", "atomic_write_bytes", "atomic_write_text"]
 def atomic_write(path, write: Callable[[str], object]) -> Path:
     """Call ``write(tmp)`` to fill a temporary file beside ``path``, then move it into place.
 
-    The file gets the mode a plain ``open()`` would give it (that of the file it replaces, or
-    0666 less the umask), not ``mkstemp``'s private 0600.
+    The file gets the mode a plain ``open()`` would give it: that of the file it replaces, or
+    0666 less the umask for a new one (the temporary file is created with mode 0666 and the
+    kernel applies the umask, as it does for ``open()``).
     """
     target = Path(path)
     parent = target.parent if str(target.parent) else Path(".")
     if not parent.is_dir():
         raise OSError(f"cannot write {str(target)!r}: directory {str(parent)!r} does not exist")
-    try:
-        fd, tmp = tempfile.mkstemp(dir=parent, prefix=f".{target.name}.", suffix=".tmp")
-    except OSError as exc:
-        raise OSError(f"cannot write {str(target)!r}: {exc.strerror or exc}") from None
-    os.close(fd)
+    tmp = _create_beside(target, parent)
     try:
         write(tmp)
         with open(tmp, "rb+") as fh:
             os.fsync(fh.fileno())
-        os.chmod(tmp, _file_mode(target))
+        with contextlib.suppress(FileNotFoundError):
+            os.chmod(tmp, target.stat().st_mode & 0o777)  # a replaced file keeps its mode
         os.replace(tmp, target)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
     return target
+
+
+def _create_beside(target: Path, parent: Path) -> str:
+    """A new, empty ``.<name>.<random>.tmp`` file in ``parent`` (created exclusively)."""
+    for _ in range(100):
+        tmp = str(parent / f".{target.name}.{secrets.token_hex(6)}.tmp")
+        try:
+            os.close(os.open(tmp, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666))
+            return tmp
+        except FileExistsError:
+            continue
+        except OSError as exc:
+            raise OSError(f"cannot write {str(target)!r}: {exc.strerror or exc}") from None
+    raise OSError(f"cannot write {str(target)!r}: no free temporary name in {str(parent)!r}")
 
 
 def atomic_write_bytes(path, data: bytes) -> Path:
@@ -50,31 +61,3 @@ def atomic_write_bytes(path, data: bytes) -> Path:
 def atomic_write_text(path, text: str) -> Path:
     """Write ``text`` (UTF-8) to ``path`` through a temporary file."""
     return atomic_write_bytes(path, text.encode("utf-8"))
-
-
-def _file_mode(target: Path) -> int:
-    """The mode of the file being replaced, or 0666 less the umask for a new one."""
-    try:
-        return target.stat().st_mode & 0o777
-    except FileNotFoundError:
-        return 0o666 & ~_umask()
-
-
-_UMASK_LOCK = threading.Lock()
-
-
-def _umask() -> int:
-    """The process's umask, read without changing it where the system says it
-    (``/proc/self/status`` on Linux); elsewhere set for a moment to 0o077, the most private
-    mask, and back (a file another thread creates meanwhile is created private, not open)."""
-    try:
-        with open("/proc/self/status", encoding="ascii", errors="replace") as fh:
-            for line in fh:
-                if line.startswith("Umask:"):
-                    return int(line.split()[1], 8)
-    except (OSError, ValueError, IndexError):
-        pass
-    with _UMASK_LOCK:
-        umask = os.umask(0o077)
-        os.umask(umask)
-    return umask
