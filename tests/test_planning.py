@@ -85,7 +85,7 @@ def test_deterministic_evaluation_equals_the_linear_solves(gamma, actions):
     """The walk used on deterministic models gives the sparse solver's numbers (to rounding)
     for every state, on random lakes and random policies, loops and holes included."""
     from frozenlab.maps import LakeMap
-    from frozenlab.planning import _evaluate_deterministic, _evaluate_linear
+    from frozenlab.planning import evaluate_policy
 
     rng = np.random.default_rng(3)
     checked = {"success": 0, "loop": 0}
@@ -96,8 +96,8 @@ def test_deterministic_evaluation_equals_the_linear_solves(gamma, actions):
         for _ in range(8):
             policy = np.array([rng.choice(np.flatnonzero(model.valid[s]))
                                for s in range(model.n_states)])
-            fast = _evaluate_deterministic(model, policy, gamma)
-            slow = _evaluate_linear(model, policy, gamma)
+            fast = evaluate_policy(model, policy, gamma, method="walk")
+            slow = evaluate_policy(model, policy, gamma, method="linear")
             np.testing.assert_allclose(fast.success, slow.success, rtol=0, atol=1e-12)
             np.testing.assert_allclose(fast.expected_steps, slow.expected_steps, rtol=1e-12)
             np.testing.assert_allclose(fast.value, slow.value, rtol=1e-10, atol=1e-12)
@@ -105,3 +105,40 @@ def test_deterministic_evaluation_equals_the_linear_solves(gamma, actions):
             checked["success"] += bool((fast.success > 0).any())
             checked["loop"] += bool(np.isinf(fast.expected_steps[~model.terminal]).any())
     assert checked["success"] > 0 and checked["loop"] > 0  # both kinds of chain were met
+
+
+def test_evaluation_methods_are_checked():
+    from frozenlab.planning import evaluate_policy
+
+    policy = np.zeros(16, dtype=int)
+    with pytest.raises(ValueError, match="method: expected one of auto, walk, linear"):
+        evaluate_policy("4x4", policy, method="fast")
+    with pytest.raises(ValueError, match="method: 'walk' needs a deterministic model"):
+        evaluate_policy(TabularModel.from_lake("4x4", slip=0.2), policy, method="walk")
+
+
+def test_ground_truth_keeps_each_answer_and_gives_the_plain_functions_bits():
+    from frozenlab.planning import (
+        GroundTruth,
+        evaluate_policy,
+        optimal_success_probability,
+        shortest_path_moves,
+        value_iteration,
+    )
+
+    model = TabularModel.from_lake("4x4", slip=0.2)
+    truth = GroundTruth(model, evaluation_floats=0)  # keeps the 16 most recent evaluations
+    solution = truth.value_iteration(0.9)
+    assert truth.value_iteration(0.9) is solution and not solution.q.flags.writeable
+    np.testing.assert_array_equal(solution.q, value_iteration(model, 0.9).q)
+    assert truth.optimal_success == optimal_success_probability(model)[0]
+    assert truth.shortest_path_moves is None is shortest_path_moves(model)
+    assert GroundTruth(TabularModel.from_lake("4x4")).shortest_path_moves == 6
+    policy = np.zeros(16, dtype=np.int64)
+    first = truth.evaluate(policy, 0.9)
+    assert truth.evaluate(policy.copy(), 0.9) is first
+    np.testing.assert_array_equal(first.value, evaluate_policy(model, policy, 0.9).value)
+    for k in range(1, 21):  # more distinct policies than are kept: the oldest is evaluated anew
+        truth.evaluate(np.array([int(d) for d in np.base_repr(k, 4).zfill(16)]), 0.9)
+    again = truth.evaluate(policy, 0.9)
+    assert again is not first and np.array_equal(again.value, first.value)

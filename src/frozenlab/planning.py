@@ -7,10 +7,10 @@ tens of thousands of states.
 
 from __future__ import annotations
 
-from collections import OrderedDict
-from collections.abc import Callable
+from collections import OrderedDict, deque
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -21,9 +21,8 @@ from .validate import check_unit
 if TYPE_CHECKING:
     import scipy.sparse as sp
 
-__all__ = ["value_iteration", "evaluate_policy", "optimal_success_probability", "Solution",
-           "PolicyEvaluation", "cached_value_iteration", "cached_evaluate_policy",
-           "cached_optimal_success_probability"]
+__all__ = ["value_iteration", "evaluate_policy", "optimal_success_probability",
+           "shortest_path_moves", "Solution", "PolicyEvaluation", "GroundTruth", "EVALUATIONS"]
 
 
 @dataclass(frozen=True)
@@ -42,11 +41,30 @@ class Solution:
         return np.argmax(self.optimal_actions, axis=1)
 
 
-def _bellman_q(model: TabularModel, v: np.ndarray, gamma: float) -> np.ndarray:
-    cont = model.outcome == CONTINUE
-    future = np.where(cont, v[model.next_state], 0.0)
-    q = (model.prob * (model.reward + gamma * future)).sum(axis=2)
-    return np.where(model.valid, q, -np.inf)
+def _bellman_q(model: TabularModel, v: np.ndarray, gamma: float,
+               reward: np.ndarray | None = None) -> np.ndarray:
+    """Σ p (r + γ v(s')·[not terminal]) for every (state, offered action); ``reward`` defaults
+    to the model's (the optimal success probability uses 1 at the goal instead)."""
+    future = np.where(model.outcome == CONTINUE, v[model.next_state], 0.0)
+    rewards = model.reward if reward is None else reward
+    return model.offered_q((model.prob * (rewards + gamma * future)).sum(axis=2))
+
+
+def _fixed_point(model: TabularModel, gamma: float, reward: np.ndarray | None, tol: float,
+                 max_iterations: int) -> tuple[np.ndarray, int]:
+    """Sweeps v ← max_a :func:`_bellman_q` (0 at terminal states) from v = 0 until the largest
+    change is below ``tol``, at most ``max_iterations`` times: value iteration, once for both
+    of its uses. Returns v and the number of sweeps."""
+    v = np.zeros(model.n_states)
+    terminal = model.terminal
+    it = 0
+    for it in range(1, max_iterations + 1):  # noqa: B007
+        v_new = np.where(terminal, 0.0, _bellman_q(model, v, gamma, reward).max(axis=1))
+        delta = np.max(np.abs(v_new - v))
+        v = v_new
+        if delta < tol:
+            break
+    return v, it
 
 
 def value_iteration(model_or_env, gamma: float = GAMMA, *, tol: float = 1e-12,
@@ -59,16 +77,8 @@ def value_iteration(model_or_env, gamma: float = GAMMA, *, tol: float = 1e-12,
     """
     model = resolve_model(model_or_env)[0]
     gamma = check_unit("gamma", gamma)
-    v = np.zeros(model.n_states)
+    v, it = _fixed_point(model, gamma, None, tol, max_iterations)
     terminal = model.terminal
-    it = 0
-    for it in range(1, max_iterations + 1):  # noqa: B007
-        q = _bellman_q(model, v, gamma)
-        v_new = np.where(terminal, 0.0, q.max(axis=1))
-        delta = np.max(np.abs(v_new - v))
-        v = v_new
-        if delta < tol:
-            break
     q = _bellman_q(model, v, gamma)
     q[terminal] = np.where(model.valid[terminal], 0.0, -np.inf)
     best = q.max(axis=1, keepdims=True)
@@ -140,6 +150,12 @@ def _evaluate_deterministic(model: TabularModel, policy: np.ndarray,
     under the policy: the chain from a state is a path that ends in a terminal move or enters
     a cycle, so the linear systems reduce to walks. Each state is resolved once, in O(S).
 
+    One of the package's three walks along a policy, each for its own job: this one resolves
+    every state's chain (the exact evaluation); :func:`frozenlab.rollout.policy_path` lists the
+    states from the start (the figures' path); the kernels' compiled greedy walk measures the
+    path from the start after every episode. They agree on the path from the start
+    (tests/test_rollout.py).
+
     A path ending in a terminal move gives success [it is the goal], its length as the steps,
     and the value by the recurrence v = r + γ v(next) from its end. A cycle never terminates:
     success 0, steps inf, and for γ < 1 the value of its first state
@@ -203,7 +219,13 @@ def _evaluate_deterministic(model: TabularModel, policy: np.ndarray,
     return _evaluation(model, value, success, steps)
 
 
-def evaluate_policy(model_or_env, policy, gamma: float = GAMMA) -> PolicyEvaluation:
+#: How :func:`evaluate_policy` may compute: ``"auto"`` (walks on a deterministic model, else
+#: linear solves), ``"walk"`` (deterministic models only) or ``"linear"``.
+EVALUATIONS = ("auto", "walk", "linear")
+
+
+def evaluate_policy(model_or_env, policy, gamma: float = GAMMA, *,
+                    method: str = "auto") -> PolicyEvaluation:
     """Exact value, success probability and expected steps to the goal of a deterministic policy
     (an action per state), on deterministic and slippery lakes alike.
 
@@ -214,8 +236,9 @@ def evaluate_policy(model_or_env, policy, gamma: float = GAMMA) -> PolicyEvaluat
     - the value solves v = r_π + γ P_π v (γ < 1; with γ = 1 on the states that terminate almost
       surely, the others get NaN).
 
-    On a deterministic model the same numbers come from walking each state's path
-    (:func:`_evaluate_deterministic`), equal to the linear solves to rounding.
+    On a deterministic model (``method="auto"`` or ``"walk"``) the same numbers come from
+    walking each state's path (:func:`_evaluate_deterministic`), equal to the linear solves
+    (``method="linear"``) to rounding.
     """
     model = resolve_model(model_or_env)[0]
     gamma = check_unit("gamma", gamma)
@@ -225,7 +248,12 @@ def evaluate_policy(model_or_env, policy, gamma: float = GAMMA) -> PolicyEvaluat
                          f"{policy.shape} of {policy.dtype}")
     if policy.min() < 0 or policy.max() >= model.n_actions:
         raise ValueError(f"policy: actions must be in 0..{model.n_actions - 1}")
-    if model.is_deterministic:
+    if method not in EVALUATIONS:
+        raise ValueError(f"method: expected one of {', '.join(EVALUATIONS)}, got {method!r}")
+    if method == "walk" and not model.is_deterministic:
+        raise ValueError(f"method: 'walk' needs a deterministic model; {model.name} is "
+                         "stochastic")
+    if method == "walk" or (method == "auto" and model.is_deterministic):
         return _evaluate_deterministic(model, policy, gamma)
     return _evaluate_linear(model, policy, gamma)
 
@@ -289,86 +317,83 @@ def optimal_success_probability(model_or_env, *, tol: float = 1e-12,
     """The largest probability of reaching the goal any policy achieves from the start, and per
     state: value iteration on x(s) = max_a Σ p·([goal] + [continue]·x(s')) from x = 0."""
     model = resolve_model(model_or_env)[0]
-    x = np.zeros(model.n_states)
-    cont = model.outcome == CONTINUE
     goal = (model.outcome == GOAL).astype(float)
-    terminal = model.terminal
-    for _ in range(max_iterations):
-        future = np.where(cont, x[model.next_state], 0.0)
-        q = (model.prob * (goal + future)).sum(axis=2)
-        q = np.where(model.valid, q, -np.inf)
-        new = np.where(terminal, 0.0, q.max(axis=1))
-        delta = np.max(np.abs(new - x))
-        x = new
-        if delta < tol:
-            break
+    x, _ = _fixed_point(model, 1.0, goal, tol, max_iterations)
     return float(model.start @ x), x
 
 
-# --------------------------------------------------------------------------- memoised on a model
-# A model's arrays are read-only, so what these functions compute from a model (and a γ, a
-# policy) can be kept on the model object itself: a study worker trains many runs on one model
-# and summarises each, and value iteration or a policy's exact evaluation is the same for all of
-# them. The results are the very objects the plain functions return (same bits), with their
-# arrays made read-only since they are shared.
-_MEMO = "_planning_memo"
-#: Policy evaluations kept per model: at most this many floats (3 arrays of S per evaluation).
-_EVALUATION_FLOATS = 3_000_000
+def shortest_path_moves(model: TabularModel) -> int | None:
+    """Fewest moves from the start to the goal on a deterministic model (breadth-first search
+    over the moves that neither fail nor stay put); None if unreachable or stochastic."""
+    if not model.is_deterministic:
+        return None
+    start = model.start_state
+    dist = {start: 0}
+    queue = deque([start])
+    while queue:
+        s = queue.popleft()
+        for a in model.valid_actions(s):
+            o = model.outcome[s, a, 0]
+            if o == GOAL:
+                return dist[s] + 1
+            s2 = int(model.next_state[s, a, 0])
+            if o == CONTINUE and s2 not in dist:
+                dist[s2] = dist[s] + 1
+                queue.append(s2)
+    return None
 
 
-def _memo(model: TabularModel, kind: str, key, compute: Callable[[], Any], limit: int):
-    store = model.__dict__.get(_MEMO)
-    if store is None:  # a frozen dataclass: its __dict__ is still writable, as cached_property
-        store = model.__dict__.setdefault(_MEMO, {})
-    table: OrderedDict = store.setdefault(kind, OrderedDict())
-    if key in table:
-        table.move_to_end(key)
-        return table[key]
-    value = compute()
-    table[key] = value
-    while len(table) > limit:
-        table.popitem(last=False)
-    return value
+# --------------------------------------------------------------------------- one model's truth
+class GroundTruth:
+    """The exact answers about one model that the summaries of runs on it need, each computed
+    once and kept by this object: value iteration per γ, the optimal success probability, the
+    shortest path, and the evaluation of each distinct policy (the most recent ones, up to
+    ``evaluation_floats`` floats). A study process trains many runs on one model and holds
+    one of these per model; :meth:`frozenlab.TrainingResult.summary` takes it (or makes a new
+    one). The answers are those of the plain functions, bit for bit, with their arrays made
+    read-only since they are shared."""
 
+    def __init__(self, model: TabularModel, evaluation_floats: int = 3_000_000):
+        self.model = model
+        self._solutions: dict[float, Solution] = {}
+        self._evaluations: OrderedDict[tuple, PolicyEvaluation] = OrderedDict()
+        self._evaluations_kept = max(16, evaluation_floats // (3 * max(1, model.n_states)))
 
-def _frozen(*arrays: np.ndarray) -> None:
-    for a in arrays:
-        a.setflags(write=False)
+    def value_iteration(self, gamma: float = GAMMA) -> Solution:
+        """:func:`value_iteration` of the model at ``gamma`` (default tolerances)."""
+        key = float(gamma)
+        if key not in self._solutions:
+            solution = value_iteration(self.model, gamma)
+            _read_only(solution.q, solution.v, solution.optimal_actions)
+            self._solutions[key] = solution
+        return self._solutions[key]
 
+    @cached_property
+    def optimal_success(self) -> float:
+        """:func:`optimal_success_probability` of the model, from the start."""
+        return optimal_success_probability(self.model)[0]
 
-def cached_value_iteration(model: TabularModel, gamma: float = GAMMA) -> Solution:
-    """:func:`value_iteration` of ``model`` at ``gamma`` (default tolerances), computed once per
-    (model object, γ)."""
-    def compute() -> Solution:
-        solution = value_iteration(model, gamma)
-        _frozen(solution.q, solution.v, solution.optimal_actions)
-        return solution
+    @cached_property
+    def shortest_path_moves(self) -> int | None:
+        """:func:`shortest_path_moves` of the model."""
+        return shortest_path_moves(self.model)
 
-    return _memo(model, "value_iteration", float(gamma), compute, 64)
-
-
-def cached_optimal_success_probability(model: TabularModel) -> tuple[float, np.ndarray]:
-    """:func:`optimal_success_probability` of ``model``, computed once per model object."""
-    def compute() -> tuple[float, np.ndarray]:
-        best, x = optimal_success_probability(model)
-        _frozen(x)
-        return best, x
-
-    return _memo(model, "optimal_success", None, compute, 1)
-
-
-def cached_evaluate_policy(model: TabularModel, policy: np.ndarray,
-                           gamma: float = GAMMA) -> PolicyEvaluation:
-    """:func:`evaluate_policy` of ``policy`` on ``model`` at ``gamma``, computed once per (model
-    object, policy, γ); the most recently used evaluations are kept (up to a few million
-    floats per model)."""
-    policy = np.ascontiguousarray(policy)
-
-    def compute() -> PolicyEvaluation:
-        evaluation = evaluate_policy(model, policy, gamma)
-        _frozen(evaluation.value, evaluation.success, evaluation.expected_steps)
+    def evaluate(self, policy: np.ndarray, gamma: float = GAMMA) -> PolicyEvaluation:
+        """:func:`evaluate_policy` of ``policy`` at ``gamma``."""
+        policy = np.ascontiguousarray(policy)
+        key = (policy.dtype.str, policy.tobytes(), float(gamma))
+        kept = self._evaluations
+        if key in kept:
+            kept.move_to_end(key)
+            return kept[key]
+        evaluation = evaluate_policy(self.model, policy, gamma)
+        _read_only(evaluation.value, evaluation.success, evaluation.expected_steps)
+        kept[key] = evaluation
+        while len(kept) > self._evaluations_kept:
+            kept.popitem(last=False)
         return evaluation
 
-    key = (policy.dtype.str, policy.tobytes(), float(gamma))
-    limit = max(16, _EVALUATION_FLOATS // (3 * max(1, model.n_states)))
-    return _memo(model, "evaluate_policy", key, compute, limit)
+
+def _read_only(*arrays: np.ndarray) -> None:
+    for a in arrays:
+        a.setflags(write=False)

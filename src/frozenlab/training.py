@@ -12,7 +12,6 @@ import math
 import os
 import time
 from dataclasses import dataclass, field
-from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -25,55 +24,22 @@ from .algorithms import _call as kernel_call
 from .defaults import default_hyperparameters
 from .maps import LakeMap
 from .model import (
-    CONTINUE,
-    GOAL,
     Rewards,
     TabularModel,
     check_step_limit,
     default_max_steps,
     resolve_model,
 )
+from .planning import GroundTruth
 from .schedules import Schedule
 from .validate import check_finite, check_int, check_unit
 
-__all__ = ["train", "TrainingResult", "shortest_path_moves", "TRACE_BYTES_PER_EPISODE"]
+__all__ = ["train", "TrainingResult", "TRACE_BYTES_PER_EPISODE"]
 
 #: Bytes the trace keeps per episode: outcome (int8) + length (int32) + return (float32) +
 #: greedy path length (int32). Stochastic models add 4 (greedy success, float32); a visit-count
 #: α adds 4 (mean α of the episode, float32). ε and α of a schedule are recomputed, not stored.
 TRACE_BYTES_PER_EPISODE = 1 + 4 + 4 + 4
-
-
-def shortest_path_moves(model: TabularModel) -> int | None:
-    """Fewest moves from the start to the goal on a deterministic model (breadth-first search
-    over the moves that neither fail nor stay put); None if unreachable or stochastic."""
-    if not model.is_deterministic:
-        return None
-    from collections import deque
-
-    start = model.start_state
-    dist = {start: 0}
-    queue = deque([start])
-    while queue:
-        s = queue.popleft()
-        for a in np.flatnonzero(model.valid[s]):
-            o = model.outcome[s, a, 0]
-            if o == GOAL:
-                return dist[s] + 1
-            s2 = int(model.next_state[s, a, 0])
-            if o == CONTINUE and s2 not in dist:
-                dist[s2] = dist[s] + 1
-                queue.append(s2)
-    return None
-
-
-def _shortest_path_moves(model: TabularModel) -> int | None:
-    """:func:`shortest_path_moves`, kept on the model object (its arrays are read-only) for the
-    next summary of a run on the same model."""
-    key = "_shortest_path_moves"
-    if key not in model.__dict__:  # a frozen dataclass: __dict__ is writable, as cached_property
-        model.__dict__[key] = shortest_path_moves(model)
-    return model.__dict__[key]
 
 
 def _own_step_cap(env, env_limit: int | None) -> int | None:
@@ -288,26 +254,7 @@ class TrainingResult:
         return policy_path(self.model, self.greedy_policy())
 
     # ----------------------------------------------------------------- summary
-    @cached_property
-    def _truth(self):
-        from .planning import (
-            cached_evaluate_policy,
-            cached_optimal_success_probability,
-            cached_value_iteration,
-        )
-
-        gamma = self.config["gamma"]
-        # V* is needed for optimal_value_start on every model (a model always has a state, so
-        # the old "if gamma < 1 or n_states else None" guard never produced None). The ground
-        # truth is memoised on the model object (its arrays are read-only): runs that share a
-        # model (a study worker caches one per lake and environment) solve it once per γ and
-        # evaluate each distinct greedy policy once; the numbers are the same bits.
-        solution = cached_value_iteration(self.model, gamma)
-        evaluation = cached_evaluate_policy(self.model, self.greedy_policy(), gamma)
-        opt_success, _ = cached_optimal_success_probability(self.model)
-        return solution, evaluation, opt_success
-
-    def summary(self) -> dict:
+    def summary(self, truth: GroundTruth | None = None) -> dict:
         """Every metric of the run (docs/design.md defines them), as plain JSON-ready values.
 
         Outcomes: ``ratio_reaching``, ``ratio_falling`` and ``ratio_cut`` (episodes that ended
@@ -320,7 +267,14 @@ class TrainingResult:
         """
         if self._summary is not None:
             return dict(self._summary)
-        solution, evaluation, opt_success = self._truth
+        if truth is None:
+            truth = GroundTruth(self.model)
+        elif truth.model is not self.model:
+            raise ValueError("truth: expected the GroundTruth of this run's model")
+        gamma = self.config["gamma"]
+        solution = truth.value_iteration(gamma)
+        evaluation = truth.evaluate(self.greedy_policy(), gamma)
+        opt_success = truth.optimal_success
         out = {"algorithm": self.algorithm, "label": LABELS[self.algorithm],
                "model": self.model.name, "episodes": self.episodes, "seed": self.config["seed"],
                "steps": self.steps}
@@ -329,7 +283,7 @@ class TrainingResult:
         out["max_steps"] = self.config.get("max_steps")
         out["step_cap"] = self.config.get("step_cap")
         out["first_success"] = metrics.first_success(self.outcomes)
-        shortest = _shortest_path_moves(self.model)
+        shortest = truth.shortest_path_moves
         ok = metrics.greedy_correct(self.greedy_lengths, self.greedy_success, opt_success)
         out["episodes_to_correct"] = metrics.episodes_until_always(ok)
         out["correct_late"] = metrics.share_correct_late(ok)
