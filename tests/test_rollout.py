@@ -211,3 +211,28 @@ def test_report_figures_draw_the_rollout_path():
         img.seek(2)
         np.testing.assert_array_equal(np.asarray(img.convert("RGB")),
                                       render.lake_frame(model.lake, robot=8, cell=16))
+
+
+@pytest.mark.parametrize("actions", ["all", "valid"])
+def test_the_three_walks_along_a_policy_agree(actions):
+    """The kernels' compiled greedy walk (the trace's last greedy length), rollout's path from
+    the start and planning's walk of every state's chain measure the same path: three walks,
+    each kept for its own job (docs/design.md)."""
+    from frozenlab.planning import evaluate_policy
+    from frozenlab.training import train
+
+    checked = {"reaches": 0, "does not": 0}
+    for algorithm in ("q_learning", "sarsa", "mc"):
+        for episodes in (5, 40, 400):
+            result = train(algorithm, "4x4", episodes=episodes, seed=episodes, actions=actions)
+            policy = result.greedy_policy()
+            path = policy_path(result.model, policy)
+            kernel = int(result.greedy_lengths[-1])
+            walk = evaluate_policy(result.model, policy, 0.9, method="walk")
+            if path[-1] == 15:  # the goal of the 4x4 lake
+                assert kernel == len(path) - 1 == walk.expected_steps_start
+                checked["reaches"] += 1
+            else:
+                assert kernel == -1 and walk.success_start == 0.0
+                checked["does not"] += 1
+    assert min(checked.values()) > 0, checked
