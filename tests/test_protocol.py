@@ -19,6 +19,7 @@ from frozenlab.algorithms import ALGORITHMS
 from frozenlab.cli import main
 from frozenlab.model import CONTINUE, DEFAULT_STEP_CAP, FAIL, GOAL, MAX_EPISODE_STEPS
 from frozenlab.schedules import Schedule
+from frozenlab.step_limit import StepLimit, check_step_limit
 from frozenlab.study.config import StudyError, parse_study, read_study, run_id, train_kwargs
 from frozenlab.study.runner import compute_result, run_study
 from frozenlab.study.store import load_results, load_run
@@ -113,14 +114,16 @@ def test_monte_carlo_buffers_hold_a_capped_episode():
 @pytest.mark.parametrize("kwargs, needle", [
     ({"max_steps": 0}, "max_steps: expected an integer from 1 to"),
     ({"max_steps": -5}, "max_steps: expected an integer from 1 to"),
-    ({"max_steps": "never"}, "max_steps: expected an integer from 1 to 2147483647, or None"),
+    ({"max_steps": "never"}, 'max_steps: expected an integer from 1 to 10000000 or "none" (no '
+                             'step limit), got \'never\''),
     ({"max_steps": 2.5}, "max_steps: expected"),
     ({"max_steps": True}, "max_steps: expected"),
     ({"max_steps": MAX_EPISODE_STEPS + 1}, "max_steps: expected"),
     ({"max_steps": None, "step_cap": -1}, "step_cap: expected an integer from 1 to"),
     ({"max_steps": None, "step_cap": 0}, "step_cap: expected an integer from 1 to"),
     ({"max_steps": None, "step_cap": "lots"}, "step_cap: expected"),
-    ({"max_steps": 100, "step_cap": 500}, "step_cap: applies only without a step limit"),
+    ({"max_steps": 100, "step_cap": 500},
+     'step_cap: applies only without a step limit (max_steps "none"), got 500 with max_steps 100'),
     ({"step_cap": 500}, "step_cap: applies only without a step limit"),
 ])
 def test_bad_limits_give_one_clear_line(kwargs, needle):
@@ -133,6 +136,57 @@ def test_none_as_text_and_the_default():
     assert train("sarsa", "4x4", episodes=5, max_steps="none").config["max_steps"] is None
     assert train("sarsa", "4x4", episodes=5).config["max_steps"] == 100
     assert train("sarsa", "10x10", episodes=5, max_steps="default").config["max_steps"] == 200
+
+
+# --------------------------------------------------------------------------- the one reader
+@pytest.mark.parametrize("value, expected", [
+    (50, StepLimit(50)),
+    (np.int32(7), StepLimit(7)),
+    (MAX_EPISODE_STEPS, StepLimit(MAX_EPISODE_STEPS)),
+    (None, StepLimit(None, DEFAULT_STEP_CAP)),
+    ("none", StepLimit(None, DEFAULT_STEP_CAP)),
+    (" None ", StepLimit(None, DEFAULT_STEP_CAP)),
+])
+def test_check_step_limit_reads_every_form(value, expected):
+    limit = check_step_limit(value)
+    assert limit == expected and type(limit.max_steps) in (int, type(None))
+    max_steps, step_cap = limit  # unpacks as a run config's two keys
+    assert (max_steps, step_cap) == tuple(expected)
+
+
+def test_check_step_limit_default_is_the_callers():
+    assert check_step_limit("default", default=StepLimit(200)) == StepLimit(200)
+    assert check_step_limit(" Default", default=StepLimit(None, 500)) == StepLimit(None, 500)
+    assert check_step_limit("default", 9, default=StepLimit(None, 500)) == StepLimit(None, 9)
+    with pytest.raises(ValueError, match="step_cap: applies only without a step limit"):
+        check_step_limit("default", 9, default=StepLimit(200))
+    with pytest.raises(ValueError) as info:  # a caller without a default (a study file)
+        check_step_limit("default", names=("lakes[0].max_steps", "step_cap"))
+    assert str(info.value) == ('lakes[0].max_steps: expected an integer from 1 to 10000000 or '
+                               '"none" (no step limit), got \'default\'')
+
+
+def test_step_limit_moves_and_label():
+    assert (StepLimit(50).moves, StepLimit(50).label) == (50, "50")
+    assert (StepLimit(None, 300).moves, StepLimit(None, 300).label) == (300, "none")
+
+
+def test_one_bound_for_train_the_env_studies_and_the_command_line(capsys, one_line_error):
+    too_many = MAX_EPISODE_STEPS + 1
+    needle = f"expected an integer from 1 to {MAX_EPISODE_STEPS}"
+    for make in (lambda **kw: train("q_learning", "4x4", episodes=5, **kw), FrozenLakeEnv):
+        for kwargs in ({"max_steps": too_many}, {"max_steps": None, "step_cap": too_many}):
+            with pytest.raises(ValueError, match=needle):
+                make(**kwargs)
+    for text in (f"max_steps = {too_many}", f"max_steps = 'none'\nstep_cap = {too_many}"):
+        with pytest.raises(StudyError, match=needle):
+            parse_study(f"seeds = 1\nalgorithms = 'sarsa'\nepisodes = 5\n{text}\n"
+                        "lakes = ['4x4']\n")
+    assert main(["train", "-n", "5", "--max-steps", str(too_many)]) != 0
+    assert needle in one_line_error(capsys.readouterr().err)
+    # the bound itself is accepted: an episode ends at the goal or in a hole long before it
+    assert train("q_learning", "4x4", episodes=5, max_steps=MAX_EPISODE_STEPS).config[
+        "max_steps"] == MAX_EPISODE_STEPS
 
 
 # --------------------------------------------------------------------------- the env
@@ -198,14 +252,21 @@ def test_cli_max_steps_none(capsys):
 
 
 @pytest.mark.parametrize("args, needle", [
-    (["--max-steps", "0"], "--max-steps '0': expected an integer from 1 to"),
-    (["--max-steps", "-4"], "--max-steps '-4': expected an integer"),
-    (["--max-steps", "never"], "--max-steps 'never': expected an integer from 1 to 2147483647, "
-                               "or none (no step limit"),
-    (["--max-steps", "none", "--step-cap", "-5"], "--step-cap -5: expected an integer from 1"),
-    (["--max-steps", "none", "--step-cap", "0"], "--step-cap 0: expected an integer from 1"),
-    (["--step-cap", "50"], "--step-cap 50: applies only with --max-steps none"),
-    (["--max-steps", "80", "--step-cap", "50"], "--step-cap 50: applies only with"),
+    (["--max-steps", "0"], "--max-steps: expected an integer from 1 to 10000000 or \"none\" "
+                           "(no step limit), got 0"),
+    (["--max-steps", "-4"], "--max-steps: expected an integer from 1 to 10000000 or \"none\" "
+                            "(no step limit), got -4"),
+    (["--max-steps", "never"], "--max-steps: expected an integer from 1 to 10000000 or \"none\" "
+                               "(no step limit), got 'never'"),
+    (["--max-steps", "10000001"], "--max-steps: expected an integer from 1 to 10000000"),
+    (["--max-steps", "none", "--step-cap", "-5"],
+     "--step-cap: expected an integer from 1 to 10000000, got -5"),
+    (["--max-steps", "none", "--step-cap", "0"], "--step-cap: expected an integer from 1"),
+    (["--step-cap", "50"], '--step-cap: applies only without a step limit (--max-steps "none"), '
+                           "got 50 without --max-steps"),
+    (["--max-steps", "80", "--step-cap", "50"],
+     '--step-cap: applies only without a step limit (--max-steps "none"), got 50 with '
+     "--max-steps 80"),
 ])
 def test_cli_bad_limits_one_line(args, needle, capsys, one_line_error):
     assert main(["train", "-n", "5", *args]) != 0

@@ -23,9 +23,8 @@ from .model import (
     GOAL,
     Rewards,
     TabularModel,
-    check_step_limit,
-    default_max_steps,
 )
+from .step_limit import StepLimit, check_step_limit, default_max_steps
 
 __all__ = ["FrozenLakeEnv", "register_envs", "VARIANTS", "ENTRY_POINT"]
 
@@ -179,9 +178,8 @@ class FrozenLakeEnv(gym.Env):
         if render_mode is not None and model.lake is None:
             raise ValueError(f"render_mode: {model.name} has no lake map to draw; "
                              "use render_mode=None")
-        if isinstance(max_steps, str) and max_steps.strip().lower() == "default":
-            max_steps = default_max_steps(model.n_states)
-        limit, cap = check_step_limit(max_steps, step_cap)
+        limit, cap = check_step_limit(max_steps, step_cap,
+                                      default=StepLimit(default_max_steps(model.n_states)))
         from .render import check_cell
 
         self.model = model

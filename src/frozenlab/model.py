@@ -16,6 +16,13 @@ from functools import cached_property
 import numpy as np
 
 from .maps import LakeMap
+from .step_limit import (  # the step limit, defined there; re-exported here for its users
+    DEFAULT_STEP_CAP,
+    MAX_EPISODE_STEPS,
+    StepLimit,
+    check_step_limit,
+    default_max_steps,
+)
 
 __all__ = [
     "TabularModel",
@@ -28,6 +35,7 @@ __all__ = [
     "RIGHT",
     "UP",
     "ACTION_NAMES",
+    "StepLimit",
     "default_max_steps",
     "check_step_limit",
     "DEFAULT_STEP_CAP",
@@ -58,53 +66,6 @@ ACTION_SETS = ("all", "valid")
 
 #: A reward argument: a scheme name from :data:`REWARD_SCHEMES` or ``(goal, hole, step)``.
 Rewards = str | tuple[float, float, float]
-
-
-def default_max_steps(n_states: int) -> int:
-    """The step limit used when none is given: ``max(100, 2 * n_states)`` (100 on 4x4, 200 on
-    10x10; Gymnasium's FrozenLake uses 100 on 4x4)."""
-    return max(100, 2 * int(n_states))
-
-
-#: The safety cap of the report's protocol. ``max_steps=None`` means no step limit: an episode
-#: ends only at the goal or in a hole. A policy that bumps into a wall forever would never end,
-#: so the cap stops an episode after this many moves; such an episode is counted as *cut*
-#: (``ratio_cut``, ``episodes_cut`` in the summary), never silently. Settable:
-#: ``train(..., max_steps=None, step_cap=N)``, ``FrozenLakeEnv(max_steps=None, step_cap=N)``,
-#: ``--step-cap N``, the study key ``step_cap``.
-DEFAULT_STEP_CAP = 100_000
-#: The largest step limit or cap: episode lengths are kept as int32.
-MAX_EPISODE_STEPS = 2**31 - 1
-
-
-def _is_none_text(value) -> bool:
-    return isinstance(value, str) and value.strip().lower() == "none"
-
-
-def check_step_limit(max_steps, step_cap=None) -> tuple[int | None, int | None]:
-    """``(max_steps, step_cap)`` checked: ``(N, None)`` for a step limit of N moves, or
-    ``(None, cap)`` for none (the report's protocol: ``max_steps`` ``None`` or ``"none"``;
-    ``step_cap`` None gives :data:`DEFAULT_STEP_CAP`). A kernel's per-episode limit is the one
-    that is not None. A cap given with a step limit is refused (it would do nothing). Raises a
-    one-line ``ValueError`` naming the argument."""
-    if max_steps is None or _is_none_text(max_steps):
-        if step_cap is None:
-            return None, DEFAULT_STEP_CAP
-        if isinstance(step_cap, bool) or not isinstance(step_cap, int | np.integer) or not (
-                1 <= step_cap <= MAX_EPISODE_STEPS):
-            raise ValueError(f"step_cap: expected an integer from 1 to {MAX_EPISODE_STEPS} "
-                             f"(moves before an episode without a step limit is cut), got "
-                             f"{step_cap!r}")
-        return None, int(step_cap)
-    if isinstance(max_steps, bool) or not isinstance(max_steps, int | np.integer) or not (
-            1 <= max_steps <= MAX_EPISODE_STEPS):
-        raise ValueError(f"max_steps: expected an integer from 1 to {MAX_EPISODE_STEPS}, or "
-                         f"None / 'none' for no step limit (an episode ends at the goal or in a "
-                         f"hole, cut only by step_cap), got {max_steps!r}")
-    if step_cap is not None:
-        raise ValueError(f"step_cap: applies only without a step limit (max_steps=None), got "
-                         f"step_cap={step_cap!r} with max_steps={int(max_steps)}")
-    return int(max_steps), None
 
 
 def resolve_rewards(rewards) -> tuple[float, float, float]:

@@ -28,37 +28,26 @@ def _rewards_arg(text: str) -> Rewards:
     return goal, hole, step
 
 
-def _max_steps_arg(text: str | None):
-    """``--max-steps``: absent (train()'s default), a positive integer, or ``none`` (the
-    report's protocol: no step limit, only the safety cap)."""
-    if text is None:
-        return "default"
-    if text.strip().lower() == "none":
-        return None
+def _step_limit_args(max_steps: str | None, step_cap: int | None):
+    """``--max-steps`` and ``--step-cap`` as ``train()``'s ``max_steps`` and ``step_cap``:
+    ``--max-steps`` absent (train()'s default), a positive integer, or ``none`` (the report's
+    protocol: no step limit, only the safety cap ``--step-cap``), read by
+    :func:`frozenlab.step_limit.check_step_limit`."""
+    from ..step_limit import DEFAULT, check_step_limit
+
+    if max_steps is None:
+        if step_cap is not None:
+            raise CLIError(f'--step-cap: applies only without a step limit (--max-steps "none"), '
+                           f"got {step_cap} without --max-steps")
+        return DEFAULT, None
     try:
-        value = int(text)
+        value: int | str = int(max_steps)
     except ValueError:
-        value = 0
-    from ..model import MAX_EPISODE_STEPS
-
-    if not 1 <= value <= MAX_EPISODE_STEPS:
-        raise CLIError(f"--max-steps {text!r}: expected an integer from 1 to "
-                       f"{MAX_EPISODE_STEPS}, or none (no step limit: an episode ends at the goal "
-                       "or in a hole, cut only by --step-cap)")
-    return value
-
-
-def _step_cap_arg(value: int | None, max_steps) -> int | None:
-    from ..model import MAX_EPISODE_STEPS
-
-    if value is None:
-        return None
-    if max_steps is not None:
-        raise CLIError(f"--step-cap {value}: applies only with --max-steps none (no step limit)")
-    if not 1 <= value <= MAX_EPISODE_STEPS:
-        raise CLIError(f"--step-cap {value}: expected an integer from 1 to {MAX_EPISODE_STEPS} "
-                       "(moves after which an episode without a step limit is cut)")
-    return value
+        value = max_steps  # "none", or a mistake that check_step_limit names
+    try:
+        return check_step_limit(value, step_cap, names=("--max-steps", "--step-cap"))
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
 
 
 def _fmt(value) -> str:
@@ -119,8 +108,7 @@ def train(
     from ..training import train as run_training
 
     algo = canonical(algorithm)
-    limit = _max_steps_arg(max_steps)
-    cap = _step_cap_arg(step_cap, limit)
+    limit, cap = _step_limit_args(max_steps, step_cap)
     if actions not in ("all", "valid"):
         raise CLIError(f"--actions: expected all or valid, got {actions!r}")
     if save is not None:

@@ -56,8 +56,9 @@ falls into a hole"): ``max_steps = "none"``, at the top level, in a ``[[lakes]]`
 value of a ``max_steps`` array (``max_steps = [200, "none"]``; its setting label is ``none``,
 as in ``max_steps=none``). Such a run's config holds ``"max_steps": null`` and ``"step_cap"``,
 the moves after which :func:`frozenlab.train` cuts an episode that has not ended (a policy
-bumping into a wall; ``step_cap``, an integer from 1 to :data:`MAX_STEPS`, default
-:data:`frozenlab.model.DEFAULT_STEP_CAP`, 10⁵). Cut episodes are counted in the summary
+bumping into a wall; ``step_cap``, an integer from 1 to 10⁷,
+:data:`frozenlab.step_limit.MAX_EPISODE_STEPS`, default
+:data:`frozenlab.step_limit.DEFAULT_STEP_CAP`, 10⁵). Cut episodes are counted in the summary
 (``episodes_cut``, ``ratio_cut``). A run with a step limit has no ``step_cap`` key, so its
 config and id are those it had before the key existed; ``step_cap`` is refused where no
 ``max_steps`` is ``"none"``.
@@ -202,22 +203,16 @@ from pathlib import Path
 from ..algorithms import ALGORITHMS, ALIASES, canonical
 from ..defaults import default_hyperparameters
 from ..maps import BUILTIN_NAMES, LakeMap, MapError
-from ..model import (
-    ACTION_SETS,
-    DEFAULT_STEP_CAP,
-    TabularModel,
-    default_max_steps,
-    resolve_rewards,
-)
+from ..model import ACTION_SETS, TabularModel, resolve_rewards
 from ..schedules import Schedule
+from ..step_limit import DEFAULT_STEP_CAP, NO_LIMIT, check_step_limit, default_max_steps
 from ..validate import check_int, check_unit
 
 __all__ = ["Study", "StudyError", "read_study", "parse_study", "run_id", "train_kwargs",
            "canonical_json", "setting_label", "HYPERPARAMETERS", "AXES", "TRACES", "MAX_RUNS",
-           "MAX_EPISODES", "MAX_STEPS"]
+           "MAX_EPISODES", "NO_LIMIT"]
 
 MAX_EPISODES = 100_000_000
-MAX_STEPS = 10_000_000
 #: The most runs (cells × seeds) a study may have.
 MAX_RUNS = 1_000_000
 #: What the store keeps of a run's per-episode trace; the first is the default.
@@ -225,8 +220,6 @@ TRACES = ("binned", "full")
 TOP_KEYS = ("name", "description", "seeds", "algorithms", "episodes", "max_steps", "step_cap",
             "traces", "lakes", "environments", "hyperparameters")
 LAKE_KEYS = ("map", "name", "episodes", "max_steps", "step_cap", "hyperparameters")
-#: ``max_steps = "none"``: no step limit (the report's protocol), its setting label.
-NO_LIMIT = "none"
 RANDOM_KEYS = ("random", "holes", "seeds")
 MAX_RANDOM_LAKES = 10_000
 MAX_RANDOM_SIDE = 1000
@@ -546,24 +539,36 @@ def _check_distinct_labels(path: str, labels: list[str], chk: _Checker) -> bool:
     return ok
 
 
-def _is_no_limit(value) -> bool:
-    return isinstance(value, str) and value.strip().lower() == NO_LIMIT
+def _max_steps_value(path: str, value, chk: _Checker) -> int | str | None:
+    """One value of ``max_steps``: the step limit, or :data:`NO_LIMIT` for ``"none"``; None if
+    wrong (reported). Read by :func:`frozenlab.step_limit.check_step_limit`."""
+    try:
+        limit = check_step_limit(value, names=(path, "step_cap"))
+    except ValueError as exc:
+        chk.add("", str(exc))
+        return None
+    return NO_LIMIT if limit.max_steps is None else limit.max_steps
 
 
-def _lake_axis(path: str, value, high: int, chk: _Checker,
-               no_limit: bool = False) -> tuple[list | None, bool]:
-    """``episodes`` or ``max_steps``: (the values, or None if wrong; whether it is an axis).
-    With ``no_limit`` (``max_steps``) a value may also be ``"none"``, kept as :data:`NO_LIMIT`
-    (an array may mix it with integers)."""
+def _step_cap_value(path: str, value, chk: _Checker) -> int | None:
+    """``step_cap`` (the safety cap where ``max_steps = "none"``), or None if wrong (reported)."""
+    try:
+        return check_step_limit(None, value, names=("max_steps", path)).step_cap
+    except ValueError as exc:
+        chk.add("", str(exc))
+        return None
+
+
+def _lake_axis(path: str, value, chk: _Checker, key: str = "episodes") -> tuple[list | None, bool]:
+    """``episodes`` or ``max_steps`` (``key``): (the values, or None if wrong; whether it is an
+    axis). A value of ``max_steps`` may also be ``"none"``, kept as :data:`NO_LIMIT` (an array
+    may mix it with integers)."""
+    no_limit = key == "max_steps"
 
     def one(p, v):
-        if no_limit and _is_no_limit(v):
-            return NO_LIMIT
-        if no_limit and (isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= high):
-            chk.add(p, f"expected an integer from 1 to {high} or \"none\" (no step limit), got "
-                    f"{_show(v)}")
-            return None
-        return chk.integer(p, v, 1, high)
+        if no_limit:
+            return _max_steps_value(p, v, chk)
+        return chk.integer(p, v, 1, MAX_EPISODES)
 
     if not isinstance(value, list):
         v = one(path, value)
@@ -646,12 +651,12 @@ def _resolve(data: dict, base: Path, default_name: str, chk: _Checker, seeds_ove
     algorithms = _algorithms(data.get("algorithms"), chk) if "algorithms" in data else ()
 
     top: dict[str, tuple[list[int] | None, bool]] = {}
-    for key, high in (("episodes", MAX_EPISODES), ("max_steps", MAX_STEPS)):
+    for key in ("episodes", "max_steps"):
         if key in data:
-            top[key] = _lake_axis(key, data[key], high, chk, key == "max_steps")
+            top[key] = _lake_axis(key, data[key], chk, key)
     top_cap = None
     if "step_cap" in data:
-        top_cap = chk.integer("step_cap", data["step_cap"], 1, MAX_STEPS)
+        top_cap = _step_cap_value("step_cap", data["step_cap"], chk)
 
     lakes = _lakes(data.get("lakes"), base, chk, top, top_cap) if "lakes" in data else []
     if "step_cap" in data and lakes and not any(
@@ -817,15 +822,14 @@ def _lakes(value, base: Path, chk: _Checker, top: dict, top_cap: int | None = No
             claim(name, name_path)
 
         axes: dict[str, tuple[list[int] | None, bool]] = {}
-        for key, high in (("episodes", MAX_EPISODES), ("max_steps", MAX_STEPS)):
+        for key in ("episodes", "max_steps"):
             if key in entry:
-                axes[key] = _lake_axis(_key(path, key), entry[key], high, chk,
-                                       key == "max_steps")
+                axes[key] = _lake_axis(_key(path, key), entry[key], chk, key)
             else:
                 axes[key] = top.get(key, (None, False))
         step_cap = top_cap
         if "step_cap" in entry:
-            step_cap = chk.integer(_key(path, "step_cap"), entry["step_cap"], 1, MAX_STEPS)
+            step_cap = _step_cap_value(_key(path, "step_cap"), entry["step_cap"], chk)
             own = axes["max_steps"][0]
             if own is not None and NO_LIMIT not in own:
                 chk.add(_key(path, "step_cap"), 'applies only where max_steps = "none" (no step '
@@ -1069,7 +1073,7 @@ def _check_values(path: str, table: dict, algo: str, chk: _Checker) -> None:
             chk.add(p, f"unknown hyperparameter, expected one of {', '.join(TABLE_KEYS)}")
             continue
         if key == "episodes":
-            _lake_axis(p, value, MAX_EPISODES, chk)
+            _lake_axis(p, value, chk)
             continue
         if key in MC_ONLY and algo not in ("mc", "default"):
             chk.add(p, "applies to Monte Carlo (mc) only")
@@ -1154,7 +1158,7 @@ def _plan(algorithm, lake, layers_global, layers_lake, chk: _Checker) -> dict | 
     episodes_values = lake["episodes"] or [1]  # a broken lake still gets its tables checked
     episodes_grid = lake["episodes_grid"]
     if own_episodes is not None:  # replaces the lake's (checked by _check_values)
-        own, episodes_grid = _lake_axis(own_episodes[0], own_episodes[1], MAX_EPISODES, chk)
+        own, episodes_grid = _lake_axis(own_episodes[0], own_episodes[1], chk)
         ok = own is not None
         episodes_values = own or [1]
     values: dict[str, list] = {"episodes": list(episodes_values),
