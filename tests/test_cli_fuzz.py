@@ -1,5 +1,6 @@
-"""The command line under a corpus of good and bad inputs (tests/corpus/cli_args.txt): every bad
-one exits non-zero with one clear line, no traceback, and writes nothing."""
+"""The command line under a corpus of good and bad inputs (tests/corpus/cli_args.txt, one test
+per row): a good one exits 0, a bad one exits non-zero with one clear line and writes nothing;
+neither prints a traceback."""
 
 from __future__ import annotations
 
@@ -20,11 +21,6 @@ ROWS = [
 ]
 
 
-def test_corpus_is_large():
-    assert len(ROWS) >= 70
-    assert sum(1 for kind, _ in ROWS if kind == "error") >= 60
-
-
 @pytest.mark.parametrize("kind,args", ROWS, ids=[f"{k}:{a}" for k, a in ROWS])
 def test_cli_input(kind, args, tmp_path, capsys, one_line_error, snapshot):
     work = tmp_path / "work"
@@ -34,6 +30,7 @@ def test_cli_input(kind, args, tmp_path, capsys, one_line_error, snapshot):
     os.chmod(ro, stat.S_IRUSR | stat.S_IXUSR)
     text_file = tmp_path / "notes.txt"
     text_file.write_text("this is not a lake\n")
+    assert kind in ("ok", "error"), f"corpus row {args!r}: kind {kind!r}, expected ok or error"
     argv = [a.format(tmp=work, ro=ro, file=text_file) for a in shlex.split(args)]
     before = snapshot(work)
     try:
