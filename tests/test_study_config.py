@@ -3,14 +3,30 @@ collects every mistake with its key path before anything runs."""
 
 from __future__ import annotations
 
+import datetime
 import textwrap
+from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from frozenlab.study import builtin_study_path
-from frozenlab.study.config import StudyError, parse_study, read_study, run_id, train_kwargs
+from frozenlab.study import BUILTIN_STUDIES, builtin_study_path, store
+from frozenlab.study.checker import kind, kind_phrase
+from frozenlab.study.config import (
+    STUDY_FORMAT,
+    TOP_KEYS,
+    TRACES,
+    StudyError,
+    parse_setting_id,
+    parse_study,
+    read_study,
+    run_id,
+    setting_id,
+    train_kwargs,
+)
+from frozenlab.study.grid import TABLE_KEYS
+from frozenlab.study.lakes import ENV_KEYS, LAKE_KEYS, RANDOM_KEYS
 
 TINY = """
 name = "tiny"
@@ -357,3 +373,74 @@ def test_builtin_lakes_study_trains_the_fitted_10x10_settings_on_random_lakes():
     for lake in lakes.lakes[2:]:
         assert sum(row.count("H") for row in lake["map"]) == 25
     assert len({tuple(lake["map"]) for lake in lakes.lakes}) == 22  # 22 different maps
+
+
+# --------------------------------------------------------------------------- the manual
+DOCS = Path(__file__).parents[1] / "docs" / "studies.md"
+
+
+def test_the_manual_lists_every_key_with_its_type_and_default():
+    text = DOCS.read_text()
+    rows = {line.split("|")[1].strip().strip("`") for line in text.splitlines()
+            if line.startswith("| `")}
+    for keys in (TOP_KEYS, LAKE_KEYS, RANDOM_KEYS, ENV_KEYS, TABLE_KEYS):
+        assert set(keys) <= rows, set(keys) - rows
+    assert "../" not in text  # it names files from the repository's root
+
+
+def test_the_manuals_example_study_is_what_it_says():
+    block = DOCS.read_text().split("## An example\n\n```toml\n", 1)[1].split("```", 1)[0]
+    s = parse_study(block)
+    assert (len(s.cells), len(s.runs)) == (24, 240)  # the counts the page gives
+    assert [x["setting"] for x in s.settings_of("big", "q-learning")] == ["gamma=0.9",
+                                                                            "gamma=0.99"]
+    cell = next(c for c in s.cells if c["lake"] == "big")
+    assert cell["max_steps"] is None and cell["step_cap"] == 1000
+
+
+# --------------------------------------------------------------------------- names and formats
+def test_setting_ids_read_back_into_their_labels():
+    paths = [Path(str(builtin_study_path(n))) for n in BUILTIN_STUDIES]
+    paths.append(Path(__file__).parents[1] / "docs" / "examples" / "sweep.toml")
+    seen = 0
+    for path in paths:
+        for entry in read_study(path).settings:
+            for point in entry["settings"]:
+                labels = parse_setting_id(point["setting"])
+                assert labels == point["labels"] and list(labels) == entry["axes"]
+                assert setting_id(labels) == point["setting"]
+                seen += 1
+    assert seen > 100
+    assert parse_setting_id("default") == {} and setting_id({}) == "default"
+
+
+@pytest.mark.parametrize("sid", ["", "  ", None, "alpha", "alpha=", "=0.1", "alpha=0.1=2",
+                                 "alpha=0.1,alpha=0.2", "alpha=0.1,"])
+def test_a_malformed_setting_id_is_one_line(sid):
+    with pytest.raises(ValueError) as info:
+        parse_setting_id(sid)
+    assert str(info.value).startswith("setting: ") and "\n" not in str(info.value)
+
+
+def test_study_json_format_is_the_stores():
+    assert parse_study(TINY).to_dict()["format"] == STUDY_FORMAT == store.STUDY_FORMAT
+    assert TRACES == store.TRACES and TRACES[0] == parse_study(TINY).traces == "binned"
+
+
+@pytest.mark.parametrize("value, name, phrase", [
+    (True, "boolean", "a boolean"), (3, "integer", "an integer"), (0.5, "number", "a number"),
+    ("x", "string", "a string"), ([1], "list", "a list"), ({"a": 1}, "table", "a table"),
+    (datetime.date(2024, 1, 1), "date", "date"),
+])
+def test_one_kind_ladder(value, name, phrase):
+    assert (kind(value), kind_phrase(value)) == (name, phrase)
+
+
+def test_type_mistakes_name_the_kind_and_grid_kinds_merge_numbers():
+    assert errors("seeds = 1\nalgorithms = 'sarsa'\nepisodes = 5\nlakes = [5]\n") == [
+        "lakes[0]: expected a map name, a map file or a table, got an integer 5"]
+    # integers and floats are one kind in a grid; numbers and strings are not
+    assert len(study(TINY + "[hyperparameters.default]\ngamma = [1, 0.9]\n").cells) == 6
+    assert errors(TINY + "[hyperparameters.default]\nq_init = [1, 'a']\n") == [
+        "hyperparameters.default.q_init: expected values of one kind, got numbers and strings "
+        '[1, "a"]']

@@ -11,13 +11,13 @@ import os
 import subprocess
 import sys
 import textwrap
+import tracemalloc
 from pathlib import Path
 
 import pytest
 
 from frozenlab.maps import LakeMap
 from frozenlab.study import builtin_study_path
-from frozenlab.study import config as config_module
 from frozenlab.study.config import (
     MAX_RUNS,
     Study,
@@ -494,43 +494,43 @@ def test_every_grid_mistake_is_collected_at_once():
 
 
 TOO_LARGE = """
-seeds = 1000
+seeds = {seeds}
 algorithms = ["mc", "sarsa", "q_learning", "expected_sarsa", "double_q"]
 [[lakes]]
 map = "4x4"
 episodes = [10, 20, 30, 40, 50, 60, 70, 80, 90, 100]
 [hyperparameters.default]
 gamma = [0.90, 0.91, 0.92, 0.93, 0.94, 0.95, 0.96, 0.97, 0.98, 0.99]
-q_init = [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
-check_every = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]
 alpha = ["0.1", "0.2", "0.3", "0.4"]
 [environments]
-a = {}
-b = { rewards = "reshaped" }
+a = {{}}
+b = {{ rewards = "reshaped" }}
 """
 
 
-def test_too_large_grid_is_refused_without_building_a_cell(monkeypatch):
-    built = []
-    real = config_module._materialise
+def _peak_bytes(text: str) -> tuple[int, Study | list[str]]:
+    """The peak memory that reading ``text`` allocates, and the study (or its errors)."""
+    tracemalloc.start()
+    try:
+        got: Study | list[str] = parse_study(text)
+    except StudyError as exc:
+        got = exc.errors
+    finally:
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+    return peak, got
 
-    def spy(*args):
-        built.append(args)
-        return real(*args)
 
-    monkeypatch.setattr(config_module, "_materialise", spy)
-    monkeypatch.setattr(config_module, "_grid_points", lambda *a: pytest.fail("built a grid"))
-    # 5 algorithms × 2 environments × 10 episodes × 10 gamma × 10 q_init × 10 check_every
-    # × 4 alpha = 400000 cells; × 1000 seeds = 4 × 10**8 runs
-    assert errors(TOO_LARGE) == [
-        f"too many runs: the grid gives 400000000 (400000 cells × 1000 seeds), more than the "
+def test_too_large_grid_is_refused_without_building_a_cell():
+    # 5 algorithms × 2 environments × 10 episodes × 10 gamma × 4 alpha = 4000 cells
+    built_peak, built = _peak_bytes(TOO_LARGE.format(seeds=1))  # 4000 runs: built
+    assert isinstance(built, Study) and len(built.cells) == 4000
+    refused_peak, refused = _peak_bytes(TOO_LARGE.format(seeds=1000))  # 4 × 10**6 runs
+    assert refused == [
+        f"too many runs: the grid gives 4000000 (4000 cells × 1000 seeds), more than the "
         f"limit of {MAX_RUNS}; use fewer grid values, lakes or seeds"]
-    assert built == []
-    monkeypatch.undo()
-    parse_study(HEAD)  # and an ordinary study does build its cells: the spy can see it
-    monkeypatch.setattr(config_module, "_materialise", spy)
-    parse_study(HEAD)
-    assert len(built) == 1
+    # the same grid, counted but not built: a small part of what building its cells takes
+    assert refused_peak < built_peak / 10, (refused_peak, built_peak)
 
 
 def test_the_run_limit_is_exact():
@@ -558,7 +558,7 @@ BAD_FOR_CLI = {
                    "strings"),
     "value.toml": (HEAD + "[hyperparameters.sarsa]\nalpha = [0.1, 0.5, 1.5]\n",
                    "hyperparameters.sarsa.alpha[2]: value = 1.5 is outside (0, 1]"),
-    "large.toml": (TOO_LARGE, "too many runs: the grid gives 400000000"),
+    "large.toml": (TOO_LARGE.format(seeds=1000), "too many runs: the grid gives 4000000 "),
     "random.toml": ("seeds = 1\nalgorithms = 'mc'\nepisodes = 5\n[[lakes]]\nmap = { random = "
                     "'10x10', holes = 1.5, seeds = 3 }\n",
                     "lakes[0].map.holes: expected a number in [0, 1), got 1.5"),
@@ -712,10 +712,11 @@ def test_example_sweep_file():
     assert sum("random" in lake for lake in s.lakes) == 20
 
 
-def test_docstring_grid_example():
-    doc = config_module.__doc__ or ""
-    block = doc.split("replaces a lower layer's for that key::\n", 1)[1].split("\n\n", 1)[0]
-    s = study(HEAD + textwrap.dedent(block))
+def test_docs_grid_example():
+    doc = (Path(__file__).parents[1] / "docs" / "studies.md").read_text()
+    block = doc.split("<!-- grid example: tests/test_study_grid.py parses this block -->\n"
+                      "```toml\n", 1)[1].split("```", 1)[0]
+    s = study(HEAD + block)
     assert len(s.settings_of("4x4", "mc")) == 8 and len(s.settings_of("4x4", "sarsa")) == 2
 
 

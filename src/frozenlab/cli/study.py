@@ -34,8 +34,8 @@ TracesOpt = Annotated[
 
 
 def _options(workers, backend, address, seeds, traces=None) -> None:
+    from ..study.config import TRACES
     from ..study.runner import BACKENDS
-    from ..study.store import TRACES
 
     if traces is not None and traces not in TRACES:
         raise CLIError(f"--traces {traces!r}: expected one of {', '.join(TRACES)}", 2)

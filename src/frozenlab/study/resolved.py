@@ -1,0 +1,124 @@
+"""The resolved study: :class:`Study`, a validated grid of run configs (what ``study.json``
+holds), and :func:`train_kwargs`, the ``train()`` call a run config stands for."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+from ..algorithms import canonical
+from ..maps import LakeMap
+from .ids import DEFAULT_SETTING, SETTING, digest, run_id, without_setting
+
+__all__ = ["Study", "train_kwargs", "TRACES", "STUDY_FORMAT"]
+
+#: What the store keeps of a run's per-episode trace; the first is the default.
+TRACES = ("binned", "full")
+#: The format of ``study.json``: ``/2`` since runs are stored in batched Parquet files (``/1``
+#: kept one file per run; the store refuses such a directory).
+STUDY_FORMAT = "frozenlab.study/2"
+#: The keys of a run config that label it and are no argument of ``train()``.
+_LABELS = ("lake", "environment", "map", SETTING)
+
+
+def train_kwargs(config: dict) -> dict:
+    """``frozenlab.train`` keyword arguments of a resolved run config (``env`` is the lake;
+    the labels ``lake``, ``environment`` and ``setting`` are dropped)."""
+    kw = {k: v for k, v in config.items() if k not in _LABELS}
+    kw["env"] = LakeMap.parse(config["map"])
+    if isinstance(kw["rewards"], list):
+        kw["rewards"] = tuple(kw["rewards"])
+    kw["alpha"] = dict(kw["alpha"])
+    kw["epsilon"] = dict(kw["epsilon"])
+    return kw
+
+
+@dataclass(frozen=True)
+class Study:
+    """A validated study: its lakes, environments, algorithms, seeds and one config per cell
+    (lake × environment × algorithm × setting); :attr:`runs` adds the seeds.
+
+    ``settings`` has one entry per (lake, algorithm), in the order lake, algorithm::
+
+        {"lake": "4x4", "algorithm": "sarsa", "axes": ["alpha", "gamma"],
+         "settings": [{"setting": "alpha=0.1,gamma=0.9", "values": {"alpha": 0.1, "gamma": 0.9},
+                       "labels": {"alpha": "0.1", "gamma": "0.9"}}, ...]}
+
+    (``values`` as the file wrote them, e.g. a schedule table with ``"50%"``; the resolved
+    values are in the cells). With no axis the one setting is ``"default"`` with empty values.
+    ``traces`` is ``"binned"`` or ``"full"``, a storage option that is in no run config."""
+
+    name: str
+    description: str
+    seeds: tuple[int, ...]
+    algorithms: tuple[str, ...]
+    lakes: tuple[dict, ...]          # {"name", "map" (rows), "source", "episodes", "max_steps"
+                                     # (a list if an axis; "none": no step limit), "step_cap"
+                                     # (only with a "none"), "random" (random lakes only)}
+    environments: tuple[dict, ...]   # {"name", "rewards", "actions", "slip"}
+    cells: tuple[dict, ...]          # run configs without "seed", in grid order
+    settings: tuple[dict, ...] = ()  # per (lake, algorithm): its axes and settings
+    traces: str = TRACES[0]
+    source_text: str = field(default="", repr=False, compare=False)
+    source_path: str | None = field(default=None, compare=False)
+
+    @property
+    def fingerprint(self) -> str:
+        """Hash of everything but the seeds (and the setting labels and ``traces``): a results
+        directory accepts a rerun with other seeds of the same study (it grows), and refuses
+        any other study."""
+        return digest({"name": self.name, "cells": [without_setting(c) for c in self.cells]})
+
+    @property
+    def runs(self) -> list[dict]:
+        """Every run's resolved config (``cells`` × ``seeds``), seeds innermost."""
+        return [{**cell, "seed": seed} for cell in self.cells for seed in self.seeds]
+
+    def settings_of(self, lake: str, algorithm: str) -> list[dict]:
+        """The settings of (``lake``, ``algorithm``) in grid order (see the class docstring)."""
+        algorithm = canonical(algorithm)
+        for entry in self.settings:
+            if entry["lake"] == lake and entry["algorithm"] == algorithm:
+                return list(entry["settings"])
+        raise KeyError(f"no lake {lake!r} with algorithm {algorithm!r} in study {self.name!r}")
+
+    def with_seeds(self, seeds) -> Study:
+        seeds = tuple(sorted(set(int(s) for s in seeds)))
+        return dataclasses.replace(self, seeds=seeds)
+
+    def to_dict(self) -> dict:
+        """The resolved study as stored in ``study.json`` (plus its fingerprint and run ids)."""
+        runs = self.runs
+        return {"format": STUDY_FORMAT, "name": self.name,
+                "description": self.description, "fingerprint": self.fingerprint,
+                "traces": self.traces,
+                "seeds": list(self.seeds), "algorithms": list(self.algorithms),
+                "lakes": [dict(x) for x in self.lakes],
+                "environments": [dict(x) for x in self.environments],
+                "cells": [dict(c) for c in self.cells],
+                "settings": [dict(s) for s in self.settings],
+                "runs": [{"run_id": run_id(r), **r} for r in runs]}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> Study:
+        """The study of a ``study.json``; one written before settings existed gets the setting
+        ``"default"`` in every cell (it had no grid axes)."""
+        cells = tuple(c if SETTING in c else {**c, SETTING: DEFAULT_SETTING}
+                      for c in data["cells"])
+        settings = data.get("settings")
+        if settings is None:
+            settings = _settings_from_cells(cells)
+        return cls(data["name"], data.get("description", ""), tuple(data["seeds"]),
+                   tuple(data["algorithms"]), tuple(data["lakes"]), tuple(data["environments"]),
+                   cells, tuple(settings), data.get("traces", TRACES[0]))
+
+
+def _settings_from_cells(cells) -> list[dict]:
+    """Settings (ids only) recovered from cells, for a ``study.json`` that does not list them."""
+    out: dict[tuple[str, str], dict] = {}
+    for c in cells:
+        entry = out.setdefault((c["lake"], c["algorithm"]), {
+            "lake": c["lake"], "algorithm": c["algorithm"], "axes": [], "settings": []})
+        if all(s["setting"] != c[SETTING] for s in entry["settings"]):
+            entry["settings"].append({"setting": c[SETTING], "values": {}, "labels": {}})
+    return list(out.values())
