@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import math
-from functools import lru_cache
 from importlib import resources
 
 __all__ = [
@@ -50,18 +49,21 @@ def table_number(algorithm: str, lake: str) -> int | None:
     return 1 + 2 * ALGORITHMS.index(algorithm) + LAKES.index(lake)
 
 
-@lru_cache(maxsize=1)
 def load_reference() -> dict:
-    """The parsed JSON: ``source``, ``columns``, ``notes``, ``tables``, ``claims``."""
+    """The parsed JSON: ``source``, ``columns``, ``notes``, ``tables``, ``claims`` (read anew on
+    each call, a fraction of a millisecond; a caller that looks up many cells reads it once and
+    passes it to :func:`reference_cell`)."""
     text = resources.files("frozenlab").joinpath("data/report_tables.json").read_text("utf-8")
     return json.loads(text)
 
 
-def reference_cell(algorithm: str, lake: str, environment: str) -> dict[str, float]:
+def reference_cell(algorithm: str, lake: str, environment: str, *,
+                   reference: dict | None = None) -> dict[str, float]:
     """The report's numbers for one row, keyed by summary key (``ratio_reaching``,
     ``ratio_falling``, ``episodes_to_correct``, ``final_path_length``); NaN where the report
-    says None (never) or has no such cell."""
-    ref = load_reference()
+    says None (never) or has no such cell. ``reference``: :func:`load_reference`'s JSON, if
+    already read."""
+    ref = load_reference() if reference is None else reference
     row = ref["tables"].get(algorithm, {}).get(lake, {}).get(environment)
     out = {}
     for i, name in enumerate(ref["columns"]):

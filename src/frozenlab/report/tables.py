@@ -1,12 +1,15 @@
-"""Tables 1-6 of the report, rebuilt from many seeds: our mean and 95% bootstrap interval over
-seeds beside the report's single-run number, plus the columns the report lacked.
+"""Tables 1-6 of the report as text: our numbers (mean and 95% interval over seeds) beside
+the report's single-run numbers, plus the columns the report lacked, and a grid study's table
+of best settings.
 
-:func:`build_tables` turns the results table (one row per run) into one tidy long table, one row
-per (table, environment, metric), each of the report's numbers marked inside or outside our
-interval (``report_within_ci``, the rule of :func:`frozenlab.metrics.within_interval`);
-:func:`tables_markdown` and :func:`tables_csv` print it, :func:`within_ci_count` counts the
-marks. For a grid study, :func:`best_settings` picks each (lake, environment, algorithm)'s best
-setting and :func:`best_settings_markdown` prints the choice.
+The numbers come from :func:`build_tables` (one tidy table, :mod:`frozenlab.report.table_data`)
+and :func:`best_settings` (:mod:`frozenlab.report.best`, the best-setting rule); both are
+importable from here with the rest of the tables' names. This module prints them:
+:func:`tables_markdown` and :func:`tables_csv` (the report's tables.md and tables.csv),
+:func:`table_blocks` (the cells the HTML and Markdown report lay out), the headline count of
+the report's numbers inside our intervals (:func:`within_ci_headline`), one summary line per
+table (:func:`table_summaries`) and the best settings (:func:`best_rows`,
+:func:`best_settings_markdown`).
 """
 
 from __future__ import annotations
@@ -14,261 +17,71 @@ from __future__ import annotations
 import math
 from typing import cast
 
-import numpy as np
 import pandas as pd
 
 from ..algorithms import LABELS
-from ..metrics import aggregate, bootstrap_ci, within_interval
-from .reference import (
-    ALGORITHMS,
-    ENVIRONMENTS,
-    LAKES,
-    ROW_LABELS,
-    TABLE_COLUMNS,
-    load_reference,
-    reference_cell,
-    table_number,
+from .best import BEST_COLUMNS, BEST_RULE, best_settings, best_settings_by_cell, is_grid
+from .columns import is_missing, ordered
+from .reference import ENVIRONMENTS, ROW_LABELS, table_number
+from .table_data import (
+    CONDITIONAL,
+    EXTRA_METRICS,
+    MAIN_METRICS,
+    METRIC_LABELS,
+    RATIOS,
+    RUNS_SHARE,
+    TABLE_COLUMNS_OUT,
+    build_tables,
+    cell_values,
+    table_keys,
+    within_ci_count,
+    within_value,
 )
 
 __all__ = [
+    # the numbers (frozenlab.report.table_data)
     "MAIN_METRICS",
     "EXTRA_METRICS",
     "METRIC_LABELS",
-    "ordered",
+    "RATIOS",
+    "CONDITIONAL",
+    "RUNS_SHARE",
+    "TABLE_COLUMNS_OUT",
     "table_keys",
     "cell_values",
-    "TABLE_COLUMNS_OUT",
+    "build_tables",
+    "within_value",
+    "within_ci_count",
+    # the best settings (frozenlab.report.best)
+    "BEST_COLUMNS",
+    "BEST_RULE",
+    "is_grid",
+    "best_settings",
+    "best_settings_by_cell",
+    # names in the report's order (frozenlab.report.columns)
+    "ordered",
+    # this module: the text
     "INSIDE_MARK",
     "OUTSIDE_MARK",
-    "build_tables",
-    "format_ours",
-    "format_report",
-    "within_ci_count",
     "within_ci_headline",
     "within_ci_legend",
+    "format_ours",
+    "format_report",
     "table_blocks",
     "tables_preamble",
     "tables_markdown",
     "tables_csv",
     "table_summaries",
-    "is_grid",
-    "BEST_COLUMNS",
     "BEST_HEADER",
-    "BEST_RULE",
-    "best_settings",
     "best_rows",
     "best_settings_markdown",
 ]
-
-#: The report's four columns.
-MAIN_METRICS = tuple(TABLE_COLUMNS)
-#: The columns the report lacked.
-EXTRA_METRICS = ("ratio_timeout", "first_success", "episodes_to_optimal", "success_probability",
-                 "found_correct", "correct_late")
-METRIC_LABELS = {
-    **TABLE_COLUMNS,
-    "ratio_timeout": "ratio of cut episodes",
-    "first_success": "first success",
-    "episodes_to_optimal": "episodes to optimal policy",
-    "success_probability": "final success probability",
-    "found_correct": "seeds with a correct policy",
-    "correct_late": "greedy correct, last half",
-}
-#: Metrics shown as percentages.
-RATIOS = {"ratio_reaching", "ratio_falling", "ratio_timeout", "success_probability",
-          "found_correct", "correct_late"}
-#: Metrics averaged only over the seeds that found a correct (or optimal) policy; the table
-#: shows how many did ("k/n seeds").
-CONDITIONAL = {"episodes_to_correct": "found_correct", "final_path_length": "found_correct",
-               "episodes_to_optimal": "found_optimal", "first_success": None}
-
-
-def ordered(values, known) -> list:
-    """``values`` without repeats: the ``known`` ones in their order, then the rest sorted."""
-    present = list(dict.fromkeys(str(v) for v in values))
-    return [k for k in known if k in present] + sorted(v for v in present if v not in known)
-
-
-def table_keys(results: pd.DataFrame) -> list[tuple[int, str, str]]:
-    """``(number, algorithm, lake)`` of every table the results fill: the report's numbers 1-6
-    for its cells, then 7, 8, ... for other algorithms or lakes in the study."""
-    keys, extra = [], 7
-    lakes = ordered(results["lake"], LAKES)
-    for algorithm in ordered(results["algorithm"], ALGORITHMS):
-        for lake in lakes:
-            if not ((results["algorithm"] == algorithm) & (results["lake"] == lake)).any():
-                continue
-            number = table_number(algorithm, lake)
-            if number is None:
-                number, extra = extra, extra + 1
-            keys.append((number, algorithm, lake))
-    return sorted(keys)
-
-
-def _flag(series: pd.Series) -> np.ndarray:
-    return np.array([bool(v) if v is not None and not (isinstance(v, float) and math.isnan(v))
-                     else False for v in series], dtype=bool)
-
-
-def cell_values(results: pd.DataFrame, algorithm: str, lake: str, environment: str,
-                metric: str) -> tuple[np.ndarray, int]:
-    """The per-seed values one table cell averages (NaN where a seed has none) and the number of
-    seeds in the cell. Episode number, episode length and episodes to optimal are kept only for
-    the seeds that found a correct (optimal) policy; ``found_correct`` is 0/1."""
-    rows = results[(results["algorithm"] == algorithm) & (results["lake"] == lake)
-                   & (results["environment"] == environment)]
-    return _values(rows, metric)
-
-
-def _values(rows: pd.DataFrame, metric: str) -> tuple[np.ndarray, int]:
-    """:func:`cell_values` of the cell whose runs are ``rows``."""
-    n = len(rows)
-    if n == 0 or metric not in rows.columns:
-        return np.full(n, math.nan), n
-    if metric in ("found_correct", "found_optimal"):
-        return _flag(rows[metric]).astype(float), n
-    values = pd.to_numeric(rows[metric], errors="coerce").to_numpy(dtype=float)
-    gate = CONDITIONAL.get(metric)
-    if gate is not None and gate in rows.columns:
-        values = np.where(_flag(rows[gate]), values, math.nan)
-    return values, n
-
-
-#: The columns of :func:`build_tables` (and of tables.csv), in order.
-TABLE_COLUMNS_OUT = ("table", "algorithm", "lake", "environment", "metric", "label", "mean",
-                     "low", "high", "n", "of", "report", "report_never", "report_within_ci",
-                     "report_within_runs", "setting", "settings")
-
-
-def _missing(v) -> bool:
-    return v is None or v is pd.NA or (isinstance(v, float) and math.isnan(v))
-
-
-def _report_row(algorithm: str, lake: str, environment: str) -> bool:
-    """Whether the report has a row for this (algorithm, lake, environment)."""
-    tables = load_reference()["tables"]
-    return tables.get(algorithm, {}).get(lake, {}).get(environment) is not None
-
-
-def _settings(rows: pd.DataFrame) -> tuple[str | None, int]:
-    """The setting label the runs share (None if they have several, or no ``setting``
-    column) and how many distinct settings they pool (0 without a ``setting`` column)."""
-    if "setting" not in rows.columns:
-        return None, 0
-    labels = list(dict.fromkeys(str(v) for v in rows["setting"] if not _missing(v)))
-    return (labels[0] if len(labels) == 1 else None), len(labels)
-
-
-def build_tables(results: pd.DataFrame) -> pd.DataFrame:
-    """One row per (table, environment, metric), columns :data:`TABLE_COLUMNS_OUT`:
-
-    - ``table, algorithm, lake, environment, metric, label``: which cell;
-    - ``mean, low, high``: our mean over seeds and its 95% bootstrap interval; ``n`` counts the
-      seeds with a value, ``of`` the seeds run (episode number and length: only the seeds that
-      found a correct policy have one);
-    - ``report``: the report's number (NaN if it has none or says never); ``report_never``:
-      True where the report says never (its null episode number or length);
-    - ``report_within_ci``: for the report's four numbers (ratio of reaching, ratio of falling,
-      episode number, episode length), True when our interval holds it (``low <= report <=
-      high``), or, where it says never, when 0 lies in the bootstrap interval of the share of
-      seeds that have a value (:func:`frozenlab.metrics.within_interval`); None where the report
-      has no number (the other metrics, tables not in the report);
-    - ``setting``: the setting label the cell's runs share (None when they pool several, or the
-      results have no ``setting`` column); ``settings``: how many settings they pool (0 without
-      a ``setting`` column)."""
-    if not isinstance(results, pd.DataFrame):
-        raise ValueError(f"results: expected a pandas DataFrame, got {type(results).__name__}")
-    missing = [c for c in ("algorithm", "lake", "environment") if c not in results.columns]
-    if missing:
-        raise ValueError(f"results: missing the column(s) {', '.join(missing)}")
-    rows = []
-    cells = {key: group for key, group in
-             results.groupby(["algorithm", "lake", "environment"], sort=False)}
-    for number, algorithm, lake in table_keys(results):
-        envs = ordered(results.loc[(results["algorithm"] == algorithm)
-                                   & (results["lake"] == lake), "environment"], ENVIRONMENTS)
-        for environment in envs:
-            ref = reference_cell(algorithm, lake, environment)
-            in_report = _report_row(algorithm, lake, environment)
-            cell = cells.get((algorithm, lake, environment))
-            if cell is None:  # keys that groupby spells otherwise (not strings, missing)
-                cell = results[(results["algorithm"] == algorithm) & (results["lake"] == lake)
-                               & (results["environment"] == environment)]
-            setting, n_settings = _settings(cell)
-            for metric in MAIN_METRICS + EXTRA_METRICS:
-                values, _ = _values(cell, metric)
-                agg = aggregate(values.tolist())
-                report = ref.get(metric, math.nan)
-                never = bool(in_report and metric in MAIN_METRICS and math.isnan(report))
-                within: bool | None = None
-                if never:
-                    _, share_low, _ = bootstrap_ci(np.isfinite(values).astype(float))
-                    within = within_interval(None, agg["low"], agg["high"],
-                                             share_low=share_low, count=int(agg["n"]))
-                elif math.isfinite(report):
-                    within = within_interval(report, agg["low"], agg["high"])
-                runs = None if within is None else _within_runs(report, values, never)
-                rows.append({
-                    "table": number, "algorithm": algorithm, "lake": lake,
-                    "environment": environment, "metric": metric,
-                    "label": METRIC_LABELS[metric], **agg,
-                    "report": report, "report_never": never, "report_within_ci": within,
-                    "report_within_runs": runs, "setting": setting, "settings": n_settings,
-                })
-    frame = pd.DataFrame(rows, columns=list(TABLE_COLUMNS_OUT))
-    frame["report_within_ci"] = frame["report_within_ci"].astype(object)
-    frame["report_within_runs"] = frame["report_within_runs"].astype(object)
-    return frame
-
-
-#: The middle share of our single runs that :func:`_within_runs` asks the report's number to
-#: lie in.
-RUNS_SHARE = 0.95
-
-
-def _within_runs(report: float, values: np.ndarray, never: bool) -> bool:
-    """Whether the report's single run looks like one of ours: its number lies between the
-    2.5th and 97.5th percentiles of our seeds' values (numpy's linear interpolation; the seeds
-    that have a value); its "never" when at least one of our seeds has no value either."""
-    finite = values[np.isfinite(values)]
-    if never:
-        return bool(finite.size < values.size)
-    if finite.size == 0:
-        return False
-    tail = 100 * (1 - RUNS_SHARE) / 2
-    low, high = np.percentile(finite, [tail, 100 - tail])
-    return within_interval(report, float(low), float(high))
-
 
 #: The marks beside our number: the report's number inside or outside our 95% interval.
 INSIDE_MARK, OUTSIDE_MARK = "✓", "✗"
 
 
-def _within(value, where: str = "report_within_ci") -> bool | None:
-    """A ``report_within_ci`` entry as True, False or None (also as read back from a CSV)."""
-    if _missing(value):
-        return None
-    if isinstance(value, bool | np.bool_):
-        return bool(value)
-    if isinstance(value, str) and value in ("True", "False"):
-        return value == "True"
-    raise ValueError(f"{where}: expected True, False or empty, got {value!r}")
-
-
-def within_ci_count(tables: pd.DataFrame, column: str = "report_within_ci") -> tuple[int, int]:
-    """(inside, total): how many of the report's numbers in ``tables`` (from
-    :func:`build_tables`, or tables.csv read back) lie inside our 95% intervals, of how many
-    it has there (rows whose ``report_within_ci`` is not None; 72 for the built-in study: 18
-    rows × 4 numbers). ``column="report_within_runs"`` counts those within the middle 95% of
-    our single runs instead."""
-    if not isinstance(tables, pd.DataFrame):
-        raise ValueError(f"tables: expected a pandas DataFrame, got {type(tables).__name__}")
-    if column not in tables.columns:
-        raise ValueError(f"tables: missing the column {column} (make it with build_tables)")
-    marks = [_within(v, column) for v in tables[column]]
-    return sum(m is True for m in marks), sum(m is not None for m in marks)
-
-
+# ---------------------------------------------------------------------------- the headline
 def within_ci_headline(tables: pd.DataFrame) -> str:
     """The sentence "N of M report numbers inside our 95% intervals.", or that there is
     nothing to compare when no table of ``tables`` is in the report."""
@@ -296,6 +109,7 @@ def within_ci_legend() -> str:
             "report_within_runs.")
 
 
+# ---------------------------------------------------------------------------- formatting
 # ---------------------------------------------------------------------------- formatting
 def _num(x: float, metric: str) -> str:
     if metric in RATIOS:
@@ -332,7 +146,7 @@ def format_ours(row) -> str:
 
 def _never(row) -> bool:
     never = row.get("report_never")
-    if _missing(never):  # tables made without the column
+    if is_missing(never):  # tables made without the column
         return table_number(row["algorithm"], row["lake"]) is not None
     return bool(never)
 
@@ -368,7 +182,7 @@ def _setting_note(block: pd.DataFrame) -> str:
     share one other than ``default``; a warning when a row pools several; else ""."""
     if "setting" not in block.columns:
         return ""
-    labels = {None if _missing(v) else str(v) for v in block["setting"]}
+    labels = {None if is_missing(v) else str(v) for v in block["setting"]}
     pooled = 0
     if "settings" in block.columns:
         pooled = int(pd.to_numeric(block["settings"], errors="coerce").fillna(0).max())
@@ -402,7 +216,7 @@ def table_blocks(tables: pd.DataFrame) -> list[dict]:
             records.setdefault((record["environment"], record["metric"]), record)
 
         def cell(row: dict) -> dict:
-            within = _within(row.get("report_within_ci"))
+            within = within_value(row.get("report_within_ci"))
             value, seeds = _ours_parts(row)
             return {"metric": row["metric"],
                     "label": METRIC_LABELS.get(row["metric"], row["metric"]),
@@ -487,99 +301,6 @@ def table_summaries(tables: pd.DataFrame) -> list[str]:
 
 
 # ---------------------------------------------------------------------------- best settings
-#: The columns of :func:`best_settings`: the (lake, environment, algorithm), its best
-#: ``setting``, how many ``settings`` were compared, the best setting's ``seeds``, and for
-#: ``found_correct`` (share of seeds with a correct policy), ``ratio_reaching`` and
-#: ``episodes_to_correct`` (over the seeds that found one, ``episodes_to_correct_n`` of them) the
-#: mean and 95% bootstrap interval over seeds.
-BEST_COLUMNS = ("lake", "environment", "algorithm", "setting", "settings", "seeds",
-                "found_correct_mean", "found_correct_low", "found_correct_high",
-                "ratio_reaching_mean", "ratio_reaching_low", "ratio_reaching_high",
-                "episodes_to_correct_mean", "episodes_to_correct_low",
-                "episodes_to_correct_high", "episodes_to_correct_n")
-_BEST_NEEDS = ("lake", "environment", "algorithm", "setting", "ratio_reaching", "found_correct",
-               "episodes_to_correct")
-_BEST_METRICS = ("found_correct", "ratio_reaching", "episodes_to_correct")
-
-
-def is_grid(results: pd.DataFrame) -> bool:
-    """Whether ``results`` come from a grid study: a ``setting`` column with more than one
-    setting for some (lake, algorithm), so the tables pool settings and :func:`best_settings`
-    has something to choose."""
-    if not isinstance(results, pd.DataFrame):
-        raise ValueError(f"results: expected a pandas DataFrame, got {type(results).__name__}")
-    if "setting" not in results.columns or len(results) == 0:
-        return False
-    missing = [c for c in ("lake", "algorithm") if c not in results.columns]
-    if missing:
-        raise ValueError(f"results: missing the column(s) {', '.join(missing)}")
-    labels = results[["lake", "algorithm", "setting"]].astype(str)
-    return bool((labels.groupby(["lake", "algorithm"])["setting"].nunique() > 1).any())
-
-
-def best_settings(results: pd.DataFrame) -> pd.DataFrame:
-    """For each (lake, environment, algorithm) of a grid study, its best setting: the one with
-    the highest share of seeds with a correct policy, then the highest mean ratio of reaching,
-    then the fewest mean episodes to a correct policy (over the seeds that found one; a setting
-    where none did comes after those where some did), then the first in grid order (the order
-    in which settings first appear in ``results``, which :func:`frozenlab.study.store.
-    load_results` gives in the study's grid order).
-
-    ``results``: one row per run with the columns ``lake, environment, algorithm, setting,
-    ratio_reaching, found_correct, episodes_to_correct``. Returns one row per (lake,
-    environment, algorithm), the report's lakes, environments and algorithms first, columns
-    :data:`BEST_COLUMNS`; the intervals are bootstrapped for the best settings alone, so a
-    grid of thousands of settings ranks quickly."""
-    if not isinstance(results, pd.DataFrame):
-        raise ValueError(f"results: expected a pandas DataFrame, got {type(results).__name__}")
-    missing = [c for c in _BEST_NEEDS if c not in results.columns]
-    if missing:
-        raise ValueError(f"results: missing the column(s) {', '.join(missing)} (best_settings "
-                         "compares the settings of a study's runs)")
-    if len(results) == 0:
-        raise ValueError("results: no runs to compare")
-    keys = ["lake", "environment", "algorithm", "setting"]
-    found = _flag(results["found_correct"])
-    frame = pd.DataFrame({
-        **{k: results[k].astype(str).to_numpy() for k in keys},
-        "found_correct": found.astype(float),
-        "ratio_reaching": pd.to_numeric(results["ratio_reaching"], errors="coerce")
-        .to_numpy(dtype=float),
-        "episodes_to_correct": np.where(found, pd.to_numeric(
-            results["episodes_to_correct"], errors="coerce").to_numpy(dtype=float), math.nan),
-    })
-    grid_order = {s: i for i, s in enumerate(dict.fromkeys(frame["setting"]))}
-    points = frame.groupby(keys, sort=False)[list(_BEST_METRICS)].mean().reset_index()
-    points["_found"] = -points["found_correct"]
-    points["_reach"] = -points["ratio_reaching"].fillna(-math.inf)
-    points["_episodes"] = points["episodes_to_correct"].fillna(math.inf)
-    points["_order"] = points["setting"].map(grid_order)
-    ranked = points.sort_values(["_found", "_reach", "_episodes", "_order"], kind="stable")
-    best = ranked.drop_duplicates(keys[:3], keep="first").set_index(keys[:3])
-    compared = points.groupby(keys[:3], sort=False).size()
-    groups = {key: g for key, g in frame.groupby(keys, sort=False)}
-
-    rows = []
-    for lake in ordered(frame["lake"], LAKES):
-        for env in ordered(frame.loc[frame["lake"] == lake, "environment"], ENVIRONMENTS):
-            algs = frame.loc[(frame["lake"] == lake) & (frame["environment"] == env),
-                             "algorithm"]
-            for alg in ordered(algs, ALGORITHMS):
-                setting = str(best.loc[(lake, env, alg), "setting"])
-                cell = groups[(lake, env, alg, setting)]
-                row: dict = {"lake": lake, "environment": env, "algorithm": alg,
-                             "setting": setting, "settings": int(compared[(lake, env, alg)]),
-                             "seeds": len(cell)}
-                for metric in _BEST_METRICS:
-                    mean, low, high = bootstrap_ci(cell[metric].to_numpy())
-                    row.update({f"{metric}_mean": mean, f"{metric}_low": low,
-                                f"{metric}_high": high})
-                row["episodes_to_correct_n"] = int(np.isfinite(
-                    cell["episodes_to_correct"].to_numpy()).sum())
-                rows.append(row)
-    return pd.DataFrame(rows, columns=list(BEST_COLUMNS))
-
-
 #: The header of :func:`best_rows`.
 BEST_HEADER = ("lake", "environment", "algorithm", "best setting", "settings compared",
                "seeds with a correct policy", "ratio of reaching", "episodes to a correct policy")
@@ -610,13 +331,6 @@ def best_rows(best: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
                      show("ratio_reaching", seeds),
                      show("episodes_to_correct", int(r["episodes_to_correct_n"]))])
     return list(BEST_HEADER), rows
-
-
-#: How :func:`best_settings` chooses, as the report prints it.
-BEST_RULE = ("The best setting of each lake, environment and algorithm: the most seeds with a "
-             "correct policy, then the highest mean ratio of reaching, then the fewest mean "
-             "episodes to a correct policy, then the first in grid order. Means over its seeds "
-             "with 95% bootstrap intervals.")
 
 
 def best_settings_markdown(best: pd.DataFrame) -> str:
