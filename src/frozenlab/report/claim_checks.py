@@ -1,0 +1,387 @@
+"""The report's five claims, each checked against one set of results.
+
+One function per claim (``claim_1`` ... ``claim_5``, in the order of ``report_tables.json``). Each
+splits its claim into parts that can be measured, measures them on the results table (and on the
+final greedy paths, for the path claims), and returns a :class:`Claim`: the verdict
+(``supported`` when every part holds, ``not supported`` when none does, ``partly`` otherwise,
+``no data`` when the study lacks the runs the claim is about) and the numbers that say so. Nothing
+here is written by hand about the outcome. How a claim fares across the settings of a grid and
+across random lakes is :mod:`frozenlab.report.robustness`' job.
+
+Conventions: "an algorithm does X" means it does X in more than half of its seeds; rates are
+pooled over the environments of a lake unless the claim names one; a difference is "similar"
+when it is within 2 percentage points or its 95% bootstrap interval holds zero.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from ..algorithms import LABELS
+from ..metrics import bootstrap_ci, bootstrap_diff_ci
+from .columns import flags
+
+__all__ = ["Claim", "Evidence", "CLAIM_CHECKS", "claim_1", "claim_2", "claim_3", "claim_4",
+           "claim_5", "hole_adjacency", "SUPPORTED", "NOT_SUPPORTED", "PARTLY", "NO_DATA",
+           "SIMILAR"]
+
+SUPPORTED, NOT_SUPPORTED, PARTLY, NO_DATA = "supported", "not supported", "partly", "no data"
+#: |difference| of two ratios below which they count as similar.
+SIMILAR = 0.02
+
+
+@dataclass
+class Claim:
+    """A claim of the report and what our data says about it."""
+
+    number: int
+    text: str
+    verdict: str
+    parts: list[tuple[str, bool | None]] = field(default_factory=list)  # (statement, holds)
+    numbers: dict = field(default_factory=dict)
+    details: list[str] = field(default_factory=list)
+    #: the claim in every setting of the grid (see the module docstring), or None
+    across_settings: dict | None = None
+    #: the claim on every random 10x10 lake, or None
+    across_lakes: dict | None = None
+    #: ``robust``, ``reversed`` or ``fragile`` across settings; None with fewer than 2
+    robustness: str | None = None
+
+    def to_dict(self) -> dict:
+        return {"number": self.number, "text": self.text, "verdict": self.verdict,
+                "parts": [{"statement": s, "holds": h} for s, h in self.parts],
+                "numbers": _jsonable(self.numbers), "details": list(self.details),
+                "across_settings": _jsonable(self.across_settings),
+                "across_lakes": _jsonable(self.across_lakes), "robustness": self.robustness}
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.generic):
+        x = x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+@dataclass
+class Evidence:
+    """What the claims are measured on: the results table (one row per run), and for the path
+    claims the final greedy path of each run (``run_id -> states``), the lake of each lake name,
+    and an optimal path per lake (value iteration) to compare against.
+
+    ``all_results`` is the whole grid (every setting and lake) that the claims are also checked
+    across; None means ``results`` itself. ``paths`` may cover runs of either."""
+
+    results: pd.DataFrame
+    paths: dict = field(default_factory=dict)
+    lakes: dict = field(default_factory=dict)
+    optimal_paths: dict = field(default_factory=dict)
+    all_results: pd.DataFrame | None = None
+
+    def __post_init__(self):
+        if self.all_results is None:
+            return
+        if not isinstance(self.all_results, pd.DataFrame):
+            raise ValueError(f"all_results: expected a pandas DataFrame or None, got "
+                             f"{type(self.all_results).__name__}")
+        missing = [c for c in ("run_id", "lake", "environment", "algorithm")
+                   if c not in self.all_results.columns]
+        if missing:
+            raise ValueError(f"all_results: expected the columns run_id, lake, environment, "
+                             f"algorithm, lacks {', '.join(missing)}")
+
+    @property
+    def grid(self) -> pd.DataFrame:
+        """The rows the claims are checked across: ``all_results``, else ``results``."""
+        return self.results if self.all_results is None else self.all_results
+
+    def rows(self, algorithm=None, lake=None, environment=None) -> pd.DataFrame:
+        r = self.results
+        mask = np.ones(len(r), dtype=bool)
+        for column, value in (("algorithm", algorithm), ("lake", lake),
+                              ("environment", environment)):
+            if value is not None:
+                mask &= r[column].to_numpy(dtype=object) == value
+        return r[mask]
+
+
+def _verdict(parts) -> str:
+    held = [h for _, h in parts]
+    if any(h is None for h in held):
+        return NO_DATA
+    if all(held):
+        return SUPPORTED
+    if not any(held):
+        return NOT_SUPPORTED
+    return PARTLY
+
+
+def _pct(x) -> str:
+    return "n/a" if x is None or not math.isfinite(x) else f"{100 * x:.1f}%"
+
+
+
+
+def hole_adjacency(lake, path) -> float:
+    """Share of the non-terminal cells on ``path`` that have a hole as a 4-neighbour (lower = the
+    path keeps further from the holes)."""
+    grid = lake.grid
+    nrows, ncols = lake.shape
+    cells = [divmod(int(s), ncols) for s in path]
+    cells = [(r, c) for r, c in cells if grid[r, c] not in "HG"]
+    if not cells:
+        return math.nan
+    near = 0
+    for r, c in cells:
+        for dr, dc in ((0, 1), (1, 0), (0, -1), (-1, 0)):
+            rr, cc = r + dr, c + dc
+            if 0 <= rr < nrows and 0 <= cc < ncols and grid[rr, cc] == "H":
+                near += 1
+                break
+    return near / len(cells)
+
+
+def _goal_paths(evidence: Evidence, rows: pd.DataFrame) -> list[tuple | None]:
+    """Each run's final greedy path if it ends at the goal, else None."""
+    return [_goal_path(evidence, run_id, lake)
+            for run_id, lake in zip(rows["run_id"], rows["lake"], strict=True)]
+
+
+def _goal_path(evidence: Evidence, run_id, lake_name) -> tuple | None:
+    """The run's final greedy path if it ends at the goal, else None."""
+    path = evidence.paths.get(run_id)
+    lake = evidence.lakes.get(lake_name)
+    if path is None or lake is None:
+        return None
+    r, c = divmod(int(path[-1]), lake.ncols)
+    return tuple(int(s) for s in path) if lake.grid[r, c] == "G" else None
+
+
+# ---------------------------------------------------------------------------- the claims
+def claim_1(evidence: Evidence, text: str) -> Claim:
+    """On 4x4 all three algorithms choose the same 6-step path."""
+    algorithms = ("mc", "sarsa", "q_learning")
+    numbers, details = {}, []
+    modal = {}
+    share6 = {}
+    for algorithm in algorithms:
+        rows = evidence.rows(algorithm, "4x4")
+        if rows.empty or not evidence.paths:
+            return Claim(1, text, NO_DATA, [(f"{LABELS[algorithm]} ran on 4x4", None)])
+        goal_paths = _goal_paths(evidence, rows)
+        six = [p for p in goal_paths if p is not None and len(p) - 1 == 6]
+        share6[algorithm] = len(six) / len(rows)
+        counts = Counter(six)
+        modal[algorithm] = counts.most_common(1)[0][0] if counts else None
+        numbers[algorithm] = {"seeds": len(rows), "share_6_step_path": share6[algorithm],
+                              "modal_path": list(modal[algorithm]) if modal[algorithm] else None,
+                              "modal_path_share": (counts.most_common(1)[0][1] / len(rows)
+                                                   if counts else 0.0)}
+        details.append(f"{LABELS[algorithm]}: {_pct(share6[algorithm])} of {len(rows)} runs end "
+                       f"on a 6-step path to the goal; most common path "
+                       f"{_fmt_path(modal[algorithm])} "
+                       f"({_pct(numbers[algorithm]['modal_path_share'])} of runs)")
+    same = len({modal[a] for a in algorithms}) == 1 and modal[algorithms[0]] is not None
+    parts: list[tuple[str, bool | None]]
+    parts = [("each algorithm ends on a 6-step path in most runs",
+              all(share6[a] > 0.5 for a in algorithms)),
+             ("the most common path is the same for all three", same)]
+    return Claim(1, text, _verdict(parts), parts, numbers, details)
+
+
+def _fmt_path(path) -> str:
+    return "none" if path is None else "→".join(str(s) for s in path)
+
+
+def claim_2(evidence: Evidence, text: str) -> Claim:
+    """On 10x10 Q-learning learns an optimal policy that moves directly to the goal; SARSA learns
+    a near-optimal policy that first moves away from holes."""
+    lake = evidence.lakes.get("10x10")
+    q_rows = evidence.rows("q_learning", "10x10")
+    s_rows = evidence.rows("sarsa", "10x10")
+    if q_rows.empty or s_rows.empty or lake is None or not evidence.paths:
+        return Claim(2, text, NO_DATA, [("Q-learning and SARSA ran on 10x10", None)])
+    shortest = lake.shortest_path_length()
+    q_paths = _goal_paths(evidence, q_rows)
+    s_paths = _goal_paths(evidence, s_rows)
+    q_optimal = sum(p is not None and len(p) - 1 == shortest for p in q_paths) / len(q_rows)
+    s_correct = [p for p in s_paths if p is not None]
+    s_share = len(s_correct) / len(s_rows)
+    q_correct = [p for p in q_paths if p is not None]
+    comparator = "Q-learning's paths"
+    if q_correct:
+        q_adj = float(np.mean([hole_adjacency(lake, p) for p in q_correct]))
+    elif evidence.optimal_paths.get("10x10") is not None:
+        q_adj = hole_adjacency(lake, evidence.optimal_paths["10x10"])
+        comparator = "the optimal path of value iteration"
+    else:
+        q_adj = math.nan
+    s_adj = float(np.mean([hole_adjacency(lake, p) for p in s_correct])) if s_correct else math.nan
+    s_len = float(np.mean([len(p) - 1 for p in s_correct])) if s_correct else math.nan
+    away = s_share > 0.5 and math.isfinite(q_adj) and math.isfinite(s_adj) and s_adj < q_adj
+    numbers = {"shortest_path_length": shortest, "q_learning_share_optimal": q_optimal,
+               "sarsa_share_correct": s_share, "sarsa_mean_path_length": s_len,
+               "sarsa_hole_adjacency": s_adj, "comparator_hole_adjacency": q_adj,
+               "comparator": comparator}
+    details = [
+        f"Q-learning: {_pct(q_optimal)} of {len(q_rows)} runs end on a shortest "
+        f"({shortest}-step) path",
+        f"SARSA: {_pct(s_share)} of {len(s_rows)} runs reach the goal"
+        + (f", mean path length {s_len:.1f} steps" if s_correct else ""),
+        f"cells of the path next to a hole: SARSA {_pct(s_adj)}, {comparator} {_pct(q_adj)}",
+    ]
+    parts: list[tuple[str, bool | None]]
+    parts = [("Q-learning ends on a shortest path in most runs", q_optimal > 0.5),
+             ("SARSA reaches the goal in most runs on paths that keep further from the holes",
+              away)]
+    return Claim(2, text, _verdict(parts), parts, numbers, details)
+
+
+def _ratio_by_algorithm(evidence: Evidence, lake: str) -> dict[str, np.ndarray]:
+    out = {}
+    for algorithm in ("mc", "sarsa", "q_learning"):
+        rows = evidence.rows(algorithm, lake)
+        if not rows.empty:
+            out[algorithm] = pd.to_numeric(rows["ratio_reaching"]).to_numpy(dtype=float)
+    return out
+
+
+def claim_3(evidence: Evidence, text: str, *, cell_intervals: bool = True) -> Claim:
+    """Monte Carlo performs worst on both maps; SARSA and Q-learning are similar on 4x4; SARSA
+    beats Q-learning on 10x10 (ratio of reaching).
+
+    ``cell_intervals=False`` leaves out the interval of each algorithm's mean (NaN), which the
+    verdict does not use (the claim across settings runs it so)."""
+    small, big = _ratio_by_algorithm(evidence, "4x4"), _ratio_by_algorithm(evidence, "10x10")
+    if len(small) < 3 or len(big) < 3:
+        return Claim(3, text, NO_DATA, [("all three algorithms ran on 4x4 and 10x10", None)])
+    numbers, details = {}, []
+    worst = True
+    for lake, data in (("4x4", small), ("10x10", big)):
+        means = {a: (bootstrap_ci(v) if cell_intervals else _mean_only(v))
+                 for a, v in data.items()}
+        numbers[lake] = {a: {"mean": m, "low": lo, "high": hi} for a, (m, lo, hi) in
+                         means.items()}
+        worst &= means["mc"][0] < min(means["sarsa"][0], means["q_learning"][0])
+        details.append(f"{lake} ratio of reaching: " + ", ".join(
+            f"{LABELS[a]} {_pct(m)} [{_pct(lo)}, {_pct(hi)}]" for a, (m, lo, hi) in
+            means.items()))
+    d4 = bootstrap_diff_ci(small["sarsa"], small["q_learning"])
+    d10 = bootstrap_diff_ci(big["sarsa"], big["q_learning"])
+    similar = abs(d4[0]) <= SIMILAR or (d4[1] <= 0.0 <= d4[2])
+    beats = d10[1] > 0.0
+    numbers["sarsa_minus_q_4x4"] = dict(zip(("mean", "low", "high"), d4, strict=True))
+    numbers["sarsa_minus_q_10x10"] = dict(zip(("mean", "low", "high"), d10, strict=True))
+    details.append(f"SARSA − Q-learning: 4x4 {100 * d4[0]:+.1f} points [{100 * d4[1]:+.1f}, "
+                   f"{100 * d4[2]:+.1f}], 10x10 {100 * d10[0]:+.1f} points "
+                   f"[{100 * d10[1]:+.1f}, {100 * d10[2]:+.1f}]")
+    parts: list[tuple[str, bool | None]]
+    parts = [("Monte Carlo has the lowest ratio of reaching on both lakes", bool(worst)),
+             ("SARSA and Q-learning are similar on 4x4 (within 2 points or interval holds 0)",
+              bool(similar)),
+             ("SARSA's ratio of reaching beats Q-learning's on 10x10 (interval above 0)",
+              bool(beats))]
+    return Claim(3, text, _verdict(parts), parts, numbers, details)
+
+
+def _mean_only(values) -> tuple[float, float, float]:
+    x = np.asarray(values, dtype=float)
+    x = x[np.isfinite(x)]
+    return (float(x.mean()) if x.size else math.nan), math.nan, math.nan
+
+
+def claim_4(evidence: Evidence, text: str) -> Claim:
+    """Reshaping the reward and taking only valid actions improve performance and efficiency in
+    most cases."""
+    improved = worse = tied = 0
+    cases = []
+    r = evidence.results
+    algorithms, lakes, envs = (r[c].to_numpy(dtype=object)
+                               for c in ("algorithm", "lake", "environment"))
+    measures: dict[str, np.ndarray] = {}  # each metric of every row, read when first needed
+    pairs = {(a, lk) for a, lk in zip(algorithms, lakes, strict=True)
+             if not (pd.isna(a) or pd.isna(lk))}
+    for algorithm, lake in sorted(pairs):  # the order of a sorted groupby
+        cell = (algorithms == algorithm) & (lakes == lake)
+        base = cell & (envs == "original")
+        if not base.any():
+            continue
+        for variant in ("reshaped", "valid"):
+            rows = cell & (envs == variant)
+            if not rows.any():
+                continue
+            for metric, better in (("ratio_reaching", 1), ("episodes_to_correct", -1)):
+                if metric not in measures:
+                    measures[metric] = _efficiency(r, metric)
+                a, b = measures[metric][rows], measures[metric][base]
+                delta = float(np.mean(a) - np.mean(b))
+                if delta * better > 0:
+                    improved += 1
+                elif delta == 0:
+                    tied += 1
+                else:
+                    worse += 1
+                cases.append({"algorithm": algorithm, "lake": lake, "variant": variant,
+                              "metric": metric, "variant_mean": float(np.mean(a)),
+                              "original_mean": float(np.mean(b)),
+                              "improved": bool(delta * better > 0)})
+    total = improved + worse + tied
+    if total == 0:
+        return Claim(4, text, NO_DATA, [("an environment variant ran beside the original",
+                                         None)])
+    share = improved / total
+    numbers = {"comparisons": total, "improved": improved, "worse": worse, "tied": tied,
+               "share_improved": share, "cases": cases}
+    details = [f"{improved} of {total} comparisons improve on the original environment "
+               f"({worse} worse, {tied} tied); performance = mean ratio of reaching, efficiency "
+               f"= mean episodes to a correct policy (a run that never finds one counts as its "
+               f"training length)"]
+    for variant in ("reshaped", "valid"):
+        mine = [c for c in cases if c["variant"] == variant]
+        if mine:
+            details.append(f"{variant}: {sum(c['improved'] for c in mine)} of {len(mine)} "
+                           "improve")
+    parts: list[tuple[str, bool | None]]
+    parts = [("more than half of the comparisons improve", share > 0.5),
+             ("at least a quarter of the comparisons improve", share >= 0.25)]
+    return Claim(4, text, _verdict(parts), parts, numbers, details)
+
+
+def _efficiency(rows: pd.DataFrame, metric: str) -> np.ndarray:
+    values = pd.to_numeric(rows[metric], errors="coerce").to_numpy(dtype=float)
+    if metric == "episodes_to_correct":  # censored: never = the whole training
+        episodes = pd.to_numeric(rows["episodes"], errors="coerce").to_numpy(dtype=float)
+        values = np.where(np.isfinite(values), values, episodes)
+    return values
+
+
+def claim_5(evidence: Evidence, text: str) -> Claim:
+    """On the original 10x10 lake Monte Carlo finds no correct policy unless the reward is
+    reshaped or only valid actions are taken."""
+    share = {}
+    for env in ("original", "reshaped", "valid"):
+        rows = evidence.rows("mc", "10x10", env)
+        if rows.empty:
+            return Claim(5, text, NO_DATA, [(f"Monte Carlo ran on 10x10 {env}", None)])
+        share[env] = (float(flags(rows["found_correct"]).mean()), len(rows))
+    numbers = {env: {"share_found_correct": s, "seeds": n} for env, (s, n) in share.items()}
+    details = [", ".join(f"{env}: {round(s * n)}/{n} seeds found a correct policy"
+                         for env, (s, n) in share.items())]
+    parts: list[tuple[str, bool | None]]
+    parts = [("no seed finds a correct policy on the original 10x10 lake",
+              share["original"][0] == 0.0),
+             ("most seeds do with the reshaped reward", share["reshaped"][0] > 0.5),
+             ("most seeds do with valid actions only", share["valid"][0] > 0.5)]
+    return Claim(5, text, _verdict(parts), parts, numbers, details)
+
+
+CLAIM_CHECKS = (claim_1, claim_2, claim_3, claim_4, claim_5)
