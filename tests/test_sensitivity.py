@@ -13,9 +13,9 @@ import pytest
 from PIL import Image
 
 from frozenlab.metrics import bootstrap_ci
-from frozenlab.report import _safe
 from frozenlab.report import figures as fig_mod
 from frozenlab.report import sensitivity as sens
+from frozenlab.report.columns import file_stem
 from frozenlab.study import config
 
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -85,9 +85,10 @@ def test_parse_setting_refuses_malformed_ids(bad):
         sens.parse_setting(bad)
 
 
-def test_file_stems_are_the_reports():
-    for parts in (("4x4", "original"), ("random10x10-3", "slippery[slip=0.1]"), ("a b", "")):
-        assert sens._stem(*parts) == _safe(*parts)
+def test_file_stems():
+    assert file_stem("4x4", "original") == "4x4_original"
+    assert file_stem("random10x10-3", "slippery[slip=0.1]") == "random10x10-3_slippery-slip-0.1"
+    assert file_stem("a b", "", "q_learning") == "a-b_x_q_learning"
 
 
 # ---------------------------------------------------------------------------- constructed results

@@ -45,15 +45,14 @@ data (lists, arrays, strings) for the report's drawing workers.
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
 
 from ..algorithms import ALGORITHMS, LABELS
+from .columns import file_stem, flags, ordered
 from .reference import ENVIRONMENTS, LAKES
-from .tables import ordered
 
 __all__ = ["AXES", "AXIS_NAMES", "SECTION", "DEFAULT_LABEL", "Job", "parse_setting", "plan"]
 
@@ -80,7 +79,7 @@ class Job:
     object), to be written as ``figures/<file>``.
 
     - ``file``: the file name, ``sensitivity_<lake>_<environment>.png`` or
-      ``heatmap_<lake>_<environment>.png`` (file-name-safe stems, as the report's others);
+      ``heatmap_<lake>_<environment>.png`` (stems by :func:`frozenlab.report.columns.file_stem`);
     - ``kind``: ``"sensitivity"`` or ``"heatmap"``, a key of ``figures.BUILDERS``;
     - ``args``: the builder's keyword arguments, plain data;
     - ``title``: a short title for the report's list of figures;
@@ -149,12 +148,6 @@ def _label_order(labels) -> list[str]:
     return numeric + [lb for lb in labels if _number(lb) is None]
 
 
-def _stem(*parts) -> str:
-    """A file-name stem from lake and environment names: the report's ``_safe`` (which this
-    module cannot import: the package's ``__init__`` imports it)."""
-    return "_".join(re.sub(r"[^A-Za-z0-9_.-]+", "-", str(p)).strip("-") or "x" for p in parts)
-
-
 def _name(algorithm: str) -> str:
     return LABELS.get(algorithm, algorithm)
 
@@ -194,7 +187,7 @@ def _points(results: pd.DataFrame) -> dict[tuple[str, str, str], list[_Point]]:
     keys = ["lake", "environment", "algorithm", "setting"]
     for (lake, env, algorithm, sid), rows in frame.groupby(keys, sort=False, dropna=False):
         reaching = pd.to_numeric(rows["ratio_reaching"], errors="coerce").to_numpy(dtype=float)
-        correct = rows["found_correct"].fillna(False).astype(bool).to_numpy(dtype=float)
+        correct = flags(rows["found_correct"]).astype(float)
         out.setdefault((str(lake), str(env), str(algorithm)), []).append(
             _Point(parse_setting(sid), reaching, correct, int(rows["_order"].min())))
     for points in out.values():
@@ -342,7 +335,7 @@ def _sensitivity_job(lake: str, env: str, cell: dict[str, list[_Point]]) -> Job:
     args = {"title": title, "x_label": x_name, "ticks": ticks,
             "positions": [position[t] for t in ticks], "categorical": not numeric,
             "columns": [f"γ = {g}" for g in columns] if by_gamma else [""], "lines": lines}
-    return Job(f"sensitivity_{_stem(lake, env)}.png", "sensitivity", args,
+    return Job(f"sensitivity_{file_stem(lake, env)}.png", "sensitivity", args,
                f"Sensitivity to {x_name}, {lake} lake, {env} environment", caption)
 
 
@@ -393,5 +386,5 @@ def _heatmap_job(lake: str, env: str, cell: dict[str, list[_Point]]) -> Job | No
     if notes:
         caption += (" Other axes held at the values with the highest mean ratio of reaching "
                     "summed over the panel's cells: " + "; ".join(notes) + ".")
-    return Job(f"heatmap_{_stem(lake, env)}.png", "heatmap", {"title": title, "panels": panels},
+    return Job(f"heatmap_{file_stem(lake, env)}.png", "heatmap", {"title": title, "panels": panels},
                f"Heatmaps of the grid, {lake} lake, {env} environment", caption)
