@@ -62,7 +62,8 @@ def calibrate(
     and 95% bootstrap interval over seeds, and whether it lies inside (a null target: whether 0
     lies in the interval of the share of seeds that found one)."""
     from ..calibrate import calibrate as run_calibration
-    from ..calibrate import load_finished_results, read_target, shipped_target
+    from ..calibration_target import read_target, shipped_target
+    from ..study_dir import load_finished_results
 
     # The target first: a bad target file is reported before the study is read.
     try:

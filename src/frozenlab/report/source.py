@@ -26,13 +26,13 @@ they are long enough to be worth starting processes for.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 import pandas as pd
 
 from ..study import store
+from ..study_dir import check_study_dir
 
 if TYPE_CHECKING:
     from ..model import TabularModel
@@ -186,11 +186,7 @@ def open_source(directory, source: ResultsSource | None = None
     ``ValueError`` a user can act on (missing directory, not a study, no finished runs)."""
     if source is None:
         source = StoreSource()
-        path = Path(directory)
-        if not path.exists():
-            raise ValueError(f"study directory {str(path)!r} does not exist")
-        if not path.is_dir():
-            raise ValueError(f"study directory {str(path)!r} is not a directory")
+        check_study_dir(directory)
     try:
         results = source.load_results(directory)
     except ValueError as exc:  # the store's own message names the directory and the problem
