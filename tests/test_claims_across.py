@@ -20,13 +20,16 @@ from frozenlab.report.claims import (
     ROBUST,
     SUPPORTED,
     Evidence,
+    SettingsGrid,
     across_lakes,
     across_settings,
+    best_settings_by_cell,
     check_claims,
     hole_adjacency,
     random_lakes,
 )
 from frozenlab.report.reference import claims as reference_claims
+from frozenlab.report.tables import best_settings
 
 ENVS = ("original", "reshaped", "valid")
 SEEDS = 4
@@ -219,6 +222,38 @@ def test_best_settings_compare_each_algorithm_at_its_own_best():
                       ("q_learning", "10x10"): "B"}
     assert best["holds"] is True and best["reversed"] is False
     assert best["sarsa_minus_q_10x10"] == pytest.approx(0.8 - 0.6)
+
+
+def c5_episode_rows(episodes: dict[str, float]) -> list[dict]:
+    """Monte Carlo on 10x10 in the settings of ``episodes`` (in that grid order), each as
+    claim 5 says ("hold": no seed correct on the original lake, all in the variants) with the
+    same ratio of reaching, its seeds that found a correct policy needing ``episodes[s]``."""
+    return [row("10x10", env, "mc", setting, seed, found=share == 1.0, ratio=0.5,
+                episodes_to_correct=n if share == 1.0 else None)
+            for setting, n in episodes.items()
+            for env, share in zip(ENVS, C5["hold"], strict=True) for seed in range(SEEDS)]
+
+
+def test_one_best_setting_rule_for_the_claims_and_the_table():
+    """Settings tied on seeds correct and ratio of reaching: the best is the one needing the
+    fewest episodes to a correct policy (b), for the claims (pooled over the environments) as
+    for the table of best settings (per environment); tied on that too, the first in grid
+    order."""
+    frame = pd.DataFrame(c5_episode_rows({"a": 300.0, "b": 100.0, "c": 100.0}))
+    assert best_settings_by_cell(frame) == {("10x10", "mc"): "b"}
+    assert SettingsGrid(frame).best("10x10", "mc") == "b"
+    s = across_settings(Evidence(frame), 5)
+    assert s is not None
+    assert s["best_settings"]["settings"] == [{"lake": "10x10", "algorithm": "mc",
+                                               "setting": "b"}]
+    table = best_settings(frame)
+    # the original lake: no seed correct anywhere, so all tie and grid order picks a
+    assert dict(zip(table["environment"], table["setting"], strict=True)) == {
+        "original": "a", "reshaped": "b", "valid": "b"}
+    # grid order is the order the settings' first runs come in
+    flipped = pd.DataFrame(c5_episode_rows({"c": 100.0, "b": 100.0, "a": 300.0}))
+    assert best_settings_by_cell(flipped) == {("10x10", "mc"): "c"}
+    assert set(best_settings(flipped)["setting"]) == {"c"}
 
 
 def test_path_claim_without_paths_is_no_data_in_that_setting():

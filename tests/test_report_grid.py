@@ -49,12 +49,17 @@ def test_the_tables_show_the_calibrated_setting_of_each_lake_and_algorithm(built
     picked = {(c.lake, c.algorithm): c.setting
               for c in calibrate(results, shipped_target()).choices}
     assert {k: v for k, v in chosen.items() if k[0] == "4x4"} == picked
-    # on a lake the report lacks: the most seeds correct, then the highest ratio of reaching
+    # on a lake the report lacks: the most seeds correct, then the highest ratio of reaching,
+    # then the fewest episodes to a correct policy (over the seeds that found one), then grid
+    # order
     for alg in ("mc", "sarsa", "q_learning"):
         part = results[(results["lake"] == "mine") & (results["algorithm"] == alg)]
-        score = part.assign(found=part["found_correct"].astype(float)).groupby(
-            "setting", sort=False)[["found", "ratio_reaching"]].mean()
-        best = score.sort_values(["found", "ratio_reaching"], ascending=False,
+        found = part["found_correct"].astype(bool)
+        score = part.assign(found=found.astype(float),
+                            episodes=part["episodes_to_correct"].where(found)).groupby(
+            "setting", sort=False)[["found", "ratio_reaching", "episodes"]].mean()
+        best = score.sort_values(["found", "ratio_reaching", "episodes"],
+                                 ascending=[False, False, True], na_position="last",
                                  kind="stable").index[0]
         assert chosen["mine", alg] == best
     tables = build.tables
