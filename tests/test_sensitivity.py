@@ -17,6 +17,7 @@ from frozenlab.report import figures as fig_mod
 from frozenlab.report import sensitivity as sens
 from frozenlab.report.columns import file_stem
 from frozenlab.study import config
+from frozenlab.study.ids import parse_setting_id
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -57,34 +58,6 @@ def study():
 
 
 # ---------------------------------------------------------------------------- setting ids
-def test_axes_are_the_configs():
-    assert sens.AXES == config.AXES
-
-
-def test_parse_setting_reads_back_every_id_of_a_real_grid(study):
-    entries = [s for entry in study.settings for s in entry["settings"]]
-    assert len(entries) == 2 * 2 * 2 * 3 * 2 * (3 * 2 + 2 + 1)  # mc, sarsa, q_learning
-    seen = set()
-    for s in entries:
-        labels = sens.parse_setting(s["setting"])
-        assert labels == s["labels"]
-        assert list(labels) == list(s["labels"])  # the id's (AXES) order
-        assert ",".join(f"{k}={v}" for k, v in labels.items()) == s["setting"]
-        seen.update(labels.values())
-    # labels of every kind: schedules with shares, a "none" step limit, booleans, 1e-05
-    for label in ("linear:1:0.01:50%", "visit_count", "visit_count:0.8", "none", "false",
-                  "1e-05", "1", "exponential:1:0.999:0.01", "linear:0.5:0.05:3000"):
-        assert label in seen
-    assert sens.parse_setting("default") == {}
-
-
-@pytest.mark.parametrize("bad", ["", "alpha", "alpha=0.1,", "alpha=0.1,alpha=0.2", "=0.1",
-                                 "alpha=", "alpha==0.1", None, 3, float("nan")])
-def test_parse_setting_refuses_malformed_ids(bad):
-    with pytest.raises(ValueError, match="^setting: "):
-        sens.parse_setting(bad)
-
-
 def test_file_stems():
     assert file_stem("4x4", "original") == "4x4_original"
     assert file_stem("random10x10-3", "slippery[slip=0.1]") == "random10x10-3_slippery-slip-0.1"
@@ -147,7 +120,7 @@ def _means(results: pd.DataFrame, algorithm: str) -> pd.Series:
     rows = results[results["algorithm"] == algorithm]
     out = {}
     for sid, group in rows.groupby("setting"):
-        key = tuple(sorted(sens.parse_setting(sid).items()))
+        key = tuple(sorted(parse_setting_id(sid).items()))
         out[key] = float(np.mean(group["ratio_reaching"].to_numpy()))
     return pd.Series(out)
 

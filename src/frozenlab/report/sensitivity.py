@@ -51,16 +51,12 @@ import numpy as np
 import pandas as pd
 
 from ..algorithms import ALGORITHMS, LABELS
+from ..study.ids import AXES, DEFAULT_SETTING, parse_setting_id
 from .columns import file_stem, flags, ordered
 from .reference import ENVIRONMENTS, LAKES
 
-__all__ = ["AXES", "AXIS_NAMES", "SECTION", "DEFAULT_LABEL", "Job", "parse_setting", "plan"]
+__all__ = ["AXIS_NAMES", "SECTION", "DEFAULT_LABEL", "Job", "plan"]
 
-#: The grid axes in the order of a setting id: a copy of ``frozenlab.study.config.AXES`` (the
-#: report may not import the study package outside ``source.py``; the tests check the two are
-#: equal). Keys of an id that are not here are accepted and come after these, sorted.
-AXES = ("episodes", "max_steps", "epsilon", "alpha", "gamma", "q_init", "check_every",
-        "first_visit", "learn_truncated")
 #: How an axis is named on a figure.
 AXIS_NAMES = {"episodes": "episodes", "max_steps": "step limit", "epsilon": "ε",
               "alpha": "α (step size)", "gamma": "γ", "q_init": "initial Q",
@@ -69,7 +65,7 @@ AXIS_NAMES = {"episodes": "episodes", "max_steps": "step limit", "epsilon": "ε"
 #: The report section these figures belong to.
 SECTION = "Sensitivity to the hyperparameters"
 #: The id of a setting with no axis, and the label of an axis a setting lacks.
-DEFAULT_LABEL = "default"
+DEFAULT_LABEL = DEFAULT_SETTING
 _SHORT = {"epsilon": "ε", "alpha": "α", "gamma": "γ"}
 
 
@@ -94,38 +90,9 @@ class Job:
 
 
 # ---------------------------------------------------------------------------- setting ids
-def parse_setting(sid) -> dict[str, str]:
-    """The labels of a setting id, in the id's order: ``"alpha=0.1,gamma=0.99"`` →
-    ``{"alpha": "0.1", "gamma": "0.99"}``; ``"default"`` → ``{}``.
-
-    An id is ``study.config._setting_id``'s: ``key=label`` for each axis, joined with ``,``.
-    Splitting on ``,`` and then on ``=`` is exact because no label of a valid study contains
-    either (checked against ``study.config.setting_label``): numbers are written by ``repr`` or
-    as integers (digits, ``.``, ``e``, ``+``, ``-``), booleans ``true``/``false``, strings as
-    written, which for α and ε are schedules that ``Schedule.coerce`` reads as a kind name and
-    ``:``-separated numbers (``float`` accepts neither character) and for ``max_steps`` only
-    ``none``, and schedule tables ``kind:field:...`` of such numbers and shares like ``50%``
-    (``config`` refuses any other share text). A malformed id raises ``ValueError``.
-    """
-    if not isinstance(sid, str) or not sid.strip():
-        raise ValueError(f"setting: expected a setting id such as 'alpha=0.1,gamma=0.99' or "
-                         f"'default', got {sid!r}")
-    if sid == DEFAULT_LABEL:
-        return {}
-    labels: dict[str, str] = {}
-    for part in sid.split(","):
-        key, sep, label = part.partition("=")
-        if not sep or not key or not label or "=" in label:
-            raise ValueError(f"setting: expected key=value parts joined with ',', got {sid!r} "
-                             f"(part {part!r})")
-        if key in labels:
-            raise ValueError(f"setting: axis {key!r} given twice in {sid!r}")
-        labels[key] = label
-    return labels
-
-
 def _axis_order(keys) -> list[str]:
-    """``keys`` in the order of :data:`AXES`, unknown ones after them, sorted."""
+    """``keys`` in the order of a setting id's axes (``study.ids.AXES``), unknown ones after
+    them, sorted."""
     keys = set(keys)
     return [k for k in AXES if k in keys] + sorted(keys - set(AXES))
 
@@ -189,7 +156,7 @@ def _points(results: pd.DataFrame) -> dict[tuple[str, str, str], list[_Point]]:
         reaching = pd.to_numeric(rows["ratio_reaching"], errors="coerce").to_numpy(dtype=float)
         correct = flags(rows["found_correct"]).astype(float)
         out.setdefault((str(lake), str(env), str(algorithm)), []).append(
-            _Point(parse_setting(sid), reaching, correct, int(rows["_order"].min())))
+            _Point(parse_setting_id(sid), reaching, correct, int(rows["_order"].min())))
     for points in out.values():
         points.sort(key=lambda p: p.order)
     return out
@@ -235,7 +202,7 @@ def plan(results: pd.DataFrame) -> list[Job]:
         raise ValueError(f"results: missing column(s) {', '.join(missing)} (expected those of "
                          "study.store.load_results)")
     for sid in results["setting"].unique():  # a malformed id is refused even without a grid
-        parse_setting(sid)
+        parse_setting_id(sid)
     per_pair = results.groupby([results["lake"].astype(str), results["algorithm"].astype(str)])
     if not (per_pair["setting"].nunique() > 1).any():
         return []
