@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from numba import njit
 
-from frozenlab.algorithms import ALGORITHMS
+from frozenlab.algorithms import ALGORITHMS, jit
 from frozenlab.algorithms import _call as kernel_call
-from frozenlab.algorithms._core import KERNEL
+from frozenlab.algorithms.jit import KERNEL
 from frozenlab.model import FAIL, TabularModel
 from frozenlab.schedules import Schedule
 from frozenlab.training import train
@@ -77,7 +77,7 @@ def _kernel_ir(algorithm: str, **options) -> str:
 @pytest.mark.slow
 @pytest.mark.parametrize("algorithm", ["mc", "sarsa", "q_learning", "double_q"])
 def test_kernels_compile_without_reference_counting(algorithm):
-    """``_nrt=False`` (a private numba option, see ``_core.KERNEL``) keeps numba's reference
+    """``_nrt=False`` (a private numba option, see ``jit.KERNEL``) keeps numba's reference
     counting out of the kernels, which made them about 4x faster. If a numba upgrade stops
     honouring it, this fails instead of the kernels silently slowing down. (Q-learning and
     Expected SARSA share one kernel.)"""
@@ -126,31 +126,49 @@ def test_the_c_loop_of_the_benchmark_does_the_q_learning_kernels_work(tmp_path):
     assert (outcomes == 1).any() and (greedy > 0).any()  # it did learn something
 
 
+def test_a_changed_source_gives_a_new_cache_directory(tmp_path):
+    """numba keys a kernel's cache on the kernel's own file; the kernels' directory is keyed on
+    all the sources they compile in, so an edit of a helper's file sends numba to a new, empty
+    directory. A user's NUMBA_CACHE_DIR is kept as the base, and a child process that inherits
+    the variable set by its parent finds the same directory, not one nested inside it."""
+    helper, kernel = tmp_path / "helper.py", tmp_path / "kernel.py"
+    helper.write_text("def h(): return 1\n")
+    kernel.write_text("def k(): return h()\n")
+    before = jit.sources_digest([helper, kernel])
+    assert jit.sources_digest([helper, kernel]) == before
+    helper.write_text("def h(): return 2\n")
+    after = jit.sources_digest([helper, kernel])
+    assert after != before
+    user = tmp_path / "user-cache"
+    environ = {"NUMBA_CACHE_DIR": str(user)}
+    old, new = jit.cache_dir(before, environ), jit.cache_dir(after, environ)
+    assert old == user / f"{jit.CACHE_PREFIX}{before}" and old.is_dir()
+    assert new == user / f"{jit.CACHE_PREFIX}{after}" and new != old
+    assert jit.cache_dir(after, {"NUMBA_CACHE_DIR": str(new)}) == new  # inherited: not nested
+
+
+def test_the_digest_covers_the_sources_the_kernels_compile_in():
+    names = {p.name for p in jit.kernel_sources()}
+    assert {"_core.py", "jit.py", "td_control.py", "double_q.py", "schedules.py",
+            "model.py"} <= names
+    assert jit.CACHE_DIR is not None and jit.CACHE_DIR.name == (
+        jit.CACHE_PREFIX + jit.sources_digest(jit.kernel_sources()))
+
+
 @pytest.mark.slow
-def test_stale_kernels_are_purged_from_a_numba_cache_dir_too(tmp_path):
-    """An install on read-only site-packages caches kernels under ``NUMBA_CACHE_DIR``: after an
-    upgrade changes the helpers the kernels compile in, the kernels cached there must go too. A
-    stamp that does not match the sources stands for the upgrade."""
+def test_a_kernel_compiles_into_the_kernels_cache_directory(tmp_path):
+    """Under a user's NUMBA_CACHE_DIR, a kernel is cached in the kernels' directory inside it."""
     import os
     import subprocess
     import sys
 
-    code = ("from pathlib import Path; import frozenlab.algorithms._core as c; "
-            "print(c._kernel_cache_dirs(Path(c.__file__).parent)[-1])")
+    code = ("from frozenlab.algorithms import jit\n"
+            "from frozenlab import train\n"
+            "train('sarsa', '4x4', episodes=2, seed=0)\n"
+            "print(jit.CACHE_DIR)\n")
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
-    run = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
-                         check=True)
-    cache = type(tmp_path)(run.stdout.strip())
-    assert cache.parent == tmp_path  # numba's locator under NUMBA_CACHE_DIR
-    stamp = cache / "kernel-helpers.sha256"
-    digest = stamp.read_text()
-    stale = cache / "sarsa.sarsa_kernel-1.py311.nbi"
-    stale.write_bytes(b"an index of kernels compiled against older helpers")
-    stamp.write_text("0" * 64)
-    subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True)
-    assert not stale.exists() and stamp.read_text() == digest
-    # with a matching stamp nothing is touched
-    kept = cache / "sarsa.sarsa_kernel-2.py311.nbi"
-    kept.write_bytes(b"current")
-    subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True)
-    assert kept.exists()
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         check=True).stdout
+    cache = type(tmp_path)(out.strip().splitlines()[-1])
+    assert cache == tmp_path / (jit.CACHE_PREFIX + jit.sources_digest(jit.kernel_sources()))
+    assert list(cache.rglob("sarsa.sarsa_kernel-*.nbi")) and list(cache.rglob("*.nbc"))

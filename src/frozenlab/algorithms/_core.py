@@ -13,87 +13,12 @@ from numba import njit
 
 from ..model import CONTINUE, FAIL, GOAL
 from ..schedules import VISIT_COUNT, schedule_value
+from .jit import HELPER
 
 _U5, _U7, _U9, _U17, _U45, _U11 = (np.uint64(5), np.uint64(7), np.uint64(9), np.uint64(17),
                                    np.uint64(45), np.uint64(11))
 _U57, _U19, _U53 = np.uint64(57), np.uint64(19), np.uint64(53)
 _INV_2_53 = 1.0 / 9007199254740992.0
-
-
-def _kernel_cache_dirs(here) -> list:
-    """Where numba caches this package's kernels: ``__pycache__`` beside the source, and the
-    directory numba's own locators pick for this file, which differs under ``NUMBA_CACHE_DIR``
-    (and on a read-only install, a user-wide cache). The locators are numba's own, tried in its
-    order (``numba.core.caching.CacheImpl._locator_classes``, an internal of numba 0.68); if they
-    move, only ``__pycache__`` is purged."""
-    dirs = [here / "__pycache__"]
-    try:
-        from pathlib import Path
-
-        from numba.core.caching import CacheImpl
-
-        for cls in CacheImpl._locator_classes:
-            locator = cls.from_function(_clear_stale_kernel_cache, __file__)
-            if locator is not None:
-                found = Path(locator.get_cache_path())
-                if found not in dirs:
-                    dirs.append(found)
-                break
-    except Exception:  # noqa: BLE001 - a numba without these internals: purge __pycache__ only
-        pass
-    return dirs
-
-
-def _clear_stale_kernel_cache() -> None:
-    """numba keys each kernel's on-disk cache on the kernel's own source file only, but the
-    kernels inline the helpers of ``_core.py`` and ``../schedules.py``, read the argument types of
-    ``_call.py`` and the outcome codes of ``../model.py``: after an edit there (or an upgrade of
-    the package), cached kernels would go on running the old code. A digest of those files is
-    kept beside each cache this package's kernels may use (see :func:`_kernel_cache_dirs`);
-    when it differs, the cached kernels there are dropped and numba recompiles them."""
-    import hashlib
-    import os
-    from pathlib import Path
-
-    here = Path(__file__).parent
-    digest = hashlib.sha256()
-    for src in (here / "_core.py", here / "_call.py", here.parent / "schedules.py",
-                here.parent / "model.py"):
-        try:
-            digest.update(src.read_bytes())
-        except OSError:
-            return
-    for cache in _kernel_cache_dirs(here):
-        stamp = cache / "kernel-helpers.sha256"
-        try:
-            if stamp.read_text() == digest.hexdigest():
-                continue
-        except OSError:
-            pass
-        try:
-            cache.mkdir(parents=True, exist_ok=True)
-            for f in cache.glob("*.nb[ic]"):
-                f.unlink(missing_ok=True)
-            tmp = cache / f".{stamp.name}.{os.getpid()}"
-            tmp.write_text(digest.hexdigest())
-            os.replace(tmp, stamp)
-        except OSError:  # a read-only directory: numba cannot cache there either
-            pass
-
-
-# Before any kernel is loaded from the cache (every kernel module imports this one).
-_clear_stale_kernel_cache()
-
-#: Options of every helper: compiled into the kernel that calls it (numba IR inlining), so the
-#: whole step loop is one function that LLVM optimises as a unit.
-HELPER = {"cache": True, "inline": "always", "error_model": "numpy"}
-
-#: Options of the kernels. ``_nrt=False`` turns numba's reference counting off inside the
-#: kernel: kernels allocate nothing (every array comes from ``train()``, which keeps it alive for
-#: the call), yet with the runtime on, each inlined helper call increfs and decrefs its array
-#: arguments with atomic instructions, which took about three quarters of the run time.
-#: ``error_model="numpy"`` drops the ZeroDivisionError checks (no division here can be by zero).
-KERNEL = {"cache": True, "error_model": "numpy", "_nrt": False}
 
 
 # --------------------------------------------------------------------------- random numbers

@@ -32,8 +32,6 @@ from numba.extending import intrinsic
 
 from ._core import (
     CONTINUE,
-    HELPER,
-    KERNEL,
     begin_greedy_checks,
     check_greedy,
     env_step,
@@ -47,6 +45,7 @@ from ._core import (
     rng_uniform,
     step_size,
 )
+from .jit import HELPER, KERNEL
 
 
 def _bitcast(source, target):

@@ -20,7 +20,6 @@ from numba import njit
 
 from ._core import (
     CONTINUE,
-    KERNEL,
     begin_greedy_checks,
     check_greedy,
     env_step,
@@ -30,6 +29,7 @@ from ._core import (
     reset_state,
     step_size,
 )
+from .jit import KERNEL
 
 
 @njit(**KERNEL)

@@ -22,7 +22,6 @@ from numba import njit
 from ._call import TARGET_EXPECTED
 from ._core import (
     CONTINUE,
-    KERNEL,
     begin_greedy_checks,
     check_greedy,
     env_step,
@@ -35,6 +34,7 @@ from ._core import (
     reset_state,
     step_size,
 )
+from .jit import KERNEL
 
 
 @njit(**KERNEL)
