@@ -1,5 +1,5 @@
 """Double Q's fast paths against the code they replace, bit for bit, on constructed inputs: the
-exact multiplication for tiny operands (``double_q.mul_exact``) against the hardware's product
+exact multiplication for tiny operands (``exact_product.mul_exact``) against the hardware's product
 (subnormals, the first normal binade, both signs, products whose rounding is a tie, the operands
 it leaves to the hardware), and the bootstrap read (``double_q.bootstrap_value``) against
 ``QO[s, greedy_random_tie(QL, s)]`` and its random draws."""
@@ -10,7 +10,8 @@ import numpy as np
 from numba import njit
 
 from frozenlab.algorithms._core import greedy_random_tie
-from frozenlab.algorithms.double_q import bootstrap_value, mul_exact
+from frozenlab.algorithms.double_q import bootstrap_value
+from frozenlab.algorithms.exact_product import mul_exact
 
 TINY = np.finfo(np.float64).tiny  # 2**-1022
 
