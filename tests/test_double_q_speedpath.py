@@ -9,7 +9,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from frozenlab.algorithms._core import greedy_random_tie
+from frozenlab.algorithms.arguments import Env
+from frozenlab.algorithms.core import greedy_random_tie
 from frozenlab.algorithms.double_q import bootstrap_value
 from frozenlab.algorithms.exact_product import mul_exact
 
@@ -109,14 +110,14 @@ def _rows(rng, n, n_actions):
 
 
 def test_bootstrap_value_is_the_old_read_with_the_same_draws():
-    from frozenlab.algorithms._call import Env
-
     rng = np.random.default_rng(3)
     for n_actions in (1, 2, 4, 6):
         n = 4000
         QL, QO, valid = _rows(rng, n, n_actions)
         zi, zf = np.zeros(1, np.int64), np.zeros(1)
-        env = Env(zi, zf, zf, np.zeros(1, np.int8), valid.ravel(), zf, n_actions, 1, 0)
+        env = Env(next_state=zi, cum_prob=zf, reward=zf, outcome=np.zeros(1, np.int8),
+                  valid=valid.ravel(), start_cum=zf, n_actions=n_actions, n_outcomes=1,
+                  start_state=0)
         st_new = np.array([11, 22, 33, 44], np.uint64)
         st_old = st_new.copy()
         out = np.empty((n, 2))

@@ -10,8 +10,9 @@ import pytest
 from numba import njit
 
 from frozenlab.algorithms import ALGORITHMS, jit
-from frozenlab.algorithms import _call as kernel_call
+from frozenlab.algorithms.arguments import prepare
 from frozenlab.algorithms.jit import KERNEL
+from frozenlab.algorithms.kernels import KERNELS
 from frozenlab.model import FAIL, TabularModel
 from frozenlab.schedules import Schedule
 from frozenlab.training import train
@@ -64,11 +65,11 @@ def _kernel_ir(algorithm: str, **options) -> str:
     options on top of the kernels' own, for the argument types ``train()`` passes."""
     model = TabularModel.from_lake("4x4")
     q = np.zeros((model.n_states, model.n_actions))
-    env, params, trace, work = kernel_call.prepare(
+    env, params, trace, work = prepare(
         algorithm, model, q, episodes=3, max_steps=20, gamma=0.99, epsilon=Schedule.constant(0.5),
         alpha=Schedule.constant(0.1), check_every=1)
     opts = {k: v for k, v in KERNEL.items() if k != "cache"} | options
-    kernel = njit(**opts)(kernel_call.kernel_of(algorithm).py_func)
+    kernel = njit(**opts)(KERNELS[algorithm].py_func)
     kernel(env, params, q, np.array([1, 2, 3, 4], dtype=np.uint64), trace, work)
     (ir,) = kernel.inspect_llvm().values()
     return ir
@@ -94,7 +95,7 @@ def test_the_reference_counting_check_can_fail():
 
 
 def test_q_learning_and_expected_sarsa_share_a_kernel_but_not_a_target():
-    assert kernel_call.kernel_of("q_learning") is kernel_call.kernel_of("expected_sarsa")
+    assert KERNELS["q_learning"] is KERNELS["expected_sarsa"]
     a = train("q_learning", "4x4", episodes=300, seed=1)
     b = train("expected_sarsa", "4x4", episodes=300, seed=1)
     assert not np.array_equal(a.q, b.q)
@@ -149,7 +150,7 @@ def test_a_changed_source_gives_a_new_cache_directory(tmp_path):
 
 def test_the_digest_covers_the_sources_the_kernels_compile_in():
     names = {p.name for p in jit.kernel_sources()}
-    assert {"_core.py", "jit.py", "td_control.py", "double_q.py", "schedules.py",
+    assert {"core.py", "jit.py", "td_control.py", "double_q.py", "schedules.py",
             "model.py"} <= names
     assert jit.CACHE_DIR is not None and jit.CACHE_DIR.name == (
         jit.CACHE_PREFIX + jit.sources_digest(jit.kernel_sources()))

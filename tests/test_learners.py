@@ -11,7 +11,8 @@ import pytest
 import frozenlab
 import reference
 from frozenlab import TabularModel, train
-from frozenlab.algorithms import ALGORITHMS, _call, _core
+from frozenlab.algorithms import ALGORITHMS, core
+from frozenlab.algorithms.arguments import Env, prepare
 from frozenlab.model import CONTINUE, GOAL
 from frozenlab.planning import value_iteration
 from frozenlab.schedules import Schedule
@@ -183,8 +184,9 @@ def test_sarsa_bootstraps_from_the_action_it_executes():
 def _tiny_env(valid):
     """An Env of one state whose only field the action choice reads is ``valid``."""
     none_i, none_f = np.zeros(0, dtype=np.int64), np.zeros(0)
-    return _call.Env(none_i, none_f, none_f, np.zeros(0, dtype=np.int8), valid, none_f,
-                     valid.size, 1, 0)
+    return Env(next_state=none_i, cum_prob=none_f, reward=none_f,
+               outcome=np.zeros(0, dtype=np.int8), valid=valid, start_cum=none_f,
+               n_actions=valid.size, n_outcomes=1, start_state=0)
 
 
 def test_ties_are_broken_uniformly():
@@ -194,7 +196,7 @@ def test_ties_are_broken_uniformly():
     st = np.random.SeedSequence(11).generate_state(4, np.uint64)
     n = 30_000
     env = _tiny_env(valid)
-    counts = np.bincount([_core.greedy_random_tie(Q, 0, env, st) for _ in range(n)],
+    counts = np.bincount([core.greedy_random_tie(Q, 0, env, st) for _ in range(n)],
                          minlength=4)
     assert counts[1] == 0
     expected = n / 3
@@ -205,14 +207,14 @@ def test_ties_are_broken_uniformly():
 def test_exploration_is_uniform_over_valid_actions():
     # In a top-left corner only down and right keep the robot on the lake.
     model = TabularModel.from_lake("4x4", actions="valid")
-    env = _call.prepare("q_learning", model, np.zeros((16, 4)), episodes=1, max_steps=1,
-                        gamma=0.9, epsilon=Schedule.constant(0.5), alpha=Schedule.constant(0.1),
-                        check_every=1)[0]
+    env = prepare("q_learning", model, np.zeros((16, 4)), episodes=1, max_steps=1,
+                  gamma=0.9, epsilon=Schedule.constant(0.5), alpha=Schedule.constant(0.1),
+                  check_every=1)[0]
     Q = np.zeros((16, 4))
     Q[0] = [0.0, 0.0, 9.0, 0.0]  # greedy: right
     st = np.random.SeedSequence(5).generate_state(4, np.uint64)
     n = 40_000
-    acts = np.array([_core.epsilon_greedy(Q, 0, env, 0.5, st) for _ in range(n)])
+    acts = np.array([core.epsilon_greedy(Q, 0, env, 0.5, st) for _ in range(n)])
     assert set(np.unique(acts)) == {1, 2}
     # P(down) = ε/2 = .25, P(right) = 1 - ε + ε/2 = .75 (the report's eq. 1)
     assert abs((acts == 1).mean() - 0.25) < 0.01

@@ -21,7 +21,7 @@ import numpy as np
 from . import metrics
 from ._files import atomic_write
 from .algorithms import LABELS, canonical
-from .algorithms import _call as kernel_call
+from .algorithms.arguments import prepare
 from .defaults import default_hyperparameters
 from .maps import LakeMap
 from .model import (
@@ -178,16 +178,18 @@ def train(
     st = seq.generate_state(4, np.uint64)
     if not st.any():  # xoshiro's one forbidden state; SeedSequence never yields it in practice
         st[0] = np.uint64(1)
-    kernel_env, params, trace, work = kernel_call.prepare(
+    kernel_env, params, trace, work = prepare(
         algorithm, model, Q, episodes=episodes, max_steps=limit, gamma=gamma,
         epsilon=eps_s, alpha=alpha_s, check_every=check_every, first_visit=first_visit,
         learn_truncated=learn_truncated)
+    # numba comes with the kernels, here and not with the package (docs/design.md).
+    from .algorithms.kernels import run
+
     # A call with zero episodes loads (or compiles) the kernel for these argument types, so the
     # timed call below measures learning only.
     for n_episodes in (0, episodes):
         t0 = time.perf_counter()
-        kernel_call.run(algorithm, kernel_env, params._replace(episodes=n_episodes), Q, st, trace,
-                        work)
+        run(algorithm, kernel_env, params._replace(episodes=n_episodes), Q, st, trace, work)
     elapsed = time.perf_counter() - t0
     if algorithm == "double_q":
         Q = Q / 2  # (Q1 + Q2) / 2

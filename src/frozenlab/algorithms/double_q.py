@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ._core import (
+from .core import (
     CONTINUE,
     begin_greedy_checks,
     check_greedy,
@@ -87,7 +87,7 @@ def bootstrap_value(QL, QO, s, env, st):
 @njit(**KERNEL)
 def double_q_kernel(env, params, Q, st, trace, work):
     """Train ``work.q1``, ``work.q2`` and ``Q = q1 + q2`` in place for ``params.episodes``
-    episodes of Double Q-learning; see :mod:`._call` for the arguments."""
+    episodes of Double Q-learning; see :mod:`.arguments` for the arguments."""
     gamma = params.gamma
     Q1, Q2 = work.q1, work.q2
     nA = env.n_actions

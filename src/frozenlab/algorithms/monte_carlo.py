@@ -24,7 +24,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from ._core import (
+from .core import (
     CONTINUE,
     begin_greedy_checks,
     check_greedy,
@@ -41,7 +41,7 @@ from .jit import KERNEL
 @njit(**KERNEL)
 def mc_kernel(env, params, Q, st, trace, work):
     """Train ``Q`` in place for ``params.episodes`` episodes of Monte Carlo control (first-visit
-    unless ``params.first_visit`` is false); see :mod:`._call` for the arguments."""
+    unless ``params.first_visit`` is false); see :mod:`.arguments` for the arguments."""
     gamma, nA = params.gamma, env.n_actions
     ep_states, ep_actions, ep_rewards = work.ep_states, work.ep_actions, work.ep_rewards
     first_time = work.first_time

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from ._core import (
+from .core import (
     CONTINUE,
     begin_greedy_checks,
     check_greedy,
@@ -34,7 +34,7 @@ from .jit import KERNEL
 
 @njit(**KERNEL)
 def sarsa_kernel(env, params, Q, st, trace, work):
-    """Train ``Q`` in place for ``params.episodes`` episodes of SARSA; see :mod:`._call` for the
+    """Train ``Q`` in place for ``params.episodes`` episodes of SARSA; see :mod:`.arguments` for the
     arguments."""
     gamma = params.gamma
     base, _ = begin_greedy_checks(work)

@@ -19,8 +19,8 @@ from __future__ import annotations
 
 from numba import njit
 
-from ._call import TARGET_EXPECTED
-from ._core import (
+from .arguments import TARGET_EXPECTED
+from .core import (
     CONTINUE,
     begin_greedy_checks,
     check_greedy,
@@ -40,7 +40,8 @@ from .jit import KERNEL
 @njit(**KERNEL)
 def td_control_kernel(env, params, Q, st, trace, work):
     """Train ``Q`` in place for ``params.episodes`` episodes of Q-learning (``params.target ==
-    TARGET_MAX``) or Expected SARSA (``TARGET_EXPECTED``); see :mod:`._call` for the arguments."""
+    TARGET_MAX``) or Expected SARSA (``TARGET_EXPECTED``); see :mod:`.arguments` for the
+    arguments."""
     gamma = params.gamma
     expected = params.target == TARGET_EXPECTED
     base, dirty = begin_greedy_checks(work)

@@ -1,4 +1,4 @@
-"""How a kernel is called: the only module that knows the kernels' arguments.
+"""The kernels' arguments: what they are, and how :func:`prepare` builds them for a run.
 
 Every kernel has one signature, ``kernel(env, params, q, rng, trace, work)``:
 
@@ -12,7 +12,8 @@ Every kernel has one signature, ``kernel(env, params, q, rng, trace, work)``:
 
 They are named tuples: numba compiles a field access to a load, so a kernel reads ``env.valid``
 or ``trace.length[ep]`` at the speed of a positional argument. Fields a learner does not use
-hold empty arrays. :func:`prepare` builds all four for a run, :func:`run` calls the kernel.
+hold empty arrays. :func:`prepare` builds all four for a run; :func:`.kernels.run` calls the
+kernel. This module imports no numba: the package imports it without compiling anything.
 """
 
 from __future__ import annotations
@@ -24,8 +25,7 @@ import numpy as np
 from ..model import TabularModel
 from ..schedules import Schedule
 
-__all__ = ["Env", "Params", "Trace", "Work", "TARGET_MAX", "TARGET_EXPECTED", "prepare", "run",
-           "kernel_of"]
+__all__ = ["Env", "Params", "Trace", "Work", "TARGET_MAX", "TARGET_EXPECTED", "prepare"]
 
 #: TD control targets (``Params.target``): Q-learning's max over valid actions, or Expected
 #: SARSA's expectation under the ε-greedy policy.
@@ -77,7 +77,7 @@ class Work(NamedTuple):
     """State kept across episodes and scratch space; a learner's unused fields are empty."""
 
     visits: np.ndarray  # int64 updates per (s, a) (Double Q: per table, 2·S·A)
-    path_tag: np.ndarray  # int64 (S,): tags of the greedy walks (see _core.greedy_path_length)
+    path_tag: np.ndarray  # int64 (S,): tags of the greedy walks (see core.greedy_path_length)
     x: np.ndarray  # float64 (S,): success-probability iterates
     y: np.ndarray
     q1: np.ndarray  # float64 (S, A): Double Q's two tables
@@ -100,10 +100,11 @@ def prepare(algorithm: str, model: TabularModel, q: np.ndarray, *, episodes: int
     """The kernel arguments of one run of ``algorithm`` (a canonical name) on ``model``, with
     ``q`` the initial table (Double Q splits it into two halves)."""
     S, A, K = model.n_states, model.n_actions, model.max_outcomes
-    arrays = model.kernel_arrays
-    # A fixed start (every lake) is passed as a state; only a start distribution is sampled.
-    start_state = model.start_state if np.count_nonzero(model.start) == 1 else -1
-    env = Env(arrays[0], arrays[1], arrays[2], arrays[3], arrays[5], arrays[6], A, K, start_state)
+    next_state, cum_prob, reward, outcome, _n_outcomes, valid, start_cum = model.kernel_arrays
+    env = Env(next_state=next_state, cum_prob=cum_prob, reward=reward, outcome=outcome,
+              valid=valid, start_cum=start_cum, n_actions=A, n_outcomes=K,
+              # A fixed start (every lake) is passed as a state; only a distribution is sampled.
+              start_state=model.start_state if np.count_nonzero(model.start) == 1 else -1)
     params = Params(episodes, max_steps, float(gamma), _encode(epsilon), _encode(alpha),
                     check_every, bool(first_visit), bool(learn_truncated),
                     TARGET_EXPECTED if algorithm == "expected_sarsa" else TARGET_MAX)
@@ -130,19 +131,3 @@ def prepare(algorithm: str, model: TabularModel, q: np.ndarray, *, episodes: int
         first_time=np.full(S * A, -1, dtype=np.int64) if mc else empty_i,
     )
     return env, params, trace, work
-
-
-def kernel_of(algorithm: str):
-    """The compiled kernel of a canonical algorithm name."""
-    from . import double_q, monte_carlo, sarsa, td_control
-
-    return {"mc": monte_carlo.mc_kernel, "sarsa": sarsa.sarsa_kernel,
-            "q_learning": td_control.td_control_kernel,
-            "expected_sarsa": td_control.td_control_kernel,
-            "double_q": double_q.double_q_kernel}[algorithm]
-
-
-def run(algorithm: str, env: Env, params: Params, q: np.ndarray, rng: np.ndarray, trace: Trace,
-        work: Work) -> None:
-    """Run the kernel of ``algorithm``: ``q``, ``rng``, ``trace`` and ``work`` change in place."""
-    kernel_of(algorithm)(env, params, q, rng, trace, work)

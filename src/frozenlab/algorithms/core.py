@@ -3,7 +3,7 @@ environment step, the step sizes, the trace, and the greedy-policy checks after 
 
 Everything is a plain ``njit`` function, inlined into the kernel that calls it; state (the
 generator's four words, the greedy walk's tags) is passed explicitly and never kept in a global.
-``env``, ``params``, ``trace`` and ``work`` are the named tuples of :mod:`._call`.
+``env``, ``params``, ``trace`` and ``work`` are the named tuples of :mod:`.arguments`.
 """
 
 from __future__ import annotations
