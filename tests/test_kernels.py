@@ -65,12 +65,12 @@ def _kernel_ir(algorithm: str, **options) -> str:
     options on top of the kernels' own, for the argument types ``train()`` passes."""
     model = TabularModel.from_lake("4x4")
     q = np.zeros((model.n_states, model.n_actions))
-    env, params, trace, work = prepare(
-        algorithm, model, q, episodes=3, max_steps=20, gamma=0.99, epsilon=Schedule.constant(0.5),
+    env, params, books, work = prepare(
+        algorithm, model, q, episodes=3, cut_length=20, gamma=0.99, epsilon=Schedule.constant(0.5),
         alpha=Schedule.constant(0.1), check_every=1)
     opts = {k: v for k, v in KERNEL.items() if k != "cache"} | options
     kernel = njit(**opts)(KERNELS[algorithm].py_func)
-    kernel(env, params, q, np.array([1, 2, 3, 4], dtype=np.uint64), trace, work)
+    kernel(env, params, q, np.array([1, 2, 3, 4], dtype=np.uint64), books, work)
     (ir,) = kernel.inspect_llvm().values()
     return ir
 

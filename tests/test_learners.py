@@ -207,7 +207,7 @@ def test_ties_are_broken_uniformly():
 def test_exploration_is_uniform_over_valid_actions():
     # In a top-left corner only down and right keep the robot on the lake.
     model = TabularModel.from_lake("4x4", actions="valid")
-    env = prepare("q_learning", model, np.zeros((16, 4)), episodes=1, max_steps=1,
+    env = prepare("q_learning", model, np.zeros((16, 4)), episodes=1, cut_length=1,
                   gamma=0.9, epsilon=Schedule.constant(0.5), alpha=Schedule.constant(0.1),
                   check_every=1)[0]
     Q = np.zeros((16, 4))

@@ -162,10 +162,10 @@ def train(
         else:
             max_steps = env_limit if env_limit is not None else default_max_steps(model.n_states)
     max_steps, step_cap = check_step_limit(max_steps, step_cap)
-    # The kernels take one per-episode limit: the step limit, or else the cap (no kernel change,
-    # and the same code and speed for an ordinary limit).
-    limit = max_steps if max_steps is not None else step_cap
-    assert limit is not None
+    # The kernels take one per-episode limit, the moves after which a running episode is cut:
+    # the step limit, or else the cap (the same code and speed for both).
+    cut_length = max_steps if max_steps is not None else step_cap
+    assert cut_length is not None
     q_init = check_finite("q_init", q_init)
     deterministic = model.is_deterministic
     if check_every is None:
@@ -178,8 +178,8 @@ def train(
     st = seq.generate_state(4, np.uint64)
     if not st.any():  # xoshiro's one forbidden state; SeedSequence never yields it in practice
         st[0] = np.uint64(1)
-    kernel_env, params, trace, work = prepare(
-        algorithm, model, Q, episodes=episodes, max_steps=limit, gamma=gamma,
+    kernel_env, params, books, work = prepare(
+        algorithm, model, Q, episodes=episodes, cut_length=cut_length, gamma=gamma,
         epsilon=eps_s, alpha=alpha_s, check_every=check_every, first_visit=first_visit,
         learn_truncated=learn_truncated)
     # numba comes with the kernels, here and not with the package (docs/design.md).
@@ -189,10 +189,11 @@ def train(
     # timed call below measures learning only.
     for n_episodes in (0, episodes):
         t0 = time.perf_counter()
-        run(algorithm, kernel_env, params._replace(episodes=n_episodes), Q, st, trace, work)
+        run(algorithm, kernel_env, params._replace(episodes=n_episodes), Q, st, books, work)
     elapsed = time.perf_counter() - t0
     if algorithm == "double_q":
         Q = Q / 2  # (Q1 + Q2) / 2
+    trace = books.trace
     config = {
         "algorithm": algorithm, "episodes": episodes, "seed": seed_value, "gamma": gamma,
         "alpha": alpha_s.to_dict(), "epsilon": eps_s.to_dict(), "max_steps": max_steps,

@@ -1,18 +1,21 @@
 """The kernels' arguments: what they are, and how :func:`prepare` builds them for a run.
 
-Every kernel has one signature, ``kernel(env, params, q, rng, trace, work)``:
+Every kernel has one signature, ``kernel(env, params, q, rng, books, work)``:
 
 - ``env`` (:class:`Env`): the model, flattened (read only);
-- ``params`` (:class:`Params`): the run's numbers (episodes, step limit, γ, encoded schedules);
+- ``params`` (:class:`Params`): the run's numbers (episodes, the length at which an episode is
+  cut, γ, encoded schedules);
 - ``q``: the (S, A) float64 table, learned in place;
 - ``rng``: the four uint64 words of the xoshiro256** generator, advanced in place;
-- ``trace`` (:class:`Trace`): one entry per episode, written by the kernel;
-- ``work`` (:class:`Work`): the state a kernel keeps across episodes (visit counts, the greedy
-  walk's tags, Double Q's two tables) and scratch space (Monte Carlo's episode buffers).
+- ``books`` (:class:`Books`): the bookkeeping outside the learner's box: the :class:`Trace` it
+  writes (one entry per episode), the running episode's tallies and the greedy checks' state;
+- ``work`` (:class:`Work`): what the box itself keeps: visit counts (for α = 1/n), Double Q's
+  two tables, Monte Carlo's episode buffers.
 
-They are named tuples: numba compiles a field access to a load, so a kernel reads ``env.valid``
-or ``trace.length[ep]`` at the speed of a positional argument. Fields a learner does not use
-hold empty arrays. :func:`prepare` builds all four for a run; :func:`.kernels.run` calls the
+They are named tuples of arrays and numbers, so a kernel holds no numba object (and needs no
+reference counting): numba compiles a field access to a load, so a kernel reads ``env.valid``
+or ``books.trace.length[ep]`` at the speed of a positional argument. Fields a learner does not
+use hold empty arrays. :func:`prepare` builds all four for a run; :func:`.kernels.run` calls the
 kernel. This module imports no numba: the package imports it without compiling anything.
 """
 
@@ -25,7 +28,7 @@ import numpy as np
 from ..model import TabularModel
 from ..schedules import Schedule
 
-__all__ = ["Env", "Params", "Trace", "Work", "TARGET_MAX", "TARGET_EXPECTED", "prepare"]
+__all__ = ["Env", "Params", "Trace", "Books", "Work", "TARGET_MAX", "TARGET_EXPECTED", "prepare"]
 
 #: TD control targets (``Params.target``): Q-learning's max over valid actions, or Expected
 #: SARSA's expectation under the ε-greedy policy.
@@ -52,11 +55,11 @@ class Params(NamedTuple):
     """The numbers of one run."""
 
     episodes: int
-    max_steps: int
+    cut_length: int  # an episode still running after this many moves is cut (the step limit,
+    # or the safety cap of a run without one)
     gamma: float
     epsilon: tuple  # Schedule.encode(): (kind, a, b, c)
     alpha: tuple
-    check_every: int  # stochastic models: exact greedy success every this many episodes
     first_visit: bool  # Monte Carlo only
     learn_truncated: bool  # Monte Carlo only
     target: int  # TD control only: TARGET_MAX or TARGET_EXPECTED
@@ -65,7 +68,7 @@ class Params(NamedTuple):
 class Trace(NamedTuple):
     """Per-episode outputs, index ``ep`` = episode ``ep + 1``."""
 
-    outcome: np.ndarray  # int8: GOAL, FAIL, or CONTINUE when the step limit cut the episode
+    outcome: np.ndarray  # int8: GOAL, FAIL, or CONTINUE when the episode was cut
     length: np.ndarray  # int32 moves
     ret: np.ndarray  # float32 undiscounted return
     greedy_length: np.ndarray  # int32 moves of the greedy policy to the goal, -1 if it fails
@@ -73,16 +76,29 @@ class Trace(NamedTuple):
     alpha_mean: np.ndarray  # float32 mean α of the episode's updates, visit-count α only
 
 
-class Work(NamedTuple):
-    """State kept across episodes and scratch space; a learner's unused fields are empty."""
+class Books(NamedTuple):
+    """A kernel's bookkeeping, kept outside its box (see :mod:`.books`): preallocated arrays,
+    written in place."""
 
-    visits: np.ndarray  # int64 updates per (s, a) (Double Q: per table, 2·S·A)
-    path_tag: np.ndarray  # int64 (S,): tags of the greedy walks (see core.greedy_path_length)
+    trace: Trace
+    tally: np.ndarray  # float64 (3,): the running episode's undiscounted return, and (for a
+    # visit-count α) the sum of its updates' α and their number
+    walk: np.ndarray  # int64 (2,): the tag base of the last greedy walk, and 1 while an update
+    # since then may have changed it (books.check_greedy)
+    path_tag: np.ndarray  # int64 (S,): tags of the greedy walks (books.greedy_path_length)
     x: np.ndarray  # float64 (S,): success-probability iterates
     y: np.ndarray
+    check_every: int  # stochastic models: exact greedy success every this many episodes
+
+
+class Work(NamedTuple):
+    """What a learner's box keeps across episodes and its scratch space; a learner's unused
+    fields are empty."""
+
+    visits: np.ndarray  # int64 updates per (s, a) (Double Q: per table, 2·S·A)
     q1: np.ndarray  # float64 (S, A): Double Q's two tables
     q2: np.ndarray
-    ep_states: np.ndarray  # int64 (max_steps,): Monte Carlo's episode
+    ep_states: np.ndarray  # int64 (cut_length,): Monte Carlo's episode
     ep_actions: np.ndarray
     ep_rewards: np.ndarray  # float64
     first_time: np.ndarray  # int64 (S·A,): time of the first visit of (s, a) in the episode, or -1
@@ -93,41 +109,46 @@ def _encode(schedule: Schedule) -> tuple:
     return int(kind), float(a), float(b), float(c)
 
 
-def prepare(algorithm: str, model: TabularModel, q: np.ndarray, *, episodes: int, max_steps: int,
+def prepare(algorithm: str, model: TabularModel, q: np.ndarray, *, episodes: int, cut_length: int,
             gamma: float, epsilon: Schedule, alpha: Schedule, check_every: int,
             first_visit: bool = True, learn_truncated: bool = True
-            ) -> tuple[Env, Params, Trace, Work]:
+            ) -> tuple[Env, Params, Books, Work]:
     """The kernel arguments of one run of ``algorithm`` (a canonical name) on ``model``, with
-    ``q`` the initial table (Double Q splits it into two halves)."""
+    ``q`` the initial table (Double Q splits it into two halves). The books start the greedy
+    checks afresh (no walk yet: the first check walks); a kernel call continues them, so the
+    same arguments may be passed to several calls (``train()`` first calls with no episode)."""
     S, A, K = model.n_states, model.n_actions, model.max_outcomes
     next_state, cum_prob, reward, outcome, _n_outcomes, valid, start_cum = model.kernel_arrays
     env = Env(next_state=next_state, cum_prob=cum_prob, reward=reward, outcome=outcome,
               valid=valid, start_cum=start_cum, n_actions=A, n_outcomes=K,
               # A fixed start (every lake) is passed as a state; only a distribution is sampled.
               start_state=model.start_state if np.count_nonzero(model.start) == 1 else -1)
-    params = Params(episodes, max_steps, float(gamma), _encode(epsilon), _encode(alpha),
-                    check_every, bool(first_visit), bool(learn_truncated),
-                    TARGET_EXPECTED if algorithm == "expected_sarsa" else TARGET_MAX)
+    params = Params(episodes=episodes, cut_length=cut_length, gamma=float(gamma),
+                    epsilon=_encode(epsilon), alpha=_encode(alpha), first_visit=bool(first_visit),
+                    learn_truncated=bool(learn_truncated),
+                    target=TARGET_EXPECTED if algorithm == "expected_sarsa" else TARGET_MAX)
     stochastic = not model.is_deterministic
     trace = Trace(
-        np.zeros(episodes, dtype=np.int8),
-        np.zeros(episodes, dtype=np.int32),
-        np.zeros(episodes, dtype=np.float32),
-        np.zeros(episodes, dtype=np.int32),
-        np.zeros(episodes if stochastic else 0, dtype=np.float32),
-        np.zeros(episodes if alpha.kind == "visit_count" else 0, dtype=np.float32),
+        outcome=np.zeros(episodes, dtype=np.int8),
+        length=np.zeros(episodes, dtype=np.int32),
+        ret=np.zeros(episodes, dtype=np.float32),
+        greedy_length=np.zeros(episodes, dtype=np.int32),
+        greedy_success=np.zeros(episodes if stochastic else 0, dtype=np.float32),
+        alpha_mean=np.zeros(episodes if alpha.kind == "visit_count" else 0, dtype=np.float32),
     )
+    books = Books(trace=trace, tally=np.zeros(3), walk=np.array([0, 1], dtype=np.int64),
+                  path_tag=np.zeros(S, dtype=np.int64), x=np.zeros(S), y=np.zeros(S),
+                  check_every=check_every)
     double = algorithm == "double_q"
     mc = algorithm == "mc"
     empty_i, empty_f = np.zeros(0, dtype=np.int64), np.zeros(0)
     work = Work(
         visits=np.zeros(S * A * (2 if double else 1), dtype=np.int64),
-        path_tag=np.zeros(S, dtype=np.int64), x=np.zeros(S), y=np.zeros(S),
         # each table starts at half of q_init; the kernel keeps q = q1 + q2
         q1=q / 2 if double else np.zeros((0, 0)), q2=q / 2 if double else np.zeros((0, 0)),
-        ep_states=np.zeros(max_steps, dtype=np.int64) if mc else empty_i,
-        ep_actions=np.zeros(max_steps, dtype=np.int64) if mc else empty_i,
-        ep_rewards=np.zeros(max_steps) if mc else empty_f,
+        ep_states=np.zeros(cut_length, dtype=np.int64) if mc else empty_i,
+        ep_actions=np.zeros(cut_length, dtype=np.int64) if mc else empty_i,
+        ep_rewards=np.zeros(cut_length) if mc else empty_f,
         first_time=np.full(S * A, -1, dtype=np.int64) if mc else empty_i,
     )
-    return env, params, trace, work
+    return env, params, books, work

@@ -24,21 +24,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .core import (
-    CONTINUE,
-    begin_greedy_checks,
-    check_greedy,
-    env_step,
-    episode_rates,
-    epsilon_greedy,
-    note_update,
-    record_episode,
-    reset_state,
-    rng_below,
-    rng_next,
-    rng_uniform,
-    step_size,
-)
+from ..model import CONTINUE
+from .books import begin_episode, check_greedy, note_reward, note_update, record_episode, step_size
+from .core import env_step, epsilon_greedy, reset_state, rng_below, rng_next, rng_uniform
 from .exact_product import bits, mul_exact
 from .jit import HELPER, KERNEL
 
@@ -85,52 +73,48 @@ def bootstrap_value(QL, QO, s, env, st):
 
 
 @njit(**KERNEL)
-def double_q_kernel(env, params, Q, st, trace, work):
+def double_q_kernel(env, params, Q, st, books, work):
     """Train ``work.q1``, ``work.q2`` and ``Q = q1 + q2`` in place for ``params.episodes``
     episodes of Double Q-learning; see :mod:`.arguments` for the arguments."""
     gamma = params.gamma
-    Q1, Q2 = work.q1, work.q2
+    Q1, Q2, visits = work.q1, work.q2, work.visits
     nA = env.n_actions
     nSA = Q.shape[0] * nA
-    base, dirty = begin_greedy_checks(work)
     for ep in range(params.episodes):
-        epsilon, alpha_ep = episode_rates(params, ep)
-        alpha_sum = 0.0
+        epsilon, alpha_ep = begin_episode(books, params, ep)
         S = reset_state(env, st)
-        G = 0.0
         end = CONTINUE
         T = 0
-        while params.max_steps > T:
+        while T < params.cut_length:  # noqa: SIM300 (T, the moves so far, is no constant)
             A = epsilon_greedy(Q, S, env, epsilon, st)
             S2, R, o = env_step(env, S, A, st)
             T += 1
-            G += R
+            note_reward(books, R)
             # The coin decides which table learns; each table keeps its own visit counts.
             # Products go through mul_exact: the same bits, fast when an operand is tiny.
             if rng_uniform(st) < 0.5:
-                alpha = step_size(params, alpha_ep, work, S * nA + A)
+                alpha = step_size(books, params, alpha_ep, visits, S * nA + A)
                 target = R
                 if o == CONTINUE:
                     target += mul_exact(gamma, bootstrap_value(Q1, Q2, S2, env, st))
                 Q1[S, A] += mul_exact(alpha, target - Q1[S, A])
             else:
-                alpha = step_size(params, alpha_ep, work, nSA + S * nA + A)
+                alpha = step_size(books, params, alpha_ep, visits, nSA + S * nA + A)
                 target = R
                 if o == CONTINUE:
                     target += mul_exact(gamma, bootstrap_value(Q2, Q1, S2, env, st))
                 Q2[S, A] += mul_exact(alpha, target - Q2[S, A])
-            alpha_sum += alpha
             q_old = Q[S, A]
             q_new = Q1[S, A] + Q2[S, A]
             # Most updates leave Q(S, A) as it was (a table still at 0, or a subnormal value
-            # whose α · error rounds to 0); with the same bits, note_update would return
-            # ``dirty`` unchanged (the greedy action at S is the same), so it is not asked.
+            # whose α · error rounds to 0); with the same bits the greedy action at S is the
+            # same, so note_update is not asked.
             if bits(q_new) != bits(q_old):
                 Q[S, A] = q_new
-                dirty = note_update(dirty, Q, S, A, q_old, env, work, base)
+                note_update(books, Q, env, S, A, q_old)
             if o != CONTINUE:
                 end = o
                 break
             S = S2
-        record_episode(trace, ep, end, T, G, alpha_sum, T)  # one update per move
-        base, dirty = check_greedy(ep, Q, env, params, trace, work, base, dirty)
+        record_episode(books, ep, end, T)
+        check_greedy(books, ep, Q, env)

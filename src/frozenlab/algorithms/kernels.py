@@ -1,4 +1,4 @@
-"""Which kernel runs which learner, and the call: ``run(algorithm, env, params, q, rng, trace,
+"""Which kernel runs which learner, and the call: ``run(algorithm, env, params, q, rng, books,
 work)`` with the arguments :func:`.arguments.prepare` built.
 
 Importing this module imports numba and loads (or compiles, on first use) the kernels: the
@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import double_q, monte_carlo, sarsa, td_control
-from .arguments import Env, Params, Trace, Work
+from .arguments import Books, Env, Params, Work
 
 __all__ = ["KERNELS", "run"]
 
@@ -22,7 +22,7 @@ KERNELS = {"mc": monte_carlo.mc_kernel, "sarsa": sarsa.sarsa_kernel,
            "double_q": double_q.double_q_kernel}
 
 
-def run(algorithm: str, env: Env, params: Params, q: np.ndarray, rng: np.ndarray, trace: Trace,
+def run(algorithm: str, env: Env, params: Params, q: np.ndarray, rng: np.ndarray, books: Books,
         work: Work) -> None:
-    """Run the kernel of ``algorithm``: ``q``, ``rng``, ``trace`` and ``work`` change in place."""
-    KERNELS[algorithm](env, params, q, rng, trace, work)
+    """Run the kernel of ``algorithm``: ``q``, ``rng``, ``books`` and ``work`` change in place."""
+    KERNELS[algorithm](env, params, q, rng, books, work)

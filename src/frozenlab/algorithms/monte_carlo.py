@@ -24,36 +24,26 @@ from __future__ import annotations
 
 from numba import njit
 
-from .core import (
-    CONTINUE,
-    begin_greedy_checks,
-    check_greedy,
-    env_step,
-    episode_rates,
-    epsilon_greedy,
-    record_episode,
-    reset_state,
-    step_size,
-)
+from ..model import CONTINUE
+from .books import begin_episode, check_greedy, note_reward, record_episode, step_size
+from .core import env_step, epsilon_greedy, reset_state
 from .jit import KERNEL
 
 
 @njit(**KERNEL)
-def mc_kernel(env, params, Q, st, trace, work):
+def mc_kernel(env, params, Q, st, books, work):
     """Train ``Q`` in place for ``params.episodes`` episodes of Monte Carlo control (first-visit
     unless ``params.first_visit`` is false); see :mod:`.arguments` for the arguments."""
     gamma, nA = params.gamma, env.n_actions
     ep_states, ep_actions, ep_rewards = work.ep_states, work.ep_actions, work.ep_rewards
     first_time = work.first_time
-    base, _ = begin_greedy_checks(work)
     for ep in range(params.episodes):
-        epsilon, alpha_ep = episode_rates(params, ep)
+        epsilon, alpha_ep = begin_episode(books, params, ep)
         # ---- generate one episode with the current ε-greedy policy
         S = reset_state(env, st)
         end = CONTINUE
         T = 0
-        G = 0.0
-        while params.max_steps > T:
+        while T < params.cut_length:  # noqa: SIM300 (T, the moves so far, is no constant)
             A = epsilon_greedy(Q, S, env, epsilon, st)
             S2, R, o = env_step(env, S, A, st)
             ep_states[T], ep_actions[T], ep_rewards[T] = S, A, R
@@ -65,32 +55,28 @@ def mc_kernel(env, params, Q, st, trace, work):
             if first_time[idx] < 0:
                 first_time[idx] = T
             T += 1
-            G += R
+            note_reward(books, R)
             if o != CONTINUE:
                 end = o
                 break
             S = S2
         # ---- one backward pass: G ← γG + R, update only at first visits
-        alpha_sum = 0.0
-        n_updates = 0
         if end != CONTINUE or params.learn_truncated:
-            Gt = 0.0
+            G = 0.0
             for t in range(T - 1, -1, -1):
-                Gt = gamma * Gt + ep_rewards[t]
+                G = gamma * G + ep_rewards[t]
                 idx = ep_states[t] * nA + ep_actions[t]
                 if params.first_visit and first_time[idx] != t:
                     continue  # (S_t, A_t) also occurs earlier: not its first visit
-                alpha = step_size(params, alpha_ep, work, idx)
-                alpha_sum += alpha
-                n_updates += 1
+                alpha = step_size(books, params, alpha_ep, work.visits, idx)
                 s, a = ep_states[t], ep_actions[t]
-                Q[s, a] += alpha * (Gt - Q[s, a])
+                Q[s, a] += alpha * (G - Q[s, a])
         # reset the first-visit marks of this episode only: O(T), not O(states × actions)
         for t in range(T):
             first_time[ep_states[t] * nA + ep_actions[t]] = -1
-        record_episode(trace, ep, end, T, G, alpha_sum, n_updates)
-        # The greedy walk is recomputed after every episode (``dirty`` always true): checking each
-        # update of the backward pass with ``note_update``, as Q-learning does, was measured to
-        # cost about what the recomputations it saves cost (slightly more with the default
+        record_episode(books, ep, end, T)
+        # The greedy walk is recomputed after every episode (``rewalk``): checking each update of
+        # the backward pass with ``note_update``, as Q-learning does, was measured to cost about
+        # what the recomputations it saves cost (slightly more with the default
         # hyperparameters), so MC keeps the plain recomputation.
-        base, _ = check_greedy(ep, Q, env, params, trace, work, base, True)
+        check_greedy(books, ep, Q, env, rewalk=True)

@@ -19,50 +19,35 @@ from __future__ import annotations
 
 from numba import njit
 
+from ..model import CONTINUE
 from .arguments import TARGET_EXPECTED
-from .core import (
-    CONTINUE,
-    begin_greedy_checks,
-    check_greedy,
-    env_step,
-    episode_rates,
-    epsilon_greedy,
-    expected_value,
-    max_valid,
-    note_update,
-    record_episode,
-    reset_state,
-    step_size,
-)
+from .books import begin_episode, check_greedy, note_reward, note_update, record_episode, step_size
+from .core import env_step, epsilon_greedy, expected_value, max_valid, reset_state
 from .jit import KERNEL
 
 
 @njit(**KERNEL)
-def td_control_kernel(env, params, Q, st, trace, work):
+def td_control_kernel(env, params, Q, st, books, work):
     """Train ``Q`` in place for ``params.episodes`` episodes of Q-learning (``params.target ==
     TARGET_MAX``) or Expected SARSA (``TARGET_EXPECTED``); see :mod:`.arguments` for the
     arguments."""
     gamma = params.gamma
     expected = params.target == TARGET_EXPECTED
-    base, dirty = begin_greedy_checks(work)
     for ep in range(params.episodes):
-        epsilon, alpha_ep = episode_rates(params, ep)
-        alpha_sum = 0.0
+        epsilon, alpha_ep = begin_episode(books, params, ep)
         S = reset_state(env, st)
-        G = 0.0  # undiscounted return of the episode, for the trace
-        end = CONTINUE  # unless a terminal move ends it, the step limit cuts the episode
+        end = CONTINUE  # unless a terminal move ends it, the episode is cut
         T = 0
-        while params.max_steps > T:
+        while T < params.cut_length:  # noqa: SIM300 (T, the moves so far, is no constant)
             A = epsilon_greedy(Q, S, env, epsilon, st)
             S2, R, o = env_step(env, S, A, st)
             T += 1
-            G += R
-            alpha = step_size(params, alpha_ep, work, S * env.n_actions + A)
-            alpha_sum += alpha
+            note_reward(books, R)
+            alpha = step_size(books, params, alpha_ep, work.visits, S * env.n_actions + A)
             target = R
             if o == CONTINUE:
-                # Not terminal: bootstrap from S'. This holds also for the last step before the
-                # step limit: a time-limit cut is not a terminal state.
+                # Not terminal: bootstrap from S'. This holds also for the last move before the
+                # episode is cut: a time-limit cut is not a terminal state.
                 if expected:
                     target += gamma * expected_value(Q, S2, env, epsilon)
                 else:
@@ -70,10 +55,10 @@ def td_control_kernel(env, params, Q, st, trace, work):
             # Terminal (goal or hole): no bootstrap, the value of a terminal state is 0.
             q_old = Q[S, A]
             Q[S, A] = q_old + alpha * (target - q_old)
-            dirty = note_update(dirty, Q, S, A, q_old, env, work, base)
+            note_update(books, Q, env, S, A, q_old)
             if o != CONTINUE:
                 end = o
                 break
             S = S2
-        record_episode(trace, ep, end, T, G, alpha_sum, T)  # one update per move
-        base, dirty = check_greedy(ep, Q, env, params, trace, work, base, dirty)
+        record_episode(books, ep, end, T)
+        check_greedy(books, ep, Q, env)
