@@ -1,6 +1,7 @@
 """What importing the package costs: numba and SciPy come with the first kernel or solve that
-needs them, not with ``import frozenlab`` (about 0.4 s on every command); pandas and pyarrow
-with the first results read or report built; matplotlib with the first figure."""
+needs them, not with ``import frozenlab`` nor with a schedule's values (about 0.4 s on every
+command); pandas and pyarrow with the first results read or report built; matplotlib with the
+first figure."""
 
 from __future__ import annotations
 
@@ -27,15 +28,15 @@ def test_package_report_and_command_line_import_without_the_heavy_libraries():
     assert loaded["pandas"] and not loaded["matplotlib"]
 
 
-def test_schedules_compile_on_first_use_and_kernels_still_see_the_compiled_function():
+def test_schedules_are_evaluated_without_numba_and_give_the_kernels_values():
     loaded = _loaded(
+        "import sys\n"
         "import frozenlab\n"
         "from frozenlab.schedules import Schedule\n"
         "v = Schedule.linear(1.0, 0.0, 4).values(6)\n"
         "assert v.tolist() == [1.0, 0.75, 0.5, 0.25, 0.0, 0.0], v\n"
+        "assert 'numba' not in sys.modules\n"
         "r = frozenlab.train('q_learning', '4x4', episodes=50, seed=0)\n"
         "hand = [1.0 + (0.01 - 1.0) * (k / 25) if k < 25 else 0.01 for k in range(50)]\n"
-        "assert r.epsilons.tolist() == hand, r.epsilons\n"
-        "from frozenlab.schedules import schedule_value\n"
-        "assert type(schedule_value).__name__ == 'CPUDispatcher'\n")
+        "assert r.epsilons.tolist() == hand, r.epsilons\n")
     assert loaded["numba"]

@@ -1,13 +1,12 @@
 """Schedules for ε and α, one value per episode, as the report anneals them.
 
 A :class:`Schedule` is a small, validated value object. Kernels never see the object: they get
-``Schedule.encode()`` (a kind code and three numbers) and call :func:`schedule_value`, the same
-compiled function that :meth:`Schedule.values` uses, so the value a kernel used in episode ``k``
-can be recomputed exactly afterwards without being stored.
-
-numba is imported when a schedule is first evaluated (or a kernel module asks for
-:func:`schedule_value`), not with this module: the study files, the store and the report read
-schedules without it.
+``Schedule.encode()`` (a kind code and three numbers) and call :func:`schedule_value`, the
+formula, which the kernels compile (``algorithms.core.schedule_value``). :meth:`Schedule.values`
+evaluates the same formula in NumPy, with the same floating-point operations in the same order,
+so the value a kernel used in episode ``k`` is recomputed exactly afterwards without being
+stored (``tests/test_schedules.py`` checks it bit for bit against the compiled formula). This
+module imports no numba: the study files, the store and the report read schedules without it.
 
 Kinds:
     constant(v)                      v
@@ -20,25 +19,26 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 __all__ = ["Schedule", "schedule_value", "CONSTANT", "LINEAR", "EXPONENTIAL", "VISIT_COUNT"]
-
-#: The compiled :func:`_schedule_value` (a numba dispatcher): declared here, made on first use
-#: by :func:`_compiled` (the module's ``__getattr__`` calls it), so numba is not imported with
-#: this module.
-schedule_value: Any
 
 CONSTANT, LINEAR, EXPONENTIAL, VISIT_COUNT = 0, 1, 2, 3
 KIND_NAMES = {"constant": CONSTANT, "linear": LINEAR, "exponential": EXPONENTIAL,
               "visit_count": VISIT_COUNT}
 
 
-def _schedule_value(kind, a, b, c, k):
+#: Above this exponent numba computes ``b ** k`` (a float to an integer power) as
+#: ``math.pow(b, float(k))``; up to it, by repeated squaring (numba's ``int_power``).
+_SQUARING_MAX = 0x10000
+
+
+def schedule_value(kind, a, b, c, k):
     """The value of an encoded schedule at episode ``k`` (0-based). ``VISIT_COUNT`` returns the
-    power; the kernel applies 1/n(s, a)^power itself. Compiled as :func:`schedule_value`."""
+    power; the kernel applies 1/n(s, a)^power itself. Plain Python that the kernels compile with
+    numba (``algorithms.core``), where ``b**k`` is numba's float-to-integer power;
+    :meth:`Schedule.values` evaluates it for every episode at once, with the same operations."""
     if kind == CONSTANT:
         return a
     if kind == LINEAR:  # a = start, b = end, c = episodes over which to anneal
@@ -188,7 +188,14 @@ class Schedule:
         value depends on the state-action pair)."""
         if self.kind == "visit_count":
             return np.full(episodes, np.nan)
-        return _compiled("_values")(*self.encode(), episodes)
+        kind, a, b, c = self.encode()
+        k = np.arange(episodes)
+        if kind == CONSTANT:
+            return np.full(episodes, a)
+        if kind == LINEAR:
+            return np.where(k >= c, b, a + (b - a) * (k / c))
+        v = a * _integer_powers(b, episodes)
+        return np.where(v > c, v, c)
 
     def to_dict(self) -> dict:
         """The fields that define the schedule; ``Schedule.coerce`` reads it back."""
@@ -208,31 +215,18 @@ class Schedule:
         return "1/n" if self.power == 1.0 else f"1/n^{self.power:g}"
 
 
-def _schedule_values(kind, a, b, c, episodes):
-    """:func:`schedule_value` at episodes ``0 .. episodes - 1``. Compiled as ``_values``."""
-    out = np.empty(episodes)
-    for k in range(episodes):
-        out[k] = schedule_value(kind, a, b, c, k)  # noqa: F821 - declared above, made in _compiled
+def _integer_powers(b: float, n: int) -> np.ndarray:
+    """``b ** k`` for k = 0 .. n - 1, bit for bit as numba computes a float to an integer power
+    (``numba.cpython.numbers.int_power_impl``): for k up to ``_SQUARING_MAX``, r = 1 and, for
+    each bit of k from the lowest, r *= x when the bit is set, with x = b, b², b⁴, ... (each the
+    square of the last); above it, ``math.pow(b, float(k))``."""
+    k = np.arange(n)
+    out = np.ones(n)
+    x = b
+    for bit in range(min(n - 1, _SQUARING_MAX).bit_length()):
+        odd = ((k >> bit) & 1).astype(bool) & (k <= _SQUARING_MAX)
+        out[odd] *= x
+        x *= x
+    if n > _SQUARING_MAX + 1:
+        out[_SQUARING_MAX + 1:] = [math.pow(b, float(j)) for j in range(_SQUARING_MAX + 1, n)]
     return out
-
-
-def _compiled(name: str) -> Any:
-    """The compiled ``schedule_value`` or ``_values`` (numba dispatchers, cached on disk),
-    made on first use and kept as module globals, where the kernels' and ``_values``'s
-    compilation look them up."""
-    found = globals().get(name)
-    if found is None:
-        from numba import njit
-
-        globals()["schedule_value"] = njit(cache=True)(_schedule_value)
-        globals()["_values"] = njit(cache=True)(_schedule_values)
-        found = globals()[name]
-    return found
-
-
-def __getattr__(name: str) -> Any:
-    """``schedule_value`` is compiled on first access (``from frozenlab.schedules import
-    schedule_value`` in a kernel module compiles it)."""
-    if name in ("schedule_value", "_values"):
-        return _compiled(name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

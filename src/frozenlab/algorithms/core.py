@@ -12,13 +12,18 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..schedules import schedule_value
+from .. import schedules
 from .jit import HELPER
 
 _U5, _U7, _U9, _U17, _U45, _U11 = (np.uint64(5), np.uint64(7), np.uint64(9), np.uint64(17),
                                    np.uint64(45), np.uint64(11))
 _U57, _U19, _U53 = np.uint64(57), np.uint64(19), np.uint64(53)
 _INV_2_53 = 1.0 / 9007199254740992.0
+
+#: The schedules' formula (:func:`frozenlab.schedules.schedule_value`), compiled: called, not
+#: inlined, by :func:`episode_rates` twice an episode. ``Schedule.values`` computes the same
+#: values in NumPy.
+schedule_value = njit(cache=True)(schedules.schedule_value)
 
 
 # --------------------------------------------------------------------------- random numbers
