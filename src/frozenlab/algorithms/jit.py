@@ -10,22 +10,22 @@ numba compiles afresh. numba is told the directory through its documented ``NUMB
 the one piece of process-wide state this package sets (docs/design.md). A user's own
 ``NUMBA_CACHE_DIR`` is kept: the kernels' directory is made inside it.
 
-numba reads ``NUMBA_CACHE_DIR`` when it is imported, and again (``numba.core.config.
-reload_config()``, which its compiler calls before each compilation) whenever a ``NUMBA_``
-variable has changed; a function's cache directory is fixed when it is decorated with
-``cache=True``. So the directory is set here, at import, and the config reloaded at once, before
-any module of the package decorates a function: every one imports its options from here.
+numba reads ``NUMBA_CACHE_DIR`` when it is imported, and a function's cache directory is fixed
+when it is decorated with ``cache=True``. So the directory is set here, before this module
+imports numba and before any module of the package decorates a function (every one imports its
+options from here). Only if numba was imported before (by the user's code) is its configuration
+read again, by ``numba.core.config.reload_config()``, which its compiler also calls whenever a
+``NUMBA_`` variable has changed.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import sys
 import tempfile
 from collections.abc import Iterable, MutableMapping
 from pathlib import Path
-
-import numba.core.config
 
 __all__ = ["HELPER", "KERNEL", "CACHE_PREFIX", "CACHE_DIR", "kernel_sources", "sources_digest",
            "cache_dir", "use_cache_dir"]
@@ -105,7 +105,10 @@ def use_cache_dir(environ: MutableMapping[str, str] = os.environ) -> Path | None
     directory = cache_dir(sources_digest(kernel_sources()), environ)
     if directory is not None and environ.get("NUMBA_CACHE_DIR") != str(directory):
         environ["NUMBA_CACHE_DIR"] = str(directory)
-        numba.core.config.reload_config()
+        if "numba" in sys.modules:  # imported before: it read its configuration then
+            import numba.core.config
+
+            numba.core.config.reload_config()
     return directory
 
 
