@@ -187,11 +187,12 @@ def _assert_same_bits(a, b, names: Iterable[str] = RESULT_ARRAYS) -> None:
 
 
 def _assert_same_runs(out: Path, ref: Path, run_ids: Iterable[str]) -> None:
-    from frozenlab.study.store import _READER
+    from frozenlab.study.store import StoreReader
 
     timing = ("elapsed_seconds", "steps_per_second")
+    reader = StoreReader()
     for rid in run_ids:
-        a, b = _READER.record(out, rid), _READER.record(ref, rid)
+        a, b = reader.record(out, rid), reader.record(ref, rid)
         _same_array(a["q"], b["q"], f"run {rid}: Q")
         for group in ("curves", "trace"):
             assert (a[group] is None) == (b[group] is None), f"run {rid}: {group} kept in one"

@@ -19,8 +19,9 @@ from frozenlab.algorithms import ALGORITHMS
 from frozenlab.cli import main
 from frozenlab.model import CONTINUE, DEFAULT_STEP_CAP, FAIL, GOAL, MAX_EPISODE_STEPS
 from frozenlab.schedules import Schedule
+from frozenlab.study.compute import compute_result
 from frozenlab.study.config import StudyError, parse_study, read_study, run_id, train_kwargs
-from frozenlab.study.runner import compute_result, run_study
+from frozenlab.study.runner import run_study
 from frozenlab.study.store import load_results, load_run
 
 TIMING = ("elapsed_seconds", "steps_per_second")

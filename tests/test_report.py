@@ -759,7 +759,7 @@ def test_recompute_traces_in_order_on_processes_as_a_full_store_keeps_them(
     import multiprocessing
     import os
 
-    from frozenlab.study import runner, store
+    from frozenlab.study import compute, store
 
     ids = list(store.load_results(study_dir)["run_id"])[::-3]  # out of the store's order
     names = [name for name, _dtype in store.TRACE_ARRAYS]
@@ -786,14 +786,14 @@ def test_recompute_traces_in_order_on_processes_as_a_full_store_keeps_them(
         with pytest.raises(ProcessLookupError):
             os.kill(proc.pid, 0)
 
-    real = runner.compute_result
+    real = compute.compute_result
 
     def other_bits(config):
         result = real(config)
         result.q[0, 0] += 1e-12
         return result
 
-    monkeypatch.setattr(runner, "compute_result", other_bits)
+    monkeypatch.setattr(compute, "compute_result", other_bits)
     with pytest.raises(store.StoreError, match="its Q table differs"):
         list(store.recompute_traces(study_dir, ids[:1]))
 
@@ -804,17 +804,17 @@ def test_report_recomputes_figure11_runs_on_processes(study_dir, study_dir_full,
     """With Figure 11's runs recomputed on two processes, the report of a binned store draws
     the Figure 11s of the full store, byte for byte; a bad number of processes is refused."""
     from frozenlab.report import build
-    from frozenlab.study import runner
+    from frozenlab.study import compute
 
     monkeypatch.setattr(build, "_PARALLEL_STEPS", 0)
     asked = []
-    real = runner.compute_results
+    real = compute.compute_results
 
     def spy(configs, workers=1):
         asked.append((len(configs), workers))
         return real(configs, workers)
 
-    monkeypatch.setattr(runner, "compute_results", spy)
+    monkeypatch.setattr(compute, "compute_results", spy)
     a = make_report(study_dir, tmp_path / "a", dpi=40, recompute_workers=2)
     assert asked == [(9, 2)]  # the 9 representatives, on two processes
     make_report(study_dir_full, tmp_path / "b", dpi=40)

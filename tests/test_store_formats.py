@@ -35,9 +35,11 @@ def _as_format_1(path, out):
         meta = json.loads(pf.metadata.metadata[store.META_KEY])
     for name, dtype in store.TRACE_ARRAYS:
         column = f"trace.{name}"
-        arrays = store._lists(table.column(column), dtype)
+        rows = [None if b is None else np.frombuffer(b, dtype=np.dtype(dtype).newbyteorder("<"))
+                .tolist() for b in table.column(column).to_pylist()]
+        lists = pa.array(rows, pa.large_list(pa.from_numpy_dtype(np.dtype(dtype))))
         index = table.column_names.index(column)
-        table = table.set_column(index, column, store._list_array(pa, arrays, dtype))
+        table = table.set_column(index, column, lists)
     meta["format"] = "frozenlab.batch/1"
     target = out / "runs" / path.name
     with pq.ParquetWriter(target, table.schema, compression="zstd", store_schema=False) as w:

@@ -26,6 +26,7 @@ from frozenlab.study.store import (
     StoreError,
     bin_curves,
     bin_width,
+    load_arrays,
     read_run_ids,
     run_config,
 )
@@ -113,12 +114,10 @@ def _check_run(out, config, full: bool) -> None:
     assert _stable(stored["summary"]) == _stable(direct.summary())
     # the binned curves, recomputed from train()'s own trace: the same bits
     expected = bin_curves(direct)
-    from frozenlab.study.store import _READER
-
-    curves = _READER.record(out, rid)["curves"]
+    curves = load_arrays(out, [rid], [f"curve.{name}" for name, _ in CURVE_ARRAYS])[rid]
     for name, dtype in CURVE_ARRAYS:
-        assert curves[name].dtype == np.dtype(dtype)
-        assert curves[name].tobytes() == expected[name].tobytes(), name
+        assert curves[f"curve.{name}"].dtype == np.dtype(dtype)
+        assert curves[f"curve.{name}"].tobytes() == expected[name].tobytes(), name
     frame = load_curves(out, rid)
     assert frame["episodes"].sum() == config["episodes"]
     assert frame["episode"].iloc[-1] == config["episodes"]

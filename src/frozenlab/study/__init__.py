@@ -1,10 +1,12 @@
 """Studies: TOML files of lakes × environments × algorithms × seeds (:mod:`.config`), the runner
-that computes them in batches on local processes or Ray (:mod:`.runner`), and the results store
-that keeps finished runs in batched Parquet files (:mod:`.store`)."""
+that computes them in batches on local processes or Ray (:mod:`.runner`, :mod:`.compute`), and
+the results store that keeps finished runs in batched Parquet files (:mod:`.store` and the
+modules it names)."""
 
 from __future__ import annotations
 
 from .config import Study, StudyError, parse_study, read_study, run_id
+from .runner import run_study
 from .store import (
     load_curves,
     load_q,
@@ -38,10 +40,3 @@ def builtin_study_path(name: str = "report"):
     if name not in BUILTIN_STUDIES:
         raise ValueError(f"built-in study {name!r}: expected one of {', '.join(BUILTIN_STUDIES)}")
     return resources.files(__name__).joinpath(f"{name}.toml")
-
-
-def run_study(*args, **kwargs):
-    """See :func:`frozenlab.study.runner.run_study` (imported lazily: it pulls in the pool)."""
-    from .runner import run_study as _run
-
-    return _run(*args, **kwargs)

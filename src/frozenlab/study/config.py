@@ -222,6 +222,7 @@ MAX_STEPS = 10_000_000
 MAX_RUNS = 1_000_000
 #: What the store keeps of a run's per-episode trace; the first is the default.
 TRACES = ("binned", "full")
+STUDY_FORMAT = "frozenlab.study/2"  # the format of a study directory's study.json
 TOP_KEYS = ("name", "description", "seeds", "algorithms", "episodes", "max_steps", "step_cap",
             "traces", "lakes", "environments", "hyperparameters")
 LAKE_KEYS = ("map", "name", "episodes", "max_steps", "step_cap", "hyperparameters")

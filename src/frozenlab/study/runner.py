@@ -1,21 +1,25 @@
-"""The runner: compute a study's unfinished runs in batches, on local processes or on Ray.
-
-Each run is ``frozenlab.train(**kwargs)`` with the kwargs its config resolves to (see
-:func:`frozenlab.study.config.train_kwargs`), on a model built once per (lake, environment) in
-each process (:func:`compute_result`), so where and with what it runs cannot change its result:
-the local backend and Ray give bit-identical traces, Q tables and summaries.
+"""The runner: compute a study's unfinished runs in batches, on local processes or on Ray, and
+write each batch's file from this process (:mod:`.compute` says what a run is).
 
 - Unfinished runs go longest first (episodes × step limit) and are cut into batches
   (:func:`make_batches`): about 8 per worker, at most 1000 runs each (fewer with full traces,
   so a batch stays well under 64 MB in memory). A batch is one task and one Parquet file.
-- ``backend="local"``: with ``workers`` W ≥ 2, W − 1 spawned processes plus this process
-  compute the batches (this one starts at once, while the others import); each writes its own
-  batch files. Before the pool gets work, this process runs every needed kernel on two
-  episodes, so numba's on-disk cache is warm and the workers load compiled kernels instead of
-  compiling them each. ``workers=1`` runs everything here.
+- ``backend="local"``: with ``workers`` W ≥ 2, W − 1 processes of the package's pool
+  (:func:`frozenlab._pool.process_pool`) plus this process compute the batches (this one starts
+  at once, while the others start). Workers return their batches' records and this process
+  writes every batch file, so only the process that holds the directory's lock writes into
+  it. Before the pool gets work, this process runs every needed kernel on two episodes, so
+  numba's on-disk cache is warm and the workers load compiled kernels instead of compiling
+  them each. ``workers=1`` runs everything here.
 - ``backend="ray"``: one Ray task per batch on the cluster at ``address`` (or a local Ray
   started with ``workers`` CPUs and stopped afterwards); tasks return their records and the
   driver writes them, so workers need no shared file system (but need frozenlab installed).
+
+Stopping: Ctrl-C (or an error in a task) cancels the batches not started and waits for those
+the workers are computing (at most one each; their records are dropped), then
+:class:`StudyInterrupted` says how many runs are kept. A ``kill -9`` of this process stops
+every write at once (a file it was writing stays a ``.tmp``, swept up on resume): the workers
+write nothing, and end when they see their parent gone.
 
 Resuming is the normal path: every run found in a batch file that passes its checksums is
 skipped; a damaged file is reported, deleted and its runs recomputed.
@@ -24,23 +28,28 @@ skipped; a damaged file is reported, deleted and its runs recomputed.
 from __future__ import annotations
 
 import contextlib
+import logging
 import math
 import os
-import signal
+import re
+import socket
 import sys
-import threading
 import time
-from collections import OrderedDict, deque
-from collections.abc import Callable, Generator
+from collections import deque
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, wait
 from dataclasses import asdict, dataclass
 from typing import Any
 
+from .._pool import process_pool
 from .._system import available_cores
-from .config import Study, run_id, train_kwargs
-from .store import TRACES, ResultsStore, make_record, write_batch
+from ..model import DEFAULT_STEP_CAP
+from ..training import TRACE_BYTES_PER_EPISODE
+from .compute import PRELOAD, ModelCache, compute_batch, warm_up
+from .config import TRACES, Study, run_id
+from .directory import ResultsStore
 
-__all__ = ["run_study", "compute", "compute_result", "compute_results", "make_batches",
-           "RunReport", "StudyInterrupted", "BACKENDS"]
+__all__ = ["run_study", "make_batches", "RunReport", "StudyInterrupted", "BACKENDS"]
 
 BACKENDS = ("local", "ray")
 #: Batches per worker (load balance against per-task overhead) and runs per batch at most.
@@ -98,99 +107,14 @@ class StudyInterrupted(Exception):
             f"kept in {report.out}; rerun the same command to resume")
 
 
-# --------------------------------------------------------------------------- one run
-#: Models built in this process, per (map, rewards, actions, slip): a worker builds each once.
-_MODELS: OrderedDict[tuple, Any] = OrderedDict()
-_MODEL_CACHE_SIZE = 64
-
-
-def _model_key(config: dict) -> tuple:
-    rewards = config["rewards"]
-    return (tuple(config["map"]), tuple(rewards) if isinstance(rewards, list) else rewards,
-            config["actions"], float(config["slip"]))
-
-
-def compute_result(config: dict):
-    """Train one run: ``train(**train_kwargs(config))`` on this process's cached model of the
-    run's lake and environment (built once per (map, rewards, actions, slip): the same arrays
-    ``train`` would build; the model also keeps the ground truth its summaries need, see
-    :mod:`frozenlab.planning`)."""
-    from ..model import TabularModel
-    from ..training import train
-
-    key = _model_key(config)
-    model = _MODELS.get(key)
-    if model is None:
-        kwargs = train_kwargs(config)
-        model = TabularModel.from_lake(kwargs["env"], rewards=kwargs["rewards"],
-                                       actions=kwargs["actions"], slip=kwargs["slip"])
-        _MODELS[key] = model
-        while len(_MODELS) > _MODEL_CACHE_SIZE:
-            _MODELS.popitem(last=False)
-    else:
-        _MODELS.move_to_end(key)
-        kwargs = train_kwargs({**config, "map": model.lake})  # the parsed map, not the rows
-    kwargs["env"] = model
-    return train(**kwargs)
-
-
-def compute(config: dict, traces: str = "binned") -> dict:
-    """Train one run and return its store record (see :func:`frozenlab.study.store.make_record`)."""
-    return make_record(config, compute_result(config), traces)
-
-
+# --------------------------------------------------------------------------- batches
 def _steps(records: list[dict]) -> int:
     return sum(int(r["summary"]["steps"]) for r in records)
 
 
-def _local_task(out: str, configs: list[dict], traces: str) -> tuple[int, int]:
-    records = [compute(config, traces) for config in configs]
-    write_batch(out, records)
-    return len(records), _steps(records)
-
-
-def _ray_task(configs: list[dict], traces: str) -> list[dict]:
-    return [compute(config, traces) for config in configs]
-
-
-def _worker_init() -> None:
-    """In each worker: leave Ctrl-C to the parent, die with it (Linux: PR_SET_PDEATHSIG) so a
-    killed runner leaves no orphan computing, and import what the tasks need now, while the
-    parent is still warming up."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if sys.platform.startswith("linux"):
-        try:
-            import ctypes
-
-            ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-        except (OSError, AttributeError):
-            pass
-    if os.getppid() == 1:  # the parent died before prctl took effect
-        os._exit(1)
-    import pyarrow.parquet  # noqa: F401
-
-    from .. import training  # noqa: F401
-
-
-def _ping() -> int:
-    return os.getpid()
-
-
-def warm_up(configs: list[dict]) -> None:
-    """Run every kernel the study needs once, on two episodes, so numba compiles (or loads) it
-    here and writes its cache before any worker needs it."""
-    seen = set()
-    for config in configs:
-        key = (config["algorithm"], config["slip"] > 0, config["alpha"]["kind"] == "visit_count")
-        if key in seen:
-            continue
-        seen.add(key)
-        compute_result({**config, "episodes": 2})
-
-
 def _cost(config: dict) -> int:
     """A bound on the run's steps: episodes × step limit (without a limit, its cap)."""
-    limit = config.get("max_steps") or config.get("step_cap") or 100_000
+    limit = config.get("max_steps") or config.get("step_cap") or DEFAULT_STEP_CAP
     return int(config["episodes"]) * int(limit)
 
 
@@ -205,7 +129,7 @@ def make_batches(todo: list[dict], workers: int, traces: str = "binned") -> list
     current: list[dict] = []
     trace_bytes = 0
     for config in todo:
-        nbytes = 13 * int(config["episodes"]) if traces == "full" else 0
+        nbytes = TRACE_BYTES_PER_EPISODE * int(config["episodes"]) if traces == "full" else 0
         if current and (len(current) >= size or trace_bytes + nbytes > MAX_BATCH_TRACE_BYTES):
             batches.append(current)
             current, trace_bytes = [], 0
@@ -328,16 +252,18 @@ def run_study(study: Study, out, *, workers: int | None = None, backend: str = "
                            runs=len(runs), skipped=skipped, computed=0, recomputed=recomputed,
                            steps=0, seconds=0.0, traces=traces)
         bar = _Progress(bool(progress) and bool(todo), len(runs), skipped)
+        models = ModelCache()  # the models of the runs this process computes
         try:
             if backend == "ray" and todo:
-                _run_ray(store, todo, workers, address, traces, bar, report, cluster_cpus)
+                _run_ray(store, todo, workers, address, traces, bar, report, cluster_cpus,
+                         models)
             else:
                 batches = make_batches(todo, workers, traces)
                 if workers == 1 or len(batches) <= 1:  # in this process (nothing, if all done)
                     for batch in batches:
-                        _here(store, batch, traces, bar, report)
+                        _here(store, batch, traces, models, bar, report)
                 else:
-                    _run_local(store, batches, workers, traces, bar, report)
+                    _run_local(store, batches, workers, traces, models, bar, report)
         except KeyboardInterrupt:
             report.interrupted = True
             report.seconds = time.perf_counter() - t0
@@ -348,115 +274,51 @@ def run_study(study: Study, out, *, workers: int | None = None, backend: str = "
     return report
 
 
-def _done(report: RunReport, bar: _Progress, runs: int, steps: int) -> None:
-    report.computed += runs
-    report.steps += steps
-    report.batches += 1
-    bar.advance(runs)
-
-
-def _here(store: ResultsStore, batch: list[dict], traces: str, bar: _Progress,
-          report: RunReport) -> None:
-    records = [compute(config, traces) for config in batch]
+def _done(report: RunReport, bar: _Progress, store: ResultsStore, records: list[dict]) -> None:
     store.write(records)
-    _done(report, bar, len(records), _steps(records))
+    report.computed += len(records)
+    report.steps += _steps(records)
+    report.batches += 1
+    bar.advance(len(records))
 
 
-@contextlib.contextmanager
-def _pool(procs: int):
-    """``procs`` spawned worker processes (:func:`_worker_init`), as a
-    ``ProcessPoolExecutor``: never forked (numba and threads), and started while SIGINT is
-    ignored, so they inherit "ignored" through exec and a Ctrl-C during their start-up reaches
-    only this process. Leaving the block normally waits for their tasks; leaving it by an
-    exception (Ctrl-C, a failed task) stops them at once."""
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-
-    main_thread = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main_thread else None
-    try:
-        children_before = set(multiprocessing.active_children())
-        pool = ProcessPoolExecutor(max_workers=procs,
-                                   mp_context=multiprocessing.get_context("spawn"),
-                                   initializer=_worker_init)
-        pings = [pool.submit(_ping) for _ in range(procs)]  # start them importing now
-    finally:
-        if main_thread:
-            signal.signal(signal.SIGINT, previous)
-    clean = False
-    try:
-        yield pool
-        for ping in pings:
-            ping.result()
-        clean = True
-    finally:
-        if clean:
-            pool.shutdown(wait=True)
-        else:  # stop the workers now
-            # The pool's workers are the child processes started since it was made (the
-            # executor has no public call that kills its workers before Python 3.14's
-            # kill_workers()); each is a multiprocessing.Process, killed and joined by its own
-            # handle, so a pid reused after a worker was reaped is never signalled.
-            processes = [p for p in multiprocessing.active_children()
-                         if p not in children_before]
-            pool.shutdown(wait=False, cancel_futures=True)
-            for proc in processes:
-                with contextlib.suppress(Exception):
-                    proc.kill()
-            for proc in processes:
-                with contextlib.suppress(Exception):
-                    proc.join(5)
+def _here(store: ResultsStore, batch: list[dict], traces: str, models: ModelCache,
+          bar: _Progress, report: RunReport) -> None:
+    _done(report, bar, store, compute_batch(batch, traces, models=models))
 
 
 def _run_local(store: ResultsStore, batches: list[list[dict]], workers: int, traces: str,
-               bar: _Progress, report: RunReport) -> None:
-    from concurrent.futures import FIRST_COMPLETED, wait
-
+               models: ModelCache, bar: _Progress, report: RunReport) -> None:
+    """The batches on ``workers - 1`` processes of the pool and this one: each worker kept one
+    batch ahead, this process taking the shortest batches left; every batch file written
+    here. Leaving by an exception (Ctrl-C, a failed task) cancels the batches not started and
+    waits for the running ones, whose records are dropped."""
     procs = min(workers - 1, len(batches) - 1)
-    with _pool(procs) as pool:
-        warm_up([c for batch in batches for c in batch])
+    pool = process_pool(procs, preload=PRELOAD)
+    try:
+        for _ in range(procs):  # start them now, while this process warms up
+            pool.submit(os.getpid)
+        warm_up((c for batch in batches for c in batch), models)
         queue = deque(batches)
-        pending: dict = {}
-        out = str(store.out)
+        pending: set = set()
         while queue or pending:
-            # keep each worker one batch ahead; this process takes the shortest batches left
             while queue and len(pending) < 2 * procs:
-                batch = queue.popleft()
-                pending[pool.submit(_local_task, out, batch, traces)] = batch
+                pending.add(pool.submit(compute_batch, queue.popleft(), traces))
             if queue:
-                _here(store, queue.pop(), traces, bar, report)
-                ready = [f for f in pending if f.done()]
+                _here(store, queue.pop(), traces, models, bar, report)
+                ready = {f for f in pending if f.done()}
             else:
                 ready, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in ready:
-                pending.pop(fut)
-                runs, steps = fut.result()
-                _done(report, bar, runs, steps)
-
-
-def compute_results(configs: list[dict], workers: int = 1) -> Generator:
-    """:func:`compute_result` of each config, in their order: here with ``workers`` 1 (or one
-    config), else on ``min(workers, len(configs))`` spawned processes while this one waits (a
-    run's result does not depend on where it ran; the kernels are compiled or loaded here
-    first, as :func:`run_study` does). Closing the iterator early, or an error, stops the
-    workers at once."""
-    if workers <= 1 or len(configs) <= 1:
-        for config in configs:
-            yield compute_result(config)
-        return
-    with _pool(min(workers, len(configs))) as pool:
-        warm_up(configs)  # compiled here once (or loaded), while the workers import
-        futures = [pool.submit(compute_result, config) for config in configs]
-        for future in futures:
-            yield future.result()
+            for future in ready:
+                pending.discard(future)
+                _done(report, bar, store, future.result())
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _check_reachable(address: str, timeout: float = 5.0) -> None:
     """Refuse a ``host:port`` (or ``ray://host:port``) Ray address nothing listens on, at once:
     Ray's own client would retry for minutes."""
-    import re
-    import socket
-
     m = re.fullmatch(r"(?:ray://)?\[?([^\[\]/]+?)\]?:(\d+)", address.strip())
     if m is None:  # "auto", "local" and the like: let Ray resolve them
         return
@@ -469,10 +331,15 @@ def _check_reachable(address: str, timeout: float = 5.0) -> None:
                          f"({exc.strerror or exc.__class__.__name__})") from None
 
 
-def _run_ray(store: ResultsStore, todo: list[dict], workers: int, address: str | None,
-             traces: str, bar: _Progress, report: RunReport, cluster_cpus: bool = False) -> None:
-    import logging
+def _ray_task(configs: list[dict], traces: str) -> list[dict]:
+    """A Ray task: :func:`~frozenlab.study.compute.compute_batch` (its two arguments only, as
+    Ray's typing of a remote function counts them)."""
+    return compute_batch(configs, traces)
 
+
+def _run_ray(store: ResultsStore, todo: list[dict], workers: int, address: str | None,
+             traces: str, bar: _Progress, report: RunReport, cluster_cpus: bool,
+             models: ModelCache) -> None:
     try:
         import ray
     except ModuleNotFoundError:
@@ -494,7 +361,7 @@ def _run_ray(store: ResultsStore, todo: list[dict], workers: int, address: str |
     refs = {}
     try:
         if address is None or address == "local":
-            warm_up(todo)  # local Ray workers share this machine's numba cache
+            warm_up(todo, models)  # local Ray workers share this machine's numba cache
         if cluster_cpus:  # an existing cluster and no --workers: batch for all of its CPUs
             workers = max(1, int(ray.cluster_resources().get("CPU", workers)))
             report.workers = workers
@@ -505,9 +372,7 @@ def _run_ray(store: ResultsStore, todo: list[dict], workers: int, address: str |
         while pending:
             done, pending = ray.wait(pending, num_returns=1)
             for ref in done:
-                records = ray.get(ref)
-                store.write(records)
-                _done(report, bar, len(records), _steps(records))
+                _done(report, bar, store, ray.get(ref))
     except BaseException:
         for ref in refs:
             with contextlib.suppress(Exception):
