@@ -4,6 +4,7 @@ compact trace. Memory grows with states × actions."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from frozenlab import LakeMap, TabularModel, train, value_iteration
 from frozenlab.training import TRACE_BYTES_PER_EPISODE
@@ -24,6 +25,7 @@ def test_200x200_and_rectangular_lakes_train():
         assert np.isfinite(res.q).all() and res.steps > 0
 
 
+@pytest.mark.slow
 def test_ten_million_episodes_keep_a_compact_trace():
     res = train("q_learning", "4x4", episodes=10_000_000, seed=0, epsilon=0.1, alpha=0.1)
     trace_bytes = sum(a.nbytes for a in (res.outcomes, res.lengths, res.returns,

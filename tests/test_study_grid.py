@@ -510,27 +510,22 @@ b = { rewards = "reshaped" }
 """
 
 
-def test_too_large_grid_is_refused_without_building_a_cell(monkeypatch):
-    built = []
-    real = config_module._materialise
+def test_too_large_grid_is_refused_without_building_a_cell():
+    """The refusal is counted, not built: 400000 cells would take hundreds of MB; the refusal
+    allocates a few."""
+    import tracemalloc
 
-    def spy(*args):
-        built.append(args)
-        return real(*args)
-
-    monkeypatch.setattr(config_module, "_materialise", spy)
-    monkeypatch.setattr(config_module, "_grid_points", lambda *a: pytest.fail("built a grid"))
-    # 5 algorithms × 2 environments × 10 episodes × 10 gamma × 10 q_init × 10 check_every
-    # × 4 alpha = 400000 cells; × 1000 seeds = 4 × 10**8 runs
-    assert errors(TOO_LARGE) == [
-        f"too many runs: the grid gives 400000000 (400000 cells × 1000 seeds), more than the "
-        f"limit of {MAX_RUNS}; use fewer grid values, lakes or seeds"]
-    assert built == []
-    monkeypatch.undo()
-    parse_study(HEAD)  # and an ordinary study does build its cells: the spy can see it
-    monkeypatch.setattr(config_module, "_materialise", spy)
-    parse_study(HEAD)
-    assert len(built) == 1
+    tracemalloc.start()
+    try:
+        # 5 algorithms × 2 environments × 10 episodes × 10 gamma × 10 q_init × 10 check_every
+        # × 4 alpha = 400000 cells; × 1000 seeds = 4 × 10**8 runs
+        assert errors(TOO_LARGE) == [
+            f"too many runs: the grid gives 400000000 (400000 cells × 1000 seeds), more than the "
+            f"limit of {MAX_RUNS}; use fewer grid values, lakes or seeds"]
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < 20 * 2**20, f"{peak / 2**20:.0f} MB allocated to refuse the grid"
 
 
 def test_the_run_limit_is_exact():
