@@ -24,6 +24,7 @@ from frozenlab.study.store import (
     MAX_BINS,
     STUDY_FORMAT,
     StoreError,
+    StoreReader,
     bin_curves,
     bin_width,
     load_arrays,
@@ -227,12 +228,22 @@ def test_resume_skips_finished_runs(finished, tmp_path):
 
 
 def test_more_seeds_grow_the_same_study(tmp_path, write_study):
+    """... and a reader held across the growth finds the new runs (its index is built again
+    when a run is not in it) and reads what a call without a reader reads."""
     path = write_study(tmp_path, STUDY, "tiny.toml")
     out = tmp_path / "out"
     first = run_study(read_study(path, seeds=1), out, workers=1, notice=_quiet)
     assert first.computed == N_RUNS // 2
+    reader = StoreReader()
+    old_id = run_id(read_study(path, seeds=1).runs[0])
+    assert load_q(out, old_id, reader=reader).tobytes() == load_q(out, old_id).tobytes()
     second = run_study(read_study(path, seeds=2), out, workers=1, notice=_quiet)
     assert second.computed == N_RUNS // 2 and second.skipped == N_RUNS // 2
+    new_id = next(rid for c in read_study(path, seeds=2).runs if (rid := run_id(c)) != old_id
+                  and c["seed"] == 1)
+    assert load_run(out, new_id, reader=reader) == load_run(out, new_id)
+    with pytest.raises(StoreError, match="no finished run"):
+        load_q(out, "0" * 16, reader=reader)
     again = run_study(read_study(path, seeds=1), out, workers=1, notice=_quiet)
     assert again.computed == 0
     assert load_study(out)["seeds"] == [0, 1]  # every seed ever run here
