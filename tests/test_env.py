@@ -17,7 +17,7 @@ from gymnasium.utils.passive_env_checker import env_render_passive_checker
 import frozenlab
 from frozenlab import FrozenLakeEnv, LakeMap, TabularModel
 from frozenlab.env import VARIANTS, register_envs
-from frozenlab.model import default_max_steps
+from frozenlab.step_limit import default_max_steps
 
 REWARDS = ["original", "reshaped", (2.0, -3.0, -0.5)]
 ACTIONS = ["all", "valid"]

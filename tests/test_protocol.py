@@ -17,9 +17,9 @@ import reference
 from frozenlab import FrozenLakeEnv, TabularModel, train
 from frozenlab.algorithms import ALGORITHMS
 from frozenlab.cli import main
-from frozenlab.model import CONTINUE, DEFAULT_STEP_CAP, FAIL, GOAL, MAX_EPISODE_STEPS
+from frozenlab.model import CONTINUE, FAIL, GOAL
 from frozenlab.schedules import Schedule
-from frozenlab.step_limit import StepLimit, check_step_limit
+from frozenlab.step_limit import DEFAULT_STEP_CAP, MAX_EPISODE_STEPS, StepLimit, check_step_limit
 from frozenlab.study.compute import compute_result
 from frozenlab.study.config import StudyError, parse_study, read_study, run_id, train_kwargs
 from frozenlab.study.runner import run_study
@@ -115,8 +115,8 @@ def test_monte_carlo_buffers_hold_a_capped_episode():
 @pytest.mark.parametrize("kwargs, needle", [
     ({"max_steps": 0}, "max_steps: expected an integer from 1 to"),
     ({"max_steps": -5}, "max_steps: expected an integer from 1 to"),
-    ({"max_steps": "never"}, 'max_steps: expected an integer from 1 to 10000000 or "none" (no '
-                             'step limit), got \'never\''),
+    ({"max_steps": "never"}, 'max_steps: expected an integer from 1 to 10000000, "none" (no '
+                             'step limit) or "default", got \'never\''),
     ({"max_steps": 2.5}, "max_steps: expected"),
     ({"max_steps": True}, "max_steps: expected"),
     ({"max_steps": MAX_EPISODE_STEPS + 1}, "max_steps: expected"),

@@ -47,7 +47,7 @@ def baseline_steps_per_second(map_name: str = "10x10", steps: int = 30_000, seed
 
     from .defaults import default_hyperparameters
     from .maps import LakeMap
-    from .model import default_max_steps
+    from .step_limit import default_max_steps
 
     lake = LakeMap.builtin(map_name)
     rows = list(lake.rows)

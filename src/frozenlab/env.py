@@ -98,7 +98,7 @@ class FrozenLakeEnv(gym.Env):
       ``TimeLimit`` on top (the shorter limit wins). A terminating step is never also truncated.
     - ``max_steps=None`` is the report's protocol: no step limit, an episode ends only at the
       goal or in a hole. Only the safety cap ``step_cap`` (default 10⁵ steps,
-      :data:`frozenlab.model.DEFAULT_STEP_CAP`) truncates it, so that a policy bumping into a
+      :data:`frozenlab.step_limit.DEFAULT_STEP_CAP`) truncates it, so that a policy bumping into a
       wall forever still ends; ``frozenlab.train`` on such an env trains under the same protocol
       and counts those episodes as cut.
 

@@ -16,13 +16,6 @@ from functools import cached_property
 import numpy as np
 
 from .maps import LakeMap
-from .step_limit import (  # the step limit, defined there; re-exported here for its users
-    DEFAULT_STEP_CAP,
-    MAX_EPISODE_STEPS,
-    StepLimit,
-    check_step_limit,
-    default_max_steps,
-)
 
 __all__ = [
     "TabularModel",
@@ -35,11 +28,6 @@ __all__ = [
     "RIGHT",
     "UP",
     "ACTION_NAMES",
-    "StepLimit",
-    "default_max_steps",
-    "check_step_limit",
-    "DEFAULT_STEP_CAP",
-    "MAX_EPISODE_STEPS",
     "resolve_rewards",
     "resolve_model",
     "Rewards",

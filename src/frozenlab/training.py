@@ -23,15 +23,10 @@ from .algorithms import LABELS, canonical
 from .algorithms.arguments import prepare
 from .defaults import default_hyperparameters
 from .maps import LakeMap
-from .model import (
-    Rewards,
-    TabularModel,
-    check_step_limit,
-    default_max_steps,
-    resolve_model,
-)
+from .model import Rewards, TabularModel, resolve_model
 from .planning import GroundTruth
 from .schedules import Schedule
+from .step_limit import StepLimit, check_step_limit, default_max_steps
 from .validate import check_finite, check_int, check_unit
 
 __all__ = ["train", "TrainingResult", "TRACE_BYTES_PER_EPISODE"]
@@ -91,7 +86,7 @@ def train(
             ``step_cap`` stops one that never does (a frozenlab env made with
             ``max_steps=None`` gives this by default, with its own cap).
         step_cap: only with ``max_steps=None``: the moves after which an episode is cut
-            (default :data:`frozenlab.model.DEFAULT_STEP_CAP`, 10⁵). Cut episodes (outcome
+            (default :data:`frozenlab.step_limit.DEFAULT_STEP_CAP`, 10⁵). Cut episodes (outcome
             ``CONTINUE`` in the trace) are counted in the summary as ``episodes_cut`` and
             ``ratio_cut``; when none is cut, ratio of reaching + ratio of falling = 1. Monte Carlo
             keeps an episode in three arrays of ``step_cap`` entries (24 bytes a move: 2.4 MB
@@ -120,18 +115,16 @@ def train(
     eps_s.validate("epsilon", 0.0, 1.0)
     alpha_s = Schedule.coerce(defaults["alpha"] if alpha is None else alpha, "alpha")
     alpha_s.validate("alpha", 0.0, 1.0, low_open=True)
-    if isinstance(max_steps, str) and max_steps.strip().lower() == "default":
-        protocol_cap = _own_step_cap(env, env_limit)
-        if protocol_cap is not None:  # an env without a step limit: its protocol and cap
-            max_steps = None
-            step_cap = protocol_cap if step_cap is None else step_cap
-        else:
-            max_steps = env_limit if env_limit is not None else default_max_steps(model.n_states)
-    max_steps, step_cap = check_step_limit(max_steps, step_cap)
+    # "default": the env's own protocol (a frozenlab env without a step limit: its cap), the
+    # env's own limit, or the default limit
+    protocol_cap = _own_step_cap(env, env_limit)
+    own = (StepLimit(None, protocol_cap) if protocol_cap is not None else
+           StepLimit(env_limit if env_limit is not None else default_max_steps(model.n_states)))
+    limit = check_step_limit(max_steps, step_cap, default=own)
+    max_steps, step_cap = limit
     # The kernels take one per-episode limit, the moves after which a running episode is cut:
     # the step limit, or else the cap (the same code and speed for both).
-    cut_length = max_steps if max_steps is not None else step_cap
-    assert cut_length is not None
+    cut_length = limit.moves
     q_init = check_finite("q_init", q_init)
     deterministic = model.is_deterministic
     if check_every is None:

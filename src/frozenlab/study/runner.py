@@ -43,7 +43,7 @@ from typing import Any
 
 from .._pool import process_pool
 from .._system import available_cores
-from ..model import DEFAULT_STEP_CAP
+from ..step_limit import DEFAULT_STEP_CAP
 from ..training import TRACE_BYTES_PER_EPISODE
 from .compute import PRELOAD, ModelCache, compute_batch, warm_up
 from .config import TRACES, Study, run_id
