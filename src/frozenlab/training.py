@@ -25,6 +25,7 @@ from .defaults import default_hyperparameters
 from .maps import LakeMap
 from .model import Rewards, TabularModel, resolve_model
 from .planning import GroundTruth
+from .rollout import policy_path
 from .schedules import Schedule
 from .step_limit import StepLimit, check_step_limit, default_max_steps
 from .validate import check_finite, check_int, check_unit
@@ -245,8 +246,6 @@ class TrainingResult:
         :func:`frozenlab.rollout.policy_path` follows any policy (to the goal, a hole, or the
         first revisit, included once so that a loop shows; on a slippery lake, the intended
         moves)."""
-        from .rollout import policy_path
-
         return policy_path(self.model, self.greedy_policy())
 
     # ----------------------------------------------------------------- summary
