@@ -27,7 +27,8 @@ directory of another checkout (``git worktree add /tmp/old <commit>``: ``/tmp/ol
 alternates runs of that tree and this one on the same study directory (or the baseline on
 ``--baseline-dir``: the same study as the baseline's own store format wrote it) and prints both
 medians and their ratio. ``--workers`` is passed to ``make_report`` (a baseline that predates
-the option gets none). A measurement, not a test.
+the option gets none; without ``--workers``, None: one per available core, as ``frozenlab
+report`` draws). A measurement, not a test.
 """
 
 from __future__ import annotations
@@ -174,7 +175,8 @@ def main(argv=None) -> int:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--warmup", type=int, default=1,
                         help="untimed runs of each tree first (numba's cache, the page cache)")
-    parser.add_argument("--workers", type=int, default=None)
+    parser.add_argument("--workers", type=int, default=None,
+                        help="make_report's drawing processes (default: one per core)")
     parser.add_argument("--baseline", default=None,
                         help="src directory of another checkout, run alternately")
     parser.add_argument("--baseline-dir", type=Path, default=None,
@@ -187,7 +189,7 @@ def main(argv=None) -> int:
     if args.cli and args.workers is not None:
         parser.error("--cli: the command takes no --workers (it uses one per core)")
     directory, made = ensure_study(args.dir)
-    kwargs = {} if args.workers is None else {"workers": args.workers}
+    kwargs = {"workers": args.workers}  # None: one per available core
     if args.baseline_dir is not None and not args.baseline:
         parser.error("--baseline-dir: needs --baseline")
     if args.baseline_dir is not None and not (args.baseline_dir / "study.json").is_file():

@@ -575,25 +575,6 @@ def test_band_skips_only_points_where_every_seed_agrees():
                                   fig_mod.moving_ratio(values, 10)[:, keep])
 
 
-def test_a_worker_that_dies_leaves_its_jobs_to_this_process(monkeypatch):
-    """A broken pool (here: a future that fails as a dead worker's does) does not lose a
-    figure: the renderer draws the job itself."""
-    from concurrent.futures import Future
-    from concurrent.futures.process import BrokenProcessPool
-
-    renderer = fig_mod.Renderer(workers=1)
-    args = {"groups": [("sarsa", "original", np.array([3.0, 5.0]), 2)], "title": "t"}
-    broken: Future = Future()
-    broken.set_exception(BrokenProcessPool("a worker died"))
-    assert renderer.result(("episodes", args, broken)) == fig_mod.render_job("episodes", args)
-    with pytest.raises(KeyError):  # a job's own error is not retried: it is raised
-        failed: Future = Future()
-        failed.set_exception(KeyError("x"))
-        renderer.result(("episodes", args, failed))
-    with pytest.raises(ValueError, match="^workers:"):
-        fig_mod.Renderer(workers=0)
-
-
 def test_build_report_returns_the_html(source, tmp_path):
     small = MemorySource()
     for algorithm in ALGORITHMS:

@@ -7,16 +7,13 @@
 - The report's ``_Runs`` gives the same Q tables, learning curves and Figure 11 columns through
   ``load_arrays`` as through the per-run reads of a source without it, on both stores; so does
   ``MemorySource.load_arrays``.
-- The renderer's worker process draws the bytes this process draws, without importing numba,
-  SciPy, pandas or Gymnasium; a dead worker's job is drawn here; jobs nobody takes are drawn by
-  this process when it asks for them; ``close(cancel=True)`` kills the worker.
+- The drawing pool's workers draw the bytes this process draws, and pass a job's error back.
 """
 
 from __future__ import annotations
 
 import shutil
 import textwrap
-from concurrent.futures import BrokenExecutor
 
 import numpy as np
 import pytest
@@ -217,7 +214,7 @@ def test_memory_source_arrays_are_the_results_arrays():
         source.load_arrays(None, ["x"], ["q"])
 
 
-# ---------------------------------------------------------------------------- the renderer
+# ---------------------------------------------------------------------------- the drawing pool
 def _jobs() -> list[tuple[str, dict]]:
     lake = frozenlab.LakeMap.builtin("4x4")
     rng = np.random.default_rng(1)
@@ -233,80 +230,22 @@ def _jobs() -> list[tuple[str, dict]]:
                                    {"trace": trace, "title": "b"}]})]
 
 
-PROBE = """
-import os, sys
-figures = sys.modules["frozenlab.report.figures"]
-render_job = figures.render_job
-
-
-def probed(*args):  # each job, then the modules loaded so far
-    out = render_job(*args)
-    with open(os.environ["FROZENLAB_PROBE"], "w") as fh:
-        fh.write("\\n".join(sys.modules))
-    return out
-
-
-figures.render_job = probed
-"""
-
-
-def test_a_worker_draws_this_process_bytes_with_light_imports(tmp_path, monkeypatch):
-    (tmp_path / "probe_modules.py").write_text(PROBE)
-    monkeypatch.syspath_prepend(str(tmp_path))
-    monkeypatch.setenv("FROZENLAB_PROBE", str(tmp_path / "modules.txt"))
-    monkeypatch.setattr(fig_mod, "_PRELOAD", (*fig_mod._PRELOAD, "probe_modules"))
-    renderer = fig_mod.Renderer(workers=2, dpi=40)
-    assert len(renderer._pool) == 1
-    try:
-        handles = [renderer.submit(kind, args) for kind, args in _jobs()]
-        drawn = [handle[2].result(timeout=120) for handle in handles]  # by the worker
-    finally:
-        renderer.close()
-    assert renderer._pool == []
-    for (kind, args), data in zip(_jobs(), drawn, strict=True):
-        assert data == fig_mod.render_job(kind, args, dpi=40), kind
-    modules = set((tmp_path / "modules.txt").read_text().split())
-    assert "frozenlab.report.figures" in modules and "matplotlib.figure" in modules
-    heavy = {"numba", "scipy", "pandas", "gymnasium", "pyarrow", "frozenlab.env",
-             "frozenlab.planning", "frozenlab.report.claims"}
-    assert not heavy & modules, sorted(heavy & modules)
-
-
-def test_a_dead_workers_job_is_drawn_here():
-    renderer = fig_mod.Renderer(workers=2, dpi=40)
-    try:
-        worker = renderer._pool[0]
-        worker.proc.kill()
-        worker.proc.wait(30)
-        kind, args = _jobs()[0]
-        handle = renderer.submit(kind, args)
-        assert isinstance(handle[2].exception(timeout=60), fig_mod.WorkerDied)
-        assert isinstance(handle[2].exception(), BrokenExecutor)
-        assert renderer.result(handle) == fig_mod.render_job(kind, args, dpi=40)
-    finally:
-        renderer.close()
-
-
-def test_jobs_nobody_takes_are_drawn_by_this_process():
-    renderer = fig_mod.Renderer(workers=2, dpi=40)
-    try:
-        with renderer._lock:  # the worker cannot take a job while this thread holds the lock
-            handles = [renderer.submit(kind, args) for kind, args in _jobs()]
-            last = renderer.result(handles[-1])  # drawn here; nothing else meanwhile
-            assert last == fig_mod.render_job(*_jobs()[-1], dpi=40)
-            assert handles[-1][2].cancelled()
-            assert not any(h[2].done() for h in handles[:-1])
-            for handle, (kind, args) in zip(handles, _jobs(), strict=True):
-                assert renderer.result(handle) == fig_mod.render_job(kind, args, dpi=40), kind
-            assert all(h[2].cancelled() for h in handles)
-    finally:
-        renderer.close(cancel=True)
-
-
-def test_close_with_cancel_kills_the_worker():
-    renderer = fig_mod.Renderer(workers=2, dpi=40)
-    proc = renderer._pool[0].proc
-    renderer.close(cancel=True)
-    assert proc.poll() is not None
-    renderer.close()  # again: nothing left to stop
-    assert fig_mod.Renderer(workers=1)._pool == []
+def test_the_pool_draws_the_bytes_this_process_draws():
+    """workers=2 (the package's pool) and workers=1 (this process) give the same bytes; a job's
+    error comes back through its future, from either."""
+    bad = ("episodes", {"groups": "not groups", "title": "t"})
+    with fig_mod.Drawer(workers=1, dpi=40) as here:
+        want = [here.submit(kind, args).result() for kind, args in _jobs()]
+        with pytest.raises(Exception) as in_process:
+            here.submit(*bad).result()
+    with fig_mod.Drawer(workers=2, dpi=40) as pool:
+        futures = [pool.submit(kind, args) for kind, args in _jobs()]
+        got = [future.result(timeout=120) for future in futures]
+        with pytest.raises(Exception) as in_worker:
+            pool.submit(*bad).result(timeout=120)
+    assert got == want
+    assert [len(data) for data in got] == [1, 1, 2]
+    assert type(in_worker.value) is type(in_process.value)
+    for bad_workers in (0, 1.5, True, None):
+        with pytest.raises(ValueError, match="^workers: expected an integer >= 1"):
+            fig_mod.Drawer(workers=bad_workers)  # type: ignore[arg-type]

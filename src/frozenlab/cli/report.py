@@ -4,7 +4,6 @@ a study directory written by ``frozenlab run`` (or ``frozenlab reproduce``)."""
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 from typing import Annotated
 
@@ -26,26 +25,16 @@ def report(
 ) -> int:
     """Build the report of a study: tables (Markdown, CSV), figures (PNG), GIFs, the report's
     claims checked against the results, report.md and a self-contained report.html."""
-    from ..report.figures import Renderer
-
     if not directory.exists():
         raise CLIError(f"study directory {str(directory)!r} does not exist")
     if not directory.is_dir():
         raise CLIError(f"study directory {str(directory)!r} is not a directory")
-    # pyarrow's default allocator (mimalloc) took 0.2-0.4 s more than the system's for the
-    # first read of the runs' traces here (about 100 MB decoded once); set before pyarrow is
-    # imported, and only if the user has not chosen one
-    os.environ.setdefault("ARROW_DEFAULT_MEMORY_POOL", "system")
-    # the drawing workers start (and import matplotlib) while this process imports the rest
-    renderer = Renderer()
-    try:
-        from ..report import make_report
+    from ..report import make_report
 
-        built = make_report(directory, out, renderer=renderer, recompute_workers=None)
+    try:
+        built = make_report(directory, out, workers=None, recompute_workers=None)
     except ValueError as exc:
         raise CLIError(str(exc)) from None
-    finally:
-        renderer.close(cancel=True)  # at once if make_report failed; else already closed
     # every file is written and synced, the workers have ended: skip the interpreter's teardown
     end_at_once()
     if json_out:

@@ -143,7 +143,7 @@ def reproduce(
     if not no_report:
         from ..report import make_report
 
-        result["report"] = str(make_report(out, recompute_workers=None).html)
+        result["report"] = str(make_report(out, workers=None, recompute_workers=None).html)
         if not quiet and not json_out:
             typer.echo(f"report: {result['report']}")
     if json_out:

@@ -1,5 +1,5 @@
 """Building the report (:func:`make_report`, :func:`build_report`): reading a study's runs,
-handing the drawing to :class:`frozenlab.report.figures.Renderer`, the tables, the claims, the
+handing the drawing to :class:`frozenlab.report.figures.Drawer`, the tables, the claims, the
 files. ``frozenlab.report`` re-exports its public names; see the package's docstring."""
 
 from __future__ import annotations
@@ -265,36 +265,33 @@ class _Figure:
 
 
 def make_report(dir, out=None, *, source: ResultsSource | None = None,
-                dpi: int = fig_mod.DPI, workers: int | None = None,
-                renderer: fig_mod.Renderer | None = None,
+                dpi: int = fig_mod.DPI, workers: int | None = 1,
                 recompute_workers: int | None = 1) -> ReportBuild:
     """Build the whole report; see :func:`build_report`. Returns every path written, the tidy
     table, the claims and a one-line summary per table.
 
-    The figures and GIFs are drawn by ``workers`` processes, this one among them (default:
-    one per available core; 1 draws them all in this process, see
-    :class:`frozenlab.report.figures.Renderer`): the workers start first, and draw while this
-    process reads the runs and makes the tables and claims, and then this one draws what is
-    left; the files are the same either way. Files are written on a thread of their own.
-    ``renderer``: one started earlier (``frozenlab report`` starts it before importing this
-    module, so the workers import while this process does), used instead of ``workers`` and
-    ``dpi`` and closed when the figures are drawn.
+    ``workers``: processes that draw the figures and GIFs (:class:`frozenlab.report.figures.
+    Drawer`); None for one per available core. The default, 1, draws them in this process, so
+    a script needs no guard; more start the package's worker pool, whose processes import the
+    caller's ``__main__`` again, as every start method but fork does: a script that asks for
+    more needs the ``if __name__ == "__main__":`` guard. The workers draw while this process
+    reads the runs and makes the tables and claims; the files are the same bytes either way.
+    Files are written on a thread of their own.
 
     ``recompute_workers``: processes that train again the runs Figure 11 shows when the store
     keeps only their binned curves and they are long (more than :data:`_PARALLEL_STEPS` steps
-    in all); None for one per available core. They are spawned by ``multiprocessing``, which
-    imports the caller's ``__main__`` again: a script that asks for more than 1 needs the
-    ``if __name__ == "__main__":`` guard (``frozenlab report`` and ``frozenlab reproduce``
-    use every core)."""
+    in all); None for one per available core, 1 (the default) in this process, the same
+    guard needed for more. ``frozenlab report`` and ``frozenlab reproduce`` use every core
+    for both."""
+    if workers is None:
+        workers = available_cores()
     if recompute_workers is None:
         recompute_workers = available_cores()
     if (isinstance(recompute_workers, bool) or not isinstance(recompute_workers, int)
             or recompute_workers < 1):
         raise ValueError(f"recompute_workers: expected an integer >= 1 or None, got "
                          f"{recompute_workers!r}")
-    if renderer is None:
-        renderer = fig_mod.Renderer(workers, dpi=dpi)
-    with renderer, _Writer() as writer:
+    with fig_mod.Drawer(workers, dpi=dpi) as drawer, _Writer() as writer:
         everything, source = open_source(dir, source)
         out = Path(dir) / "report" if out is None else Path(out)
         figures_dir, gifs_dir = out / "figures", out / "gifs"
@@ -311,8 +308,8 @@ def make_report(dir, out=None, *, source: ResultsSource | None = None,
                         strict=True)]
             results = everything[np.asarray(keep, dtype=bool)].reset_index(drop=True)
         figures, paths, lake_maps, optimal_paths = _collect(results, source, dir,
-                                                            renderer.submit, recompute_workers)
-        grid_figures = _sensitivity(everything, renderer.submit) if chosen else []
+                                                            drawer.submit, recompute_workers)
+        grid_figures = _sensitivity(everything, drawer.submit) if chosen else []
         # tables and claims while the figures are drawn
         tables = build_tables(results)
         blocks = table_blocks(tables)
@@ -338,7 +335,7 @@ def make_report(dir, out=None, *, source: ResultsSource | None = None,
         for fig in figures[:gif_at] + grid_figures + figures[gif_at:]:
             key = id(fig.job)
             if key not in done:
-                done[key] = renderer.result(fig.job)
+                done[key] = fig.job.result()
             data = done[key][fig.index]
             target = out / fig.path
             writer.write(target, data)
@@ -346,7 +343,7 @@ def make_report(dir, out=None, *, source: ResultsSource | None = None,
             entries.append(FigureEntry(fig.section, fig.title, fig.path, data, fig.mime,
                                        fig.caption))
         del done
-        renderer.close()
+        drawer.close()
 
         # the report
         markdown, html = _write_report(writer, out, dir, results, everything, chosen, tables,

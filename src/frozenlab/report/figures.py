@@ -23,27 +23,25 @@ Lake pictures come from :mod:`frozenlab.render` (the report's look: black holes,
 a red robot, red arrows); paths from :func:`frozenlab.rollout.policy_path` (re-exported here as
 :func:`policy_path`).
 
-The report draws them as jobs (:func:`render_job`: plain data in, PNG or GIF bytes out) on
-worker processes that import this module, matplotlib and Pillow only, and in its own process
-(:class:`Renderer`). Each figure is drawn once, with a fixed layout (no tight layout, which
-draws twice), and encoded once; its bytes go to the file and into the page. matplotlib is
-imported when the first figure is made.
+The report draws them as jobs (:func:`render_job`: plain data in, PNG or GIF bytes out), on
+the package's worker pool or in its own process (:class:`Drawer`). Each figure is drawn once,
+with a fixed layout (no tight layout, which draws twice), and encoded once; its bytes go to
+the file and into the page. matplotlib is imported when the first figure is made.
 """
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import io
 import threading
-from concurrent.futures import BrokenExecutor, Future
+from concurrent.futures import Future
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .. import render
 from .._files import atomic_write_bytes
-from .._system import available_cores
+from .._pool import process_pool
 from ..algorithms import LABELS
 from ..metrics import bootstrap_band, bootstrap_ci
 from ..model import FAIL, GOAL
@@ -902,262 +900,47 @@ def render_job(kind: str, args: dict, dpi: int = DPI) -> list[bytes]:
     return [figure_png(BUILDERS[kind](**args), dpi)]
 
 
-#: What a worker process runs (``python -c``): it reads jobs from stdin and writes their
-#: bytes to stdout, each message a pickle after its length (8 bytes, little-endian). The first
-#: message is its set-up: the parent's ``sys.path``, the package directories to stand in for
-#: ``frozenlab`` and ``frozenlab.report`` (shells with their specs, whose ``__init__`` is not
-#: run: the package root imports numba, SciPy and Gymnasium, the report's pandas, none of
-#: which a figure needs), and the modules to import before the first job.
-_WORKER = r"""
-import importlib, importlib.util, os, pickle, signal, sys
-signal.signal(signal.SIGINT, signal.SIG_IGN)
-inp, out = sys.stdin.buffer, os.fdopen(os.dup(1), "wb")
-os.dup2(2, 1)  # whatever a job prints goes to stderr, not into the replies
-sys.stdout = sys.stderr
+#: The modules a drawing job needs: the fork server of :func:`frozenlab._pool.process_pool`
+#: imports them once, before it forks the workers.
+PRELOAD = (__name__, "matplotlib.figure", "matplotlib.backends.backend_agg",
+           "matplotlib.ticker", "PIL.Image", "PIL.ImageDraw", "PIL.ImageFont")
 
 
-def read():
-    head = inp.read(8)
-    if len(head) < 8:
-        return None
-    return pickle.loads(inp.read(int.from_bytes(head, "little")))
+class Drawer:
+    """Draws jobs (:func:`render_job`) on ``workers`` processes of the package's pool
+    (:func:`frozenlab._pool.process_pool`), or, with ``workers=1``, in this process as each
+    is submitted (no pool, so a script needs no ``if __name__ == "__main__":`` guard).
 
+    :meth:`submit` returns a :class:`concurrent.futures.Future` of the job's bytes. Jobs carry
+    plain data, so their bytes do not depend on the process that drew them. Leaving the
+    ``with`` block (or :meth:`close`) waits for the jobs running; after an error the jobs not
+    started are cancelled."""
 
-def write(obj):
-    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
-    out.write(len(data).to_bytes(8, "little") + data)
-    out.flush()
-
-
-path, shells, module, preload = read()
-sys.path[:] = path
-for name, init, where in shells:
-    if name not in sys.modules:
-        spec = importlib.util.spec_from_file_location(name, init,
-                                                      submodule_search_locations=where)
-        sys.modules[name] = importlib.util.module_from_spec(spec)
-figures = importlib.import_module(module)
-for name in preload:
-    importlib.import_module(name)
-try:
-    while (job := read()) is not None:
-        try:
-            reply = (True, figures.render_job(*job))
-        except Exception as exc:
-            try:
-                pickle.dumps(exc)
-            except Exception:
-                exc = RuntimeError(f"{exc.__class__.__name__}: {exc}")
-            reply = (False, exc)
-        write(reply)
-except (BrokenPipeError, EOFError, OSError):
-    pass
-sys.stderr.flush()
-os._exit(0)  # as a multiprocessing child ends: the interpreter's teardown takes 0.1 s
-"""
-
-#: Imported by each worker before its first job (while the report reads its runs).
-_PRELOAD = ("matplotlib.figure", "matplotlib.backends.backend_agg", "matplotlib.ticker",
-            "PIL.Image", "PIL.ImageDraw", "PIL.ImageFont")
-
-
-class WorkerDied(BrokenExecutor):
-    """A worker process ended (or could not start) with a job in hand; :meth:`Renderer.result`
-    draws the job in this process instead."""
-
-
-class _Worker:
-    """One worker process and the thread that feeds it jobs: it takes the oldest job nobody
-    has taken, sends it, and sets the job's future from the reply."""
-
-    def __init__(self, renderer: Renderer, index: int):
-        import subprocess
-        import sys
-        import threading
-
-        self.renderer = renderer
-        self.proc = subprocess.Popen([sys.executable, "-c", _WORKER], stdin=subprocess.PIPE,
-                                     stdout=subprocess.PIPE, close_fds=True)
-        self.thread = threading.Thread(target=self._feed, daemon=True,
-                                       name=f"frozenlab-report-worker-{index}")
-        self.thread.start()
-
-    def _send(self, obj) -> None:
-        import pickle
-
-        data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
-        stdin = self.proc.stdin
-        assert stdin is not None
-        stdin.write(len(data).to_bytes(8, "little") + data)
-        stdin.flush()
-
-    def _receive(self):
-        import pickle
-
-        stdout = self.proc.stdout
-        assert stdout is not None
-        head = stdout.read(8)
-        if len(head) < 8:
-            raise EOFError("the worker ended")
-        size = int.from_bytes(head, "little")
-        data = stdout.read(size)
-        if len(data) < size:
-            raise EOFError("the worker ended")
-        return pickle.loads(data)
-
-    def _feed(self) -> None:
-        renderer = self.renderer
-        future = None
-        try:
-            self._send(renderer._setup())
-            while (job := renderer._take()) is not None:
-                future, kind, args = job
-                self._send((kind, args, renderer.dpi))
-                ok, value = self._receive()
-                if ok:
-                    future.set_result(value)
-                else:
-                    future.set_exception(value)
-                future = None
-        except Exception as exc:  # the worker died or could not start: the job goes back
-            if future is not None and not future.done():
-                future.set_exception(WorkerDied(f"worker ended ({exc.__class__.__name__})"))
-        finally:
-            for stream in (self.proc.stdin, self.proc.stdout):
-                with contextlib.suppress(Exception):
-                    stream.close()  # type: ignore[union-attr]
-
-    def stop(self, kill: bool) -> None:
-        if kill:
-            with contextlib.suppress(Exception):
-                self.proc.kill()
-        self.thread.join(None if not kill else 5)
-        try:
-            self.proc.wait(timeout=5)
-        except Exception:
-            with contextlib.suppress(Exception):
-                self.proc.kill()
-                self.proc.wait(timeout=5)
-
-
-class Renderer:
-    """Draws jobs (:func:`render_job`) on ``workers`` processes, this one among them: ``workers
-    - 1`` worker processes take jobs in the order they were submitted, and this process draws
-    the jobs nobody has taken whenever it waits for a result (:meth:`result`), so no core
-    idles while jobs are left; with ``workers=1`` everything is drawn here, when asked for.
-
-    A worker is a new Python process (``python -c``, started when the renderer is made, so it
-    imports while the caller reads its data) that imports this module, matplotlib and Pillow
-    only: the package's ``__init__`` modules are not run there (see ``_WORKER``). Nothing of
-    the caller's ``__main__`` is imported, so no guard of a script's top level is needed.
-    Jobs carry plain data, so their bytes do not depend on the process that drew them; if a
-    worker cannot start or dies, its job is drawn here. A worker ignores Ctrl-C (this process
-    stops it) and ends when this process does (its input closes).
-    """
-
-    def __init__(self, workers: int | None = None, dpi: int = DPI):
-        import collections
-        import threading
-
-        if workers is None:
-            workers = available_cores()
+    def __init__(self, workers: int = 1, dpi: int = DPI):
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
             raise ValueError(f"workers: expected an integer >= 1, got {workers!r}")
         self.dpi = dpi
         self.workers = workers
-        self._lock = threading.Condition()
-        self._pending: collections.deque = collections.deque()  # (future, kind, args)
-        self._closing = False
-        self._pool: list[_Worker] = []
-        for i in range(workers - 1):
-            try:
-                self._pool.append(_Worker(self, i))
-            except (OSError, ValueError):  # no worker process here: draw in this process
-                break
+        self._pool = process_pool(workers, preload=PRELOAD) if workers > 1 else None
 
-    def _setup(self) -> tuple:
-        """A worker's first message (see ``_WORKER``)."""
-        import sys
-
-        package = __name__.rsplit(".", 1)[0]
-        shells = []
-        for name in (package.split(".")[0], package):
-            module = sys.modules[name]
-            shells.append((name, module.__file__, list(module.__path__)))
-        return list(sys.path), shells, __name__, _PRELOAD
-
-    def _take(self):
-        """The oldest job not yet taken, marked running; None once closing and none is left."""
-        with self._lock:
-            while True:
-                while self._pending:
-                    job = self._pending.popleft()
-                    if job[0].set_running_or_notify_cancel():
-                        return job
-                if self._closing:
-                    return None
-                self._lock.wait()
-
-    def submit(self, kind: str, args: dict):
-        """Start a job; returns its handle for :meth:`result`."""
-        if not self._pool:
-            return (kind, args, None)
+    def submit(self, kind: str, args: dict) -> Future:
+        """Start a job; its future holds ``render_job(kind, args, dpi)``."""
+        if self._pool is not None:
+            return self._pool.submit(render_job, kind, args, self.dpi)
         future: Future = Future()
-        with self._lock:
-            self._pending.append((future, kind, args))
-            self._lock.notify()
-        return (kind, args, future)
-
-    def _draw_one(self) -> bool:
-        """Draw here the newest job nobody has taken (the jobs come longest first, so the
-        newest is the shortest); False if there is none."""
-        with self._lock:
-            job = None
-            while self._pending:
-                candidate = self._pending.pop()
-                if candidate[0].set_running_or_notify_cancel():
-                    job = candidate
-                    break
-        if job is None:
-            return False
-        future, kind, args = job
         try:
             future.set_result(render_job(kind, args, self.dpi))
         except Exception as exc:
             future.set_exception(exc)
-        return True
-
-    def result(self, handle) -> list[bytes]:
-        """The bytes of a job: drawn here now if no worker has taken it (or its worker died);
-        while a worker draws it, this process draws other jobs nobody has taken."""
-        kind, args, future = handle
-        if future is not None:
-            while not future.done():
-                if future.cancel():  # nobody took it: draw it here
-                    break
-                if not self._draw_one():
-                    break  # nothing else to draw: wait for the worker
-        if future is not None and not future.cancelled():
-            try:
-                return future.result()
-            except BrokenExecutor:
-                pass
-        return render_job(kind, args, self.dpi)
+        return future
 
     def close(self, cancel: bool = False) -> None:
-        """Stop the workers: after the jobs they have, or at once (killed) with ``cancel``
-        (the jobs nobody has taken are cancelled either way)."""
-        with self._lock:
-            self._closing = True
-            for future, _kind, _args in self._pending:
-                future.cancel()
-            self._pending.clear()
-            self._lock.notify_all()
-        pool, self._pool = self._pool, []
-        for worker in pool:
-            worker.stop(kill=cancel)
+        """Wait for the running jobs and end the workers; ``cancel``: the jobs not started
+        are dropped."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=cancel)
 
-    def __enter__(self) -> Renderer:
+    def __enter__(self) -> Drawer:
         return self
 
     def __exit__(self, exc_type, *_) -> None:
