@@ -77,24 +77,21 @@ def test_save_figure_writes_a_pillow_picture_as_png(tmp_path):
         assert img.size == picture.size and (tmp_path / "p.png").read_bytes() == data
 
 
-def test_png_bytes_decode_to_the_same_pixels_in_pillow():
+def test_figure_png_holds_the_drawn_pixels_as_rgb():
     import io
 
-    import pytest
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from PIL import Image
 
-    rng = np.random.default_rng(0)
-    for shape in ((1, 1, 3), (7, 5, 3), (3, 9, 4), (40, 33, 3)):
-        pixels = rng.integers(0, 256, size=shape, dtype=np.uint8)
-        pixels[2:, :2] = pixels[1:-1, :2] if shape[0] > 2 else pixels[2:, :2]  # some runs
-        with Image.open(io.BytesIO(figures.png_bytes(pixels))) as img:
-            img.load()
-            assert img.format == "PNG" and img.mode == ("RGB" if shape[2] == 3 else "RGBA")
-            np.testing.assert_array_equal(np.asarray(img), pixels)
-    for bad in (np.zeros((2, 2, 3), dtype=float), np.zeros((2, 2), dtype=np.uint8),
-                np.zeros((0, 2, 3), dtype=np.uint8)):
-        with pytest.raises(ValueError, match="pixels: expected"):
-            figures.png_bytes(bad)
+    fig = figures.episodes_distribution_figure(
+        [("sarsa", "original", np.array([3.0, 5.0]), 2)], "t")
+    data = figures.figure_png(fig, dpi=40)
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    drawn = np.asarray(canvas.buffer_rgba())
+    with Image.open(io.BytesIO(data)) as img:
+        assert img.format == "PNG" and img.mode == "RGB"
+        np.testing.assert_array_equal(np.asarray(img), drawn[..., :3])
 
 
 def test_episodes_figure_boxes_colours_and_labels_inside():

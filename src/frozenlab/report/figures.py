@@ -67,8 +67,8 @@ __all__ = [
 ]
 
 DPI = 110
-#: zlib level of the PNGs (:func:`png_bytes`): level 3 deflates in about half the time of the
-#: default 6, for files a few percent larger.
+#: zlib level of the PNGs (Pillow's ``compress_level``): 3 deflates the report's figures in
+#: about 0.9 of the default 6's time, for files about 7% larger.
 PNG_LEVEL = 3
 
 
@@ -792,54 +792,25 @@ def path_gif(lake, states, cell: int = 32, fps: float = 4) -> bytes:
 
 # ---------------------------------------------------------------------------- files
 def figure_png(fig: Figure, dpi: int = DPI) -> bytes:
-    """A figure as PNG bytes: drawn once with Agg at ``dpi`` and encoded by :func:`png_bytes`
-    (RGB when the picture is opaque, as the report's are)."""
+    """A figure as PNG bytes: drawn once with Agg at ``dpi``, encoded by :func:`image_png` (RGB
+    when the picture is opaque, as the report's are)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from PIL import Image
 
     fig.set_dpi(dpi)
     canvas = FigureCanvasAgg(fig)
     canvas.draw()
-    rgba = np.asarray(canvas.buffer_rgba())
-    return png_bytes(rgba[..., :3] if bool((rgba[..., 3] == 255).all()) else rgba)
+    image = Image.fromarray(np.asarray(canvas.buffer_rgba()))
+    if image.getextrema()[3][0] == 255:  # the alpha band's least value: opaque
+        image = image.convert("RGB")
+    return image_png(image)
 
 
 def image_png(image) -> bytes:
-    """A Pillow image as PNG bytes (see :func:`png_bytes`)."""
-    return png_bytes(np.asarray(image if image.mode in ("RGB", "RGBA") else
-                                image.convert("RGB")))
-
-
-def png_bytes(pixels: np.ndarray) -> bytes:
-    """An ``(height, width, 3 or 4)`` uint8 picture (RGB or RGBA) as PNG bytes: every row under
-    PNG's Up filter (its difference from the row above, which suits plots: long runs of
-    zeros), deflated by zlib at :data:`PNG_LEVEL`.
-
-    Written here (the signature and three chunks: IHDR, IDAT, IEND) because Pillow always
-    chooses each row's filter by trying all five, and has no option to choose one: that search
-    cost more than the compression, twice this function's time for the report's pictures, for
-    files about 5% smaller. The tests read these files back with Pillow."""
-    import struct
-    import zlib
-
-    pixels = np.asarray(pixels)
-    if pixels.dtype != np.uint8 or pixels.ndim != 3 or pixels.shape[2] not in (3, 4) \
-            or 0 in pixels.shape:
-        raise ValueError(f"pixels: expected a non-empty (height, width, 3 or 4) uint8 array, "
-                         f"got {pixels.dtype} {pixels.shape}")
-    height, width, channels = pixels.shape
-    flat = pixels.reshape(height, width * channels)
-    rows = np.empty((height, width * channels + 1), dtype=np.uint8)
-    rows[:, 0] = 2  # the Up filter; above the first row, PNG reads zeros
-    rows[0, 1:] = flat[0]
-    np.subtract(flat[1:], flat[:-1], out=rows[1:, 1:])  # modulo 256, as PNG's filters are
-
-    def chunk(kind: bytes, data: bytes) -> bytes:
-        return (struct.pack(">I", len(data)) + kind + data
-                + struct.pack(">I", zlib.crc32(kind + data)))
-
-    header = struct.pack(">IIBBBBB", width, height, 8, 2 if channels == 3 else 6, 0, 0, 0)
-    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header)
-            + chunk(b"IDAT", zlib.compress(rows.tobytes(), PNG_LEVEL)) + chunk(b"IEND", b""))
+    """A Pillow image as PNG bytes (zlib level :data:`PNG_LEVEL`)."""
+    buffer = io.BytesIO()
+    image.save(buffer, format="PNG", compress_level=PNG_LEVEL)
+    return buffer.getvalue()
 
 
 def save_figure(fig, path, dpi: int = DPI) -> bytes:
