@@ -660,10 +660,10 @@ def test_ctrl_c_in_the_report_says_interrupted(study_dir, tmp_path, capsys, monk
     assert one_line_error(capsys.readouterr().err) == "frozenlab: error: interrupted"
 
 
-def test_report_script_ends_at_once_with_its_output_whole(study_dir, tmp_path):
-    """As a script, ``frozenlab report`` ends the process when it is done, without the
-    interpreter's teardown (an object of ``__main__`` is never deleted), after its output
-    reached the pipe and the atexit handlers ran; an error takes the usual way out."""
+def test_report_script_ends_normally_with_its_output_whole(study_dir, tmp_path):
+    """As a script, ``frozenlab report`` returns normally (``sys.exit``), done or failed: its
+    whole output reaches the pipe, the atexit handlers run, then the interpreter's teardown
+    (an object of ``__main__`` is deleted)."""
     import subprocess
     import sys
 
@@ -683,7 +683,7 @@ def test_report_script_ends_at_once_with_its_output_whole(study_dir, tmp_path):
 
     done = script(study_dir)
     assert done.returncode == 0, done.stderr
-    assert done.stderr.endswith("atexit ran\n") and "teardown" not in done.stderr
+    assert done.stderr.endswith("atexit ran\nteardown\n"), done.stderr
     built = json.loads(done.stdout)  # the whole of it
     assert built["html"] == str(tmp_path / "r" / "report.html")
     for path in (built["html"], built["markdown"], built["claims_json"], *built["figures"]):

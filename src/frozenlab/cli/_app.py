@@ -17,36 +17,6 @@ app = typer.Typer(
 )
 
 
-#: Whether the ``frozenlab`` script may end the process at once when the command returns (see
-#: :func:`end_at_once`); reset at each :func:`main`.
-_at_once = False
-
-
-def end_at_once() -> None:
-    """Called by a command that leaves nothing to clean up: every file it wrote closed (and
-    synced), its threads and worker processes joined. Run as the ``frozenlab`` script (not
-    ``main(argv)``), the process then ends when the command returns, after flushing its output
-    and running the ``atexit`` handlers, but without the interpreter's teardown of every module
-    it imported (pandas, pyarrow, matplotlib: 0.2-0.4 s of ``frozenlab report``)."""
-    global _at_once
-    _at_once = True
-
-
-def _end(code: int) -> None:
-    """End the process now with ``code``: what the interpreter's exit does, less the teardown."""
-    import atexit
-
-    try:  # the atexit handlers, as at any exit (none of them is the teardown)
-        atexit._run_exitfuncs()
-    finally:
-        for stream in (sys.stdout, sys.stderr):
-            try:
-                stream.flush()
-            except Exception:  # a closed pipe: nothing more can be said there
-                code = code or 1
-    os._exit(code)
-
-
 class CLIError(Exception):
     """An error to show the user as one line, with exit status ``code``."""
 
@@ -63,8 +33,6 @@ def _fail(message: str, code: int) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; return (and, as a script, exit with) its status."""
-    global _at_once
-    _at_once = False
     args = sys.argv[1:] if argv is None else list(argv)
     if not args:
         args = ["--help"]
@@ -100,7 +68,5 @@ def main(argv: list[str] | None = None) -> int:
         code = _fail(f"internal error: {exc.__class__.__name__}: {exc} "
                      "(rerun with FROZENLAB_DEBUG=1 for the traceback)", 3)
     if argv is None:
-        if _at_once:
-            _end(code)
         sys.exit(code)
     return code

@@ -9,7 +9,7 @@ from typing import Annotated
 
 import typer
 
-from ._app import CLIError, app, end_at_once
+from ._app import CLIError, app
 
 
 @app.command()
@@ -35,8 +35,6 @@ def report(
         built = make_report(directory, out, workers=None, recompute_workers=None)
     except ValueError as exc:
         raise CLIError(str(exc)) from None
-    # every file is written and synced, the workers have ended: skip the interpreter's teardown
-    end_at_once()
     if json_out:
         typer.echo(json.dumps({
             "out": str(built.out), "html": str(built.html), "markdown": str(built.markdown),
