@@ -1,6 +1,6 @@
 """What importing the package costs: numba and SciPy come with the first kernel or solve that
 needs them, not with ``import frozenlab`` (about 0.4 s on every command); pandas and pyarrow
-with the first results read or report built; matplotlib with the first figure."""
+with the first results read or report imported; matplotlib with the first figure."""
 
 from __future__ import annotations
 
@@ -18,12 +18,12 @@ def _loaded(code: str) -> dict:
     return json.loads(out.strip().splitlines()[-1])
 
 
-def test_package_report_and_command_line_import_without_the_heavy_libraries():
-    """The report's drawing module too: ``frozenlab report`` starts its workers before it
-    imports pandas and the rest of the report (``frozenlab.report.build``)."""
-    assert _loaded("import frozenlab, frozenlab.report, frozenlab.report.figures, frozenlab.cli, "
-                   "frozenlab.study") == dict.fromkeys(HEAVY, False)
-    loaded = _loaded("from frozenlab.report import make_report")
+def test_package_and_command_line_import_without_the_heavy_libraries():
+    """The command line imports the report only when a command needs it; the report imports
+    pandas (its tables) but not matplotlib, which comes with the first figure."""
+    assert _loaded("import frozenlab, frozenlab.cli, frozenlab.study") == \
+        dict.fromkeys(HEAVY, False)
+    loaded = _loaded("import frozenlab.report, frozenlab.report.figures")
     assert loaded["pandas"] and not loaded["matplotlib"]
 
 

@@ -492,46 +492,6 @@ def test_figure11_drawn_in_turn_on_one_figure_equals_a_new_figure(source):
     assert fig.axes[2].get_title() == "steps of each successful episode"
 
 
-def test_curves_and_figure11_jobs_drawn_in_turn_equal_new_figures():
-    """The learning-curves and Figure 11 jobs of one process draw on the figure the jobs before
-    them drew on; each picture must be a new figure's, whatever came before (longer or shorter
-    runs, more or fewer algorithms, another window, a run that never reaches the goal, a job
-    that failed half-way)."""
-    rng = np.random.default_rng(5)
-
-    def curves(algorithms, seeds, episodes):
-        return {a: {"reached": rng.random((seeds, episodes)) < 0.3 + 0.1 * i,
-                    "correct": np.cumsum(rng.random((seeds, episodes)) < 0.01, axis=1) > 0}
-                for i, a in enumerate(algorithms)}
-
-    jobs = [{"curves": curves(["mc", "sarsa", "q_learning"], 4, 3000), "title": "a",
-             "window": 100},
-            {"curves": curves(["double_q"], 2, 150), "title": "b", "window": 10},
-            {"curves": curves(["sarsa", "expected_sarsa"], 3, 800), "title": "c",
-             "window": 50}]
-    broken = {"curves": {"mc": jobs[0]["curves"]["mc"], "sarsa": {"reached": np.ones(3)}},
-              "title": "d", "window": 5}  # fails half-way, after drawing a line
-    for args in [jobs[0], broken, *jobs[1:]]:
-        if args is broken:
-            with pytest.raises(ValueError):
-                fig_mod.render_job("curves", args, dpi=40)
-            continue
-        assert fig_mod.render_job("curves", args, dpi=40) == \
-            [fig_mod.figure_png(fig_mod.LearningCurves().draw(**args), dpi=40)]
-
-    def trace(n, goal_every):
-        outcome = np.where(np.arange(n) % goal_every == 0, 1, 2).astype(np.int8)
-        return {"episode": np.arange(1, n + 1), "outcome": outcome,
-                "length": rng.integers(1, 40, n).astype(np.int32),
-                "return": np.where(outcome == 1, 1.0, -1.0)}
-
-    for runs in ([trace(5000, 3)], [trace(40, 10**6), trace(200, 7)]):
-        args = {"runs": [{"trace": t, "title": f"run {i}"} for i, t in enumerate(runs)]}
-        assert fig_mod.render_job("figure11", args, dpi=40) == \
-            [fig_mod.figure_png(fig_mod.figure11(r["trace"], r["title"]), dpi=40)
-             for r in args["runs"]]
-
-
 def test_gif_frames_are_the_lake_frames(source):
     """The GIFs hold exactly render.lake_frame's pictures (one exact palette, no
     quantisation), one frame per state, the last one held longest."""
@@ -585,7 +545,7 @@ def test_build_report_returns_the_html(source, tmp_path):
 
 
 def test_representative_seed_is_the_median():
-    from frozenlab.report import _representative
+    from frozenlab.report.build import _representative
 
     rows = pd.DataFrame({"seed": [0, 1, 2, 3, 4], "ratio_reaching": [0.9, 0.1, 0.5, 0.7, 0.3]})
     assert int(_representative(rows)["seed"]) == 2

@@ -19,8 +19,9 @@ import numpy as np
 import pytest
 
 import frozenlab
-from frozenlab.report import _FIG11_COLUMNS, _RUN_COLUMNS, MemorySource, StoreSource, _Runs
+from frozenlab.report import MemorySource, StoreSource
 from frozenlab.report import figures as fig_mod
+from frozenlab.report.build import _FIG11_COLUMNS, _RUN_COLUMNS, _Runs
 from frozenlab.study import read_study, run_study, store
 
 STUDY = textwrap.dedent("""

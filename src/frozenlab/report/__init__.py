@@ -13,47 +13,25 @@ checked one by one, as ``report.md`` and one self-contained ``report.html``.
     gifs/<algorithm>_<lake>_<environment>.gif            the final policy's path
 
 Every file is written atomically (a temporary file, then rename), on a thread of its own. The
-figures and GIFs are drawn by one process per core, this one among them: worker processes
-start first and draw while this process reads the runs (in three passes over the batch files,
-where the source has ``load_arrays``, each followed by the jobs it allows) and makes the tables
-and claims, then this one draws what is left; the files are the same whichever process drew
-them. The building code is in :mod:`frozenlab.report.build`, imported on first use of one of
-its names, so that importing this package (or :mod:`frozenlab.report.figures`) does not import
-pandas.
+figures and GIFs are drawing jobs (plain data in, bytes out) run in this process or on the
+package's worker pool (``make_report(..., workers=N)``; ``frozenlab report`` uses every core),
+which draw while this process reads the runs (in three passes over the batch files, where the
+source has ``load_arrays``, each followed by the jobs it allows) and makes the tables and
+claims; the files are the same whichever process drew them. Importing this package imports
+pandas (the tables); matplotlib comes with the first figure.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
-
-if TYPE_CHECKING:
-    from .build import (
-        MemorySource,
-        ReportBuild,
-        ResultsSource,
-        StoreSource,
-        build_report,
-        choose_settings,
-        make_report,
-    )
+from .build import (
+    MemorySource,
+    ReportBuild,
+    ResultsSource,
+    StoreSource,
+    build_report,
+    choose_settings,
+    make_report,
+)
 
 __all__ = ["build_report", "make_report", "choose_settings", "ReportBuild", "ResultsSource",
            "StoreSource", "MemorySource"]
-
-
-_SUBMODULES = frozenset({"build", "claims", "figures", "html", "reference", "sensitivity",
-                         "source", "tables"})
-
-
-def __getattr__(name: str) -> Any:
-    """The names of :mod:`frozenlab.report.build`, imported on first use: importing this
-    package (or :mod:`frozenlab.report.figures`) does not import pandas, so ``frozenlab report``
-    starts its drawing workers before it imports the rest."""
-    if name.startswith("__") or name in _SUBMODULES:  # a submodule is imported, not looked up
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    from . import build
-
-    try:
-        return getattr(build, name)
-    except AttributeError:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None

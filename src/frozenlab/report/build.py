@@ -16,7 +16,7 @@ import pandas as pd
 from .._files import atomic_write_bytes
 from .._system import available_cores
 from ..defaults import GAMMA
-from ..metrics import CORRECT_TOLERANCE
+from ..metrics import greedy_correct
 from . import figures as fig_mod
 from .claims import Claim, Evidence, best_settings_by_cell, check_claims
 from .html import FigureEntry, render_html, render_markdown
@@ -87,24 +87,20 @@ def _gamma(rows: pd.DataFrame) -> float:
 
 
 def _correct(greedy_length: np.ndarray, greedy_success: np.ndarray | None, row) -> np.ndarray:
-    """After each episode: is the greedy policy correct (reaches the goal; on a slippery lake,
-    success probability within ``CORRECT_TOLERANCE`` of the optimum, as the summary says)?"""
-    slip = float(row.get("slip", 0.0) or 0.0)
-    if slip > 0 and greedy_success is not None:
-        success = np.asarray(greedy_success, dtype=float)
-        missing = np.isnan(success)
-        if not missing.all():
-            optimum = row.get("optimal_success_probability")
-            optimum = (1.0 if optimum is None or not math.isfinite(float(optimum))
-                       else float(optimum))
-            return np.where(missing, 0.0, success) >= optimum - CORRECT_TOLERANCE
-    return np.asarray(greedy_length) >= 0
+    """After each episode: is the greedy policy correct (:func:`frozenlab.metrics.
+    greedy_correct`, against the run's optimal success probability, as its summary is)?"""
+    optimum = row.get("optimal_success_probability")
+    optimum = 1.0 if optimum is None or not math.isfinite(float(optimum)) else float(optimum)
+    return greedy_correct(greedy_length, greedy_success, optimum)
 
 
 def _correct_curve(trace: pd.DataFrame, row) -> np.ndarray:
-    """:func:`_correct` of a trace table."""
+    """:func:`_correct` of a trace table (whose ``greedy_success`` is all NaN, or absent, for a
+    deterministic run: it has none)."""
     success = (trace["greedy_success"].to_numpy() if "greedy_success" in trace.columns
                else None)
+    if success is not None and np.isnan(success).all():
+        success = None
     return _correct(trace["greedy_length"].to_numpy(), success, row)
 
 
@@ -169,7 +165,7 @@ class _Runs:
         return self.source.load_q(self.directory, row["run_id"])
 
     def policy(self, row) -> np.ndarray:
-        return fig_mod.greedy_policy(self.q(row), self.model(row))
+        return self.model(row).greedy_policy(self.q(row))
 
     def recompute(self, rows, workers: int) -> None:
         """Start training again, in this order, those of ``rows`` whose trace the store does not
@@ -494,7 +490,7 @@ def _collect(results: pd.DataFrame, source: ResultsSource, dir, submit,
         return [a for a in algorithms if (lake, env, a) in cells]
 
     def where(lake, env, algorithm) -> str:
-        return f"{fig_mod._label(algorithm)}, {lake} lake, {env} environment"
+        return f"{fig_mod.algorithm_label(algorithm)}, {lake} lake, {env} environment"
 
     def hand_out(jobs: list[tuple[float, str, dict, list[_Figure]]]) -> None:
         for _cost, kind, args, drawn in sorted(jobs, key=lambda job: -job[0]):
@@ -528,10 +524,10 @@ def _collect(results: pd.DataFrame, source: ResultsSource, dir, submit,
                     paths[row["run_id"]] = fig_mod.policy_path(runs.model(row), runs.policy(row))
                 rep = representatives[lake, env, algorithm]
                 seed = int(rep["seed"])
-                label = fig_mod._label(algorithm)
+                label = fig_mod.algorithm_label(algorithm)
                 rep_model = runs.model(rep)
                 q = runs.q(rep)
-                learned_v = np.where(rep_model.valid, q, -np.inf).max(axis=1)
+                learned_v = rep_model.offered_q(q).max(axis=1)
                 learned_v[rep_model.terminal] = 0.0
                 value_panels[f"{label}, seed {seed}: max_a Q"] = (learned_v, runs.policy(rep))
                 path_panels[f"{label} (seed {seed})"] = paths[rep["run_id"]]

@@ -31,9 +31,7 @@ the file and into the page. matplotlib is imported when the first figure is made
 
 from __future__ import annotations
 
-import functools
 import io
-import threading
 from concurrent.futures import Future
 from typing import TYPE_CHECKING, Any
 
@@ -52,7 +50,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "DPI",
-    "greedy_policy",
+    "algorithm_label",
     "policy_path",
     "moving_ratio",
     "figure11",
@@ -78,20 +76,13 @@ COLOURS = {"mc": "#1f77b4", "sarsa": "#d62728", "q_learning": "#2ca02c",
 ENV_LABELS = {"original": "original", "reshaped": "reshaped", "valid": "valid"}
 
 
-def _label(algorithm: str) -> str:
+def algorithm_label(algorithm: str) -> str:
+    """The name a figure or caption gives an algorithm (``"Q-learning"`` for ``q_learning``)."""
     return LABELS.get(algorithm, algorithm)
 
 
 def _colour(algorithm: str, i: int = 0) -> str:
     return COLOURS.get(algorithm, f"C{(i + 5) % 10}")
-
-
-# ---------------------------------------------------------------------------- policies
-def greedy_policy(q: np.ndarray, model) -> np.ndarray:
-    """The greedy action of every state over the model's valid actions, ties to the lowest action
-    (the rule of :meth:`TrainingResult.greedy_policy` and of every greedy check)."""
-    q = np.where(model.valid, np.asarray(q, dtype=float), -np.inf)
-    return np.argmax(q, axis=1).astype(np.int64)
 
 
 # ---------------------------------------------------------------------------- curves
@@ -278,7 +269,6 @@ def paths_layout(lake, n: int, dpi: int = DPI) -> tuple[tuple[int, int], list[tu
     return (width, height), boxes
 
 
-@functools.cache
 def _font(size: int, bold: bool = False):
     """matplotlib's DejaVu Sans (bold: DejaVu Sans Bold) at ``size`` pixels, for pictures
     drawn with Pillow (the font of the other figures)."""
@@ -328,54 +318,33 @@ def learning_curves_figure(curves: dict[str, dict[str, np.ndarray]], title: str,
 
     ``curves[algorithm]`` holds ``reached`` and ``correct``: bool arrays (seeds, episodes).
     """
-    return LearningCurves().draw(curves, title, window)
-
-
-class LearningCurves:
-    """The learning-curves figure for one lake and environment after another on one matplotlib
-    figure, as :class:`Figure11` does: the axes, grid and labels are made once, the lines,
-    bands, legends and titles anew, so each picture is the one :func:`learning_curves_figure`
-    draws on a new figure."""
-
-    def __init__(self):
-        fig = _new_figure(figsize=(11, 4.2))
-        self.ax_reach, self.ax_correct = fig.subplots(1, 2, sharey=True)
-        _title(self.ax_correct, "share of seeds with a correct greedy policy", fontsize=10)
-        for ax in (self.ax_reach, self.ax_correct):
-            ax.set_xlabel("episode")
-            ax.grid(alpha=0.3)
-            _unlabelled(ax.xaxis, ax.yaxis)
-        self.suptitle = fig.suptitle("", fontsize=11)
-        _margins(fig, 0.47, 0.15, 0.58, 0.65, wspace=0.04)
-        self.fig = fig
-
-    def draw(self, curves: dict[str, dict[str, np.ndarray]], title: str, window: int) -> Figure:
-        """The figure, now showing ``curves`` (see :func:`learning_curves_figure`)."""
-        ax_reach, ax_correct = self.ax_reach, self.ax_correct
-        for ax in (ax_reach, ax_correct):
-            for artist in [*ax.lines, *ax.collections]:
-                artist.remove()
-            ax.set_autoscalex_on(True)
-            ax.relim()
-        for i, (algorithm, data) in enumerate(curves.items()):
-            reached = np.asarray(data["reached"])
-            seeds, n = reached.shape
-            keep = _thin(n)
-            correct = np.asarray(data["correct"])[:, keep].astype(float)
-            x = keep + 1
-            colour = _colour(algorithm, i)
-            label = f"{_label(algorithm)} ({seeds} seeds)"
-            for ax, values in ((ax_reach, moving_ratio(reached, window, at=keep)),
-                               (ax_correct, correct)):
-                mean, lo, hi = _band(values, seed=i)
-                ax.plot(x, mean, color=colour, lw=1.5, label=label)
-                ax.fill_between(x, lo, hi, color=colour, alpha=0.2, lw=0)
-        _title(ax_reach, f"ratio of reaching (moving window of {window} episodes)", fontsize=10)
-        ax_reach.set_ylim(-0.02, 1.02)
-        for ax in (ax_reach, ax_correct):
-            ax.legend(fontsize=8, loc="lower right")  # in place of the last one
-        self.suptitle.set_text(f"{title} — mean over seeds, 95% bootstrap band")
-        return self.fig
+    fig = _new_figure(figsize=(11, 4.2))
+    ax_reach, ax_correct = fig.subplots(1, 2, sharey=True)
+    for ax in (ax_reach, ax_correct):
+        ax.set_xlabel("episode")
+        ax.grid(alpha=0.3)
+        _unlabelled(ax.xaxis, ax.yaxis)
+    for i, (algorithm, data) in enumerate(curves.items()):
+        reached = np.asarray(data["reached"])
+        seeds, n = reached.shape
+        keep = _thin(n)
+        correct = np.asarray(data["correct"])[:, keep].astype(float)
+        x = keep + 1
+        colour = _colour(algorithm, i)
+        label = f"{algorithm_label(algorithm)} ({seeds} seeds)"
+        for ax, values in ((ax_reach, moving_ratio(reached, window, at=keep)),
+                           (ax_correct, correct)):
+            mean, lo, hi = _band(values, seed=i)
+            ax.plot(x, mean, color=colour, lw=1.5, label=label)
+            ax.fill_between(x, lo, hi, color=colour, alpha=0.2, lw=0)
+    _title(ax_reach, f"ratio of reaching (moving window of {window} episodes)", fontsize=10)
+    _title(ax_correct, "share of seeds with a correct greedy policy", fontsize=10)
+    ax_reach.set_ylim(-0.02, 1.02)
+    for ax in (ax_reach, ax_correct):
+        ax.legend(fontsize=8, loc="lower right")
+    fig.suptitle(f"{title} — mean over seeds, 95% bootstrap band", fontsize=11)
+    _margins(fig, 0.47, 0.15, 0.58, 0.65, wspace=0.04)
+    return fig
 
 
 # ---------------------------------------------------------------------------- distributions
@@ -420,7 +389,7 @@ def episodes_distribution_figure(groups: list[tuple[str, str, np.ndarray, int]],
                     ha="center", va="bottom", fontsize=8)
     ax.set_ylim(top=top)
     ax.set_xticks(positions)
-    ax.set_xticklabels([f"{_label(a)}\n{ENV_LABELS.get(e, e)}" for a, e, _, _ in groups],
+    ax.set_xticklabels([f"{algorithm_label(a)}\n{ENV_LABELS.get(e, e)}" for a, e, _, _ in groups],
                        fontsize=8)
     ax.set_xlim(0.4, len(groups) + 0.6)
     ax.set_ylabel("episodes to a correct policy")
@@ -463,7 +432,6 @@ def _ticks(vmin: float, vmax: float) -> list[tuple[float, str]]:
             for t in values]
 
 
-@functools.cache
 def _arrow_sprite(action: int, size: int, colour: tuple) -> tuple:
     """An anti-aliased arrow of ``size`` pixels pointing along ``action`` (left, down, right,
     up) in ``colour``: (colour image, coverage mask), drawn at 4x and reduced."""
@@ -507,8 +475,10 @@ def value_figure(lake, panels: dict[str, tuple[np.ndarray, np.ndarray]], title: 
     ticks_font = _font(round(10 * dpi / 72))
     viridis = mpl.colormaps["viridis"]
     font = 11 if max(lake.shape) <= 8 else 8
+    bold = _font(round(font * dpi / 72), bold=True)
     arrow = max(3, round(0.9 * font * dpi / 72))
     holes = (grid == "H").ravel()
+    sprites: dict[tuple, tuple] = {}  # (action, colour): this picture's arrows, drawn once
     goal_r, goal_c = lake.goal
     live = [s for s in range(nrows * ncols) if grid[divmod(s, ncols)] not in ("H", "G")]
     for i, (label, (values, policy)) in enumerate(panels.items()):
@@ -523,11 +493,14 @@ def value_figure(lake, panels: dict[str, tuple[np.ndarray, np.ndarray]], title: 
         for s in live:  # the greedy actions
             r, c = divmod(s, ncols)
             colour = (0, 0, 0) if shade[s] > 0.6 else (255, 255, 255)
-            fill, mask = _arrow_sprite(int(policy[s]), arrow, colour)
+            key = (int(policy[s]), colour)
+            if key not in sprites:
+                sprites[key] = _arrow_sprite(key[0], arrow, colour)
+            fill, mask = sprites[key]
             image.paste(fill, (left + c * cell + (cell - arrow) // 2,
                                top + r * cell + (cell - arrow) // 2), mask)
         draw.text((left + goal_c * cell + cell / 2, top + goal_r * cell + cell / 2), "G",
-                  fill="white", font=_font(round(font * dpi / 72), bold=True), anchor="mm")
+                  fill="white", font=bold, anchor="mm")
         draw.rectangle((left - 1, top - 1, left + w, top + h), outline="black")
         draw.text((left + w / 2, top - round(0.06 * dpi)), label, fill="black", font=small,
                   anchor="md")
@@ -801,7 +774,7 @@ def figure_png(fig: Figure, dpi: int = DPI) -> bytes:
     canvas = FigureCanvasAgg(fig)
     canvas.draw()
     image = Image.fromarray(np.asarray(canvas.buffer_rgba()))
-    if image.getextrema()[3][0] == 255:  # the alpha band's least value: opaque
+    if image.getchannel("A").getextrema()[0] == 255:  # the least alpha: opaque
         image = image.convert("RGB")
     return image_png(image)
 
@@ -829,45 +802,22 @@ BUILDERS = {"curves": learning_curves_figure,
             "episodes": episodes_distribution_figure,
             "sensitivity": sensitivity_figure, "heatmap": heatmap_figure}
 
-#: The figures this thread draws one picture after another on (:func:`_reused`).
-_REUSED = threading.local()
-
-
-def _reused(cls):
-    """This thread's instance of ``cls`` (:class:`Figure11` or :class:`LearningCurves`), made on
-    first use: a job draws on the one the jobs before it in this process drew on, which saves
-    making its axes and ticks again (each picture is still a new figure's)."""
-    made = getattr(_REUSED, "figures", None)
-    if made is None:
-        made = _REUSED.figures = {}
-    if cls not in made:
-        made[cls] = cls()
-    return made[cls]
-
 
 def render_job(kind: str, args: dict, dpi: int = DPI) -> list[bytes]:
     """Figures of the report as encoded bytes: ``[PNG of BUILDERS[kind](**args)]``; for
     ``kind="paths"`` the PNG of :func:`paths_figure` (a Pillow picture) at ``dpi``; for
     ``kind="gif"`` ``[path_gif(**args)]``; for ``kind="figure11"`` one PNG of Figure 11 per
     item of ``args["runs"]`` (``trace`` and ``title``), drawn in turn on one
-    :class:`Figure11`; the learning curves are drawn on one :class:`LearningCurves` too. A pure
-    function of its arguments (plain arrays, lakes and strings), so it gives the same bytes in
-    this process or in a worker."""
+    :class:`Figure11` the job holds (nothing outlives a job). A pure function of its arguments
+    (plain arrays, lakes and strings), so it gives the same bytes in this process or in a
+    worker."""
     if kind == "gif":
         return [path_gif(**args)]
     if kind in ("paths", "values"):
         return [image_png((paths_figure if kind == "paths" else value_figure)(**args, dpi=dpi))]
-    if kind in ("figure11", "curves"):
-        cls = Figure11 if kind == "figure11" else LearningCurves
-        canvas = _reused(cls)
-        try:
-            if kind == "curves":
-                return [figure_png(canvas.draw(**args), dpi)]
-            return [figure_png(canvas.draw(run["trace"], run["title"]), dpi)
-                    for run in args["runs"]]
-        except BaseException:
-            _REUSED.figures.pop(cls, None)  # a job that failed half-way: a new figure next
-            raise
+    if kind == "figure11":  # one figure, drawn on in turn: its axes and ticks made once
+        canvas = Figure11()
+        return [figure_png(canvas.draw(run["trace"], run["title"]), dpi) for run in args["runs"]]
     return [figure_png(BUILDERS[kind](**args), dpi)]
 
 
