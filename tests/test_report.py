@@ -457,10 +457,10 @@ def test_the_report_has_every_figure_and_the_page_embeds_the_files(built):
 def test_workers_draw_the_same_bytes_as_this_process(source, built, tmp_path, monkeypatch):
     """Drawn here (workers=1) or on worker processes, with the Figure 11s shared out among
     jobs one way or another, every file of the report is the same."""
-    from frozenlab.report import build
+    from frozenlab.report import plan
 
     here = make_report(built.out.parent, tmp_path / "here", source=source, dpi=60, workers=1)
-    monkeypatch.setattr(build, "_FIG11_JOB", 2)
+    monkeypatch.setattr(plan, "FIG11_PER_JOB", 2)
     pool = make_report(built.out.parent, tmp_path / "pool", source=source, dpi=60, workers=2)
     names = sorted(str(p.relative_to(here.out)) for p in here.out.rglob("*") if p.is_file())
     assert names == sorted(str(p.relative_to(pool.out)) for p in pool.out.rglob("*")
@@ -525,10 +525,10 @@ def test_band_skips_only_points_where_every_seed_agrees():
     values = (rng.random((7, 300)) < 0.4).astype(float)
     values[:, :120] = 0.0  # nothing learned yet
     values[:, 250:] = 1.0  # every seed has it
-    np.testing.assert_array_equal(np.stack(fig_mod._band(values, seed=2)),
+    np.testing.assert_array_equal(np.stack(fig_mod.band(values, seed=2)),
                                   np.stack(metrics.bootstrap_band(values, seed=2)))
     ratio = fig_mod.moving_ratio(values, 10)
-    np.testing.assert_array_equal(np.stack(fig_mod._band(ratio, seed=0)),
+    np.testing.assert_array_equal(np.stack(fig_mod.band(ratio, seed=0)),
                                   np.stack(metrics.bootstrap_band(ratio, seed=0)))
     keep = np.array([0, 5, 9, 10, 11, 150, 299])
     np.testing.assert_array_equal(fig_mod.moving_ratio(values, 10, at=keep),
@@ -545,10 +545,10 @@ def test_build_report_returns_the_html(source, tmp_path):
 
 
 def test_representative_seed_is_the_median():
-    from frozenlab.report.build import _representative
+    from frozenlab.report.runs import representative
 
     rows = pd.DataFrame({"seed": [0, 1, 2, 3, 4], "ratio_reaching": [0.9, 0.1, 0.5, 0.7, 0.3]})
-    assert int(_representative(rows)["seed"]) == 2
+    assert int(representative(rows)["seed"]) == 2
 
 
 def test_moving_ratio_and_band():
@@ -744,10 +744,10 @@ def test_report_recomputes_figure11_runs_on_processes(study_dir, study_dir_full,
                                                       monkeypatch):
     """With Figure 11's runs recomputed on two processes, the report of a binned store draws
     the Figure 11s of the full store, byte for byte; a bad number of processes is refused."""
-    from frozenlab.report import build
+    from frozenlab.report import runs
     from frozenlab.study import runner
 
-    monkeypatch.setattr(build, "_PARALLEL_STEPS", 0)
+    monkeypatch.setattr(runs, "PARALLEL_STEPS", 0)
     asked = []
     real = runner.compute_results
 

@@ -50,8 +50,8 @@ def test_value_figure_paints_the_scale_the_holes_and_the_greedy_arrows():
 
 
 def test_colour_bar_ticks_are_round_and_written_alike():
-    assert figures._ticks(3.0, 10.0) == [(float(v), str(v)) for v in range(3, 11)]
-    ticks = figures._ticks(-1.0, 1.0)
+    assert figures.colour_bar_ticks(3.0, 10.0) == [(float(v), str(v)) for v in range(3, 11)]
+    ticks = figures.colour_bar_ticks(-1.0, 1.0)
     assert [t for t, _ in ticks] == [-1.0, -0.75, -0.5, -0.25, 0.0, 0.25, 0.5, 0.75, 1.0]
     assert [label for _, label in ticks][:2] == ["\u22121.00", "\u22120.75"]
     assert ticks[4][1] == "0.00" and ticks[-1][1] == "1.00"

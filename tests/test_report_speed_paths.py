@@ -4,7 +4,7 @@
   run of a full-trace and of a binned store, the arrays of the per-run reads (``load_q``,
   ``load_trace``, the checked records of ``read_batch``); ``extra`` columns come only for their
   runs; bad requests and damaged files raise one-line errors.
-- The report's ``_Runs`` gives the same Q tables, learning curves and Figure 11 columns through
+- The report's ``RunReader`` gives the same Q tables, learning curves and Figure 11 columns through
   ``load_arrays`` as through the per-run reads of a source without it, on both stores; so does
   ``MemorySource.load_arrays``.
 - The drawing pool's workers draw the bytes this process draws, and pass a job's error back.
@@ -21,7 +21,7 @@ import pytest
 import frozenlab
 from frozenlab.report import MemorySource, StoreSource
 from frozenlab.report import figures as fig_mod
-from frozenlab.report.build import _FIG11_COLUMNS, _RUN_COLUMNS, _Runs
+from frozenlab.report.runs import FIG11_COLUMNS, RUN_COLUMNS, RunReader
 from frozenlab.study import read_study, run_study, store
 
 STUDY = textwrap.dedent("""
@@ -158,7 +158,7 @@ class _PerRun:
         return getattr(self._store, name)
 
 
-def _reads(runs: _Runs, results) -> dict:
+def _reads(runs: RunReader, results) -> dict:
     rows = results.to_dict("records")
     return {row["run_id"]: (runs.q(row), *runs.curves(row), runs.figure11_trace(row))
             for row in rows}
@@ -168,10 +168,10 @@ def _reads(runs: _Runs, results) -> dict:
 def test_report_reads_through_load_arrays_equal_the_per_run_reads(stores, kind):
     out = stores[kind]
     results = store.load_results(out)
-    fast = _Runs(StoreSource(), out, results)
-    fast.prefetch(results["run_id"], _RUN_COLUMNS,
-                  extra={rid: _FIG11_COLUMNS for rid in results["run_id"]})
-    slow = _Runs(_PerRun(), out, results)
+    fast = RunReader(StoreSource(), out, results)
+    fast.prefetch(results["run_id"], RUN_COLUMNS,
+                  extra={rid: FIG11_COLUMNS for rid in results["run_id"]})
+    slow = RunReader(_PerRun(), out, results)
     got, want = _reads(fast, results), _reads(slow, results)
     for rid, (q, reached, correct, fig11) in want.items():
         f_q, f_reached, f_correct, f_fig11 = got[rid]

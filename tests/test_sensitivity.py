@@ -13,9 +13,9 @@ import pytest
 from PIL import Image
 
 from frozenlab.metrics import bootstrap_ci
-from frozenlab.report import _safe
 from frozenlab.report import figures as fig_mod
 from frozenlab.report import sensitivity as sens
+from frozenlab.report.plan import file_stem as _safe
 from frozenlab.study import config
 
 PNG = b"\x89PNG\r\n\x1a\n"
