@@ -14,6 +14,7 @@ import pandas as pd
 
 from .._files import atomic_write_bytes
 from .._system import available_cores
+from ..calibrate import TargetError, calibrate, shipped_target
 from ..rollout import policy_path
 from .claims import Claim, Evidence, best_settings_by_cell, check_claims
 from .drawing import Drawer
@@ -221,8 +222,6 @@ def choose_settings(results: pd.DataFrame) -> dict[tuple[str, str], str]:
     the first in grid order). Empty for a study with one setting per (lake, algorithm)."""
     if not is_grid(results):
         return {}
-    from ..calibrate import TargetError, calibrate, shipped_target
-
     chosen: dict[tuple[str, str], str] = {}
     try:
         for choice in calibrate(results, shipped_target()).choices:
