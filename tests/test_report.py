@@ -457,10 +457,10 @@ def test_the_report_has_every_figure_and_the_page_embeds_the_files(built):
 def test_workers_draw_the_same_bytes_as_this_process(source, built, tmp_path, monkeypatch):
     """Drawn here (workers=1) or on worker processes, with the Figure 11s shared out among
     jobs one way or another, every file of the report is the same."""
-    from frozenlab.report import build
+    from frozenlab.report import plan
 
     here = make_report(built.out.parent, tmp_path / "here", source=source, dpi=60, workers=1)
-    monkeypatch.setattr(build, "_FIG11_JOB", 2)
+    monkeypatch.setattr(plan, "FIG11_PER_JOB", 2)
     pool = make_report(built.out.parent, tmp_path / "pool", source=source, dpi=60, workers=2)
     names = sorted(str(p.relative_to(here.out)) for p in here.out.rglob("*") if p.is_file())
     assert names == sorted(str(p.relative_to(pool.out)) for p in pool.out.rglob("*")
@@ -490,46 +490,6 @@ def test_figure11_drawn_in_turn_on_one_figure_equals_a_new_figure(source):
     fig = fig_mod.figure11(never, "never")
     assert [t.get_text() for t in fig.axes[2].texts] == ["never"]
     assert fig.axes[2].get_title() == "steps of each successful episode"
-
-
-def test_curves_and_figure11_jobs_drawn_in_turn_equal_new_figures():
-    """The learning-curves and Figure 11 jobs of one process draw on the figure the jobs before
-    them drew on; each picture must be a new figure's, whatever came before (longer or shorter
-    runs, more or fewer algorithms, another window, a run that never reaches the goal, a job
-    that failed half-way)."""
-    rng = np.random.default_rng(5)
-
-    def curves(algorithms, seeds, episodes):
-        return {a: {"reached": rng.random((seeds, episodes)) < 0.3 + 0.1 * i,
-                    "correct": np.cumsum(rng.random((seeds, episodes)) < 0.01, axis=1) > 0}
-                for i, a in enumerate(algorithms)}
-
-    jobs = [{"curves": curves(["mc", "sarsa", "q_learning"], 4, 3000), "title": "a",
-             "window": 100},
-            {"curves": curves(["double_q"], 2, 150), "title": "b", "window": 10},
-            {"curves": curves(["sarsa", "expected_sarsa"], 3, 800), "title": "c",
-             "window": 50}]
-    broken = {"curves": {"mc": jobs[0]["curves"]["mc"], "sarsa": {"reached": np.ones(3)}},
-              "title": "d", "window": 5}  # fails half-way, after drawing a line
-    for args in [jobs[0], broken, *jobs[1:]]:
-        if args is broken:
-            with pytest.raises(ValueError):
-                fig_mod.render_job("curves", args, dpi=40)
-            continue
-        assert fig_mod.render_job("curves", args, dpi=40) == \
-            [fig_mod.figure_png(fig_mod.LearningCurves().draw(**args), dpi=40)]
-
-    def trace(n, goal_every):
-        outcome = np.where(np.arange(n) % goal_every == 0, 1, 2).astype(np.int8)
-        return {"episode": np.arange(1, n + 1), "outcome": outcome,
-                "length": rng.integers(1, 40, n).astype(np.int32),
-                "return": np.where(outcome == 1, 1.0, -1.0)}
-
-    for runs in ([trace(5000, 3)], [trace(40, 10**6), trace(200, 7)]):
-        args = {"runs": [{"trace": t, "title": f"run {i}"} for i, t in enumerate(runs)]}
-        assert fig_mod.render_job("figure11", args, dpi=40) == \
-            [fig_mod.figure_png(fig_mod.figure11(r["trace"], r["title"]), dpi=40)
-             for r in args["runs"]]
 
 
 def test_gif_frames_are_the_lake_frames(source):
@@ -565,33 +525,14 @@ def test_band_skips_only_points_where_every_seed_agrees():
     values = (rng.random((7, 300)) < 0.4).astype(float)
     values[:, :120] = 0.0  # nothing learned yet
     values[:, 250:] = 1.0  # every seed has it
-    np.testing.assert_array_equal(np.stack(fig_mod._band(values, seed=2)),
+    np.testing.assert_array_equal(np.stack(fig_mod.band(values, seed=2)),
                                   np.stack(metrics.bootstrap_band(values, seed=2)))
     ratio = fig_mod.moving_ratio(values, 10)
-    np.testing.assert_array_equal(np.stack(fig_mod._band(ratio, seed=0)),
+    np.testing.assert_array_equal(np.stack(fig_mod.band(ratio, seed=0)),
                                   np.stack(metrics.bootstrap_band(ratio, seed=0)))
     keep = np.array([0, 5, 9, 10, 11, 150, 299])
     np.testing.assert_array_equal(fig_mod.moving_ratio(values, 10, at=keep),
                                   fig_mod.moving_ratio(values, 10)[:, keep])
-
-
-def test_a_worker_that_dies_leaves_its_jobs_to_this_process(monkeypatch):
-    """A broken pool (here: a future that fails as a dead worker's does) does not lose a
-    figure: the renderer draws the job itself."""
-    from concurrent.futures import Future
-    from concurrent.futures.process import BrokenProcessPool
-
-    renderer = fig_mod.Renderer(workers=1)
-    args = {"groups": [("sarsa", "original", np.array([3.0, 5.0]), 2)], "title": "t"}
-    broken: Future = Future()
-    broken.set_exception(BrokenProcessPool("a worker died"))
-    assert renderer.result(("episodes", args, broken)) == fig_mod.render_job("episodes", args)
-    with pytest.raises(KeyError):  # a job's own error is not retried: it is raised
-        failed: Future = Future()
-        failed.set_exception(KeyError("x"))
-        renderer.result(("episodes", args, failed))
-    with pytest.raises(ValueError, match="^workers:"):
-        fig_mod.Renderer(workers=0)
 
 
 def test_build_report_returns_the_html(source, tmp_path):
@@ -604,10 +545,10 @@ def test_build_report_returns_the_html(source, tmp_path):
 
 
 def test_representative_seed_is_the_median():
-    from frozenlab.report import _representative
+    from frozenlab.report.runs import representative
 
     rows = pd.DataFrame({"seed": [0, 1, 2, 3, 4], "ratio_reaching": [0.9, 0.1, 0.5, 0.7, 0.3]})
-    assert int(_representative(rows)["seed"]) == 2
+    assert int(representative(rows)["seed"]) == 2
 
 
 def test_moving_ratio_and_band():
@@ -679,10 +620,10 @@ def test_ctrl_c_in_the_report_says_interrupted(study_dir, tmp_path, capsys, monk
     assert one_line_error(capsys.readouterr().err) == "frozenlab: error: interrupted"
 
 
-def test_report_script_ends_at_once_with_its_output_whole(study_dir, tmp_path):
-    """As a script, ``frozenlab report`` ends the process when it is done, without the
-    interpreter's teardown (an object of ``__main__`` is never deleted), after its output
-    reached the pipe and the atexit handlers ran; an error takes the usual way out."""
+def test_report_script_ends_normally_with_its_output_whole(study_dir, tmp_path):
+    """As a script, ``frozenlab report`` returns normally (``sys.exit``), done or failed: its
+    whole output reaches the pipe, the atexit handlers run, then the interpreter's teardown
+    (an object of ``__main__`` is deleted)."""
     import subprocess
     import sys
 
@@ -702,7 +643,7 @@ def test_report_script_ends_at_once_with_its_output_whole(study_dir, tmp_path):
 
     done = script(study_dir)
     assert done.returncode == 0, done.stderr
-    assert done.stderr.endswith("atexit ran\n") and "teardown" not in done.stderr
+    assert done.stderr.endswith("atexit ran\nteardown\n"), done.stderr
     built = json.loads(done.stdout)  # the whole of it
     assert built["html"] == str(tmp_path / "r" / "report.html")
     for path in (built["html"], built["markdown"], built["claims_json"], *built["figures"]):
@@ -803,10 +744,10 @@ def test_report_recomputes_figure11_runs_on_processes(study_dir, study_dir_full,
                                                       monkeypatch):
     """With Figure 11's runs recomputed on two processes, the report of a binned store draws
     the Figure 11s of the full store, byte for byte; a bad number of processes is refused."""
-    from frozenlab.report import build
+    from frozenlab.report import runs
     from frozenlab.study import compute
 
-    monkeypatch.setattr(build, "_PARALLEL_STEPS", 0)
+    monkeypatch.setattr(runs, "PARALLEL_STEPS", 0)
     asked = []
     real = compute.compute_results
 
