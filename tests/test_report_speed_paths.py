@@ -131,19 +131,23 @@ def test_load_arrays_bad_requests_and_damaged_files(stores, tmp_path):
         store.load_arrays(out, ids[:1], ["q"], extra={"nope": ["q"]})
     with pytest.raises(store.StoreError, match=r"^run 'nope': no finished run in"):
         store.load_arrays(out, [ids[0], "nope"], ["q"])
-    # a batch file cut short after it was indexed: the read names it and says it is damaged
+    # a batch file cut short after a held reader indexed it: the read names it and says it is
+    # damaged; a new reader does not find the run at all
     broken = tmp_path / "broken"
     shutil.copytree(out, broken)
     path = sorted((broken / "runs").glob("batch-*.parquet"))[0]
     victim = store.read_run_ids(path)[0]
-    assert set(store.load_arrays(broken, [victim], ["q"])) == {victim}
+    reader = store.StoreReader()
+    assert set(store.load_arrays(broken, [victim], ["q"], reader=reader)) == {victim}
     data = path.read_bytes()
     path.write_bytes(data[: len(data) // 2])
     with pytest.raises(store.StoreError, match=rf"^run '{victim}': its batch file "
                                                rf"{path.name} is damaged"):
-        store.load_arrays(broken, [victim], ["q"])
+        store.load_arrays(broken, [victim], ["q"], reader=reader)
     with pytest.raises(store.StoreError, match=rf"^run '{victim}': its batch file"):
-        store.run_model(broken, victim)
+        store.run_model(broken, victim, reader=reader)
+    with pytest.raises(store.StoreError, match=rf"^run '{victim}': no finished run in"):
+        store.load_arrays(broken, [victim], ["q"])
 
 
 class _PerRun:
