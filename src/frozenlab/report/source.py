@@ -59,7 +59,12 @@ class ResultsSource(Protocol):
 
 
 class StoreSource:
-    """The results store of ``frozenlab run`` (``frozenlab.study.store``)."""
+    """The results store of ``frozenlab run`` (``frozenlab.study.store``), read through one
+    :class:`~frozenlab.study.store.StoreReader` this source holds: which batch file keeps each
+    run is found once, not at every read."""
+
+    def __init__(self):
+        self.reader = store.StoreReader()
 
     def load_results(self, directory) -> pd.DataFrame:
         return store.load_results(directory)
@@ -67,28 +72,28 @@ class StoreSource:
     def load_trace(self, directory, run_id) -> pd.DataFrame:
         """The stored trace (``traces = "full"``), or for a run kept as binned curves the trace
         recomputed from its config (checked against its stored Q table)."""
-        return store.load_trace(directory, run_id, recompute=True)
+        return store.load_trace(directory, run_id, recompute=True, reader=self.reader)
 
     def binned_curves(self, directory, run_id) -> pd.DataFrame | None:
         """The run's binned curves if its per-episode trace is not stored, else None."""
-        if store.has_trace(directory, run_id):
+        if store.has_trace(directory, run_id, reader=self.reader):
             return None
-        return store.load_curves(directory, run_id)
+        return store.load_curves(directory, run_id, reader=self.reader)
 
     def load_q(self, directory, run_id) -> np.ndarray:
-        return np.asarray(store.load_q(directory, run_id))
+        return np.asarray(store.load_q(directory, run_id, reader=self.reader))
 
     def load_arrays(self, directory, run_ids, columns, extra=None) -> dict[str, dict[str, Any]]:
         """:func:`frozenlab.study.store.load_arrays`: one read per batch file, these columns
         only (Parquet page checksums checked)."""
-        return store.load_arrays(directory, run_ids, columns, extra)
+        return store.load_arrays(directory, run_ids, columns, extra, reader=self.reader)
 
     def recompute_traces(self, directory, run_ids, workers: int = 1):
         """:func:`frozenlab.study.store.recompute_traces`."""
-        return store.recompute_traces(directory, run_ids, workers)
+        return store.recompute_traces(directory, run_ids, workers, reader=self.reader)
 
     def run_model(self, directory, run_id) -> TabularModel:
-        return store.run_model(directory, run_id)
+        return store.run_model(directory, run_id, reader=self.reader)
 
 
 def trace_frame(result) -> pd.DataFrame:
