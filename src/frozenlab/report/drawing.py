@@ -5,6 +5,7 @@ strings) into PNG or GIF bytes, so a job gives the same bytes in whichever proce
 
 from __future__ import annotations
 
+import threading
 from concurrent.futures import Future
 
 from .._pool import process_pool
@@ -66,6 +67,17 @@ class Drawer:
         self.dpi = dpi
         self.workers = workers
         self._pool = process_pool(workers, preload=PRELOAD) if workers > 1 else None
+        if self._pool is not None:
+            # Start the workers now, from a thread: the first submit waits (about a second)
+            # for the fork server to import what a job needs, and the caller reads its runs
+            # meanwhile instead of waiting.
+            self._started = threading.Thread(target=self._start, name="frozenlab-drawer-start")
+            self._started.start()
+
+    def _start(self) -> None:
+        assert self._pool is not None
+        for _ in range(self.workers):
+            self._pool.submit(int)
 
     def submit(self, kind: str, args: dict) -> Future:
         """Start a job; its future holds ``render_job(kind, args, dpi)``."""
@@ -82,6 +94,7 @@ class Drawer:
         """Wait for the running jobs and end the workers; ``cancel``: the jobs not started
         are dropped."""
         if self._pool is not None:
+            self._started.join()
             self._pool.shutdown(wait=True, cancel_futures=cancel)
 
     def __enter__(self) -> Drawer:
