@@ -24,7 +24,7 @@ import json
 import re
 from pathlib import Path
 
-from frozenlab.cli.train import SUMMARY_ROWS
+from frozenlab.cli.train import SUMMARY_ROWS, value_text
 
 ROOT = Path(__file__).resolve().parents[1]
 TRAIN_COMMAND = ("frozenlab train --algorithm q-learning --map 10x10 --episodes 20000 --seed 1 "
@@ -45,19 +45,6 @@ def read_json(path: Path):
         return json.loads(path.read_text())
     except (OSError, ValueError) as exc:
         raise SystemExit(f"{path}: cannot read JSON ({exc})") from None
-
-
-def value_text(value) -> str:
-    """A summary value as a table cell (as ``frozenlab train`` prints it)."""
-    if value is None:
-        return "—"
-    if isinstance(value, bool):
-        return "yes" if value else "no"
-    if isinstance(value, float):
-        return f"{value:,.0f}" if abs(value) >= 1e5 else f"{value:.4g}"
-    if isinstance(value, int):
-        return f"{value:,}"
-    return str(value)
 
 
 def train_block(summary: dict) -> str:
@@ -127,7 +114,8 @@ def fitted_table(calibration: dict) -> str:
 
 def best_table(calibration_dir: Path) -> str:
     """The best setting per (lake, environment, algorithm) of the calibration sweep."""
-    from frozenlab.report.tables import best_settings, best_settings_markdown
+    from frozenlab.report.best import best_settings
+    from frozenlab.report.tables import best_settings_markdown
     from frozenlab.study.store import load_results
 
     return best_settings_markdown(best_settings(load_results(calibration_dir)))

@@ -12,24 +12,19 @@ import pandas as pd
 import pytest
 
 import frozenlab
-from frozenlab.report.claims import (
-    CLAIM_CHECKS,
+from frozenlab.report.best import best_settings, best_settings_by_cell
+from frozenlab.report.claim_checks import CLAIM_CHECKS, NO_DATA, SUPPORTED, Evidence, hole_adjacency
+from frozenlab.report.claims import check_claims
+from frozenlab.report.reference import claims as reference_claims
+from frozenlab.report.robustness import (
     FRAGILE,
-    NO_DATA,
     REVERSED,
     ROBUST,
-    SUPPORTED,
-    Evidence,
     SettingsGrid,
     across_lakes,
     across_settings,
-    best_settings_by_cell,
-    check_claims,
-    hole_adjacency,
     random_lakes,
 )
-from frozenlab.report.reference import claims as reference_claims
-from frozenlab.report.tables import best_settings
 
 ENVS = ("original", "reshaped", "valid")
 SEEDS = 4

@@ -23,13 +23,12 @@ from frozenlab.cli import main
 from frozenlab.metrics import bootstrap_ci
 from frozenlab.report import MemorySource, build_report, make_report
 from frozenlab.report import figures as fig_mod
-from frozenlab.report.claims import (
+from frozenlab.report.claim_checks import (
     NO_DATA,
     NOT_SUPPORTED,
     PARTLY,
     SUPPORTED,
     Evidence,
-    check_claims,
     claim_1,
     claim_2,
     claim_3,
@@ -37,6 +36,7 @@ from frozenlab.report.claims import (
     claim_5,
     hole_adjacency,
 )
+from frozenlab.report.claims import check_claims
 from frozenlab.report.reference import (
     ALGORITHMS,
     ENVIRONMENTS,
@@ -45,7 +45,7 @@ from frozenlab.report.reference import (
     reference_cell,
     table_number,
 )
-from frozenlab.report.tables import build_tables, table_keys
+from frozenlab.report.table_data import build_tables, table_keys
 
 VARIANTS = {"original": {"rewards": "original", "actions": "all"},
             "reshaped": {"rewards": "reshaped", "actions": "all"},

@@ -19,9 +19,10 @@ import pytest
 
 import frozenlab
 from frozenlab.report import MemorySource, make_report
+from frozenlab.report.best import best_settings
 from frozenlab.report.html import render_html
 from frozenlab.report.reference import ALGORITHMS, ENVIRONMENTS, LAKES
-from frozenlab.report.tables import best_settings, build_tables
+from frozenlab.report.table_data import build_tables
 
 pytestmark = pytest.mark.browser
 

@@ -15,21 +15,17 @@ import pandas as pd
 import pytest
 
 from frozenlab.metrics import within_interval
+from frozenlab.report.best import BEST_COLUMNS, best_settings, is_grid
 from frozenlab.report.html import BEST_TITLE, render_html, render_markdown
 from frozenlab.report.reference import ALGORITHMS, ENVIRONMENTS, LAKES, reference_cell
+from frozenlab.report.table_data import TABLE_COLUMNS_OUT, build_tables, within_ci_count
 from frozenlab.report.tables import (
-    BEST_COLUMNS,
     INSIDE_MARK,
     OUTSIDE_MARK,
-    TABLE_COLUMNS_OUT,
-    best_settings,
     best_settings_markdown,
-    build_tables,
-    is_grid,
     table_blocks,
     tables_csv,
     tables_markdown,
-    within_ci_count,
     within_ci_headline,
 )
 from independent import numpy_interval

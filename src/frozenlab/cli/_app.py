@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import os
 import sys
+from pathlib import Path
+from typing import Annotated
 
 import typer
 
@@ -15,6 +17,12 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     rich_markup_mode=None,
 )
+
+
+#: The DIR argument of the commands that read a study directory (``report``, ``calibrate``).
+StudyDir = Annotated[Path, typer.Argument(
+    metavar="DIR", help="A study directory (frozenlab run STUDY.toml --out DIR).",
+    show_default=False)]
 
 
 class CLIError(Exception):

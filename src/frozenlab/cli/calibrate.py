@@ -10,14 +10,12 @@ from typing import Annotated
 
 import typer
 
-from ._app import CLIError, app
+from ._app import CLIError, StudyDir, app
 
 
 @app.command()
 def calibrate(
-    directory: Annotated[Path, typer.Argument(
-        metavar="DIR", help="A finished study directory (frozenlab run STUDY.toml --out DIR).",
-        show_default=False)],
+    directory: StudyDir,
     target: Annotated[Path | None, typer.Option(
         "--target", metavar="FILE",
         help="A JSON target with the schema of frozenlab/data/report_tables.json: "

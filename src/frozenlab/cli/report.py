@@ -9,14 +9,12 @@ from typing import Annotated
 
 import typer
 
-from ._app import CLIError, app
+from ._app import CLIError, StudyDir, app
 
 
 @app.command()
 def report(
-    directory: Annotated[Path, typer.Argument(
-        metavar="DIR", help="The study directory (frozenlab run ... --out DIR).",
-        show_default=False)],
+    directory: StudyDir,
     out: Annotated[Path | None, typer.Option(
         "--out", help="Where to write the report. [default: DIR/report]",
         show_default=False)] = None,
@@ -25,13 +23,9 @@ def report(
 ) -> int:
     """Build the report of a study: tables (Markdown, CSV), figures (PNG), GIFs, the report's
     claims checked against the results, report.md and a self-contained report.html."""
-    if not directory.exists():
-        raise CLIError(f"study directory {str(directory)!r} does not exist")
-    if not directory.is_dir():
-        raise CLIError(f"study directory {str(directory)!r} is not a directory")
     from ..report import make_report
 
-    try:
+    try:  # a missing or unreadable directory is one line too (study_dir.check_study_dir)
         built = make_report(directory, out, workers=None, recompute_workers=None)
     except ValueError as exc:
         raise CLIError(str(exc)) from None

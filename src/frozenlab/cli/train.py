@@ -50,15 +50,15 @@ def _step_limit_args(max_steps: str | None, step_cap: int | None):
         raise CLIError(str(exc)) from None
 
 
-def _fmt(value) -> str:
+def value_text(value) -> str:
+    """A summary value as ``frozenlab train`` prints it (and the README's tables show it):
+    ``—`` for none, yes/no, thousands separators, four significant digits."""
     if value is None:
         return "—"
     if isinstance(value, bool):
         return "yes" if value else "no"
     if isinstance(value, float):
-        if abs(value) >= 1e5:
-            return f"{value:,.0f}"
-        return f"{value:.4g}"
+        return f"{value:,.0f}" if abs(value) >= 1e5 else f"{value:.4g}"
     if isinstance(value, int):
         return f"{value:,}"
     return str(value)
@@ -148,7 +148,7 @@ def train(
     table.add_column("metric")
     table.add_column("value", justify="right")
     for key, label in SUMMARY_ROWS:
-        table.add_row(label, _fmt(summary.get(key)))
+        table.add_row(label, value_text(summary.get(key)))
     console.print(table)
     if result.lake is not None and result.model.is_deterministic:
         from ..render import lake_text

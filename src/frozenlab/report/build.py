@@ -16,7 +16,10 @@ from .._files import atomic_write_bytes
 from .._system import available_cores
 from ..calibrate import TargetError, calibrate, shipped_target
 from ..rollout import policy_path
-from .claims import Claim, Evidence, best_settings_by_cell, check_claims
+from .best import best_settings, best_settings_by_cell, is_grid
+from .claim_checks import Claim, Evidence
+from .claims import check_claims
+from .columns import ordered
 from .drawing import Drawer
 from .html import FigureEntry, render_html, render_markdown
 from .plan import plan_figures, sensitivity_figures
@@ -24,16 +27,8 @@ from .reference import ALGORITHMS, LAKES, load_reference
 from .runs import RunReader
 from .source import MemorySource, ResultsSource, StoreSource, open_source
 from .style import DPI
-from .tables import (
-    best_settings,
-    build_tables,
-    is_grid,
-    ordered,
-    table_blocks,
-    table_summaries,
-    tables_csv,
-    tables_markdown,
-)
+from .table_data import build_tables
+from .tables import table_blocks, table_summaries, tables_csv, tables_markdown
 
 __all__ = ["build_report", "make_report", "choose_settings", "ReportBuild", "ResultsSource",
            "StoreSource", "MemorySource"]
@@ -217,7 +212,7 @@ def choose_settings(results: pd.DataFrame) -> dict[tuple[str, str], str]:
     report shows for each (lake, algorithm): the one closest to the report's tables
     (:func:`frozenlab.calibrate.calibrate` with the shipped target) where the report has that
     lake and algorithm, else its best setting by the claims' rule
-    (:func:`frozenlab.report.claims.best_settings_by_cell`: the highest share of seeds that
+    (:func:`frozenlab.report.best.best_settings_by_cell`: the highest share of seeds that
     found a correct policy over the environments, then the highest mean ratio of reaching, then
     the first in grid order). Empty for a study with one setting per (lake, algorithm)."""
     if not is_grid(results):

@@ -1,51 +1,15 @@
 """The report's claims, checked against our results: :func:`check_claims` takes each claim's
 verdict (:mod:`frozenlab.report.claim_checks`, one function per claim) and, for a grid study or
 random lakes, how it fares across them (:mod:`frozenlab.report.robustness`).
-
-The names of both modules are importable from here, so a reader of the claims needs one import.
 """
 
 from __future__ import annotations
 
-from .best import best_settings_by_cell
-from .claim_checks import (
-    CLAIM_CHECKS,
-    NO_DATA,
-    NOT_SUPPORTED,
-    PARTLY,
-    SIMILAR,
-    SUPPORTED,
-    Claim,
-    Evidence,
-    claim_1,
-    claim_2,
-    claim_3,
-    claim_4,
-    claim_5,
-    hole_adjacency,
-)
+from .claim_checks import CLAIM_CHECKS, NO_DATA, Claim, Evidence
 from .reference import claims as reference_claims
-from .robustness import (
-    FRAGILE,
-    REVERSED,
-    ROBUST,
-    SettingsGrid,
-    across_lakes,
-    across_settings,
-    add_robustness,
-    random_lakes,
-)
+from .robustness import SettingsGrid, add_robustness
 
-__all__ = ["check_claims",
-           # the claims one by one (frozenlab.report.claim_checks)
-           "Claim", "Evidence", "CLAIM_CHECKS", "claim_1", "claim_2", "claim_3", "claim_4",
-           "claim_5", "hole_adjacency", "SUPPORTED", "NOT_SUPPORTED", "PARTLY", "NO_DATA",
-           "SIMILAR",
-           # across settings and lakes (frozenlab.report.robustness)
-           "SettingsGrid", "across_settings", "across_lakes", "random_lakes", "add_robustness",
-           "ROBUST", "REVERSED", "FRAGILE",
-           # the best-setting rule the claims are checked at (frozenlab.report.best)
-           "best_settings_by_cell"]
+__all__ = ["check_claims"]
 
 
 def check_claims(evidence: Evidence) -> list[Claim]:

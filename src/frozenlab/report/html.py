@@ -4,7 +4,7 @@ beside it).
 
 Both are printed from the same pieces: the tables (:func:`frozenlab.report.tables.table_blocks`,
 headed by how many of the report's numbers lie inside our intervals), for a grid study the best
-setting per lake, environment and algorithm (:func:`frozenlab.report.tables.best_settings`), the
+setting per lake, environment and algorithm (:func:`frozenlab.report.best.best_settings`), the
 checked claims (:mod:`frozenlab.report.claims`) and the figures (:class:`FigureEntry`).
 
 In the HTML each cell of the report's layout holds our number and, under it, the report's, so
@@ -18,9 +18,9 @@ import base64
 from dataclasses import dataclass
 from html import escape
 
-from .claims import NO_DATA, NOT_SUPPORTED, PARTLY, SUPPORTED, Claim
+from .best import BEST_RULE
+from .claim_checks import NO_DATA, NOT_SUPPORTED, PARTLY, SUPPORTED, Claim
 from .tables import (
-    BEST_RULE,
     INSIDE_MARK,
     OUTSIDE_MARK,
     best_rows,
@@ -90,7 +90,7 @@ def render_markdown(*, title: str, intro: list[str], tables, claims: list[Claim]
                     best=None) -> str:
     """``report.md``: the metrics, the tables (headed by how many of the report's numbers lie
     inside our intervals), the best settings (``best``, a DataFrame from
-    :func:`~frozenlab.report.tables.best_settings`, if given), the claims and links to the
+    :func:`~frozenlab.report.best.best_settings`, if given), the claims and links to the
     figures. ``blocks``: :func:`~frozenlab.report.tables.table_blocks` of ``tables``, if
     already made."""
     out = [f"# {title}", ""]

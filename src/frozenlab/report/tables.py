@@ -3,8 +3,8 @@ the report's single-run numbers, plus the columns the report lacked, and a grid 
 of best settings.
 
 The numbers come from :func:`build_tables` (one tidy table, :mod:`frozenlab.report.table_data`)
-and :func:`best_settings` (:mod:`frozenlab.report.best`, the best-setting rule); both are
-importable from here with the rest of the tables' names. This module prints them:
+and :func:`best_settings` (:mod:`frozenlab.report.best`, the best-setting rule); this module
+prints them:
 :func:`tables_markdown` and :func:`tables_csv` (the report's tables.md and tables.csv),
 :func:`table_blocks` (the cells the HTML and Markdown report lay out), the headline count of
 the report's numbers inside our intervals (:func:`within_ci_headline`), one summary line per
@@ -20,7 +20,7 @@ from typing import cast
 import pandas as pd
 
 from ..algorithms import LABELS
-from .best import BEST_COLUMNS, BEST_RULE, best_settings, best_settings_by_cell, is_grid
+from .best import BEST_COLUMNS, BEST_RULE
 from .columns import is_missing, ordered
 from .reference import ENVIRONMENTS, ROW_LABELS, table_number
 from .table_data import (
@@ -29,38 +29,11 @@ from .table_data import (
     MAIN_METRICS,
     METRIC_LABELS,
     RATIOS,
-    RUNS_SHARE,
-    TABLE_COLUMNS_OUT,
-    build_tables,
-    cell_values,
-    table_keys,
     within_ci_count,
     within_value,
 )
 
 __all__ = [
-    # the numbers (frozenlab.report.table_data)
-    "MAIN_METRICS",
-    "EXTRA_METRICS",
-    "METRIC_LABELS",
-    "RATIOS",
-    "CONDITIONAL",
-    "RUNS_SHARE",
-    "TABLE_COLUMNS_OUT",
-    "table_keys",
-    "cell_values",
-    "build_tables",
-    "within_value",
-    "within_ci_count",
-    # the best settings (frozenlab.report.best)
-    "BEST_COLUMNS",
-    "BEST_RULE",
-    "is_grid",
-    "best_settings",
-    "best_settings_by_cell",
-    # names in the report's order (frozenlab.report.columns)
-    "ordered",
-    # this module: the text
     "INSIDE_MARK",
     "OUTSIDE_MARK",
     "within_ci_headline",

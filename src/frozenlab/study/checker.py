@@ -43,21 +43,17 @@ def key_path(path: str, key) -> str:
     return f"{path}.{text}" if path else text
 
 
+#: The TOML kinds by Python type, in the order they are tried.
+_KINDS = ((bool, "boolean"), (int, "integer"), (float, "number"), (str, "string"),
+          (list, "list"), (dict, "table"))
+
+
 def kind(value) -> str:
     """The kind of a TOML value: ``boolean``, ``integer``, ``number`` (a float), ``string``,
     ``list`` or ``table``; another Python type by its name (a TOML date is ``date``)."""
-    if isinstance(value, bool):
-        return "boolean"
-    if isinstance(value, int):
-        return "integer"
-    if isinstance(value, float):
-        return "number"
-    if isinstance(value, str):
-        return "string"
-    if isinstance(value, list):
-        return "list"
-    if isinstance(value, dict):
-        return "table"
+    for kind_type, name in _KINDS:  # bool before int: True is an int too
+        if isinstance(value, kind_type):
+            return name
     return type(value).__name__
 
 
