@@ -1,4 +1,4 @@
-"""Pictures of the lake: frames as arrays, text, PNGs, GIFs and path figures.
+"""Pictures of the lake: frames as arrays, text, PNGs and GIFs.
 
 The look is the report's: white ice with thin grey grid lines, black holes, a green circle for the
 frisbee (the goal) and a red circle for the robot. Frames are drawn with numpy (circles
