@@ -29,6 +29,7 @@ from frozenlab.calibrate import (
 )
 from frozenlab.cli import main
 from frozenlab.study.store import load_results
+from helpers import finished_study, frozenlab_cmd, one_line_error
 from independent import numpy_interval
 
 ALGORITHMS = ("mc", "sarsa", "q_learning")
@@ -49,7 +50,7 @@ STUDY = """\
 
 
 @pytest.fixture(scope="module")
-def grid(tmp_path_factory, finished_study):
+def grid(tmp_path_factory):
     """A finished grid study: 4x4 × 3 environments × 3 algorithms × 3 settings × 3 seeds."""
     return finished_study(tmp_path_factory.mktemp("calibrate"), STUDY)
 
@@ -337,7 +338,7 @@ def bad_files(tmp_path):
         yield name, path, expected
 
 
-def test_bad_targets_get_one_line(grid, tmp_path, capsys, one_line_error):
+def test_bad_targets_get_one_line(grid, tmp_path, capsys):
     names = []
     for name, path, expected in bad_files(tmp_path):
         code, out, err = run_cli(["calibrate", grid, "--target", path], capsys)
@@ -350,7 +351,7 @@ def test_bad_targets_get_one_line(grid, tmp_path, capsys, one_line_error):
     assert len(names) == 15
 
 
-def test_bad_study_directories_get_one_line(grid, tmp_path, capsys, one_line_error):
+def test_bad_study_directories_get_one_line(grid, tmp_path, capsys):
     (tmp_path / "empty").mkdir()
     (tmp_path / "file.txt").write_text("x")
     unfinished = tmp_path / "unfinished"
@@ -366,7 +367,7 @@ def test_bad_study_directories_get_one_line(grid, tmp_path, capsys, one_line_err
         assert expected in one_line_error(err), directory
 
 
-def test_the_command_in_a_subprocess(grid, tmp_path, frozenlab_cmd, one_line_error):
+def test_the_command_in_a_subprocess(grid, tmp_path):
     done = subprocess.run(frozenlab_cmd("calibrate", str(grid), "--target",
                                         str(tmp_path / "nope.json")),
                           capture_output=True, text=True)

@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from frozenlab.cli import main
+from helpers import one_line_error, snapshot
 
 CORPUS = Path(__file__).parent / "corpus" / "cli_args.txt"
 ROWS = [
@@ -22,7 +23,7 @@ ROWS = [
 
 
 @pytest.mark.parametrize("kind,args", ROWS, ids=[f"{k}:{a}" for k, a in ROWS])
-def test_cli_input(kind, args, tmp_path, capsys, one_line_error, snapshot):
+def test_cli_input(kind, args, tmp_path, capsys):
     work = tmp_path / "work"
     work.mkdir()
     ro = tmp_path / "ro"

@@ -14,6 +14,7 @@ from PIL import Image
 from frozenlab import render, rollout
 from frozenlab.cli import main
 from frozenlab.window import LakeWindow
+from helpers import one_line_error
 
 FROZENLAB = Path(sys.executable).with_name("frozenlab")
 
@@ -66,8 +67,7 @@ def test_show_a_map_file(tmp_path, capsys):
         (["--policy", "{bad}"], "--policy"),
     ],
 )
-def test_show_bad_input_is_one_line_and_writes_nothing(args, fragment, tmp_path, capsys,
-                                                       one_line_error):
+def test_show_bad_input_is_one_line_and_writes_nothing(args, fragment, tmp_path, capsys):
     bad = tmp_path / "bad.txt"
     bad.write_text("SFX\nFFG\n")
     args = [a.format(dir=tmp_path, bad=bad) for a in args]
@@ -78,7 +78,7 @@ def test_show_bad_input_is_one_line_and_writes_nothing(args, fragment, tmp_path,
     assert sorted(tmp_path.iterdir()) == before
 
 
-def test_show_unwritable_out(tmp_path, capsys, one_line_error):
+def test_show_unwritable_out(tmp_path, capsys):
     locked = tmp_path / "locked"
     locked.mkdir()
     locked.chmod(0o500)
@@ -125,7 +125,7 @@ def test_show_policy_draws_the_greedy_path(run_file, tmp_path, capsys):
         assert g.n_frames == len(states)
 
 
-def test_show_policy_json_and_map_mismatch(run_file, tmp_path, capsys, one_line_error):
+def test_show_policy_json_and_map_mismatch(run_file, tmp_path, capsys):
     path, _ = run_file
     out = tmp_path / "p.png"
     assert main(["show", "--policy", str(path), "--out", str(out), "--json"]) == 0
@@ -149,7 +149,7 @@ def test_real_script(tmp_path):
 
 
 # ---------------------------------------------------------------------------- play
-def test_play_bad_input(capsys, one_line_error):
+def test_play_bad_input(capsys):
     assert main(["play", "--map", "nope"]) == 1
     assert "map 'nope'" in one_line_error(capsys.readouterr().err)
     assert main(["play", "--slip", "2"]) == 1
@@ -158,7 +158,7 @@ def test_play_bad_input(capsys, one_line_error):
     assert "--actions 'some'" in one_line_error(capsys.readouterr().err)
 
 
-def test_play_without_a_display(monkeypatch, capsys, one_line_error):
+def test_play_without_a_display(monkeypatch, capsys):
     monkeypatch.delenv("DISPLAY", raising=False)
     assert main(["play"]) == 1
     assert "cannot open a window" in one_line_error(capsys.readouterr().err)

@@ -9,6 +9,7 @@ import pytest
 from frozenlab import train
 from frozenlab.cli import main
 from frozenlab.training import TrainingResult
+from helpers import assert_same_bits, one_line_error
 
 
 def test_train_json_matches_the_api(capsys):
@@ -20,7 +21,7 @@ def test_train_json_matches_the_api(capsys):
         assert printed[key] == direct[key]
 
 
-def test_train_table_and_save(tmp_path, capsys, assert_same_bits):
+def test_train_table_and_save(tmp_path, capsys):
     out = tmp_path / "run.npz"
     assert main(["train", "-a", "q-learning", "-n", "500", "--rewards", "reshaped",
                  "--actions", "valid", "--save", str(out)]) == 0
@@ -46,7 +47,7 @@ def test_train_table_and_save(tmp_path, capsys, assert_same_bits):
     (["--save", "/nonexistent-dir/run.npz"], "does not exist"),
     (["--episodes", "many"], "Invalid value for '--episodes'"),
 ])
-def test_bad_input_one_line(args, needle, capsys, tmp_path, one_line_error):
+def test_bad_input_one_line(args, needle, capsys, tmp_path):
     code = main(["train", "-n", "5", *args])
     err = capsys.readouterr().err
     assert code != 0

@@ -13,6 +13,7 @@ from frozenlab.cli import main
 from frozenlab.study.config import parse_study, read_study, run_id
 from frozenlab.study.fitted import fitted_study_toml, toml_value
 from frozenlab.study.store import load_results, load_study
+from helpers import finished_study, one_line_error
 
 STUDY = """\
     seeds = 2
@@ -40,7 +41,7 @@ STUDY = """\
 
 
 @pytest.fixture(scope="module")
-def grid(tmp_path_factory, finished_study):
+def grid(tmp_path_factory):
     return finished_study(tmp_path_factory.mktemp("fitted"), STUDY)
 
 
@@ -98,7 +99,7 @@ def test_the_command_writes_a_study_that_grows_the_grids_runs(grid, tmp_path, ca
     assert "--write-study fitted.toml --seeds 3 --name mine-fitted" in text
 
 
-def test_bad_choices_and_paths_are_refused(grid, tmp_path, capsys, one_line_error):
+def test_bad_choices_and_paths_are_refused(grid, tmp_path, capsys):
     study = load_study(grid)
     choices = _choices(study)
     with pytest.raises(ValueError, match="has no setting 'nope'"):

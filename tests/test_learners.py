@@ -16,6 +16,7 @@ from frozenlab.algorithms.arguments import Env, prepare
 from frozenlab.model import CONTINUE, GOAL
 from frozenlab.planning import value_iteration
 from frozenlab.schedules import Schedule
+from helpers import assert_same_bits
 
 
 def chain(n_states=3, step=-0.1, goal=1.0, stay=0.0, goal_next=None):
@@ -262,7 +263,7 @@ def test_q_learning_finds_the_18_step_path_on_10x10():
 
 # ----------------------------------------------------------------------------- reproducibility
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
-def test_same_seed_same_bits(algorithm, assert_same_bits):
+def test_same_seed_same_bits(algorithm):
     kw = dict(episodes=500, gamma=0.95, rewards="reshaped", slip=0.1)
     a, b = train(algorithm, "4x4", seed=5, **kw), train(algorithm, "4x4", seed=5, **kw)
     c = train(algorithm, "4x4", seed=6, **kw)

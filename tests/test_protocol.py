@@ -24,6 +24,7 @@ from frozenlab.study.compute import compute_result
 from frozenlab.study.config import StudyError, parse_study, read_study, run_id, train_kwargs
 from frozenlab.study.runner import run_study
 from frozenlab.study.store import load_results, load_run
+from helpers import one_line_error, write_study
 
 TIMING = ("elapsed_seconds", "steps_per_second")
 
@@ -172,7 +173,7 @@ def test_step_limit_moves_and_label():
     assert (StepLimit(None, 300).moves, StepLimit(None, 300).label) == (300, "none")
 
 
-def test_one_bound_for_train_the_env_studies_and_the_command_line(capsys, one_line_error):
+def test_one_bound_for_train_the_env_studies_and_the_command_line(capsys):
     too_many = MAX_EPISODE_STEPS + 1
     needle = f"expected an integer from 1 to {MAX_EPISODE_STEPS}"
     for make in (lambda **kw: train("q_learning", "4x4", episodes=5, **kw), FrozenLakeEnv):
@@ -269,7 +270,7 @@ def test_cli_max_steps_none(capsys):
      '--step-cap: applies only without a step limit (--max-steps "none"), got 50 with '
      "--max-steps 80"),
 ])
-def test_cli_bad_limits_one_line(args, needle, capsys, one_line_error):
+def test_cli_bad_limits_one_line(args, needle, capsys):
     assert main(["train", "-n", "5", *args]) != 0
     assert needle in one_line_error(capsys.readouterr().err)
 
@@ -359,7 +360,7 @@ def test_study_bad_limits(text, expected):
     assert "\n" not in str(info.value)
 
 
-def test_a_study_under_the_protocol_runs_and_stores_its_cuts(tmp_path, write_study):
+def test_a_study_under_the_protocol_runs_and_stores_its_cuts(tmp_path):
     text = textwrap.dedent("""
         name = "cuts"
         seeds = 2

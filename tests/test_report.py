@@ -46,6 +46,7 @@ from frozenlab.report.reference import (
     table_number,
 )
 from frozenlab.report.table_data import build_tables, table_keys
+from helpers import one_line_error
 
 VARIANTS = {"original": {"rewards": "original", "actions": "all"},
             "reshaped": {"rewards": "reshaped", "actions": "all"},
@@ -606,8 +607,7 @@ def test_report_command_on_a_stored_study(study_dir, capsys):
     assert len(list((out / "figures").glob("*.png"))) == 9 + 3 + 3 + 3 + 1
 
 
-def test_ctrl_c_in_the_report_says_interrupted(study_dir, tmp_path, capsys, monkeypatch,
-                                               one_line_error):
+def test_ctrl_c_in_the_report_says_interrupted(study_dir, tmp_path, capsys, monkeypatch):
     """Ctrl-C while the report is built: status 130 and one line, no traceback (Typer turns
     the KeyboardInterrupt into an exit status)."""
     import frozenlab.report

@@ -12,6 +12,7 @@ import pytest
 from frozenlab.calibrate import calibrate, shipped_target
 from frozenlab.report import choose_settings, make_report
 from frozenlab.study.store import load_results
+from helpers import finished_study
 
 STUDY = """\
     seeds = 3
@@ -36,7 +37,7 @@ STUDY = """\
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory, finished_study):
+def built(tmp_path_factory):
     out = finished_study(tmp_path_factory.mktemp("grid-report"), STUDY)
     return out, make_report(out, workers=1)
 

@@ -23,6 +23,7 @@ from frozenlab.report import MemorySource, StoreSource
 from frozenlab.report import figures as fig_mod
 from frozenlab.report.runs import FIG11_COLUMNS, RUN_COLUMNS, RunReader
 from frozenlab.study import read_study, run_study, store
+from helpers import write_study
 
 STUDY = textwrap.dedent("""
     name = "speed-paths"
@@ -49,7 +50,7 @@ def _quiet(line):
 
 
 @pytest.fixture(scope="module")
-def stores(tmp_path_factory, write_study):
+def stores(tmp_path_factory):
     """The study run twice: with full traces and with binned curves only."""
     tmp = tmp_path_factory.mktemp("speed")
     study = read_study(write_study(tmp, STUDY, "study.toml"))

@@ -29,6 +29,7 @@ from frozenlab.cli import main
 from frozenlab.study.config import read_study, run_id
 from frozenlab.study.runner import run_study
 from frozenlab.study.store import CorruptRun, read_run_ids
+from helpers import assert_same_runs, frozenlab_cmd, one_line_error, snapshot, write_study
 
 CORPUS = Path(__file__).parent / "corpus" / "studies"
 FAULT_STUDY = """\
@@ -53,7 +54,7 @@ N_FAULT_RUNS = 2 * 2 * 3 * 3
 
 
 @pytest.fixture(scope="module")
-def fault_study(tmp_path_factory, write_study):
+def fault_study(tmp_path_factory):
     return write_study(tmp_path_factory.mktemp("study"), FAULT_STUDY, "faults.toml")
 
 
@@ -75,7 +76,7 @@ def _held(out: Path) -> list[str]:
 
 
 @pytest.fixture
-def assert_same_as_reference(reference, assert_same_runs):
+def assert_same_as_reference(reference):
     """Every run there once, in batch files only, bit-identical to the reference, and no
     partial file left."""
     def check(out: Path) -> None:
@@ -141,7 +142,7 @@ def _startup_seconds(cmd: list[str]) -> float:
 
 
 @pytest.mark.slow
-def test_sigkill_at_random_moments_then_resume(fault_study, reference, tmp_path, frozenlab_cmd,
+def test_sigkill_at_random_moments_then_resume(fault_study, reference, tmp_path,
                                                assert_same_as_reference, record_property):
     """Six SIGKILLs: two during start-up, four during the runs (batches being computed and
     written by this process and a worker); then a resume. The moments are random but scaled to
@@ -195,8 +196,7 @@ def test_sigkill_at_random_moments_then_resume(fault_study, reference, tmp_path,
 
 # --------------------------------------------------------------------------- Ctrl-C
 @pytest.mark.slow
-def test_ctrl_c_keeps_finished_runs_and_exits_130(fault_study, tmp_path, frozenlab_cmd,
-                                                  one_line_error, assert_same_as_reference):
+def test_ctrl_c_keeps_finished_runs_and_exits_130(fault_study, tmp_path, assert_same_as_reference):
     out = tmp_path / "out"
     cmd = frozenlab_cmd("run", str(fault_study), "--out", str(out), "--workers", "2", "--quiet")
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -221,8 +221,7 @@ def test_ctrl_c_keeps_finished_runs_and_exits_130(fault_study, tmp_path, frozenl
 
 # --------------------------------------------------------------------------- two runners
 @pytest.mark.slow
-def test_second_concurrent_run_is_refused(fault_study, tmp_path, capsys, frozenlab_cmd,
-                                          one_line_error, assert_same_as_reference):
+def test_second_concurrent_run_is_refused(fault_study, tmp_path, capsys, assert_same_as_reference):
     out = tmp_path / "out"
     first = subprocess.Popen(frozenlab_cmd("run", str(fault_study), "--out", str(out),
                                            "--workers", "2", "--quiet"),
@@ -242,8 +241,7 @@ def test_second_concurrent_run_is_refused(fault_study, tmp_path, capsys, frozenl
     assert_same_as_reference(out)
 
 
-def test_held_lock_refuses_and_changes_nothing(fault_study, reference, tmp_path, capsys,
-                                               one_line_error, snapshot):
+def test_held_lock_refuses_and_changes_nothing(fault_study, reference, tmp_path, capsys):
     out = tmp_path / "out"
     shutil.copytree(reference[0], out)
     before = snapshot(out)
@@ -274,7 +272,7 @@ def _silently_changed(path: Path) -> None:
 
 
 def test_damaged_batch_files_are_recomputed(fault_study, reference, tmp_path, capsys,
-                                            snapshot, assert_same_as_reference):
+                                            assert_same_as_reference):
     out = tmp_path / "out"
     shutil.copytree(reference[0], out)
     files = _batches(out)
@@ -309,8 +307,7 @@ def test_damaged_batch_files_are_recomputed(fault_study, reference, tmp_path, ca
 
 
 # --------------------------------------------------------------------------- refused directories
-def test_directory_of_another_study_is_refused(fault_study, reference, tmp_path, capsys,
-                                               one_line_error, snapshot):
+def test_directory_of_another_study_is_refused(fault_study, reference, tmp_path, capsys):
     out = tmp_path / "out"
     shutil.copytree(reference[0], out)
     before = snapshot(out)
@@ -328,8 +325,7 @@ def test_directory_of_another_study_is_refused(fault_study, reference, tmp_path,
     assert snapshot(out) == before
 
 
-def test_directory_of_an_older_frozenlab_is_refused(fault_study, reference, tmp_path, capsys,
-                                                   one_line_error, snapshot):
+def test_directory_of_an_older_frozenlab_is_refused(fault_study, reference, tmp_path, capsys):
     """A directory written by the one-file-per-run store (study.json format 1) is refused by
     run and by report, with nothing written."""
     out = tmp_path / "out"
@@ -345,7 +341,7 @@ def test_directory_of_an_older_frozenlab_is_refused(fault_study, reference, tmp_
     assert snapshot(out) == before
 
 
-def test_non_study_directory_is_refused(fault_study, tmp_path, capsys, one_line_error, snapshot):
+def test_non_study_directory_is_refused(fault_study, tmp_path, capsys):
     out = tmp_path / "home"
     out.mkdir()
     (out / "notes.txt").write_text("mine")
@@ -356,7 +352,7 @@ def test_non_study_directory_is_refused(fault_study, tmp_path, capsys, one_line_
 
 
 @pytest.mark.parametrize("where", ["under_a_file", "is_a_file", "proc", "read_only"])
-def test_unwritable_output_directory(where, fault_study, tmp_path, capsys, one_line_error):
+def test_unwritable_output_directory(where, fault_study, tmp_path, capsys):
     if where == "under_a_file":
         (tmp_path / "file").write_text("x")
         out = tmp_path / "file" / "out"
@@ -399,7 +395,7 @@ def test_corpus_is_large_enough(record_property):
 
 
 @pytest.mark.parametrize("path", _corpus())
-def test_corpus_input(path, tmp_path, capsys, one_line_error):
+def test_corpus_input(path, tmp_path, capsys):
     expect = _header(path)
     out = tmp_path / "out"
     code = main(["run", str(path), "--out", str(out), "--workers", "1", "--json"])
@@ -444,7 +440,7 @@ BAD_ARGS = [
 @pytest.mark.parametrize("argv, message", [
     pytest.param(a, m, id=f"{i + 1:02d}of{len(BAD_ARGS)}-{'_'.join(a[2:4] or a[:1])}")
     for i, (a, m) in enumerate(BAD_ARGS)])
-def test_bad_command_line(argv, message, tmp_path, capsys, one_line_error):
+def test_bad_command_line(argv, message, tmp_path, capsys):
     study = CORPUS / "ok_minimal.toml"
     out = tmp_path / "out"
     fill = {"{study}": str(study), "{out}": str(out), "{missing}": str(tmp_path / "no.toml"),

@@ -28,6 +28,7 @@ from frozenlab.study.config import (
     setting_label,
     train_kwargs,
 )
+from helpers import one_line_error
 
 CORPUS = Path(__file__).parent / "corpus" / "studies"
 
@@ -566,7 +567,7 @@ BAD_FOR_CLI = {
 
 
 @pytest.mark.parametrize("name", sorted(BAD_FOR_CLI))
-def test_bad_grid_on_the_command_line(name, tmp_path, capsys, one_line_error):
+def test_bad_grid_on_the_command_line(name, tmp_path, capsys):
     from frozenlab.cli import main
 
     text, message = BAD_FOR_CLI[name]

@@ -24,6 +24,7 @@ from frozenlab.cli import main
 from frozenlab.study.config import parse_study, run_id
 from frozenlab.study.runner import run_study
 from frozenlab.study.store import load_run, run_config
+from helpers import assert_same_runs, skip_or_fail, write_study
 
 pytestmark = [pytest.mark.ray, pytest.mark.slow]
 
@@ -43,7 +44,7 @@ STUDY = textwrap.dedent("""
 
 
 @pytest.fixture(scope="module")
-def ray(skip_or_fail):
+def ray():
     try:
         import ray
     except ModuleNotFoundError:
@@ -55,8 +56,7 @@ def _names(out: Path) -> set[str]:
     return {p.name for p in (out / "runs").glob("batch-*.parquet")}
 
 
-def test_ray_backend_is_bit_identical_to_local(ray, tmp_path, capsys, write_study,
-                                               assert_same_runs):
+def test_ray_backend_is_bit_identical_to_local(ray, tmp_path, capsys):
     path = write_study(tmp_path, STUDY, "ray.toml")
     study = parse_study(STUDY)
     local = run_study(study, tmp_path / "local", workers=2, notice=lambda line: None,
@@ -80,7 +80,7 @@ def test_ray_backend_is_bit_identical_to_local(ray, tmp_path, capsys, write_stud
     assert again.computed == 0 and again.skipped == 12
 
 
-def test_ray_already_initialized_is_used_and_left_running(ray, tmp_path, assert_same_runs):
+def test_ray_already_initialized_is_used_and_left_running(ray, tmp_path):
     study = parse_study(STUDY.replace("seeds = [0, 7]", "seeds = [7]"))
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
@@ -125,7 +125,7 @@ def _ours(marker: str) -> list[int]:
 
 
 @pytest.fixture
-def ray_cluster(ray, skip_or_fail):
+def ray_cluster(ray):
     """A head and a second node on this machine, on free loopback ports, in a temp dir of their
     own; stopped afterwards by signalling only the processes of this cluster (``ray stop``
     would stop every Ray on the machine)."""
@@ -170,8 +170,7 @@ def ray_cluster(ray, skip_or_fail):
         shutil.rmtree(temp, ignore_errors=True)
 
 
-def test_address_of_a_two_node_cluster(ray, ray_cluster, tmp_path, capsys, write_study,
-                                       assert_same_runs):
+def test_address_of_a_two_node_cluster(ray, ray_cluster, tmp_path, capsys):
     ray.init(address=ray_cluster, include_dashboard=False, log_to_driver=False)
     try:
         assert sum(n["Alive"] for n in ray.nodes()) == 2

@@ -31,6 +31,7 @@ from frozenlab.study.store import (
     read_run_ids,
     run_config,
 )
+from helpers import assert_same_runs, frozenlab_cmd, one_line_error, snapshot, write_study
 
 STUDY = textwrap.dedent("""
     name = "tiny"
@@ -71,7 +72,7 @@ def _mtimes(out):
 
 
 @pytest.fixture(scope="module")
-def finished(tmp_path_factory, write_study):
+def finished(tmp_path_factory):
     """The tiny study, run once in this process (binned curves, the default)."""
     tmp = tmp_path_factory.mktemp("finished")
     study = read_study(write_study(tmp, STUDY, "tiny.toml"))
@@ -227,7 +228,7 @@ def test_resume_skips_finished_runs(finished, tmp_path):
         {k: v for k, v in mtimes.items() if k in after and k != victim.name}
 
 
-def test_more_seeds_grow_the_same_study(tmp_path, write_study):
+def test_more_seeds_grow_the_same_study(tmp_path):
     """... and a reader held across the growth finds the new runs (its index is built again
     when a run is not in it) and reads what a call without a reader reads."""
     path = write_study(tmp_path, STUDY, "tiny.toml")
@@ -250,8 +251,7 @@ def test_more_seeds_grow_the_same_study(tmp_path, write_study):
     assert len(frozenlab.load_results(out)) == N_RUNS
 
 
-def test_new_cells_grow_the_study_and_a_lost_cell_is_refused(tmp_path, write_study, capsys,
-                                                            one_line_error, snapshot):
+def test_new_cells_grow_the_study_and_a_lost_cell_is_refused(tmp_path, capsys):
     """Adding an environment, an algorithm and a hyperparameter value (a new cell each) computes
     only the new runs; a study without one of the stored cells is refused, changing nothing."""
     out = tmp_path / "out"
@@ -310,7 +310,7 @@ GRID = textwrap.dedent("""
 """)
 
 
-def test_a_grid_runs_grows_and_keeps_its_run_ids(tmp_path, assert_same_runs):
+def test_a_grid_runs_grows_and_keeps_its_run_ids(tmp_path):
     """A grid study: every run equals train() with its own values, load_results has one
     setting per grid point; adding a value to a fixed hyperparameter (gamma 0.9 becomes
     [0.9, 0.99]) relabels the stored settings, keeps their run ids and computes only the new
@@ -374,7 +374,7 @@ def test_make_batches():
 
 
 @pytest.mark.slow
-def test_worker_processes_give_the_same_bits(finished, tmp_path, assert_same_runs):
+def test_worker_processes_give_the_same_bits(finished, tmp_path):
     study, ref, _ = finished
     report = run_study(study, tmp_path / "pool", workers=2, notice=_quiet)
     assert report.computed == N_RUNS and report.workers == 2
@@ -391,7 +391,7 @@ def test_progress_bar_survives_captured_output(tmp_path, capsys):
 
 
 # --------------------------------------------------------------------------- the commands
-def test_cli_run_prints_summary_and_json(tmp_path, capsys, write_study):
+def test_cli_run_prints_summary_and_json(tmp_path, capsys):
     path = write_study(tmp_path, STUDY, "tiny.toml")
     out = tmp_path / "out"
     assert main(["run", str(path), "--out", str(out), "--workers", "1", "--seeds", "1"]) == 0
@@ -407,7 +407,7 @@ def test_cli_run_prints_summary_and_json(tmp_path, capsys, write_study):
     assert capsys.readouterr().out == ""
 
 
-def test_cli_traces_option(tmp_path, capsys, write_study, one_line_error):
+def test_cli_traces_option(tmp_path, capsys):
     path = write_study(tmp_path, STUDY.replace("seeds = 2", "seeds = 1"), "tiny.toml")
     out = tmp_path / "out"
     assert main(["run", str(path), "--out", str(out), "--workers", "1", "--traces", "full",
@@ -435,7 +435,7 @@ def test_cli_reproduce_runs_the_builtin_study(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_python_dash_m_frozenlab(tmp_path, write_study, frozenlab_cmd):
+def test_python_dash_m_frozenlab(tmp_path):
     path = write_study(tmp_path, STUDY.replace("seeds = 2", "seeds = 1"), "tiny.toml")
     env = {**os.environ, "PYTHONWARNINGS": "ignore"}
     proc = subprocess.run(frozenlab_cmd("run", str(path), "--out", str(tmp_path / "out"),
