@@ -52,3 +52,27 @@ def test_bad_input_one_line(args, needle, capsys, tmp_path):
     err = capsys.readouterr().err
     assert code != 0
     assert needle in one_line_error(err)
+
+
+def test_version_is_the_installed_one(capsys):
+    from importlib.metadata import version
+
+    import frozenlab
+
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out == f"frozenlab {version('frozenlab')}\n"
+    assert frozenlab.__version__ == version("frozenlab")
+    assert "annotations" not in dir(frozenlab)  # no __future__ name among the package's
+
+
+def test_rewards_as_text_are_read_once_for_train_and_the_command_line():
+    from frozenlab.model import resolve_rewards
+
+    assert resolve_rewards("10,-5,-0.1") == (10.0, -5.0, -0.1)
+    for bad in ("10,-5", "10,x,0", "1,nan,0", "1,2,3,4"):
+        with pytest.raises(ValueError, match=r"^rewards: expected 'original', 'reshaped' or "
+                                             r"three finite numbers GOAL,HOLE,STEP, got "):
+            resolve_rewards(bad)
+    text = train("q_learning", "4x4", episodes=30, seed=1, rewards="10,-5,-0.1")
+    triple = train("q_learning", "4x4", episodes=30, seed=1, rewards=(10, -5, -0.1))
+    assert text.config == triple.config and text.q.tobytes() == triple.q.tobytes()

@@ -5,7 +5,7 @@ variants). No kernel is compiled at import: numba compiles (or loads from its ca
 learner's kernel on its first call.
 """
 
-from __future__ import annotations
+from importlib.metadata import version as _installed_version
 
 from .env import FrozenLakeEnv, register_envs
 from .maps import LakeMap, MapError
@@ -14,7 +14,8 @@ from .planning import evaluate_policy, value_iteration
 from .study.store import load_results
 from .training import TrainingResult, train
 
-__version__ = "0.1.0"
+__version__ = _installed_version("frozenlab")  # pyproject.toml's, as installed
+del _installed_version
 
 __all__ = [
     "FrozenLakeEnv",

@@ -57,7 +57,17 @@ Rewards = str | tuple[float, float, float]
 
 
 def resolve_rewards(rewards) -> tuple[float, float, float]:
-    """``"original"``, ``"reshaped"`` or a ``(goal, hole, step)`` triple of finite numbers."""
+    """``"original"``, ``"reshaped"``, a ``(goal, hole, step)`` triple of finite numbers, or the
+    triple as text, ``"GOAL,HOLE,STEP"`` (as ``--rewards`` takes it: ``"10,-1,-0.01"``)."""
+    if isinstance(rewards, str) and "," in rewards:
+        try:
+            triple = tuple(float(part) for part in rewards.split(","))
+        except ValueError:
+            triple = ()
+        if len(triple) == 3 and all(math.isfinite(v) for v in triple):
+            return triple  # type: ignore[return-value]
+        raise ValueError(f"rewards: expected 'original', 'reshaped' or three finite numbers "
+                         f"GOAL,HOLE,STEP, got {rewards!r}")
     if isinstance(rewards, str):
         try:
             return REWARD_SCHEMES[rewards]

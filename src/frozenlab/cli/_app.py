@@ -19,6 +19,23 @@ app = typer.Typer(
 )
 
 
+def _print_version(asked: bool) -> None:
+    if asked:
+        from importlib.metadata import version
+
+        typer.echo(f"frozenlab {version('frozenlab')}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _options(
+    version: Annotated[bool, typer.Option(
+        "--version", callback=_print_version, is_eager=True,
+        help="Print the installed version and exit.")] = False,
+) -> None:
+    """Options before the command (``frozenlab --version``)."""
+
+
 #: The DIR argument of the commands that read a study directory (``report``, ``calibrate``).
 StudyDir = Annotated[Path, typer.Argument(
     metavar="DIR", help="A study directory (frozenlab run STUDY.toml --out DIR).",

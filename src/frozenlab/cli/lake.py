@@ -26,18 +26,9 @@ RewardsOpt = Annotated[
 
 
 def _rewards(text: str) -> tuple[float, float, float]:
-    """``original``, ``reshaped`` or ``goal,hole,step``."""
-    if "," in text:
-        parts = text.split(",")
-        try:
-            values = tuple(float(p) for p in parts)
-        except ValueError:
-            raise CLIError(f"--rewards {text!r}: expected original, reshaped or three numbers "
-                           "GOAL,HOLE,STEP") from None
-    else:
-        values = text
+    """``original``, ``reshaped`` or ``goal,hole,step``, read by :func:`resolve_rewards`."""
     try:
-        return resolve_rewards(values)
+        return resolve_rewards(text)
     except ValueError:
         raise CLIError(f"--rewards {text!r}: expected original, reshaped or three finite "
                        "numbers GOAL,HOLE,STEP") from None

@@ -16,16 +16,15 @@ if TYPE_CHECKING:
 
 
 def _rewards_arg(text: str) -> Rewards:
-    if text in ("original", "reshaped"):
-        return text
+    """``--rewards`` checked by the one reader, :func:`frozenlab.model.resolve_rewards`."""
+    from ..model import resolve_rewards
+
     try:
-        parts = [float(p) for p in text.split(",")]
+        resolve_rewards(text)
     except ValueError:
-        parts = []
-    if len(parts) != 3:
-        raise CLIError(f"--rewards: expected original, reshaped or GOAL,HOLE,STEP, got {text!r}")
-    goal, hole, step = parts
-    return goal, hole, step
+        raise CLIError(f"--rewards: expected original, reshaped or GOAL,HOLE,STEP, got "
+                       f"{text!r}") from None
+    return text
 
 
 def _step_limit_args(max_steps: str | None, step_cap: int | None):
