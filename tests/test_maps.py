@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gymnasium as gym
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -104,3 +105,13 @@ def test_large_rectangular_lake_generates_fast():
     lake = LakeMap.random((200, 150), 0.25, seed=1)
     assert lake.shape == (200, 150) and lake.n_holes == round(0.25 * 200 * 150)
     assert lake.shortest_path_length() >= 348
+
+
+def test_builtin_8x8_is_gymnasiums():
+    from gymnasium.envs.toy_text.frozen_lake import MAPS
+
+    lake = LakeMap.builtin("8x8")
+    assert list(lake.rows) == list(MAPS["8x8"]) and LakeMap.resolve("8x8") == lake
+    env = gym.make("FrozenLake-v1", map_name="8x8", is_slippery=False)
+    desc = ["".join(c.decode() for c in row) for row in env.unwrapped.desc]
+    assert list(lake.rows) == desc

@@ -101,9 +101,12 @@ class LakeMap:
 
     @classmethod
     def builtin(cls, name: str) -> LakeMap:
-        """The built-in maps: ``"4x4"`` (the report's Figure 1) and ``"10x10"``."""
+        """The built-in maps: ``"4x4"`` (the report's Figure 1), ``"8x8"`` (Gymnasium's
+        ``FrozenLake-v1`` with ``map_name="8x8"``) and ``"10x10"``."""
         if name == "4x4":
             return cls(("SFFF", "FHFH", "FFFH", "HFFG"))
+        if name == "8x8":
+            return cls(GYMNASIUM_8X8)
         if name == "10x10":
             text = resources.files("frozenlab").joinpath("data/10x10.txt").read_text()
             return cls.parse(text)
@@ -236,7 +239,10 @@ class LakeMap:
         return (LakeMap, (self._rows,))
 
 
-BUILTIN_NAMES = ("4x4", "10x10")
+BUILTIN_NAMES = ("4x4", "8x8", "10x10")
+#: Gymnasium's 8x8 map (``FrozenLake-v1``, ``map_name="8x8"``), as users know it.
+GYMNASIUM_8X8 = ("SFFFFFFF", "FFFFFFFF", "FFFHFFFF", "FFFFFHFF", "FFFHFFFF", "FHHFFFHF",
+                 "FHFFHFHF", "FFFHFFFG")
 
 
 def _shape_arg(size) -> tuple[int, int]:

@@ -16,7 +16,7 @@ from ._app import CLIError, app
 
 MapOpt = Annotated[
     str | None,
-    typer.Option("--map", help="Built-in map (4x4, 10x10) or a file of S/F/H/G rows "
+    typer.Option("--map", help="Built-in map (4x4, 8x8, 10x10) or a file of S/F/H/G rows "
                  "[default: 4x4]."),
 ]
 RewardsOpt = Annotated[

@@ -82,7 +82,7 @@ SUMMARY_ROWS = [
 def train(
     algorithm: str = typer.Option("q-learning", "--algorithm", "-a",
                                   help="mc | sarsa | q-learning | expected-sarsa | double-q"),
-    map: str = typer.Option("4x4", "--map", "-m", help="4x4, 10x10 or a map file"),
+    map: str = typer.Option("4x4", "--map", "-m", help="4x4, 8x8, 10x10 or a map file"),
     rewards: str = typer.Option("original", help="original | reshaped | GOAL,HOLE,STEP"),
     actions: str = typer.Option("all", help="all | valid"),
     slip: float = typer.Option(0.0, help="probability of sliding sideways (0 = deterministic)"),
