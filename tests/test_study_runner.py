@@ -284,6 +284,7 @@ def test_new_cells_grow_the_study_and_a_lost_cell_is_refused(tmp_path, capsys):
     assert main(["run", str(changed), "--out", str(out), "--workers", "1"]) == 1
     line = one_line_error(capsys.readouterr().err)
     assert "holds results of a different study" in line and "9 of its 9 cells" in line
+    assert "with gamma 0.95 where this study has 0.9" in line and "..." not in line, line
     assert snapshot(out) == snap
     # so is a study with fewer cells
     assert main(["run", str(write_study(tmp_path, small, "small.toml")), "--out", str(out),

@@ -15,6 +15,7 @@ from pathlib import Path
 from .._files import atomic_write_text
 from .batches import FORMAT, RUNS, batch_files, fsync_dir, read_batch, read_run_ids, write_batch
 from .config import STUDY_FORMAT, TRACES, Study, canonical_json
+from .ids import setting_label
 from .records import CorruptRun, StoreError, run_config
 
 __all__ = ["ResultsStore", "load_study"]
@@ -73,7 +74,8 @@ class ResultsStore:
         if missing:
             raise StoreError(
                 f"{where} holds results of a different study ({name!r}: {len(missing)} of its "
-                f"{len(cells)} cells are not in this study, e.g. {_describe(missing[0])}); a "
+                f"{len(cells)} cells are not in this study, e.g. "
+                f"{_describe(missing[0], list(self.study.cells))}); a "
                 "directory grows by new grid values and seeds only; use another --out or "
                 "remove it")
         return old
@@ -183,12 +185,30 @@ def _study_json(data: dict) -> str:
     return "{\n" + ",\n".join(lines) + "\n}\n"
 
 
-def _describe(cell: dict) -> str:
+def _describe(cell: dict, cells: list[dict]) -> str:
+    """A stored ``cell`` that ``cells`` (this study's) lack, in words: its lake, environment and
+    algorithm, and the keys in which it differs from the nearest cell of this study with the
+    same three (at most three keys, each value as a setting label shows it)."""
     keys = ("lake", "environment", "algorithm")
     head = ", ".join(f"{k} {cell.get(k)!r}" for k in keys)
-    rest = {k: v for k, v in cell.items() if k not in keys + ("map", "setting")}
-    text = canonical_json(rest)
-    return f"{head} with {text if len(text) <= 120 else text[:117] + '...'}"
+    alike = [c for c in cells if all(c.get(k) == cell.get(k) for k in keys)]
+    if not alike:
+        return f"{head}, which this study does not have"
+
+    def differ(other: dict) -> list[str]:
+        return sorted(k for k in set(cell) | set(other)
+                      if k not in keys + ("map", "setting") and cell.get(k) != other.get(k))
+
+    def short(value) -> str:  # a schedule as its label (linear:1:0.05:20), as a setting shows it
+        text = setting_label(value)
+        return text if len(text) <= 40 else text[:37] + "..."
+
+    nearest = min(alike, key=lambda c: len(differ(c)))
+    named = differ(nearest)
+    changes = "; ".join(f"{k} {short(cell.get(k))} where this study has {short(nearest.get(k))}"
+                        for k in named[:3])
+    more = f" and {len(named) - 3} more" if len(named) > 3 else ""
+    return f"{head}, with {changes}{more}"
 
 
 def load_study(out) -> dict:
