@@ -42,8 +42,10 @@ frozenlab show --map 4x4 --out docs/lake-4x4.png >/dev/null
 frozenlab show --map 10x10 --out docs/lake-10x10.png >/dev/null
 frozenlab train --algorithm q-learning --map 10x10 --episodes 20000 --seed 1 \
   --save "$out/q10.npz" --json > "$out/train.json"
-frozenlab show --policy "$out/q10.npz" --out docs/q-learning-10x10-path.png \
-  --gif docs/q-learning-10x10.gif >/dev/null
+# the README shows this command as a user runs it, in the folder of q10.npz
+(cd "$out" && frozenlab show --policy q10.npz --out q-learning-10x10-path.png \
+  --gif q-learning-10x10.gif >/dev/null)
+cp "$out/q-learning-10x10-path.png" "$out/q-learning-10x10.gif" docs/
 frozenlab bench --json > "$out/bench.json"
 python benchmarks/bench_scale.py --sizes 50 100 200 300 | tee "$out/scale.txt"
 python docs/update_readme.py "$out"

@@ -29,8 +29,8 @@ from frozenlab.cli.train import SUMMARY_ROWS, value_text
 ROOT = Path(__file__).resolve().parents[1]
 TRAIN_COMMAND = ("frozenlab train --algorithm q-learning --map 10x10 --episodes 20000 --seed 1 "
                  "--save q10.npz")
-SHOW_COMMAND = ("frozenlab show --policy q10.npz --out docs/q-learning-10x10-path.png "
-                "--gif docs/q-learning-10x10.gif")
+SHOW_COMMAND = ("frozenlab show --policy q10.npz --out q-learning-10x10-path.png "
+                "--gif q-learning-10x10.gif")
 
 
 def replace_block(text: str, name: str, body: str) -> str:
