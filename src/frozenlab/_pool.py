@@ -8,8 +8,9 @@ report draws its figures on it. What every worker does first (:func:`_start_work
   parent is the one that stops the pool (``shutdown(cancel_futures=True)``); a Ctrl-C that
   arrives before this line runs ends that worker, and the parent sees a broken pool;
 - it ends when its parent does, watching the parent's sentinel
-  (:func:`multiprocessing.parent_process`): a worker whose parent was killed (``kill -9``)
-  does not go on computing, nor wait forever for work that will never come.
+  (:func:`multiprocessing.parent_process`) and then raising SIGTERM on itself: a worker whose
+  parent was killed (``kill -9``) does not go on computing, nor wait forever for work that will
+  never come.
 
 The fork server is started once per process, with the modules of the first pool's
 ``preload`` imported in it; later pools fork from the same server (their ``preload`` is then
@@ -21,7 +22,6 @@ worker imports the caller's ``__main__`` again, so a script that makes a pool ne
 from __future__ import annotations
 
 import multiprocessing
-import os
 import signal
 import threading
 from collections.abc import Callable, Iterable
@@ -57,7 +57,8 @@ def _start_worker(initializer: Callable[[], object] | None) -> None:
 
 
 def _end_with(parent) -> None:
-    """Wait for ``parent`` to end, then end this worker at once: nothing it computes after
-    that could be delivered."""
+    """Wait for ``parent`` to end, then end this worker with SIGTERM, whose default action ends
+    the process (no worker of the package handles it): nothing it computes after that could be
+    delivered."""
     parent.join()
-    os._exit(1)
+    signal.raise_signal(signal.SIGTERM)
