@@ -16,6 +16,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .validate import show
+
 __all__ = ["StepLimit", "check_step_limit", "default_max_steps", "DEFAULT_STEP_CAP",
            "MAX_EPISODE_STEPS", "NO_LIMIT", "DEFAULT"]
 
@@ -70,11 +72,6 @@ def _moves(value) -> int | None:
     return int(value)
 
 
-def _show(value) -> str:
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
-
-
 def check_step_limit(max_steps, step_cap=None, *, default: StepLimit | None = None,
                      names: tuple[str, str] = ("max_steps", "step_cap")) -> StepLimit:
     """Read ``max_steps`` and ``step_cap`` into a :class:`StepLimit`.
@@ -98,15 +95,15 @@ def check_step_limit(max_steps, step_cap=None, *, default: StepLimit | None = No
         cap = _moves(step_cap)
         if cap is None:
             raise ValueError(f"{cap_name}: expected an integer from 1 to {MAX_EPISODE_STEPS}, "
-                             f"got {_show(step_cap)}")
+                             f"got {show(step_cap)}")
         return StepLimit(None, cap)
     limit = _moves(max_steps)
     if limit is None:
         expected = (f'an integer from 1 to {MAX_EPISODE_STEPS}, "none" (no step limit) or '
                     '"default"' if default is not None else
                     f'an integer from 1 to {MAX_EPISODE_STEPS} or "none" (no step limit)')
-        raise ValueError(f"{name}: expected {expected}, got {_show(max_steps)}")
+        raise ValueError(f"{name}: expected {expected}, got {show(max_steps)}")
     if step_cap is not None:
         raise ValueError(f'{cap_name}: applies only without a step limit ({name} "none"), got '
-                         f"{_show(step_cap)} with {name} {limit}")
+                         f"{show(step_cap)} with {name} {limit}")
     return StepLimit(limit)

@@ -3,11 +3,18 @@ one-line ``ValueError`` that names the input and what was expected."""
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
 
-__all__ = ["check_int", "check_unit", "check_finite"]
+__all__ = ["check_int", "check_unit", "check_finite", "show"]
+
+
+def show(value) -> str:
+    """A value as an error line quotes it, at most 60 characters (a table or list as JSON)."""
+    text = repr(value) if not isinstance(value, dict | list) else json.dumps(value, default=str)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def check_int(name: str, value, low: int) -> int:

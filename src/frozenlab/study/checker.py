@@ -9,7 +9,9 @@ from __future__ import annotations
 import json
 import re
 
-__all__ = ["StudyError", "Checker", "key_path", "kind", "kind_phrase", "show",
+from ..validate import show
+
+__all__ = ["StudyError", "Checker", "key_path", "kind", "kind_phrase",
            "grid_problems", "check_grid", "check_distinct_labels"]
 
 _BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
@@ -61,12 +63,6 @@ def kind_phrase(value) -> str:
     """:func:`kind` as an error line says it: ``an integer``, ``a table``, ..."""
     k = kind(value)
     return _PHRASE.get(k, k)
-
-
-def show(value) -> str:
-    """A value as an error line quotes it, at most 60 characters."""
-    text = repr(value) if not isinstance(value, dict | list) else json.dumps(value, default=str)
-    return text if len(text) <= 60 else text[:57] + "..."
 
 
 class Checker:

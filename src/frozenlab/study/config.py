@@ -15,7 +15,8 @@ from pathlib import Path
 
 from ..algorithms import ALGORITHMS, canonical
 from ..step_limit import NO_LIMIT
-from .checker import Checker, StudyError, key_path, kind_phrase, show
+from ..validate import show
+from .checker import Checker, StudyError, key_path, kind_phrase
 from .grid import HYPERPARAMETERS, hyperparameter_tables, materialise, plan_grid
 from .ids import AXES, canonical_json, parse_setting_id, run_id, setting_id, setting_label
 from .lakes import (

@@ -14,7 +14,8 @@ from ..algorithms import ALGORITHMS, ALIASES
 from ..maps import BUILTIN_NAMES, LakeMap, MapError
 from ..model import ACTION_SETS, TabularModel, resolve_rewards
 from ..step_limit import DEFAULT_STEP_CAP, NO_LIMIT, check_step_limit, default_max_steps
-from .checker import Checker, check_distinct_labels, grid_problems, key_path, kind_phrase, show
+from ..validate import show
+from .checker import Checker, check_distinct_labels, grid_problems, key_path, kind_phrase
 
 __all__ = ["MAX_EPISODES", "LAKE_KEYS", "RANDOM_KEYS", "ENV_KEYS", "read_lakes",
            "read_environments", "lake_axis", "step_cap_value", "lake_models", "listed_lake",
