@@ -32,12 +32,23 @@ __all__ = [
     "outcome_counts",
     "first_success",
     "episodes_until_always",
+    "first_episode",
+    "episodes_to_stable",
+    "share_reaching_late",
+    "STABLE_WINDOW",
+    "STABLE_LEVEL",
+    "LATE_SHARE",
     "share_correct_late",
+    "paired_difference",
+    "holm",
     "bootstrap_ci",
     "bootstrap_band",
     "bootstrap_diff_ci",
     "aggregate",
     "within_interval",
+    "within_runs",
+    "runs_score",
+    "RUNS_SHARE",
     "greedy_correct",
     "greedy_optimal",
     "CORRECT_TOLERANCE",
@@ -55,6 +66,17 @@ OPTIMAL_TOLERANCE = 1e-6
 #: end of the interval as inside: a mean over seeds that all equal the report's 0.928 is
 #: 0.9280000000000002 in floating point, and that is the report's number, not beside it.
 ROUNDING = 1e-12
+#: The middle share of our single runs that :func:`within_runs` asks a number to lie in.
+RUNS_SHARE = 0.95
+#: The behavioural reading of the report's "episode number" (:func:`episodes_to_stable`): the
+#: window of episodes over which the share of reaching is taken, and the share it must keep.
+#: 100 episodes is the smoothing of a training plot read by eye (a window of 100 has a binomial
+#: standard error of at most 5 points); 0.8 lies below the plateau of every report row that
+#: reaches (72-94%) yet well above a policy that still explores (docs/design.md, "Metrics").
+STABLE_WINDOW = 100
+STABLE_LEVEL = 0.8
+#: The share of the last episodes of training that :func:`share_reaching_late` reads.
+LATE_SHARE = 0.1
 
 
 def outcome_counts(outcomes: np.ndarray) -> dict[str, int]:
@@ -119,6 +141,51 @@ def episodes_until_always(ok: np.ndarray) -> int | None:
         return None
     bad = np.flatnonzero(~ok)
     return int(bad[-1]) + 2 if bad.size else 1
+
+
+def first_episode(ok: np.ndarray) -> int | None:
+    """The 1-based number of the first episode after which ``ok`` held, or None if it never
+    did: with ``ok`` :func:`greedy_correct`, the first episode after which the greedy policy was
+    correct (``first_correct``), whatever came later."""
+    hits = np.flatnonzero(np.asarray(ok, dtype=bool))
+    return int(hits[0]) + 1 if hits.size else None
+
+
+def episodes_to_stable(outcomes: np.ndarray, window: int = STABLE_WINDOW,
+                       level: float = STABLE_LEVEL) -> int | None:
+    """The report's behavioural reading of its "episode number": the smallest episode count
+    ``e >= window`` (1-based) such that for every episode ``i >= e`` the share of episodes
+    ``i - window + 1 .. i`` that reached the goal is at least ``level``; None (never) when the
+    last window falls short, or training has fewer than ``window`` episodes. Raises
+    ``ValueError`` for a window < 1 or a level outside [0, 1]."""
+    if isinstance(window, bool) or not isinstance(window, int | np.integer) or window < 1:
+        raise ValueError(f"window: expected a whole number of episodes >= 1, got {window!r}")
+    if not 0.0 <= float(level) <= 1.0:
+        raise ValueError(f"level: expected a share from 0 to 1, got {level!r}")
+    reached = np.asarray(outcomes).ravel() == GOAL
+    n, window = reached.size, int(window)
+    if n < window:
+        return None
+    counts = np.concatenate(([0], np.cumsum(reached, dtype=np.int64)))
+    in_window = counts[window:] - counts[:-window]          # windows ending at episodes W..n
+    need = math.ceil(float(level) * window - ROUNDING * window)  # reached episodes a window needs
+    short = np.flatnonzero(in_window < need)
+    if short.size == 0:
+        return window
+    if short[-1] == in_window.size - 1:
+        return None
+    return window + int(short[-1]) + 1
+
+
+def share_reaching_late(outcomes: np.ndarray, share: float = LATE_SHARE) -> float | None:
+    """The share of reaching over the last ``share`` of training's episodes (at least one
+    episode; None with none): what the behaviour policy does once ε has decayed, beside the
+    ratio of reaching over all of training."""
+    outcomes = np.asarray(outcomes).ravel()
+    if outcomes.size == 0:
+        return None
+    k = max(1, int(round(share * outcomes.size)))
+    return float(np.mean(outcomes[-k:] == GOAL))
 
 
 def share_correct_late(ok: np.ndarray) -> float | None:
@@ -213,6 +280,49 @@ def bootstrap_diff_ci(a, b, confidence: float = 0.95, n_boot: int = 4000,
     return float(a.mean() - b.mean()), float(lo), float(hi)
 
 
+def paired_difference(a, b, confidence: float = 0.95, n_boot: int = 10_000,
+                      seed: int = 0) -> dict[str, float | int]:
+    """The mean of the paired differences ``a[k] - b[k]`` (seed k against seed k; pairs with a
+    NaN on either side dropped), its percentile-bootstrap interval (pairs resampled together,
+    :func:`bootstrap_ci` of the differences) and a two-sided bootstrap p-value of "no
+    difference": ``p = min(1, 2 * min(share of resampled means <= 0, share >= 0))``, so that
+    the interval excludes 0 about when ``p < 1 - confidence``. Returns ``mean``, ``low``,
+    ``high``, ``p`` and ``n`` (pairs); all NaN with no pair, ``p`` 1 when every difference is
+    0 and 0 when every difference is the same nonzero number."""
+    a = np.asarray(a, dtype=float).ravel()
+    b = np.asarray(b, dtype=float).ravel()
+    if a.shape != b.shape:
+        raise ValueError(f"a, b: expected paired samples of one length, got {a.size} and "
+                         f"{b.size}")
+    d = (a - b)[np.isfinite(a) & np.isfinite(b)]
+    if d.size == 0:
+        return {"mean": math.nan, "low": math.nan, "high": math.nan, "p": math.nan, "n": 0}
+    mean, low, high = bootstrap_ci(d, confidence, n_boot, seed)
+    if np.all(d == d[0]):
+        p = 1.0 if d[0] == 0 else 0.0
+    else:
+        boot = _resampled_means(d, n_boot, seed)
+        p = min(1.0, 2.0 * min(float(np.mean(boot <= 0)), float(np.mean(boot >= 0))))
+    return {"mean": mean, "low": low, "high": high, "p": p, "n": int(d.size)}
+
+
+def holm(pvalues, alpha: float = 0.05) -> tuple[list[float], list[bool]]:
+    """Holm's step-down correction for many tests at once (family-wise error ``alpha``): the
+    adjusted p-values, ``min(1, max over j <= i of (m - j) * p_(j))`` in sorted order, and which
+    tests are rejected (adjusted p < ``alpha``), both in the input's order. A NaN p-value is
+    never rejected and does not count among the m tests."""
+    p = np.asarray(pvalues, dtype=float).ravel()
+    adjusted = np.full(p.shape, math.nan)
+    ok = np.flatnonzero(np.isfinite(p))
+    m = ok.size
+    if m:
+        order = ok[np.argsort(p[ok], kind="stable")]
+        steps = (m - np.arange(m)) * p[order]
+        adjusted[order] = np.minimum(1.0, np.maximum.accumulate(steps))
+    rejected = [bool(math.isfinite(x) and x < alpha) for x in adjusted]
+    return [float(x) for x in adjusted], rejected
+
+
 def aggregate(values, confidence: float = 0.95) -> dict[str, float]:
     """Mean, bootstrap interval and count of the finite values among ``values`` (None → NaN)."""
     arr = np.array([math.nan if v is None else v for v in values], dtype=float)
@@ -257,3 +367,40 @@ def within_interval(value: float | None, low: float | None, high: float | None, 
         return False
     slack = ROUNDING * max(1.0, abs(value))
     return lo - slack <= value <= hi + slack
+
+
+def within_runs(value: float | None, values) -> bool:
+    """Whether a single run's number from elsewhere (the report's) looks like one of our single
+    runs: it lies between the 2.5th and 97.5th percentiles (:data:`RUNS_SHARE`; numpy's linear
+    interpolation) of our seeds' ``values``, NaN entries (seeds without a value) left out; a
+    ``value`` None (never) when at least one of our seeds has no value either. False when no
+    seed has a value and ``value`` is a number."""
+    values = np.asarray(values, dtype=float).ravel()
+    finite = values[np.isfinite(values)]
+    if value is None:
+        return bool(finite.size < values.size)
+    if finite.size == 0:
+        return False
+    tail = 100 * (1 - RUNS_SHARE) / 2
+    low, high = np.percentile(finite, [tail, 100 - tail])
+    return within_interval(value, float(low), float(high))
+
+
+def runs_score(value: float | None, values) -> float:
+    """Where a number from elsewhere falls among our single runs, in one unit for every metric:
+    ``|2p - 1|`` with ``p`` its mid-rank percentile among our seeds' ``values``, ``p = (#below
+    + #equal / 2) / n``. 0: at the median of our runs; 1: beyond all of them. Never (``value``
+    None, or a NaN among ``values``: a seed without a value) ranks above every number, so a
+    ``value`` None scores the share of seeds that *did* find one. NaN with no values."""
+    x = np.asarray(values, dtype=float).ravel()
+    if x.size == 0:
+        return math.nan
+    x = np.where(np.isnan(x), math.inf, x)
+    t = math.inf if value is None else float(value)
+    if math.isnan(t):
+        raise ValueError("value: expected a number, or None for never, got nan")
+    slack = ROUNDING * max(1.0, abs(t)) if math.isfinite(t) else 0.0
+    below = np.sum(x < t - slack)
+    equal = np.sum(np.abs(x - t) <= slack) if math.isfinite(t) else np.sum(np.isinf(x))
+    p = (below + 0.5 * equal) / x.size
+    return float(abs(2.0 * p - 1.0))

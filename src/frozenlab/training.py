@@ -280,7 +280,12 @@ class TrainingResult:
         out["first_success"] = metrics.first_success(self.outcomes)
         shortest = truth.shortest_path_moves
         ok = metrics.greedy_correct(self.greedy_lengths, self.greedy_success, opt_success)
+        out["first_correct"] = metrics.first_episode(ok)
         out["episodes_to_correct"] = metrics.episodes_until_always(ok)
+        out["episodes_to_stable"] = metrics.episodes_to_stable(self.outcomes)
+        out["stable_window"] = metrics.STABLE_WINDOW
+        out["stable_level"] = metrics.STABLE_LEVEL
+        out["ratio_reaching_late"] = metrics.share_reaching_late(self.outcomes)
         out["correct_late"] = metrics.share_correct_late(ok)
         out["episodes_to_optimal"] = metrics.episodes_until_always(metrics.greedy_optimal(
             self.greedy_lengths, shortest, self.greedy_success, opt_success))
@@ -295,12 +300,13 @@ class TrainingResult:
         out["found_optimal"] = out["episodes_to_optimal"] is not None
         out["success_probability"] = evaluation.success_start
         out["optimal_success_probability"] = opt_success
-        out["pct_of_optimum"] = (100.0 * evaluation.success_start / opt_success
+        # rounded to 9 decimals: two exact solves of one policy differ in the 12th digit
+        out["pct_of_optimum"] = (round(100.0 * evaluation.success_start / opt_success, 9)
                                  if opt_success > 0 else None)
         out["value_start"] = evaluation.value_start
         out["optimal_value_start"] = float(self.model.start @ solution.v)
         out["pct_of_optimal_value"] = (
-            100.0 * evaluation.value_start / out["optimal_value_start"]
+            round(100.0 * evaluation.value_start / out["optimal_value_start"], 9)
             if out["optimal_value_start"] > 0 else None)
         out["mean_return"] = float(self.returns.mean(dtype=np.float64))
         out["mean_length"] = float(self.lengths.mean(dtype=np.float64))

@@ -15,7 +15,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from ..metrics import aggregate, bootstrap_ci, within_interval
+from ..metrics import RUNS_SHARE, aggregate, bootstrap_ci, within_interval, within_runs
 from .columns import flags, is_missing, ordered
 from .reference import (
     ALGORITHMS,
@@ -190,23 +190,10 @@ def build_tables(results: pd.DataFrame) -> pd.DataFrame:
     return frame
 
 
-#: The middle share of our single runs that :func:`_within_runs` asks the report's number to
-#: lie in.
-RUNS_SHARE = 0.95
-
-
 def _within_runs(report: float, values: np.ndarray, never: bool) -> bool:
-    """Whether the report's single run looks like one of ours: its number lies between the
-    2.5th and 97.5th percentiles of our seeds' values (numpy's linear interpolation; the seeds
-    that have a value); its "never" when at least one of our seeds has no value either."""
-    finite = values[np.isfinite(values)]
-    if never:
-        return bool(finite.size < values.size)
-    if finite.size == 0:
-        return False
-    tail = 100 * (1 - RUNS_SHARE) / 2
-    low, high = np.percentile(finite, [tail, 100 - tail])
-    return within_interval(report, float(low), float(high))
+    """:func:`frozenlab.metrics.within_runs` of the report's number (None where it says
+    never)."""
+    return within_runs(None if never else report, values)
 
 
 def within_value(value, where: str = "report_within_ci") -> bool | None:
