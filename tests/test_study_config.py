@@ -4,6 +4,7 @@ collects every mistake with its key path before anything runs."""
 from __future__ import annotations
 
 import datetime
+import json
 import textwrap
 from pathlib import Path
 
@@ -324,25 +325,31 @@ def test_mutated_study_text_is_valid_or_one_study_error(data):
 
 
 def test_builtin_report_study_runs_the_calibration_sweeps_fitted_settings():
-    """report.toml is written by `frozenlab calibrate ... --write-study`: every run of its first
-    seeds is a run of the calibration sweep, at one setting per (lake, algorithm) shared by the
-    three environments, under the report's protocol."""
+    """report.toml is written by `frozenlab calibrate ... --write-study`: each (lake, algorithm)
+    runs one setting of the calibration sweep (its hyperparameters exactly; the safety cap may be
+    longer) in the three environments, under the report's protocol, on seeds none of which the
+    sweep ran: no run that chose a setting is counted."""
     report = read_study(builtin_study_path("report"))
     sweep = read_study(builtin_study_path("calibration"))
     assert report.name == "report" and len(report.seeds) == 20 and report.traces == "full"
     assert len(report.cells) == 18 and len(report.runs) == 360
-    sweep_runs = {run_id(r): r for r in sweep.runs}
+    assert set(report.seeds).isdisjoint(sweep.seeds)
+
+    def key(cell):
+        return json.dumps({k: v for k, v in cell.items() if k not in ("step_cap", "setting")},
+                          sort_keys=True)
+
+    sweep_cells = {key(c): c for c in sweep.cells}
     settings: dict[tuple[str, str], set[str]] = {}
-    for run in report.runs:
-        assert run["max_steps"] is None and run["step_cap"] == 1000  # no step limit
-        if run["seed"] in sweep.seeds:
-            twin = sweep_runs[run_id(run)]  # the same run, so the sweep's results are its
-            settings.setdefault((twin["lake"], twin["algorithm"]), set()).add(twin["setting"])
+    for cell in report.cells:
+        assert cell["max_steps"] is None and cell["step_cap"] >= 1000  # no step limit
+        twin = sweep_cells[key(cell)]  # the sweep's cell of that setting
+        settings.setdefault((twin["lake"], twin["algorithm"]), set()).add(twin["setting"])
     assert len(settings) == 6 and all(len(s) == 1 for s in settings.values())
     # the file names each fitted setting above its table
     text = builtin_study_path("report").read_text()
     for (lake, alg), (setting,) in settings.items():
-        assert f"# setting {setting}, distance " in text
+        assert f"# setting {setting}" in text
         assert f"[hyperparameters.{lake}.{alg}]" in text
 
 

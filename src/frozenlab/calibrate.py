@@ -1,44 +1,43 @@
-"""Calibration: for each (lake, algorithm) of a grid study, the setting whose results come
-closest to a target's table rows (by default the report's Tables 1-6).
+"""Calibration: for each (lake, algorithm) of a grid study, the setting whose single runs look
+most like a target's table rows (by default the report's Tables 1-6), among the settings
+compatible with the target's protocol.
 
 The report tuned each algorithm once and kept that setting in its three environments, so a
-setting here is one grid point of a (lake, algorithm), shared by every environment: its distance
-is the sum over the environments of that lake present both in the study and in the target.
+setting here is one grid point of a (lake, algorithm), shared by every environment of that lake
+present both in the study and in the target.
 
 The target (its schema, reading and validation) is :mod:`frozenlab.calibration_target`'s; a
-finished study directory is read by :func:`frozenlab.study_dir.load_finished_results`. Their
-names are importable from here.
+finished study directory is read by :func:`frozenlab.study_dir.load_finished_results`; the
+checks of the fit (identification, leaving one environment out, the random-setting baseline)
+are :mod:`frozenlab.calibration_checks`', the protocol's (cut episodes at a longer cap) are
+:mod:`frozenlab.calibration_protocol`'s. Their names are importable from here.
 
-Our side of a row (one lake, environment, algorithm and setting, over its seeds)
-==============================================================================
+What is compared
+================
 
-- ``ratio_reaching``, ``ratio_falling``: the mean over seeds;
-- ``episodes_to_correct`` (the report's episode number) and ``final_path_length`` (its episode
-  length): the median over the seeds that have one (found a correct policy; whose final greedy
-  policy reaches the goal), and null (never) when fewer than half the seeds have one.
+The report's numbers are single runs, so each is placed among our *single runs* (seeds) of the
+setting, never against a mean:
 
-Distance (in points)
-====================
+- ratio of reaching: our per-seed ``ratio_reaching``;
+- ratio of falling: our per-seed ``ratio_falling + ratio_cut``: the report's episodes end only
+  at the goal or in a hole, so its falling is everything that did not reach; ours may be cut
+  by the safety cap, and a cut episode did not reach either;
+- episode number: our per-seed ``episodes_to_stable``, the report's own reading (of its
+  training plots: the episode after which the share of reaching stays high;
+  :func:`frozenlab.metrics.episodes_to_stable`), never where a seed has none;
+- episode length: our per-seed ``final_path_length``, never where the final greedy policy
+  does not reach the goal.
 
-Per environment, the sum of four terms; a setting's distance is the sum over environments:
+Score (one unit)
+================
 
-- each ratio: ``100 · |ours − target|``, percentage points;
-- episode number: ``POINTS_PER_DECADE · |log10(ours) − log10(target)|``, 25 points per factor
-  of 10 (a factor of 2 is 7.5 points);
-- episode length: ``POINTS_PER_MOVE · |ours − target|``, 1 point per move;
-- for the last two, ``NULL_PENALTY`` (50 points) when exactly one side is null, 0 when both are.
-
-The setting with the smallest distance is chosen (ties: the first in grid order).
-
-Intervals and "inside"
-======================
-
-For every target number we give our mean and 95% interval, a seeded percentile bootstrap over
-seeds (:func:`frozenlab.metrics.bootstrap_ci`): the ratios over all seeds, the episode number
-and length over the seeds that have one (the mean of those, beside the median used by the
-distance). The target is *inside* when ``low <= target <= high``; a finite target is never
-inside when no seed has a value. A null target (never) is inside when 0 lies in the bootstrap
-interval of the share of seeds that have a value (so when none, or few enough, do).
+Each target number scores :func:`frozenlab.metrics.runs_score` against our seeds: ``|2p - 1|``
+for its mid-rank percentile ``p`` among them, from 0 (at our median) to 1 (beyond every seed);
+a "never" ranks above every number, so the report's never scores the share of our seeds that
+found one. A setting's score is the sum over the environments of its reaching, episode number
+and episode length: reaching and falling are counted once, as they are complementary on both
+sides. The setting with the smallest score among the compatible ones is chosen (ties: the first
+in grid order).
 """
 
 from __future__ import annotations
@@ -59,19 +58,20 @@ from .calibration_target import (
     read_target,
     shipped_target,
 )
-from .metrics import bootstrap_ci, within_interval
+from .metrics import bootstrap_ci, runs_scores, within_interval, within_runs
 from .study_dir import load_finished_results
 
 __all__ = [
-    "POINTS_PER_DECADE",
-    "POINTS_PER_MOVE",
-    "NULL_PENALTY",
-    "DISTANCE",
+    "FIT_COLUMNS",
+    "SCORE",
+    "Grid",
     "Choice",
     "Calibration",
-    "point_values",
+    "our_values",
+    "build_grids",
+    "setting_scores",
+    "best_per_resample",
     "aggregate_row",
-    "cell_distance",
     "inside",
     "calibrate",
     # the target (frozenlab.calibration_target)
@@ -86,158 +86,128 @@ __all__ = [
     "load_finished_results",
 ]
 
-LABELS = {"ratio_reaching": "ratio of reaching", "ratio_falling": "ratio of falling",
-          "episodes_to_correct": "episode number", "final_path_length": "episode length"}
+LABELS = {"ratio_reaching": "ratio of reaching", "ratio_falling": "ratio of falling (+ cut)",
+          "episodes_to_stable": "episode number", "final_path_length": "episode length"}
 
-POINTS_PER_DECADE = 25.0
-POINTS_PER_MOVE = 1.0
-NULL_PENALTY = 50.0
+#: The target numbers the score sums (per environment); falling is reaching's complement.
+FIT_COLUMNS = ("ratio_reaching", "episodes_to_stable", "final_path_length")
 
-#: The distance's definition, as printed and as ``--json``'s ``"distance"``.
-DISTANCE: dict[str, Any] = {
+#: The score's definition, as printed and as ``--json``'s ``"score"``.
+SCORE: dict[str, Any] = {
     "definition": (
-        "sum over the environments of the lake in both study and target of: 100·|Δ ratio of "
-        f"reaching| + 100·|Δ ratio of falling| (percentage points) + {POINTS_PER_DECADE:g}·"
-        "|Δ log10 episode number| + "
-        f"{POINTS_PER_MOVE:g}·|Δ episode length| (moves); {NULL_PENALTY:g} points for an "
-        "episode number or length null (never) on one side only, 0 when null on both; ours: "
-        "mean ratios over seeds, median episode number and length over the seeds that have one, "
-        "null when fewer than half do"),
-    "ratio_points": 100.0,
-    "points_per_decade": POINTS_PER_DECADE,
-    "points_per_move": POINTS_PER_MOVE,
-    "null_penalty": NULL_PENALTY,
-    "null_when_fewer_than": "half the seeds",
+        "sum over the environments of the lake in both study and target of runs_score(target, "
+        "our seeds) for the ratio of reaching, the episode number (our episodes_to_stable) and "
+        "the episode length (our final_path_length): |2p - 1| for the target's mid-rank "
+        "percentile p among our single runs, 0 at their median, 1 beyond them all; never ranks "
+        "above every number. Falling (ours: falling + cut) is reaching's complement and is not "
+        "counted again"),
+    "columns": list(FIT_COLUMNS),
+    "per_number": "frozenlab.metrics.runs_score",
+    "ties": "the first setting in grid order",
 }
 
 
 # --------------------------------------------------------------------------- our side
-def _finite(values) -> np.ndarray:
-    x = np.asarray(values, dtype=float)
-    return x[np.isfinite(x)]
+def our_values(rows, key: str) -> np.ndarray:
+    """Our per-seed values that a target's ``key`` (one of :data:`COLUMNS`) is compared with,
+    for the runs ``rows`` (a DataFrame, a row a seed): NaN where a seed has none (never).
+    ``ratio_falling`` is falling + cut (see the module docstring)."""
+    import pandas as pd
+
+    def column(name: str) -> np.ndarray:
+        if name not in rows.columns:
+            raise ValueError(f"results lack the column {name} (a study made by an older "
+                             "frozenlab: run it again to calibrate on it)")
+        return pd.to_numeric(rows[name], errors="coerce").to_numpy(dtype=float)
+
+    if key == "ratio_falling":
+        cut = column("ratio_cut") if "ratio_cut" in rows.columns else column("ratio_timeout")
+        return column("ratio_falling") + np.nan_to_num(cut)
+    return column(key)
 
 
-def _none(x: float) -> float | None:
-    return None if x is None or not math.isfinite(x) else float(x)
-
-
-def point_values(rows) -> dict[str, float | None]:
-    """What the distance uses of one (lake, environment, algorithm, setting), ``rows`` a
-    DataFrame with a row a seed: the mean ratios; the median episode number and length over the
-    seeds that have one, None (never) when fewer than half do."""
-    out: dict[str, float | None] = {}
-    for key in COLUMNS:
-        values = np.asarray(rows[key], dtype=float)
-        finite = _finite(values)
-        if key.startswith("ratio"):
-            out[key] = float(finite.mean()) if finite.size else None
-        else:
-            out[key] = float(np.median(finite)) if values.size and 2 * finite.size >= \
-                values.size else None
-    return out
-
-
-def aggregate_row(rows) -> dict[str, dict[str, Any]]:
-    """Our side of one (lake, environment, algorithm, setting): for each of :data:`COLUMNS`,
-    ``value`` (what the distance uses: mean ratio; median episode number / length over the seeds
-    that have one, None when fewer than half do), ``mean``, ``low``, ``high`` (bootstrap 95%
-    interval of the mean, over the seeds that have a value), ``n`` (seeds with a value), ``of``
-    (seeds), and for the episode columns ``share_low``, ``share_high`` (the bootstrap interval of
-    the share of seeds with a value). ``rows``: a DataFrame with the four columns, a row a seed."""
-    out: dict[str, dict[str, Any]] = {}
-    point = point_values(rows)
-    for key in COLUMNS:
-        values = np.asarray(rows[key], dtype=float)
-        n, of = int(np.isfinite(values).sum()), int(values.size)
-        mean, low, high = bootstrap_ci(values)
-        entry: dict[str, Any] = {"value": point[key], "mean": _none(mean), "low": _none(low),
-                                 "high": _none(high), "n": n, "of": of}
-        if not key.startswith("ratio"):
-            _, s_low, s_high = bootstrap_ci(np.isfinite(values).astype(float))
-            entry["share_low"], entry["share_high"] = _none(s_low), _none(s_high)
-        out[key] = entry
-    return out
-
-
-def cell_distance(target: Row, ours: dict[str, float | None]) -> tuple[float, dict[str, float]]:
-    """The distance of one environment's row (see the module docstring) and its four terms;
-    ``ours`` maps each of :data:`COLUMNS` to our value (None: never)."""
-    terms: dict[str, float] = {}
-    for key in COLUMNS:
-        t, o = target[key], ours[key]
-        if t is None or o is None:  # (a ratio is never None in a valid target or a study)
-            terms[key] = 0.0 if t is None and o is None else NULL_PENALTY
-        elif key.startswith("ratio"):
-            terms[key] = 100.0 * abs(o - t)
-        elif key == "episodes_to_correct":
-            terms[key] = POINTS_PER_DECADE * abs(math.log10(o) - math.log10(t))
-        else:
-            terms[key] = POINTS_PER_MOVE * abs(o - t)
-    return float(sum(terms.values())), terms
-
-
-def inside(target: float | None, entry: dict[str, Any]) -> bool:
-    """Whether a target number lies inside our 95% interval (``entry`` from
-    :func:`aggregate_row`); for a null target, whether 0 lies in the interval of the share of
-    seeds that have a value. The rule is :func:`frozenlab.metrics.within_interval`'s."""
-    return within_interval(target, entry["low"], entry["high"],
-                           share_low=entry.get("share_low"), count=entry["n"])
-
-
-# --------------------------------------------------------------------------- the choice
 @dataclass
-class Choice:
-    """The chosen setting of one (lake, algorithm), with the ranking of every setting."""
+class Grid:
+    """The settings of one (lake, algorithm) as arrays: ``values[key]`` has shape (settings,
+    environments, seeds), our per-seed values of each of :data:`COLUMNS` (and ``ratio_cut``),
+    NaN for never; ``targets[e]`` is the target's row of ``environments[e]``; ``compatible``
+    marks the settings that the fit may choose (all, until a protocol check says otherwise)."""
 
     lake: str
     algorithm: str
-    setting: str
-    distance: float
-    ranking: list[tuple[str, float]]
-    cells: list[dict[str, Any]]
+    settings: list[str]
+    environments: list[str]
+    seeds: list[int]
+    values: dict[str, np.ndarray]
+    targets: list[Row]
+    shortest: int | None
     unused_environments: list[str] = field(default_factory=list)
+    compatible: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    incomplete: int = 0   # settings left out: some environment or seed missing
 
-    @property
-    def runner_up(self) -> tuple[str, float] | None:
-        return self.ranking[1] if len(self.ranking) > 1 else None
+    def __post_init__(self):
+        if self.compatible.size != len(self.settings):
+            self.compatible = np.ones(len(self.settings), dtype=bool)
 
-    def to_dict(self) -> dict[str, Any]:
-        ru = self.runner_up
-        return {"lake": self.lake, "algorithm": self.algorithm, "setting": self.setting,
-                "distance": self.distance,
-                "runner_up": None if ru is None else {"setting": ru[0], "distance": ru[1]},
-                "settings": len(self.ranking),
-                "ranking": [{"setting": s, "distance": d} for s, d in self.ranking],
-                "cells": self.cells,
-                "unused_target_environments": self.unused_environments}
-
-
-@dataclass
-class Calibration:
-    choices: list[Choice]
-    target: dict[str, Any]
-    skipped: list[dict[str, str]] = field(default_factory=list)
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"choices": [c.to_dict() for c in self.choices], "target": self.target,
-                "distance": DISTANCE, "skipped": self.skipped}
-
-    def lines(self) -> list[str]:
-        return _text(self)
+    def informative(self, e: int, key: str) -> bool:
+        """Whether target number ``key`` of environment ``e`` says something: every number but
+        an episode length equal to the lake's shortest path, which any converged policy gives
+        (a target's never is informative)."""
+        return not (key == "final_path_length" and self.targets[e][key] is not None
+                    and self.shortest is not None and self.targets[e][key] == self.shortest)
 
 
 def _ordered(values) -> list:
     return list(dict.fromkeys(values))
 
 
-def calibrate(results, target: Target) -> Calibration:
-    """Choose, for each (lake, algorithm) of the target that the study has, the setting of
-    ``results`` (one row per run, as :func:`frozenlab.study.store.load_results` gives) closest to
-    the target (see the module docstring). Raises :class:`TargetError` when a target file names
-    an algorithm or lake the study lacks, or a (lake, algorithm) shares no environment with the
-    study."""
-    missing = [c for c in ("lake", "environment", "algorithm", "setting", "seed", *COLUMNS)
-               if c not in results.columns]
+def _grid(part, lake: str, alg: str, envs: list[str], rows: dict[str, Row],
+          unused: list[str]) -> Grid:
+    import pandas as pd
+
+    part = part[part["environment"].isin(envs)]
+    seeds = sorted(int(s) for s in _ordered(part["seed"]))
+    settings, arrays, incomplete = [], [], 0
+    keys = (*COLUMNS, "ratio_cut")
+    groups = {k: g for k, g in part.groupby(["setting", "environment"], sort=False)}
+    for setting in _ordered(part["setting"]):
+        block = np.full((len(keys), len(envs), len(seeds)), math.nan)
+        complete = True
+        for e, env in enumerate(envs):
+            g = groups.get((setting, env))
+            if g is None or sorted(int(s) for s in g["seed"]) != seeds:
+                complete = False
+                break
+            g = g.sort_values("seed")
+            for k, key in enumerate(keys):
+                block[k, e] = (our_values(g, key) if key != "ratio_cut" else np.nan_to_num(
+                    pd.to_numeric(g.get("ratio_cut", g.get("ratio_timeout")),
+                                  errors="coerce").to_numpy(dtype=float)))
+        if not complete:
+            incomplete += 1
+            continue
+        settings.append(str(setting))
+        arrays.append(block)
+    if not settings:
+        raise ValueError(f"{alg} on lake {lake!r}: no setting has runs of the same seeds in every "
+                         f"environment ({', '.join(envs)})")
+    stacked = np.stack(arrays)  # (S, keys, E, n)
+    values = {key: stacked[:, k] for k, key in enumerate(keys)}
+    shortest = None
+    if "shortest_path_length" in part.columns:
+        lengths = pd.to_numeric(part["shortest_path_length"], errors="coerce").dropna()
+        shortest = int(lengths.iloc[0]) if len(lengths) else None
+    return Grid(lake, alg, settings, envs, seeds, values, [rows[e] for e in envs], shortest,
+                unused, incomplete=incomplete)
+
+
+def build_grids(results, target: Target) -> tuple[list[Grid], list[dict[str, str]]]:
+    """One :class:`Grid` for each (lake, algorithm) of the target that the study has, in the
+    study's order, and the target's pairs skipped (not in the study; a shipped target only).
+    Raises :class:`TargetError` when a target file names an algorithm or lake the study lacks,
+    or a (lake, algorithm) shares no environment with the study."""
+    missing = [c for c in ("lake", "environment", "algorithm", "setting", "seed", "ratio_reaching",
+                           "ratio_falling") if c not in results.columns]
     if missing:
         raise ValueError(f"results lack the column(s) {', '.join(missing)}")
     if len(results) == 0:
@@ -271,50 +241,179 @@ def calibrate(results, target: Target) -> Calibration:
         fail(f"none of its (lake, algorithm) pairs is in the study (it has lakes "
              f"{', '.join(lakes)} and algorithms {', '.join(algorithms)})")
     todo.sort(key=lambda p: (lakes.index(p[0]), algorithms.index(p[1])))
-
-    choices = []
+    grids = []
     for lake, alg in todo:
         part = results[(results["lake"] == lake) & (results["algorithm"] == alg)]
-        if len(part) == 0:
-            fail(f"tables.{alg}.{lake}: the study has no {alg} runs on lake {lake!r}")
         rows = target.tables[alg][lake]
         study_envs = _ordered(part["environment"])
         envs = [e for e in study_envs if e in rows]
         if not envs:
             fail(f"tables.{alg}.{lake}: none of its environments ({', '.join(rows)}) is in the "
                  f"study (it has {', '.join(study_envs)})")
-        choices.append(_choose(part, lake, alg, envs, rows,
-                               [e for e in rows if e not in study_envs]))
-    return Calibration(choices, target.source, skipped)
+        grids.append(_grid(part, lake, alg, envs, rows,
+                           [e for e in rows if e not in study_envs]))
+    return grids, skipped
 
 
-def _choose(part, lake: str, alg: str, envs: list[str], rows: dict[str, Row],
-            unused: list[str]) -> Choice:
-    # The distance needs only the point values; the bootstrap intervals are computed for the
-    # chosen setting alone, so a grid of thousands of settings ranks in a second.
-    part = part[part["environment"].isin(envs)]
-    groups = {key: g for key, g in part.groupby(["setting", "environment"], sort=False)}
-    scored = []
-    for order, setting in enumerate(_ordered(part["setting"])):
-        if any((setting, env) not in groups for env in envs):
-            continue  # a setting lacking one of the environments is not comparable
-        total = sum(cell_distance(rows[env], point_values(groups[setting, env]))[0]
-                    for env in envs)
-        scored.append((total, order, setting))
-    if not scored:
-        raise ValueError(f"{alg} on lake {lake!r}: no setting has runs in every environment "
-                         f"({', '.join(envs)})")
-    scored.sort(key=lambda s: (s[0], s[1]))
-    _, _, best = scored[0]
+# --------------------------------------------------------------------------- the score
+def number_scores(grid: Grid, e: int, key: str, idx: np.ndarray | None = None) -> np.ndarray:
+    """:func:`frozenlab.metrics.runs_scores` of target number ``key`` of environment ``e``
+    against each setting's seeds: shape (settings,), or (settings, resamples) with ``idx``
+    (resamples × seeds: the seeds' indices each resample draws)."""
+    x = grid.values[key][:, e, :]
+    if idx is not None:
+        x = x[:, idx]
+    return runs_scores(grid.targets[e][key], x)
+
+
+def setting_scores(grid: Grid, idx: np.ndarray | None = None,
+                   environments: list[int] | None = None) -> np.ndarray:
+    """Each setting's score (module docstring) over ``environments`` (indices; default all):
+    shape (settings,), or (settings, resamples) with ``idx``."""
+    envs = range(len(grid.environments)) if environments is None else environments
+    total = 0.0
+    for e in envs:
+        for key in FIT_COLUMNS:
+            total = total + number_scores(grid, e, key, idx)
+    return np.asarray(total, dtype=float)
+
+
+def best_per_resample(scores: np.ndarray, compatible: np.ndarray) -> np.ndarray:
+    """For scores of shape (settings, resamples), the index of the smallest score among the
+    compatible settings in each resample (the first on a tie), -1 where none is compatible."""
+    masked = np.where(compatible[:, None], scores, math.inf)
+    return np.where(compatible.any(), np.argmin(masked, axis=0), -1)
+
+
+# --------------------------------------------------------------------------- the rows shown
+def _none(x: float) -> float | None:
+    return None if x is None or not math.isfinite(x) else float(x)
+
+
+def aggregate_row(grid: Grid, s: int, e: int) -> dict[str, dict[str, Any]]:
+    """Our side of setting ``s`` in environment ``e``, for each of :data:`COLUMNS`: ``mean``,
+    ``low``, ``high`` (bootstrap 95% interval of the mean over the seeds that have a value),
+    ``median``, ``n`` (seeds with a value), ``of`` (seeds), ``runs`` (the per-seed values, None
+    for never), ``score`` (:func:`frozenlab.metrics.runs_score` of the target number) and
+    ``within_runs`` (:func:`frozenlab.metrics.within_runs`); the episode columns also
+    ``share_low``/``share_high``, the interval of the share of seeds with a value."""
+    out: dict[str, dict[str, Any]] = {}
+    for key in COLUMNS:
+        values = grid.values[key][s, e]
+        finite = values[np.isfinite(values)]
+        mean, low, high = bootstrap_ci(values)
+        target = grid.targets[e][key]
+        entry: dict[str, Any] = {
+            "mean": _none(mean), "low": _none(low), "high": _none(high),
+            "median": float(np.median(finite)) if finite.size else None,
+            "n": int(finite.size), "of": int(values.size),
+            "runs": [_none(v) for v in values],
+            "score": float(runs_scores(target, values)),
+            "within_runs": within_runs(target, values)}
+        if not key.startswith("ratio"):
+            _, s_low, s_high = bootstrap_ci(np.isfinite(values).astype(float))
+            entry["share_low"], entry["share_high"] = _none(s_low), _none(s_high)
+        out[key] = entry
+    return out
+
+
+def inside(target: float | None, entry: dict[str, Any]) -> bool:
+    """Whether a target number lies inside our 95% interval (``entry`` from
+    :func:`aggregate_row`); for a null target, whether 0 lies in the interval of the share of
+    seeds that have a value. The rule is :func:`frozenlab.metrics.within_interval`'s."""
+    return within_interval(target, entry["low"], entry["high"],
+                           share_low=entry.get("share_low"), count=entry["n"])
+
+
+# --------------------------------------------------------------------------- the choice
+@dataclass
+class Choice:
+    """The chosen setting of one (lake, algorithm) (None when no setting is compatible with the
+    protocol), with the ranking of the compatible settings."""
+
+    lake: str
+    algorithm: str
+    setting: str | None
+    score: float | None
+    ranking: list[tuple[str, float]]
+    cells: list[dict[str, Any]]
+    unused_environments: list[str] = field(default_factory=list)
+    settings: int = 0
+    compatible: int = 0
+    checks: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def distance(self) -> float | None:
+        """The score, under the name study files and older readers use."""
+        return self.score
+
+    @property
+    def runner_up(self) -> tuple[str, float] | None:
+        return self.ranking[1] if len(self.ranking) > 1 else None
+
+    def to_dict(self) -> dict[str, Any]:
+        ru = self.runner_up
+        return {"lake": self.lake, "algorithm": self.algorithm, "setting": self.setting,
+                "score": self.score, "distance": self.score,
+                "runner_up": None if ru is None else {"setting": ru[0], "score": ru[1]},
+                "margin": None if ru is None or self.score is None else ru[1] - self.score,
+                "settings": self.settings, "compatible_settings": self.compatible,
+                "ranking": [{"setting": s, "score": d} for s, d in self.ranking],
+                "cells": self.cells, "unused_target_environments": self.unused_environments,
+                **self.checks}
+
+
+def choose(grid: Grid) -> Choice:
+    """The :class:`Choice` of one grid: its best compatible setting and the rows shown."""
+    scores = setting_scores(grid)
+    order = sorted((i for i in range(len(grid.settings)) if grid.compatible[i]),
+                   key=lambda i: (scores[i], i))
+    ranking = [(grid.settings[i], float(scores[i])) for i in order]
+    n_compat = int(grid.compatible.sum())
+    if not order:  # none compatible: say which setting would have been closest regardless
+        best = int(np.argmin(scores))
+        return Choice(grid.lake, grid.algorithm, None, None, [], [], grid.unused_environments,
+                      len(grid.settings), 0, {"fallback": grid.settings[best],
+                                              "fallback_score": float(scores[best])})
+    best = order[0]
     cells = []
-    for env in envs:
-        ours = aggregate_row(groups[best, env])
-        d, terms = cell_distance(rows[env], {k: ours[k]["value"] for k in COLUMNS})
-        cells.append({"environment": env, "target": dict(rows[env]), "ours": ours,
-                      "inside": {k: inside(rows[env][k], ours[k]) for k in COLUMNS},
-                      "distance": d, "terms": terms})
-    return Choice(lake, alg, str(best), float(sum(c["distance"] for c in cells)),
-                  [(str(s), float(t)) for t, _, s in scored], cells, unused)
+    for e, env in enumerate(grid.environments):
+        ours = aggregate_row(grid, best, e)
+        target = grid.targets[e]
+        cells.append({"environment": env, "target": dict(target), "ours": ours,
+                      "inside": {k: inside(target[k], ours[k]) for k in COLUMNS},
+                      "score": float(sum(ours[k]["score"] for k in FIT_COLUMNS))})
+    return Choice(grid.lake, grid.algorithm, grid.settings[best], float(scores[best]), ranking,
+                  cells, grid.unused_environments, len(grid.settings), n_compat)
+
+
+@dataclass
+class Calibration:
+    choices: list[Choice]
+    target: dict[str, Any]
+    skipped: list[dict[str, str]] = field(default_factory=list)
+    grids: list[Grid] = field(default_factory=list, repr=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"choices": [c.to_dict() for c in self.choices], "target": self.target,
+                "score": SCORE, "skipped": self.skipped}
+
+    def lines(self) -> list[str]:
+        return _text(self)
+
+
+def calibrate(results, target: Target, grids: list[Grid] | None = None) -> Calibration:
+    """Choose, for each (lake, algorithm) of the target that the study has, the setting of
+    ``results`` (one row per run, as :func:`frozenlab.study.store.load_results` gives) whose
+    single runs score closest to the target (module docstring), among each grid's compatible
+    settings (``grids`` from :func:`build_grids`, their ``compatible`` marks set by a protocol
+    check; default: every setting). Raises :class:`TargetError` when a target file names an
+    algorithm or lake the study lacks, or a (lake, algorithm) shares no environment with the
+    study."""
+    skipped: list[dict[str, str]] = []
+    if grids is None:
+        grids, skipped = build_grids(results, target)
+    return Calibration([choose(g) for g in grids], target.source, skipped, grids)
 
 
 # --------------------------------------------------------------------------- text
@@ -325,50 +424,46 @@ def _fmt(key: str, x: float | None, exact: bool = False) -> str:
         return f"{round(100 * x, 4):g}%" if exact else f"{100 * x:.1f}%"
     if exact:
         return f"{x:g}"
-    return f"{x:.0f}" if key == "episodes_to_correct" else f"{x:g}"
+    return f"{x:.0f}" if key == "episodes_to_stable" else f"{x:g}"
 
 
 def _ours(key: str, e: dict[str, Any]) -> str:
-    if e["mean"] is None:
-        text = "never"
-    elif e["low"] == e["high"]:
-        text = _fmt(key, e["mean"])
-    else:
-        text = f"{_fmt(key, e['mean'])} [{_fmt(key, e['low'])}, {_fmt(key, e['high'])}]"
-    if not key.startswith("ratio"):
-        text += f" ({e['n']}/{e['of']} seeds"
-        text += f", median {_fmt(key, e['value'])})" if e["value"] is not None else ")"
-    return text
+    runs = ", ".join(_fmt(key, v) for v in e["runs"])
+    return f"runs {runs}"
 
 
 def _text(cal: Calibration) -> list[str]:
     src = cal.target
     name = src.get("shipped") or src.get("file")
     lines = [f"target: {name}" + (f" ({src['source']})" if src.get("source") else ""),
-             f"distance: {DISTANCE['definition']}"]
+             f"score: {SCORE['definition']}"]
     for s in cal.skipped:
         lines.append(f"skipped: {s['algorithm']} on {s['lake']} ({s['why']})")
-    inside_n = total_n = 0
+    within_n = total_n = 0
     for c in cal.choices:
-        ru = c.runner_up
-        runner = f"; runner-up {ru[0]} at {ru[1]:.1f}" if ru else ""
         lines.append("")
-        lines.append(f"{c.lake} {c.algorithm}: {c.setting}  distance {c.distance:.1f} over "
+        if c.setting is None:
+            lines.append(f"{c.lake} {c.algorithm}: no setting compatible with the protocol (of "
+                         f"{c.settings})")
+            continue
+        ru = c.runner_up
+        runner = f"; runner-up {ru[0]} at {ru[1]:.2f}" if ru else ""
+        lines.append(f"{c.lake} {c.algorithm}: {c.setting}  score {c.score:.2f} over "
                      f"{len(c.cells)} environment{'s' if len(c.cells) != 1 else ''} "
-                     f"({len(c.ranking)} setting{'s' if len(c.ranking) != 1 else ''}{runner})")
+                     f"({c.compatible} compatible of {c.settings} settings{runner})")
         if c.unused_environments:
             lines.append(f"  not in the study: {', '.join(c.unused_environments)}")
         for cell in c.cells:
-            lines.append(f"  {cell['environment']} (distance {cell['distance']:.1f})")
+            lines.append(f"  {cell['environment']} (score {cell['score']:.2f})")
             for key in COLUMNS:
-                ok = cell["inside"][key]
-                inside_n += ok
+                ok = cell["ours"][key]["within_runs"]
+                within_n += ok
                 total_n += 1
                 goal = _fmt(key, cell["target"][key], exact=True)
-                lines.append(f"    {LABELS[key]:<18} target {goal:>7}"
-                             f"  ours {_ours(key, cell['ours'][key])}"
-                             f"  {'inside' if ok else 'outside'}")
+                lines.append(f"    {LABELS[key]:<24} target {goal:>7}  ours "
+                             f"{_ours(key, cell['ours'][key])}  "
+                             f"{'within' if ok else 'outside'}")
     lines.append("")
-    lines.append(f"{inside_n} of {total_n} target numbers inside our 95% intervals "
-                 "(at the chosen settings)")
+    lines.append(f"{within_n} of {total_n} target numbers within the middle 95% of the chosen "
+                 "settings' single runs (the runs that chose them: not a result)")
     return lines

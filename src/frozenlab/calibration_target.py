@@ -7,12 +7,14 @@ A JSON object with the schema of the shipped ``frozenlab/data/report_tables.json
     {"tables": {ALGORITHM: {LAKE: {ENVIRONMENT:
         [ratio_reaching, ratio_falling, episode_number, episode_length]}}}}
 
-``ratio_reaching`` and ``ratio_falling`` are shares in [0, 1]; ``episode_number`` (episodes to a
-correct policy, >= 1) and ``episode_length`` (moves of the final greedy path, >= 0) are numbers
-or ``null``, meaning never (no correct policy, no path). Other top-level keys (``source``,
-``columns``, ``notes``, ``claims``) are optional; ``columns``, if given, must be those four names
-in that order. Algorithm names may be aliases (``q-learning``). Every algorithm and lake of a
-target file must be in the study; the shipped tables are used for the (lake, algorithm) pairs
+``ratio_reaching`` and ``ratio_falling`` are shares in [0, 1]; ``episode_number`` (read as
+:func:`frozenlab.metrics.episodes_to_stable`, the report's own reading of its plots: episodes
+until the share of reaching holds, >= 1) and ``episode_length`` (moves of the final greedy
+path, >= 0) are numbers or ``null``, meaning never (no correct policy, no path). Other
+top-level keys (``source``, ``columns``, ``notes``, ``claims``) are optional; ``columns``, if
+given, must be those four names in that order. Algorithm names may be aliases
+(``q-learning``). Every algorithm and lake of a target file must be in the study; the shipped
+tables are used for the (lake, algorithm) pairs
 the study has (at least one), and the others are listed as skipped.
 """
 
@@ -31,8 +33,10 @@ from .algorithms import canonical
 __all__ = ["COLUMNS", "TARGET_COLUMNS", "SHIPPED", "TargetError", "Row", "Target",
            "parse_target", "shipped_target", "read_target"]
 
-#: The four numbers of a row, as summary keys, in the target's column order.
-COLUMNS = ("ratio_reaching", "ratio_falling", "episodes_to_correct", "final_path_length")
+#: The four numbers of a row, as the summary keys they are compared with, in the target's
+#: column order (the report's falling is compared with our falling + cut, see
+#: :mod:`frozenlab.calibrate`).
+COLUMNS = ("ratio_reaching", "ratio_falling", "episodes_to_stable", "final_path_length")
 #: The same four as the target file names them (``columns`` of report_tables.json).
 TARGET_COLUMNS = ("ratio_reaching", "ratio_falling", "episode_number", "episode_length")
 

@@ -48,6 +48,7 @@ __all__ = [
     "within_interval",
     "within_runs",
     "runs_score",
+    "runs_scores",
     "RUNS_SHARE",
     "greedy_correct",
     "greedy_optimal",
@@ -391,16 +392,26 @@ def runs_score(value: float | None, values) -> float:
     ``|2p - 1|`` with ``p`` its mid-rank percentile among our seeds' ``values``, ``p = (#below
     + #equal / 2) / n``. 0: at the median of our runs; 1: beyond all of them. Never (``value``
     None, or a NaN among ``values``: a seed without a value) ranks above every number, so a
-    ``value`` None scores the share of seeds that *did* find one. NaN with no values."""
+    ``value`` None scores the share of seeds that *did* find one. NaN with no values.
+    :func:`runs_scores` is the same over the last axis of an array."""
     x = np.asarray(values, dtype=float).ravel()
-    if x.size == 0:
-        return math.nan
+    return float(runs_scores(value, x)) if x.size else math.nan
+
+
+def runs_scores(value: float | None, values: np.ndarray) -> np.ndarray:
+    """:func:`runs_score` of ``value`` against each row of ``values`` (seeds on the last axis):
+    an array of the leading shape."""
+    x = np.asarray(values, dtype=float)
     x = np.where(np.isnan(x), math.inf, x)
     t = math.inf if value is None else float(value)
     if math.isnan(t):
         raise ValueError("value: expected a number, or None for never, got nan")
-    slack = ROUNDING * max(1.0, abs(t)) if math.isfinite(t) else 0.0
-    below = np.sum(x < t - slack)
-    equal = np.sum(np.abs(x - t) <= slack) if math.isfinite(t) else np.sum(np.isinf(x))
-    p = (below + 0.5 * equal) / x.size
-    return float(abs(2.0 * p - 1.0))
+    if math.isfinite(t):
+        slack = ROUNDING * max(1.0, abs(t))
+        below = np.sum(x < t - slack, axis=-1)
+        equal = np.sum(np.abs(x - t) <= slack, axis=-1)
+    else:
+        below = np.sum(np.isfinite(x), axis=-1)
+        equal = x.shape[-1] - below
+    p = (below + 0.5 * equal) / x.shape[-1]
+    return np.abs(2.0 * p - 1.0)

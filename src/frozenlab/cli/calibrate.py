@@ -29,11 +29,14 @@ def calibrate(
                        "target, distance, skipped} as JSON.")] = False,
     write_study: Annotated[Path | None, typer.Option(
         "--write-study", metavar="FILE",
-        help="Also write a study file that runs each chosen setting (its resolved values, so "
-             "its runs are the grid's runs) on every environment, with --seeds seeds: how the "
-             "built-in report study is refitted.", show_default=False)] = None,
+        help="Also write a study file that runs each chosen setting (its resolved values) on "
+             "every environment, with --seeds seeds apart from the grid's, at each lake's "
+             "converged cap (with --check-protocol): how the built-in report study is "
+             "refitted.", show_default=False)] = None,
     seeds: Annotated[int, typer.Option(
-        "--seeds", help="Seeds of the --write-study file (0..N-1).")] = 20,
+        "--seeds", help="Seeds of the --write-study file: 0..N-1, or, if the grid used any of "
+                        "those, the N seeds after the grid's last, so that no run that chose "
+                        "a setting is counted.")] = 20,
     name: Annotated[str, typer.Option("--name", help="Name of the --write-study file's study.")]
         = "report",
     lake: Annotated[list[str] | None, typer.Option(
@@ -48,48 +51,110 @@ def calibrate(
     random_lakes: Annotated[int, typer.Option(
         "--random-lakes", help="Also write, after each lake, N random lakes of its size and "
                                "share of holes trained with its settings.")] = 0,
+    check_protocol: Annotated[bool, typer.Option(
+        "--check-protocol", help="Train the candidates that cut 1-50% of episodes at the "
+                                 "sweep's cap again at a cap of 10^4, and the chosen settings "
+                                 "at caps 10x apart to find where their numbers converge "
+                                 "(minutes).")] = False,
+    workers: Annotated[int, typer.Option(
+        "--workers", help="Processes for --check-protocol's runs. [default: all cores]",
+        show_default=False)] = 0,
+    write_data: Annotated[Path | None, typer.Option(
+        "--write-data", metavar="FILE",
+        help="Also write the whole calibration as JSON: the fit, its identification, leave-one-"
+             "environment-out scores, protocol and cap checks, the random-setting baseline and "
+             "the grid's per-setting runs (frozenlab/data/calibration.json is the built-in "
+             "report study's).", show_default=False)] = None,
 ) -> int:
-    """Choose, for each (lake, algorithm), the setting closest to the target's rows: one setting
-    for all the environments, as the report kept it.
+    """Choose, for each (lake, algorithm), the setting whose single runs look most like the
+    target's rows: one setting for all the environments, as the report kept it, among the
+    settings compatible with the report's protocol.
 
-    Distance (points), summed over the environments in both study and target: 100·|Δ ratio of
-    reaching| + 100·|Δ ratio of falling| + 25·|Δ log10 episode number| + 1·|Δ episode length|
-    (moves); an episode number or length that is null (never) on one side only costs 50, on
-    both 0. Ours: mean ratios over seeds; the median episode number and length over the seeds
-    that have one, null when fewer than half do. Each target number is shown beside our mean
-    and 95% bootstrap interval over seeds, and whether it lies inside (a null target: whether 0
-    lies in the interval of the share of seeds that found one)."""
-    from ..calibrate import calibrate as run_calibration
+    Each target number is placed among our seeds' values of a setting: its score is |2p - 1|
+    for its mid-rank percentile p, 0 at our median, 1 beyond every seed (the report's never
+    ranks above every number). A setting's score sums, over the environments, the ratio of
+    reaching, the episode number (our episodes_to_stable) and the episode length; the report's
+    falling is compared with our falling + cut. Compatible: at most 1% of episodes cut at a cap
+    of 10^4 (--check-protocol trains candidates at that cap; without it, at most 1% at the
+    sweep's own cap). See frozenlab.calibrate, frozenlab.calibration_protocol and
+    frozenlab.calibration_checks."""
+    from .._files import atomic_write_text
+    from .._system import available_cores
+    from ..calibration_data import calibration_data, dumps
     from ..calibration_target import read_target, shipped_target
+    from ..study.store import load_study
     from ..study_dir import load_finished_results
 
+    if workers < 0:
+        raise CLIError(f"--workers {workers}: expected a number of processes >= 1", 2)
+    if write_study is not None:
+        _check_write_options(seeds, name, traces, random_lakes)
+    for option, path in (("--write-data", write_data), ("--write-study", write_study)):
+        if path is not None and path.is_dir():
+            raise CLIError(f"{option} {str(path)!r}: is a directory, expected a file path")
+        if path is not None and not path.parent.is_dir():
+            raise CLIError(f"{option} {str(path)!r}: folder {str(path.parent)!r} does not "
+                           "exist")
     # The target first: a bad target file is reported before the study is read.
     try:
         goal = shipped_target() if target is None else read_target(target)
         results = load_finished_results(directory)
-        calibration = run_calibration(results, goal)
+        study = load_study(directory)
+        calibration, data = calibration_data(results, study, goal, check=check_protocol,
+                                             workers=workers or available_cores())
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     if write_study is not None:
-        _write_study(write_study, directory, calibration, seeds, name, lake, random_lakes,
-                     random_of, traces)
+        _write_study(write_study, directory, calibration, data, seeds, name, lake,
+                     random_lakes, random_of, traces, check_protocol, write_data)
+    if write_data is not None:
+        atomic_write_text(write_data, dumps(data))
     if json_out:
         typer.echo(json.dumps(calibration.to_dict()))
         return 0
     for line in calibration.lines():
         typer.echo(line)
+    for line in _check_lines(data):
+        typer.echo(line)
     if write_study is not None:
         typer.echo(f"study file: {write_study}")
+    if write_data is not None:
+        typer.echo(f"calibration data: {write_data}")
     return 0
 
 
-def _write_study(path: Path, directory: Path, calibration, seeds: int, name: str,
-                 lakes: list[str] | None, random_lakes: int, random_of: list[str] | None,
-                 traces: str) -> None:
-    from .._files import atomic_write_text
-    from ..study.fitted import fitted_study_toml
-    from ..study.store import load_study
+def _check_lines(data: dict) -> list[str]:
+    """The checks of the fit, as lines: identification, leave-one-out, protocol, cap, and the
+    headline's statistic on the grid."""
+    lines = [""]
+    for c in data["choices"]:
+        if c["setting"] is None:
+            continue
+        ru = c.get("runner_up")
+        margin = f"margin {c['margin']:.2f}" if ru else "no runner-up"
+        lines.append(f"{c['lake']} {c['algorithm']}: {margin}, chosen in "
+                     f"{100 * c['chosen_share']:.0f}% of seed resamples "
+                     f"({'identified' if c['identified'] else 'not identified'})")
+        for loo in c.get("leave_one_out", []):
+            lines.append(f"  {loo['held_out']} left out: fit on the others scores "
+                         f"{loo['score']:.2f} on it (the choice {loo['chosen_score']:.2f}, "
+                         f"median setting {loo['median_score']:.2f})")
+    for nc in data["not_comparable"]:
+        lines.append(f"{nc['lake']} {nc['algorithm']}: not comparable ({nc['why']})")
+    head = data["headline"]
+    base = head["baseline"]
+    lines.append(f"on the grid ({data['statistic']}): a setting drawn at random per (lake, "
+                 f"algorithm) reaches {base['median']:g} of {head['informative']} informative "
+                 f"numbers (range {base['low']}-{base['high']}), the best {head['ceiling']}")
+    if data.get("cap"):
+        for lake, info in data["cap"]["lakes"].items():
+            lines.append(f"cap on {lake}: numbers converged at {info['chosen']}"
+                         if info["chosen"] else
+                         f"cap on {lake}: not converged by {info['caps'][-1]}")
+    return lines
 
+
+def _check_write_options(seeds: int, name: str, traces: str, random_lakes: int) -> None:
     if not 1 <= seeds <= 1_000_000:
         raise CLIError(f"--seeds {seeds}: expected an integer from 1 to 1000000", 2)
     if not name.strip():
@@ -98,29 +163,54 @@ def _write_study(path: Path, directory: Path, calibration, seeds: int, name: str
         raise CLIError(f"--traces {traces!r}: expected full or binned", 2)
     if not 0 <= random_lakes <= 10_000:
         raise CLIError(f"--random-lakes {random_lakes}: expected an integer from 0 to 10000", 2)
-    if path.exists() and path.is_dir():
-        raise CLIError(f"--write-study {str(path)!r}: is a directory, expected a file path")
-    if not path.parent.is_dir():
-        raise CLIError(f"--write-study {str(path)!r}: folder {str(path.parent)!r} does not "
-                       "exist")
+
+
+def _write_study(path: Path, directory: Path, calibration, data: dict, seeds: int, name: str,
+                 lakes: list[str] | None, random_lakes: int, random_of: list[str] | None,
+                 traces: str, checked: bool, write_data: Path | None) -> None:
+    from .._files import atomic_write_text
+    from ..study.fitted import fitted_study_toml
+    from ..study.store import load_study
+
     study = load_study(directory)
+    sweep_seeds = {int(x) for x in study.get("seeds", [])}
+    start = 0 if sweep_seeds.isdisjoint(range(seeds)) else max(sweep_seeds) + 1
+    written_seeds: int | list[int] = seeds if start == 0 else list(range(start, start + seeds))
+    caps = (data.get("cap") or {}).get("lakes", {})
+    for lk in study["lakes"]:  # the converged cap of each lake under the protocol
+        chosen_cap = caps.get(lk["name"], {}).get("chosen")
+        if chosen_cap is not None:
+            lk["step_cap"] = chosen_cap
+    choices = []
+    for c in calibration.choices:
+        item = c.to_dict()
+        if item["setting"] is None:  # not comparable: run the closest setting regardless
+            item["setting"] = item["fallback"]
+            item["distance"] = None
+        choices.append(item)
     target = calibration.target.get("shipped") or calibration.target.get("file")
+    command = (f"    frozenlab calibrate {directory}"
+               + (" --check-protocol" if checked else "")
+               + f" --write-study {path.name} --seeds {seeds} --name {name}"
+               + "".join(f" --lake {lk}" for lk in lakes or ())
+               + (f" --random-lakes {random_lakes}" if random_lakes else "")
+               + "".join(f" --random-of {lk}" for lk in random_of or ())
+               + (f" --traces {traces}" if traces != "full" else "")
+               + (f" --write-data {write_data.name}" if write_data is not None else ""))
+    seeds_text = ("seeds 0.." + str(seeds - 1) if start == 0 else
+                  f"seeds {start}..{start + seeds - 1}")
     header = (f"A study of fitted settings: each (lake, algorithm) runs the setting of the grid "
-              f"study\n{study.get('name')!r} ({len(study.get('runs', []))} runs) closest to "
-              f"the target {target}\n(distance in points, see frozenlab.calibrate), with the "
-              "values its grid runs were trained with,\nso seeds the grid has are its runs. "
-              "Written (and refitted) by\n"
-              f"    frozenlab run {study.get('name')} --out {directory}\n"
-              f"    frozenlab calibrate {directory} --write-study {path.name} --seeds {seeds}"
-              f" --name {name}" + "".join(f" --lake {lk}" for lk in lakes or ())
-              + (f" --random-lakes {random_lakes}" if random_lakes else "")
-              + "".join(f" --random-of {lk}" for lk in random_of or ())
-              + (f" --traces {traces}" if traces != "full" else ""))
+              f"study\n{study.get('name')!r} ({len(study.get('runs', []))} runs, seeds "
+              f"{', '.join(map(str, sorted(sweep_seeds)))}) whose single runs look most like "
+              f"the target\n{target} (score: see frozenlab.calibrate), among the settings "
+              "compatible with its protocol,\n"
+              f"on {seeds_text}, none of which chose a setting. Written (and refitted) by\n"
+              f"    frozenlab run {study.get('name')} --out {directory}\n" + command)
     description = (f"Fitted settings: per (lake, algorithm) the setting of {study.get('name')!r} "
-                   f"closest to {target}")
+                   f"closest to {target}, on seeds apart from the fit's")
     try:
-        text = fitted_study_toml(study, [c.to_dict() for c in calibration.choices], name=name,
-                                 seeds=seeds, header=header, description=description,
+        text = fitted_study_toml(study, choices, name=name,
+                                 seeds=written_seeds, header=header, description=description,
                                  lakes=lakes or None, random_lakes=random_lakes,
                                  random_of=random_of or None, traces=traces)
     except ValueError as exc:

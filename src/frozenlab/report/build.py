@@ -220,7 +220,8 @@ def choose_settings(results: pd.DataFrame) -> dict[tuple[str, str], str]:
     chosen: dict[tuple[str, str], str] = {}
     try:
         for choice in calibrate(results, shipped_target()).choices:
-            chosen[choice.lake, choice.algorithm] = choice.setting
+            if choice.setting is not None:
+                chosen[choice.lake, choice.algorithm] = choice.setting
     except TargetError:
         pass  # none of the report's (lake, algorithm) pairs is in the study
     for cell, best in best_settings_by_cell(results).items():

@@ -66,7 +66,8 @@ def _other_maps(lake: dict, holes: float, n: int) -> int | list[int]:
 
 
 def fitted_study_toml(study: dict, choices: Iterable[dict], *, name: str = "report",
-                      description: str | None = None, seeds=20, header: str = "",
+                      description: str | None = None, seeds: int | list[int] = 20,
+                      header: str = "",
                       traces: str = "full", lakes: Iterable[str] | None = None,
                       random_lakes: int = 0, random_of: Iterable[str] | None = None) -> str:
     """The TOML text of a study that runs, for each ``choices`` item (``lake``, ``algorithm``,
@@ -164,8 +165,11 @@ def fitted_study_toml(study: dict, choices: Iterable[dict], *, name: str = "repo
             c = chosen[lake["name"], alg]
             runs = cells[lake["name"], alg, c["setting"]]
             note = f"setting {c['setting']}"
-            if c.get("distance") is not None:
-                note += f", distance {float(c['distance']):.1f}"
+            score = c.get("score", c.get("distance"))
+            if score is not None:
+                note += f", score {float(score):.2f}"
+            elif "fallback" in c:
+                note += " (no setting is compatible with the protocol: the closest regardless)"
             if item != lake["name"]:
                 note += f" (the setting of lake {lake['name']})"
             out += ["", f"# {note}", f"[hyperparameters.{_key(item)}.{alg}]"]
