@@ -31,15 +31,20 @@ LAKES = ("4x4", "10x10")
 ENVIRONMENTS = ("original", "reshaped", "valid")
 #: Row names as the report's tables print them.
 ROW_LABELS = {"original": "original", "reshaped": "reshape reward", "valid": "valid action"}
-#: The report's four columns and the summary key each one is.
+#: The report's four columns and the summary key each one is compared with. Its "episode
+#: number" is read off training plots ("the number of falls stabilizes at about 1500 steps"), a
+#: plateau of training behaviour: :func:`frozenlab.metrics.episodes_to_stable`, not the
+#: episode after which the greedy policy stays correct (``episodes_to_correct``), which comes
+#: 10 to 30 times later on the same runs. Its ratio of falling is compared with our falling +
+#: cut where episodes are cut (:mod:`frozenlab.report.table_data`).
 TABLE_COLUMNS = {
     "ratio_reaching": "ratio of reaching",
     "ratio_falling": "ratio of falling",
-    "episodes_to_correct": "episode number",
+    "episodes_to_stable": "episode number",
     "final_path_length": "episode length",
 }
 _JSON_COLUMNS = {"ratio_reaching": "ratio_reaching", "ratio_falling": "ratio_falling",
-                 "episode_number": "episodes_to_correct", "episode_length": "final_path_length"}
+                 "episode_number": "episodes_to_stable", "episode_length": "final_path_length"}
 
 
 def table_number(algorithm: str, lake: str) -> int | None:
@@ -59,10 +64,10 @@ def load_reference() -> dict:
 
 def reference_cell(algorithm: str, lake: str, environment: str, *,
                    reference: dict | None = None) -> dict[str, float]:
-    """The report's numbers for one row, keyed by summary key (``ratio_reaching``,
-    ``ratio_falling``, ``episodes_to_correct``, ``final_path_length``); NaN where the report
-    says None (never) or has no such cell. ``reference``: :func:`load_reference`'s JSON, if
-    already read."""
+    """The report's numbers for one row, keyed by the summary key each is compared with
+    (``ratio_reaching``, ``ratio_falling``, ``episodes_to_stable``, ``final_path_length``);
+    NaN where the report says None (never) or has no such cell. ``reference``:
+    :func:`load_reference`'s JSON, if already read."""
     ref = load_reference() if reference is None else reference
     row = ref["tables"].get(algorithm, {}).get(lake, {}).get(environment)
     out = {}

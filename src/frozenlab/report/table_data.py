@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from ..metrics import RUNS_SHARE, aggregate, bootstrap_ci, within_interval, within_runs
+from .calibration_file import not_comparable
 from .columns import flags, is_missing, ordered
 from .reference import (
     ALGORITHMS,
@@ -30,26 +31,42 @@ from .reference import (
 __all__ = [
     "MAIN_METRICS",
     "EXTRA_METRICS",
+    "READINGS",
     "METRIC_LABELS",
     "RATIOS",
     "CONDITIONAL",
     "table_keys",
     "cell_values",
+    "falling_compared",
     "TABLE_COLUMNS_OUT",
     "build_tables",
     "RUNS_SHARE",
     "within_value",
     "within_ci_count",
+    "headline_counts",
+    "parse_value_counts",
 ]
 
-#: The report's four columns.
-MAIN_METRICS = tuple(TABLE_COLUMNS)
+#: The three readings of the report's "episode number" (docs/design.md, "Metrics"): the
+#: behavioural one the report's numbers are compared with, then the two greedy ones shown
+#: beside it.
+READINGS = ("episodes_to_stable", "first_correct", "episodes_to_correct")
+#: The rows of the report's layout, in its order: the report's four numbers are compared with
+#: ``ratio_reaching``, ``ratio_falling`` (or ``ratio_falling_cut`` in a table where episodes
+#: are cut, :func:`falling_compared`), ``episodes_to_stable`` and ``final_path_length``.
+MAIN_METRICS = ("ratio_reaching", "ratio_falling", "ratio_falling_cut", *READINGS,
+                "final_path_length")
 #: The columns the report lacked.
-EXTRA_METRICS = ("ratio_timeout", "first_success", "episodes_to_optimal", "success_probability",
-                 "found_correct", "correct_late")
+EXTRA_METRICS = ("ratio_timeout", "ratio_reaching_late", "first_success", "episodes_to_optimal",
+                 "success_probability", "found_correct", "correct_late")
 METRIC_LABELS = {
     **TABLE_COLUMNS,
+    "ratio_falling_cut": "ratio of falling + cut",
+    "episodes_to_stable": "episodes to stable reaching",
+    "first_correct": "first correct greedy policy",
+    "episodes_to_correct": "correct to the end",
     "ratio_timeout": "ratio of cut episodes",
+    "ratio_reaching_late": "reaching, last 10%",
     "first_success": "first success",
     "episodes_to_optimal": "episodes to optimal policy",
     "success_probability": "final success probability",
@@ -57,12 +74,20 @@ METRIC_LABELS = {
     "correct_late": "greedy correct, last half",
 }
 #: Metrics shown as percentages.
-RATIOS = {"ratio_reaching", "ratio_falling", "ratio_timeout", "success_probability",
-          "found_correct", "correct_late"}
-#: Metrics averaged only over the seeds that found a correct (or optimal) policy; the table
-#: shows how many did ("k/n seeds").
+RATIOS = {"ratio_reaching", "ratio_falling", "ratio_falling_cut", "ratio_timeout",
+          "ratio_reaching_late", "success_probability", "found_correct", "correct_late"}
+#: Metrics a seed may lack (a never): the table shows how many seeds have one ("k/n seeds").
+#: Episodes to correct, final path length and episodes to optimal are kept only for the seeds
+#: whose final greedy policy is correct (optimal); the others are the run's own.
 CONDITIONAL = {"episodes_to_correct": "found_correct", "final_path_length": "found_correct",
-               "episodes_to_optimal": "found_optimal", "first_success": None}
+               "episodes_to_optimal": "found_optimal", "first_success": None,
+               "episodes_to_stable": None, "first_correct": None}
+#: Summary keys added together (issue 18): a run whose summary has ``stable_window`` has them
+#: all; a run made before has none, and its cell shows "no data" for them, not "never".
+_NEW_KEYS = {"first_correct", "episodes_to_stable", "ratio_reaching_late"}
+_NEW_MARKER = "stable_window"
+#: The cut share of a run: ``ratio_cut``, or in studies made before it, ``ratio_timeout``.
+_CUT_COLUMNS = ("ratio_cut", "ratio_timeout")
 
 
 def table_keys(results: pd.DataFrame) -> list[tuple[int, str, str]]:
@@ -84,31 +109,68 @@ def table_keys(results: pd.DataFrame) -> list[tuple[int, str, str]]:
 def cell_values(results: pd.DataFrame, algorithm: str, lake: str, environment: str,
                 metric: str) -> tuple[np.ndarray, int]:
     """The per-seed values one table cell averages (NaN where a seed has none) and the number of
-    seeds in the cell. Episode number, episode length and episodes to optimal are kept only for
-    the seeds that found a correct (optimal) policy; ``found_correct`` is 0/1."""
+    seeds in the cell. Episode length, episodes to correct and episodes to optimal are kept
+    only for the seeds that found a correct (optimal) policy; ``found_correct`` is 0/1;
+    ``ratio_falling_cut`` is each seed's ratio of falling plus its ratio of cut episodes."""
     rows = results[(results["algorithm"] == algorithm) & (results["lake"] == lake)
                    & (results["environment"] == environment)]
     return _values(rows, metric)
 
 
+def _cut_column(rows: pd.DataFrame) -> str | None:
+    return next((c for c in _CUT_COLUMNS if c in rows.columns), None)
+
+
+def _numbers(rows: pd.DataFrame, column: str) -> np.ndarray:
+    return pd.to_numeric(rows[column], errors="coerce").to_numpy(dtype=float)
+
+
+def _has_data(rows: pd.DataFrame, metric: str) -> bool:
+    """Whether the runs ``rows`` carry ``metric`` at all: its column (for falling + cut, the
+    ratio of falling and a cut column), and for the readings added with ``stable_window``
+    that key in every run. A cell without data shows "no data", never "never"."""
+    if metric == "ratio_falling_cut":
+        return "ratio_falling" in rows.columns and _cut_column(rows) is not None
+    if metric not in rows.columns:
+        return False
+    if metric in _NEW_KEYS:
+        return _NEW_MARKER in rows.columns and not rows[_NEW_MARKER].isna().any()
+    return True
+
+
 def _values(rows: pd.DataFrame, metric: str) -> tuple[np.ndarray, int]:
-    """:func:`cell_values` of the cell whose runs are ``rows``."""
+    """:func:`cell_values` of the cell whose runs are ``rows`` (all NaN without data)."""
     n = len(rows)
-    if n == 0 or metric not in rows.columns:
+    if n == 0 or not _has_data(rows, metric):
         return np.full(n, math.nan), n
     if metric in ("found_correct", "found_optimal"):
         return flags(rows[metric]).astype(float), n
-    values = pd.to_numeric(rows[metric], errors="coerce").to_numpy(dtype=float)
+    if metric == "ratio_falling_cut":
+        cut = _cut_column(rows)
+        assert cut is not None  # _has_data
+        return _numbers(rows, "ratio_falling") + _numbers(rows, cut), n
+    values = _numbers(rows, metric)
     gate = CONDITIONAL.get(metric)
     if gate is not None and gate in rows.columns:
         values = np.where(flags(rows[gate]), values, math.nan)
     return values, n
 
 
+def falling_compared(cut_shares) -> str:
+    """The row the report's ratio of falling is compared with, from the cut shares of a
+    table's runs (per seed) or rows (per mean): ``ratio_falling_cut`` when any episode was cut
+    (the report's episodes end at the goal or in a hole, so its reaching + falling = 1 while
+    ours is reaching + falling + cut = 1), else ``ratio_falling``."""
+    shares = np.asarray(cut_shares, dtype=float)
+    shares = shares[np.isfinite(shares)]
+    return "ratio_falling_cut" if shares.size and shares.max() > 0 else "ratio_falling"
+
+
 #: The columns of :func:`build_tables` (and of tables.csv), in order.
 TABLE_COLUMNS_OUT = ("table", "algorithm", "lake", "environment", "metric", "label", "mean",
-                     "low", "high", "n", "of", "report", "report_never", "report_within_ci",
-                     "report_within_runs", "setting", "settings")
+                     "low", "high", "n", "of", "has_data", "report", "report_never",
+                     "report_trivial", "report_comparable", "report_within_ci",
+                     "report_within_runs", "value_counts", "setting", "settings")
 
 
 def _report_row(reference: dict, algorithm: str, lake: str, environment: str) -> bool:
@@ -127,79 +189,175 @@ def _settings(rows: pd.DataFrame) -> tuple[str | None, int]:
     return (labels[0] if len(labels) == 1 else None), len(labels)
 
 
-def build_tables(results: pd.DataFrame) -> pd.DataFrame:
+def _shown(values) -> str:
+    """Distinct values as text, joined by "/" ("" for none)."""
+    seen = sorted({float(v) for v in pd.to_numeric(pd.Series(list(values)), errors="coerce")
+                   if math.isfinite(v)})
+    return "/".join(f"{v:g}" for v in seen)
+
+
+def _labels(rows: pd.DataFrame) -> dict[str, str]:
+    """The metric labels of a table whose runs are ``rows``: the stable reading with its window
+    W and level q (the runs' ``stable_window`` and ``stable_level``), the cut share with the
+    cap or step limit that cut its episodes."""
+    labels = dict(METRIC_LABELS)
+    if _NEW_MARKER in rows.columns and "stable_level" in rows.columns:
+        w, q = _shown(rows[_NEW_MARKER]), _shown(rows["stable_level"])
+        if w and q:
+            labels["episodes_to_stable"] += f" (W={w}, q={q})"
+    for column, what in (("step_cap", "cap"), ("max_steps", "limit")):
+        bound = _shown(rows[column]) if column in rows.columns else ""
+        if bound:
+            labels["ratio_timeout"] += f" ({what} {bound} moves)"
+            break
+    return labels
+
+
+def _shortest(rows: pd.DataFrame) -> float | None:
+    """The shortest path of the cell's lake (its runs' ``shortest_path_length``), or None
+    when they have none or disagree."""
+    if "shortest_path_length" not in rows.columns:
+        return None
+    values = {float(v) for v in _numbers(rows, "shortest_path_length") if math.isfinite(v)}
+    return values.pop() if len(values) == 1 else None
+
+
+def _value_counts(values: np.ndarray) -> str | None:
+    """The seeds' whole-number values and how many seeds have each, ``"18:17;20:2;22:1"`` in
+    increasing order (None when a value is not a whole number, or there is none)."""
+    finite = values[np.isfinite(values)]
+    if finite.size == 0 or not np.all(finite == np.round(finite)):
+        return None
+    distinct, counts = np.unique(finite, return_counts=True)
+    return ";".join(f"{v:g}:{c}" for v, c in zip(distinct, counts, strict=True))
+
+
+def parse_value_counts(text) -> dict[float, int]:
+    """A ``value_counts`` entry (:func:`build_tables`) as ``{value: seeds}``; empty for a
+    missing one. Refuses anything else, naming the column."""
+    if is_missing(text) or text == "":
+        return {}
+    try:
+        pairs = [part.split(":") for part in str(text).split(";")]
+        return {float(v): int(c) for v, c in pairs}
+    except ValueError:
+        raise ValueError(f"value_counts: expected 'value:seeds;...', got {text!r}") from None
+
+
+def build_tables(results: pd.DataFrame, calibration: dict | None = None) -> pd.DataFrame:
     """One row per (table, environment, metric), columns :data:`TABLE_COLUMNS_OUT`:
 
     - ``table, algorithm, lake, environment, metric, label``: which cell;
     - ``mean, low, high``: our mean over seeds and its 95% bootstrap interval; ``n`` counts the
-      seeds with a value, ``of`` the seeds run (episode number and length: only the seeds that
-      found a correct policy have one);
-    - ``report``: the report's number (NaN if it has none or says never); ``report_never``:
-      True where the report says never (its null episode number or length);
-    - ``report_within_ci``: for the report's four numbers (ratio of reaching, ratio of falling,
-      episode number, episode length), True when our interval holds it (``low <= report <=
-      high``), or, where it says never, when 0 lies in the bootstrap interval of the share of
-      seeds that have a value (:func:`frozenlab.metrics.within_interval`); None where the report
-      has no number (the other metrics, tables not in the report);
+      seeds with a value, ``of`` the seeds run (episode length and episodes to correct: only
+      the seeds that found a correct policy have one; the stable and first-correct readings:
+      the seeds that ever had one); ``has_data``: whether the results carry the metric (a study
+      made before a metric existed has none: "no data");
+    - ``report``: the report's number (NaN if it has none or says never) on the row it is
+      compared with: ratio of reaching, ratio of falling (ratio of falling + cut in a table
+      where episodes are cut, :func:`falling_compared`), episodes to stable reaching (its
+      episode number, read off training plots: a plateau of behaviour), final path length
+      (its episode length); ``report_never``: True where it says never;
+    - ``report_trivial``: True where the report's number is one any converged policy gives (an
+      episode length equal to the lake's shortest path, ``shortest_path_length`` of the runs;
+      False when they do not say), False for its other numbers and its nevers, None where
+      there is no report number;
+    - ``report_comparable``: False where the cell cannot be compared with the report, None
+      where there is no report number, else True. Not comparable: the cell has no data, or its
+      (lake, algorithm) is in ``calibration``'s ``not_comparable`` (no setting of the grid
+      honours the report's protocol). Its marks are still computed where there is data; the
+      headline counts it as not matched (:func:`headline_counts`);
+    - ``report_within_ci``: True when our interval holds the report's number (``low <= report
+      <= high``), or, where it says never, when 0 lies in the bootstrap interval of the share
+      of seeds that have a value (:func:`frozenlab.metrics.within_interval`);
+      ``report_within_runs``: when it lies within the middle 95% of our single runs, or, where
+      it says never, when one of our seeds has none either (:func:`frozenlab.metrics.within_runs`);
+      both None where there is no report number or no data;
+    - ``value_counts``: for the final path length, the seeds' lengths and how many have each
+      (``"18:17;20:2"``; :func:`parse_value_counts`), else None;
     - ``setting``: the setting label the cell's runs share (None when they pool several, or the
       results have no ``setting`` column); ``settings``: how many settings they pool (0 without
-      a ``setting`` column)."""
+      a ``setting`` column).
+
+    ``calibration``: the calibration's summary of the study these results are
+    (:func:`frozenlab.report.calibration_file.load_calibration` for the built-in ``report``
+    study), or None; it is checked, and kept in the frame's ``attrs["calibration"]`` for the
+    headline (:func:`frozenlab.report.tables.tables_preamble`)."""
     if not isinstance(results, pd.DataFrame):
         raise ValueError(f"results: expected a pandas DataFrame, got {type(results).__name__}")
     missing = [c for c in ("algorithm", "lake", "environment") if c not in results.columns]
     if missing:
         raise ValueError(f"results: missing the column(s) {', '.join(missing)}")
+    excluded = not_comparable(calibration)
     reference = load_reference()
     rows = []
     cells = {key: group for key, group in
              results.groupby(["algorithm", "lake", "environment"], sort=False)}
     for number, algorithm, lake in table_keys(results):
-        envs = ordered(results.loc[(results["algorithm"] == algorithm)
-                                   & (results["lake"] == lake), "environment"], ENVIRONMENTS)
-        for environment in envs:
+        table_runs = results[(results["algorithm"] == algorithm) & (results["lake"] == lake)]
+        cut = _cut_column(table_runs)
+        falling = falling_compared([] if cut is None else _numbers(table_runs, cut))
+        compared = {"ratio_reaching": "ratio_reaching", falling: "ratio_falling",
+                    "episodes_to_stable": "episodes_to_stable",
+                    "final_path_length": "final_path_length"}
+        labels = _labels(table_runs)
+        for environment in ordered(table_runs["environment"], ENVIRONMENTS):
             ref = reference_cell(algorithm, lake, environment, reference=reference)
             in_report = _report_row(reference, algorithm, lake, environment)
             cell = cells.get((algorithm, lake, environment))
             if cell is None:  # keys that groupby spells otherwise (not strings, missing)
-                cell = results[(results["algorithm"] == algorithm) & (results["lake"] == lake)
-                               & (results["environment"] == environment)]
+                cell = table_runs[table_runs["environment"] == environment]
             setting, n_settings = _settings(cell)
+            shortest = _shortest(cell)
             for metric in MAIN_METRICS + EXTRA_METRICS:
                 values, _ = _values(cell, metric)
+                has_data = _has_data(cell, metric)
                 agg = aggregate(values.tolist())
-                report = ref.get(metric, math.nan)
-                never = bool(in_report and metric in MAIN_METRICS and math.isnan(report))
-                within: bool | None = None
-                if never:
-                    _, share_low, _ = bootstrap_ci(np.isfinite(values).astype(float))
-                    within = within_interval(None, agg["low"], agg["high"],
-                                             share_low=share_low, count=int(agg["n"]))
-                elif math.isfinite(report):
-                    within = within_interval(report, agg["low"], agg["high"])
-                runs = None if within is None else _within_runs(report, values, never)
+                key = compared.get(metric) if in_report else None
+                report = math.nan if key is None else ref[key]
+                never = key is not None and math.isnan(report)
+                trivial = comparable = within = runs = None
+                if key is not None:
+                    trivial = bool(metric == "final_path_length" and not never
+                                   and shortest is not None and report == shortest)
+                    comparable = has_data and (lake, algorithm) not in excluded
+                    if has_data:
+                        within, runs = _marks(report, values, agg, never)
                 rows.append({
                     "table": number, "algorithm": algorithm, "lake": lake,
                     "environment": environment, "metric": metric,
-                    "label": METRIC_LABELS[metric], **agg,
-                    "report": report, "report_never": never, "report_within_ci": within,
-                    "report_within_runs": runs, "setting": setting, "settings": n_settings,
+                    "label": labels[metric], **agg, "has_data": has_data,
+                    "report": report, "report_never": never, "report_trivial": trivial,
+                    "report_comparable": comparable, "report_within_ci": within,
+                    "report_within_runs": runs,
+                    "value_counts": (_value_counts(values) if metric == "final_path_length"
+                                     else None),
+                    "setting": setting, "settings": n_settings,
                 })
     frame = pd.DataFrame(rows, columns=list(TABLE_COLUMNS_OUT))
-    frame["report_within_ci"] = frame["report_within_ci"].astype(object)
-    frame["report_within_runs"] = frame["report_within_runs"].astype(object)
+    for column in ("report_trivial", "report_comparable", "report_within_ci",
+                   "report_within_runs"):
+        frame[column] = frame[column].astype(object)
+    if calibration is not None:
+        frame.attrs["calibration"] = calibration
     return frame
 
 
-def _within_runs(report: float, values: np.ndarray, never: bool) -> bool:
-    """:func:`frozenlab.metrics.within_runs` of the report's number (None where it says
-    never)."""
-    return within_runs(None if never else report, values)
+def _marks(report: float, values: np.ndarray, agg: dict, never: bool) -> tuple[bool, bool]:
+    """``report_within_ci`` and ``report_within_runs`` of the report's number (NaN and
+    ``never`` True: its never) against the seeds' ``values`` and their aggregate ``agg``."""
+    if never:
+        _, share_low, _ = bootstrap_ci(np.isfinite(values).astype(float))
+        within = within_interval(None, agg["low"], agg["high"], share_low=share_low,
+                                 count=int(agg["n"]))
+        return within, within_runs(None, values)
+    return (within_interval(report, agg["low"], agg["high"]), within_runs(report, values))
 
 
 def within_value(value, where: str = "report_within_ci") -> bool | None:
-    """A ``report_within_ci`` (or ``report_within_runs``) entry as True, False or None, also as
-    read back from a CSV (``"True"``, ``"False"``, empty); anything else is refused naming
-    ``where``."""
+    """A ``report_within_ci`` (or ``report_within_runs``, ``report_trivial``,
+    ``report_comparable``) entry as True, False or None, also as read back from a CSV
+    (``"True"``, ``"False"``, empty); anything else is refused naming ``where``."""
     if is_missing(value):
         return None
     if isinstance(value, bool | np.bool_):
@@ -212,14 +370,52 @@ def within_value(value, where: str = "report_within_ci") -> bool | None:
 def within_ci_count(tables: pd.DataFrame, column: str = "report_within_ci") -> tuple[int, int]:
     """(inside, total): how many of the report's numbers in ``tables`` (from
     :func:`build_tables`, or tables.csv read back) lie inside our 95% intervals, of how many
-    it has there (rows whose ``report_within_ci`` is not None; 72 for the built-in study: 18
-    rows × 4 numbers). ``column="report_within_runs"`` counts those within the middle 95% of
-    our single runs instead."""
-    if not isinstance(tables, pd.DataFrame):
-        raise ValueError(f"tables: expected a pandas DataFrame, got {type(tables).__name__}")
-    if column not in tables.columns:
-        raise ValueError(f"tables: missing the column {column} (make it with build_tables)")
+    have a mark there (rows whose ``report_within_ci`` is not None: 72 for the built-in study,
+    18 rows × 4 numbers, less those without data). ``column="report_within_runs"`` counts
+    those within the middle 95% of our single runs instead. The raw marks: the headline's
+    counts, which leave the trivial numbers apart and count a cell that is not comparable as
+    not matched, are :func:`headline_counts`."""
+    _check_tables(tables, column)
     marks = [within_value(v, column) for v in tables[column]]
     return sum(m is True for m in marks), sum(m is not None for m in marks)
 
 
+def _check_tables(tables, *columns: str) -> None:
+    if not isinstance(tables, pd.DataFrame):
+        raise ValueError(f"tables: expected a pandas DataFrame, got {type(tables).__name__}")
+    for column in columns:
+        if column not in tables.columns:
+            raise ValueError(f"tables: missing the column {column} (make it with "
+                             "build_tables)")
+
+
+def headline_counts(tables: pd.DataFrame) -> dict[str, int]:
+    """The headline's counts over the report's numbers in ``tables`` (:func:`build_tables`, or
+    tables.csv read back), those rows whose ``report_trivial`` is True or False:
+
+    - ``numbers``: all of them; ``trivial``: those any converged policy gives (True);
+      ``informative``: the others (False; the report's nevers among them);
+    - ``runs`` and ``ci``: informative numbers within the middle 95% of our single runs
+      (``report_within_runs``) and inside our 95% intervals (``report_within_ci``), counting
+      only comparable cells: one that is not comparable is not matched;
+    - ``not_comparable``: informative numbers whose cell is not comparable;
+    - ``trivial_runs``, ``trivial_ci``: the same two counts over the trivial numbers."""
+    _check_tables(tables, "report_trivial", "report_comparable", "report_within_ci",
+                  "report_within_runs")
+    keys = ("numbers", "trivial", "informative", "runs", "ci", "not_comparable", "trivial_runs",
+            "trivial_ci")
+    out: dict[str, int] = dict.fromkeys(keys, 0)
+    for row in tables.to_dict("records"):
+        trivial = within_value(row["report_trivial"], "report_trivial")
+        if trivial is None:
+            continue
+        comparable = within_value(row["report_comparable"], "report_comparable") is True
+        runs = comparable and within_value(row["report_within_runs"], "report_within_runs")
+        ci = comparable and within_value(row["report_within_ci"], "report_within_ci")
+        prefix = "trivial_" if trivial else ""
+        out["numbers"] += 1
+        out["trivial" if trivial else "informative"] += 1
+        out[prefix + "runs"] += bool(runs)
+        out[prefix + "ci"] += bool(ci)
+        out["not_comparable"] += (not trivial) and not comparable
+    return out

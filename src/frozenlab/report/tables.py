@@ -7,9 +7,11 @@ and :func:`best_settings` (:mod:`frozenlab.report.best`, the best-setting rule);
 prints them:
 :func:`tables_markdown` and :func:`tables_csv` (the report's tables.md and tables.csv),
 :func:`table_blocks` (the cells the HTML and Markdown report lay out), the headline count of
-the report's numbers inside our intervals (:func:`within_ci_headline`), one summary line per
-table (:func:`table_summaries`) and the best settings (:func:`best_rows`,
-:func:`best_settings_markdown`).
+the report's numbers (:func:`headline`: the informative ones within our single runs, then
+inside our intervals, the trivial ones apart) with the calibration's baseline and ceiling
+beside it (:func:`headline_context`), one summary line per table (:func:`table_summaries`) and
+the best settings (:func:`best_rows`, :func:`best_settings_markdown`). The reading of the
+tables in sentences is :mod:`frozenlab.report.reading`'s.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import pandas as pd
 
 from ..algorithms import LABELS
 from .best import BEST_COLUMNS, BEST_RULE
+from .calibration_file import check_calibration, not_comparable
 from .columns import is_missing, ordered
 from .reference import ENVIRONMENTS, ROW_LABELS, table_number
 from .table_data import (
@@ -29,14 +32,18 @@ from .table_data import (
     MAIN_METRICS,
     METRIC_LABELS,
     RATIOS,
-    within_ci_count,
+    READINGS,
+    falling_compared,
+    headline_counts,
     within_value,
 )
 
 __all__ = [
     "INSIDE_MARK",
     "OUTSIDE_MARK",
-    "within_ci_headline",
+    "NOT_COMPARABLE_MARK",
+    "headline",
+    "headline_context",
     "within_ci_legend",
     "format_ours",
     "format_report",
@@ -50,39 +57,100 @@ __all__ = [
     "best_settings_markdown",
 ]
 
-#: The marks beside our number: the report's number inside or outside our 95% interval.
-INSIDE_MARK, OUTSIDE_MARK = "✓", "✗"
+#: The marks beside our number: the report's number within or outside the middle 95% of our
+#: single runs, or its cell not comparable with the report.
+INSIDE_MARK, OUTSIDE_MARK, NOT_COMPARABLE_MARK = "✓", "✗", "n/c"
 
 
 # ---------------------------------------------------------------------------- the headline
-def within_ci_headline(tables: pd.DataFrame) -> str:
-    """The sentence "N of M report numbers inside our 95% intervals.", or that there is
-    nothing to compare when no table of ``tables`` is in the report."""
-    inside, total = within_ci_count(tables)
-    if total == 0:
+def _calibration(tables: pd.DataFrame, calibration: dict | None) -> dict | None:
+    """``calibration`` if given, else the one :func:`build_tables` kept with ``tables``."""
+    if calibration is not None:
+        return check_calibration(calibration)
+    return tables.attrs.get("calibration")
+
+
+def headline(tables: pd.DataFrame) -> str:
+    """The headline over the report's numbers in ``tables`` (:func:`headline_counts`): the
+    informative ones within the middle 95% of our single runs first (the report's numbers are
+    single runs), then inside our 95% intervals, then how many are not comparable (counted as
+    not matched), and apart, the trivial ones. Or that there is nothing to compare when no
+    table of ``tables`` is in the report."""
+    c = headline_counts(tables)
+    if c["numbers"] == 0:
         return "No report numbers to compare with: none of these tables is in the report."
-    text = f"{inside} of {total} report numbers inside our 95% intervals."
-    if "report_within_runs" in tables.columns:
-        runs, of = within_ci_count(tables, "report_within_runs")
-        text += (f" {runs} of {of} within the middle 95% of our single runs (what one run, as "
-                 "the report has, could give).")
+    n = c["informative"]
+    text = (f"{c['runs']} of {n} informative report numbers within the middle 95% of our "
+            f"single runs (what one run, as the report has, could give); {c['ci']} of {n} "
+            "inside our 95% intervals.")
+    if c["not_comparable"]:
+        text += (f" {c['not_comparable']} of the {n} are not comparable with the report and "
+                 "count as not matched.")
+    if c["trivial"]:
+        text += (f" Apart, the {c['trivial']} trivial numbers (an episode length equal to "
+                 f"the shortest path, which any converged policy gives): {c['trivial_runs']} "
+                 f"of {c['trivial']} within our single runs.")
+    return text
+
+
+def _metric_name(metric: str) -> str:
+    return {"ratio_reaching": "ratio of reaching", "ratio_falling": "ratio of falling",
+            "episodes_to_stable": "episode number", "episode_number": "episode number",
+            "final_path_length": "episode length"}.get(metric, metric)
+
+
+def headline_context(calibration: dict | None) -> str:
+    """The baseline and the ceiling beside the headline, from the calibration's ``headline``
+    (:mod:`frozenlab.report.calibration_file`): the same count for one grid setting per (lake,
+    algorithm) drawn at random (median and range) and the most any one setting per (lake,
+    algorithm) reaches, the numbers no setting reaches, and what they mean; "" without a
+    calibration or a headline in it."""
+    head = None if calibration is None else check_calibration(calibration).get("headline")
+    if head is None:
+        return ""
+    study = calibration.get("study", {}) if calibration else {}
+    seeds = study.get("seeds") if isinstance(study, dict) else None
+    where = "the calibration sweep"
+    if isinstance(seeds, list) and seeds:
+        where += f" (seeds {min(seeds)}–{max(seeds)})"
+    n, base = head["informative"], head["baseline"]
+    text = (f"On {where}, by the same count: one grid setting per lake and algorithm drawn at "
+            f"random matches {base['median']:g} of {n} (median; {base['low']:g} to "
+            f"{base['high']:g} over {base['draws']} draws), and the best one setting per lake "
+            f"and algorithm matches {head['ceiling']} of {n}. The first is what a setting "
+            "chosen without the report gives, the second the most this grid allows: what "
+            "fitting adds lies between them.")
+    missing = head.get("unreachable", [])
+    if missing:
+        items = [f"{LABELS.get(u['algorithm'], u['algorithm'])} on {u['lake']}, "
+                 f"{ROW_LABELS.get(u['environment'], u['environment'])}: "
+                 f"{_metric_name(u['metric'])}" for u in missing]
+        text += (f" No setting of the grid matches {len(items)} of them: "
+                 + "; ".join(items) + ".")
     return text
 
 
 def within_ci_legend() -> str:
     """What the headline counts and what the marks beside our numbers mean."""
     return ("The report's numbers are its ratio of reaching, ratio of falling, episode number "
-            f"and episode length of each row it has. {INSIDE_MARK} inside: the report's number "
-            f"lies in our 95% interval; {OUTSIDE_MARK} outside: it does not. The report's None "
-            "(never) is inside when 0 lies in the interval of the share of seeds that have a "
-            "value. An interval of a mean over many seeds is narrow, and the report's numbers "
-            "come from one run each: the second count asks only whether the report's number "
-            "lies between the 2.5th and 97.5th percentiles of our seeds' values (its never: "
-            "whether one of our seeds never found one either), as tables.csv's "
-            "report_within_runs.")
+            f"and episode length of each row it has. {INSIDE_MARK}: the report's number lies "
+            "within the middle 95% of our single runs (between the 2.5th and 97.5th "
+            "percentiles of our seeds' values; its None, never: one of our seeds never has one "
+            f"either), tables.csv's report_within_runs; {OUTSIDE_MARK}: it does not; "
+            f"{NOT_COMPARABLE_MARK}: the cell cannot be compared with the report "
+            "(report_comparable False) and counts as not matched. The second count asks "
+            "whether the report's number lies in our 95% bootstrap interval of the mean "
+            "(report_within_ci): narrow over many seeds, while the report's numbers are single "
+            "runs. An episode length equal to the shortest path is trivial (report_trivial): "
+            "any converged policy gives it, so it is counted apart. The report's episode "
+            "number, read off its training plots, is compared with episodes to stable "
+            "reaching: the smallest episode count e ≥ W from which the share of the last W "
+            "episodes that reached the goal stays at least q to the end; beside it, the first "
+            "correct greedy policy and correct to the end (the greedy policy correct after "
+            "every later episode), on the same runs. Where episodes are cut, the report's "
+            "ratio of falling (its reaching + falling = 1) is compared with our falling + cut.")
 
 
-# ---------------------------------------------------------------------------- formatting
 # ---------------------------------------------------------------------------- formatting
 def _num(x: float, metric: str) -> str:
     if metric in RATIOS:
@@ -95,6 +163,8 @@ def _num(x: float, metric: str) -> str:
 def _ours_parts(row) -> tuple[str, str]:
     """:func:`format_ours` in two parts: the number(s), and the ``(k/n seeds)`` note (or "")."""
     metric = row["metric"]
+    if within_value(row.get("has_data"), "has_data") is False:
+        return "no data", ""
     if row["n"] == 0 or not math.isfinite(row["mean"]):
         text = "never" if metric in CONDITIONAL else "—"
     elif row["low"] == row["high"]:
@@ -111,8 +181,9 @@ def _ours_parts(row) -> tuple[str, str]:
 
 
 def format_ours(row) -> str:
-    """``mean [low, high]`` (one number if the seeds agree), with ``k/n seeds`` where the mean
-    is over the seeds that found a policy; ``—`` if no seed has a value."""
+    """``mean [low, high]`` (one number if the seeds agree), with ``k/n seeds`` where some
+    seeds may have none; ``—`` if no seed has a value; ``no data`` where the results lack
+    the metric."""
     text, note = _ours_parts(row)
     return f"{text} {note}" if note else text
 
@@ -136,8 +207,16 @@ def format_report(row) -> str:
     return f"{value:g}"
 
 
-def _mark(within: bool | None) -> str:
-    return "" if within is None else (INSIDE_MARK if within else OUTSIDE_MARK)
+def _mark(row: dict) -> tuple[bool | None, str]:
+    """Whether the report's number lies within the middle 95% of our single runs (None: no
+    report number, no data, or not comparable) and the mark shown beside our number: ✓, ✗,
+    n/c (not comparable) or ""."""
+    comparable = within_value(row.get("report_comparable"), "report_comparable")
+    within = within_value(row.get("report_within_runs"), "report_within_runs")
+    if comparable is False:
+        has_data = within_value(row.get("has_data"), "has_data") is not False
+        return None, (NOT_COMPARABLE_MARK if has_data else "")
+    return within, ("" if within is None else (INSIDE_MARK if within else OUTSIDE_MARK))
 
 
 def _md_row(cells) -> str:
@@ -168,17 +247,71 @@ def _setting_note(block: pd.DataFrame) -> str:
     return ""
 
 
-def table_blocks(tables: pd.DataFrame) -> list[dict]:
+def _falling_row(block: pd.DataFrame) -> str:
+    """The falling row a table shows in the report's layout: :func:`falling_compared` of its
+    rows' mean cut shares (any cut: falling + cut)."""
+    cut = block.loc[block["metric"] == "ratio_timeout", "mean"]
+    return falling_compared(pd.to_numeric(cut, errors="coerce").to_numpy(dtype=float))
+
+
+def _cut_note(block: pd.DataFrame) -> str:
+    """The line saying that the table's falling is falling + cut, and why ("" if nothing is
+    cut)."""
+    if _falling_row(block) != "ratio_falling_cut":
+        return ""
+    cut = block[block["metric"] == "ratio_timeout"]
+    shares = pd.to_numeric(cut["mean"], errors="coerce").fillna(0.0).to_numpy(dtype=float)
+    worst = float(shares.max())
+    where = str(cut["environment"].iloc[int(shares.argmax())])
+    return (f"Episodes are cut here (up to {100 * worst:.1f}% of a row's episodes, "
+            f"{ROW_LABELS.get(where, where)}): the report's episodes end only at the goal or "
+            "in a hole (its reaching + falling = 1), ours at the goal, in a hole or at the cut "
+            "(reaching + falling + cut = 1), so its ratio of falling is compared with our "
+            "ratio of falling + cut.")
+
+
+def _comparable_note(block: pd.DataFrame, calibration: dict | None) -> str:
+    """The lines saying which of the table's report numbers cannot be compared, and why."""
+    targets = block[[within_value(v, "report_comparable") is not None
+                     for v in block["report_comparable"]]]
+    lost = targets[[within_value(v, "report_comparable") is False
+                    for v in targets["report_comparable"]]]
+    if lost.empty:
+        return ""
+    notes = []
+    no_data = lost[[within_value(v, "has_data") is False for v in lost["has_data"]]]
+    if not no_data.empty:
+        names = ", ".join(dict.fromkeys(str(v) for v in no_data["label"]))
+        notes.append(f"No data for {names}: these runs were made before it was defined "
+                     "(the cells count as not matched).")
+    if len(no_data) < len(lost):
+        key = (str(block["lake"].iloc[0]), str(block["algorithm"].iloc[0]))
+        why = not_comparable(calibration).get(key, "the calibration lists this lake and "
+                                                   "algorithm as not comparable")
+        notes.append(f"Not comparable with the report ({NOT_COMPARABLE_MARK}): {why}. Its "
+                     "numbers are shown, and count as not matched.")
+    return " ".join(notes)
+
+
+def table_blocks(tables: pd.DataFrame, calibration: dict | None = None) -> list[dict]:
     """Each table as printable cells: ``{"number", "algorithm", "lake", "title", "note",
     "main": (header, rows), "extra": (header, rows), "cells", "extra_cells"}``.
 
-    "main" is the report's layout (our number, marked ✓ or ✗ where the report has a number,
-    beside the report's number), "extra" the columns it lacked; "note" is a line for under the
-    title, naming the runs' setting when they share one that is not ``default`` ("" if none).
-    "cells" and "extra_cells" hold the same per environment as ``(row label, [cell, ...])``,
-    each cell a dict: ``metric``, ``label``, ``ours`` (:func:`format_ours`), its two parts
-    ``value`` and ``seeds`` (the ``(k/n seeds)`` note or ""), ``report``
-    (:func:`format_report`), ``within`` (True, False or None) and ``mark`` (✓, ✗ or "")."""
+    "main" is the report's layout: ratio of reaching, ratio of falling (of falling + cut where
+    episodes are cut), the episode number as episodes to stable reaching and, beside it, the
+    first correct greedy policy and correct to the end, then the episode length; our number,
+    marked ✓, ✗ or n/c (:func:`within_ci_legend`) where the report has a number, beside the
+    report's number. "extra" holds the columns it lacked. "note" is the lines for under the
+    title: the runs' setting when they share one that is not ``default``, the falling + cut
+    comparison, the cells not comparable ("" if none). "cells" and "extra_cells" hold the same
+    per environment as ``(row label, [cell, ...])``, each cell a dict: ``metric``, ``label``,
+    ``ours`` (:func:`format_ours`), its two parts ``value`` and ``seeds`` (the ``(k/n
+    seeds)`` note or ""), ``report`` (:func:`format_report`; for the two readings shown beside
+    the stable one, the report's episode number again), ``compared`` (whether the report's
+    number is compared with this one), ``within`` (True, False or None) and ``mark`` (✓, ✗,
+    n/c or ""). ``calibration``: as for :func:`build_tables` (default: the one kept with
+    ``tables``), for the reason a table is not comparable."""
+    calibration = _calibration(tables, calibration)
     blocks = []
     for key, block in tables.groupby(["table", "algorithm", "lake"], sort=True):
         number, algorithm, lake = cast("tuple[int, str, str]", key)
@@ -187,55 +320,77 @@ def table_blocks(tables: pd.DataFrame) -> list[dict]:
         records: dict[tuple[str, str], dict] = {}
         for record in block.to_dict("records"):
             records.setdefault((record["environment"], record["metric"]), record)
+        falling = _falling_row(block)
+        other = "ratio_falling" if falling == "ratio_falling_cut" else None
+        main_metrics = [m for m in MAIN_METRICS if m not in ("ratio_falling",
+                                                             "ratio_falling_cut")]
+        main_metrics.insert(1, falling)
+        extra_metrics = ([other] if other else []) + list(EXTRA_METRICS)
 
-        def cell(row: dict) -> dict:
-            within = within_value(row.get("report_within_ci"))
+        def cell(row: dict, env: str, records=records) -> dict:
+            within, mark = _mark(row)
             value, seeds = _ours_parts(row)
+            report = format_report(row)
+            if row["metric"] in READINGS[1:]:  # beside the stable reading: its report number
+                report = format_report(records[(env, READINGS[0])])
             return {"metric": row["metric"],
-                    "label": METRIC_LABELS.get(row["metric"], row["metric"]),
+                    "label": row.get("label") or METRIC_LABELS.get(row["metric"],
+                                                                   row["metric"]),
                     "ours": format_ours(row), "value": value, "seeds": seeds,
-                    "report": format_report(row), "within": within, "mark": _mark(within)}
+                    "report": report, "compared": within_value(row.get("report_trivial"),
+                                                               "report_trivial") is not None,
+                    "within": within, "mark": mark}
 
-        cells = [(ROW_LABELS.get(env, env), [cell(records[(env, m)]) for m in MAIN_METRICS])
-                 for env in envs]
-        extra_cells = [(ROW_LABELS.get(env, env), [cell(records[(env, m)])
-                                                    for m in EXTRA_METRICS]) for env in envs]
+        cells = [(ROW_LABELS.get(env, env), [cell(records[(env, m)], env)
+                                             for m in main_metrics]) for env in envs]
+        extra_cells = [(ROW_LABELS.get(env, env), [cell(records[(env, m)], env)
+                                                    for m in extra_metrics]) for env in envs]
         main_head = [""]
-        for metric in MAIN_METRICS:
-            main_head += [f"{METRIC_LABELS[metric]} (ours)", "(report)"]
+        for c in cells[0][1]:
+            main_head += ([f"{c['label']} (ours)", "(report)"] if c["metric"] not in
+                          READINGS[1:] else [c["label"]])
         main_rows = []
         for label, row_cells in cells:
             flat = [label]
             for c in row_cells:
-                flat += [f"{c['ours']} {c['mark']}" if c["mark"] else c["ours"], c["report"]]
+                flat.append(f"{c['ours']} {c['mark']}" if c["mark"] else c["ours"])
+                if c["metric"] not in READINGS[1:]:
+                    flat.append(c["report"])
             main_rows.append(flat)
-        extra_head = [""] + [METRIC_LABELS[m] for m in EXTRA_METRICS]
+        extra_head = [""] + [c["label"] for c in extra_cells[0][1]]
         extra_rows = [[label] + [c["ours"] for c in row_cells]
                       for label, row_cells in extra_cells]
+        notes = [_setting_note(block), _cut_note(block), _comparable_note(block, calibration)]
         blocks.append({"number": int(number), "algorithm": algorithm, "lake": lake,
                        "title": _title(number, algorithm, lake, int(block["of"].max())),
-                       "note": _setting_note(block),
+                       "note": " ".join(n for n in notes if n),
                        "main": (main_head, main_rows), "extra": (extra_head, extra_rows),
                        "cells": cells, "extra_cells": extra_cells})
     return blocks
 
 
-def tables_preamble(tables: pd.DataFrame) -> list[str]:
-    """The lines above the tables: :func:`within_ci_headline` and, when the report has numbers
-    here, :func:`within_ci_legend`."""
-    lines = [within_ci_headline(tables)]
-    if within_ci_count(tables)[1]:
+def tables_preamble(tables: pd.DataFrame, calibration: dict | None = None) -> list[str]:
+    """The lines above the tables: :func:`headline`, then, with a calibration (``calibration``,
+    default: the one :func:`build_tables` kept with ``tables``), the baseline and ceiling
+    beside it (:func:`headline_context`), and, when the report has numbers here,
+    :func:`within_ci_legend`."""
+    lines = [headline(tables)]
+    context = headline_context(_calibration(tables, calibration))
+    if context:
+        lines.append(context)
+    if headline_counts(tables)["numbers"]:
         lines.append(within_ci_legend())
     return lines
 
 
 def tables_markdown(tables: pd.DataFrame, level: int = 3, *,
-                    blocks: list[dict] | None = None) -> str:
-    """The headline and legend (:func:`tables_preamble`), then each table twice: the report's
-    layout (ours, marked, beside the report's number), then the extra columns. ``blocks``:
-    :func:`table_blocks` of ``tables``, if already made."""
-    out = [line for text in tables_preamble(tables) for line in (text, "")]
-    for block in table_blocks(tables) if blocks is None else blocks:
+                    blocks: list[dict] | None = None, calibration: dict | None = None) -> str:
+    """The headline, its context and the legend (:func:`tables_preamble`), then each table
+    twice: the report's layout (ours, marked, beside the report's number), then the extra
+    columns. ``blocks``: :func:`table_blocks` of ``tables``, if already made;
+    ``calibration``: as for :func:`tables_preamble`."""
+    out = [line for text in tables_preamble(tables, calibration) for line in (text, "")]
+    for block in table_blocks(tables, calibration) if blocks is None else blocks:
         out.append(f"{'#' * level} {block['title']}\n")
         if block.get("note"):
             out.append(f"{block['note']}\n")
