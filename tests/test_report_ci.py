@@ -23,20 +23,23 @@ from frozenlab.report.tables import (
     INSIDE_MARK,
     OUTSIDE_MARK,
     best_settings_markdown,
+    headline,
     table_blocks,
     tables_csv,
     tables_markdown,
-    within_ci_headline,
 )
 from independent import numpy_interval
 
 NAN = math.nan
-MAIN = ("ratio_reaching", "ratio_falling", "episodes_to_correct", "final_path_length")
+MAIN = ("ratio_reaching", "ratio_falling", "episodes_to_stable", "final_path_length")
+SHORTEST = {"4x4": 6, "10x10": 18}
 
 
 def runs(algorithm="sarsa", lake="4x4", environment="original", *, reach, fall=None,
          episodes=None, length=None, found=None, setting=None, start=0) -> list[dict]:
-    """One row per seed; ``found`` defaults to "has an episode number"."""
+    """One row per seed; ``found`` defaults to "has an episode number"; ``episodes`` is both
+    the stable reading (compared with the report's episode number) and episodes to correct,
+    the first correct greedy policy is a tenth of it."""
     n = len(reach)
     fall = [1 - r for r in reach] if fall is None else fall
     episodes = [100.0] * n if episodes is None else episodes
@@ -50,7 +53,10 @@ def runs(algorithm="sarsa", lake="4x4", environment="original", *, reach, fall=N
                "algorithm": algorithm, "lake": lake, "environment": environment,
                "seed": start + i, "episodes": 1000, "ratio_reaching": reach[i],
                "ratio_falling": fall[i], "episodes_to_correct": episodes[i],
-               "final_path_length": length[i], "found_correct": bool(found[i])}
+               "final_path_length": length[i], "found_correct": bool(found[i]),
+               "episodes_to_stable": episodes[i], "first_correct": episodes[i] / 10,
+               "stable_window": 100, "stable_level": 0.8,
+               "shortest_path_length": SHORTEST.get(lake, 6)}
         if setting is not None:
             row["setting"] = setting
         rows.append(row)
@@ -126,9 +132,10 @@ def test_clear_cut_cells():
     assert list(tables.columns) == list(TABLE_COLUMNS_OUT)
     assert cell(tables, "ratio_reaching")["report_within_ci"] is True
     assert cell(tables, "ratio_falling")["report_within_ci"] is False   # 0.072 vs 0.5
-    assert cell(tables, "episodes_to_correct")["report_within_ci"] is True
+    assert cell(tables, "episodes_to_stable")["report_within_ci"] is True
     assert cell(tables, "final_path_length")["report_within_ci"] is False  # 6 vs 8
-    for metric in ("ratio_timeout", "first_success", "episodes_to_optimal",
+    for metric in ("ratio_timeout", "first_success", "episodes_to_optimal", "first_correct",
+                   "episodes_to_correct", "ratio_falling_cut",
                    "success_probability", "found_correct"):
         assert cell(tables, metric)["report_within_ci"] is None  # the report has no number
     assert not tables["report_never"].any()
@@ -147,7 +154,7 @@ def test_marks_against_numpy_bootstrap():
         reach = np.clip(ref["ratio_reaching"] + gen.normal(gen.uniform(-0.05, 0.05), spread, n),
                         0, 1)
         fall = np.clip(1 - reach + gen.normal(0, 0.01, n), 0, 1)
-        episodes = np.round(ref["episodes_to_correct"] * gen.lognormal(0, 0.4, n))
+        episodes = np.round(ref["episodes_to_stable"] * gen.lognormal(0, 0.4, n))
         found = gen.random(n) < 0.8
         found[0] = True
         length = gen.integers(18, 21, n).astype(float)
@@ -157,7 +164,7 @@ def test_marks_against_numpy_bootstrap():
             length=[float(v) if f else NAN for v, f in zip(length, found, strict=True)]))
         tables = build_tables(results)
         for metric, x in (("ratio_reaching", reach), ("ratio_falling", fall),
-                          ("episodes_to_correct", np.where(found, episodes, NAN)),
+                          ("episodes_to_stable", np.where(found, episodes, NAN)),
                           ("final_path_length", np.where(found, length, NAN))):
             lo, hi = numpy_interval(x)
             row = cell(tables, metric, "q_learning", "10x10", "original")
@@ -170,8 +177,9 @@ def test_marks_against_numpy_bootstrap():
 
 
 def test_episode_columns_only_over_seeds_that_found_a_correct_policy():
-    """A seed without a correct policy at the end has no episode number or length, whatever
-    its row says: here its 5 and 3 would pull the interval off the report's 1000 and 6."""
+    """A seed without a correct policy at the end has no episodes to correct or length,
+    whatever its row says: here its 5 and 3 would pull the interval off 1000 and the report's
+    6. The stable reading is behavioural, not gated: its 5s count."""
     results = pd.DataFrame(runs(reach=[0.9] * 6, episodes=[1000.0] * 4 + [5.0, 5.0],
                                 length=[6.0] * 4 + [3.0, 3.0],
                                 found=[True] * 4 + [False, False]))
@@ -180,7 +188,11 @@ def test_episode_columns_only_over_seeds_that_found_a_correct_policy():
         row = cell(tables, metric)
         assert (row["n"], row["of"]) == (4, 6)
         assert row["low"] == row["high"] == row["mean"]
-        assert row["report_within_ci"] is True
+    assert cell(tables, "final_path_length")["report_within_ci"] is True
+    assert cell(tables, "episodes_to_correct")["report_within_ci"] is None  # shown beside
+    stable = cell(tables, "episodes_to_stable")
+    assert (stable["n"], stable["of"]) == (6, 6)
+    assert stable["mean"] == pytest.approx((4 * 1000 + 2 * 5) / 6)
 
 
 def test_the_reports_never():
@@ -195,7 +207,7 @@ def test_the_reports_never():
             length=[18.0 if f else NAN for f in found]))
         tables = build_tables(results)
         rows = [cell(tables, m, "mc", "10x10", "original")
-                for m in ("episodes_to_correct", "final_path_length")]
+                for m in ("episodes_to_stable", "final_path_length")]
         assert all(r["report_never"] is True or r["report_never"] == True for r in rows)  # noqa: E712
         assert all(math.isnan(r["report"]) for r in rows)
         return rows[0]["report_within_ci"], rows[1]["report_within_ci"]
@@ -222,7 +234,7 @@ def test_tables_not_in_the_report_have_no_marks():
     assert tables["report_within_ci"].isna().all()
     assert not tables["report_never"].any()
     assert within_ci_count(tables) == (0, 0)
-    assert within_ci_headline(tables).startswith("No report numbers to compare with")
+    assert headline(tables).startswith("No report numbers to compare with")
     text = tables_markdown(tables)
     assert INSIDE_MARK not in text and OUTSIDE_MARK not in text
     assert "| — |" in text  # no report number, not the report's None
@@ -230,7 +242,8 @@ def test_tables_not_in_the_report_have_no_marks():
 
 def test_tables_and_calibrate_agree():
     """The tables and calibrate mark the report's numbers by the same rule: on a one-setting
-    study at random around the report's numbers, the same 72 marks."""
+    study at random around the report's numbers, the same marks of the ratios and lengths
+    (the episode number: the tables compare the stable reading, calibrate its own)."""
     from frozenlab.calibrate import calibrate, shipped_target
 
     gen = np.random.default_rng(5)
@@ -240,9 +253,9 @@ def test_tables_and_calibrate_agree():
             for env in ENVIRONMENTS:
                 ref = reference_cell(algorithm, lake, env)
                 n = 8
-                found = gen.random(n) < (0.1 if math.isnan(ref["episodes_to_correct"]) else 0.8)
-                base = 1000.0 if math.isnan(ref["episodes_to_correct"]) else \
-                    ref["episodes_to_correct"]
+                found = gen.random(n) < (0.1 if math.isnan(ref["episodes_to_stable"]) else 0.8)
+                base = 1000.0 if math.isnan(ref["episodes_to_stable"]) else \
+                    ref["episodes_to_stable"]
                 reach = np.clip(ref["ratio_reaching"] + gen.normal(0, 0.03, n), 0, 1)
                 rows += runs(algorithm, lake, env, reach=reach.tolist(),
                              fall=np.clip(1 - reach + gen.normal(0, 0.02, n), 0, 1).tolist(),
@@ -259,8 +272,9 @@ def test_tables_and_calibrate_agree():
                 marks[(choice.algorithm, choice.lake, c["environment"], metric)] = ok
     assert len(marks) == 72
     ours = {(r["algorithm"], r["lake"], r["environment"], r["metric"]): r["report_within_ci"]
-            for r in tables.to_dict("records") if r["metric"] in MAIN}
-    assert ours == marks
+            for r in tables.to_dict("records") if r["metric"] in MAIN[:2] + MAIN[3:]}
+    assert len(ours) == 54
+    assert ours == {k: v for k, v in marks.items() if k in ours}
     assert 0 < sum(marks.values()) < 72
 
 
@@ -276,7 +290,7 @@ def full_study(seeds: int = 3) -> pd.DataFrame:
                 fall = ref["ratio_falling"] + (0.2 if lake == "4x4" else 0.0)
                 rows += runs(algorithm, lake, env, reach=[ref["ratio_reaching"]] * seeds,
                              fall=[fall] * seeds,
-                             episodes=[ref["episodes_to_correct"]] * seeds,
+                             episodes=[ref["episodes_to_stable"]] * seeds,
                              length=[ref["final_path_length"]] * seeds)
     return pd.DataFrame(rows)
 
@@ -284,9 +298,13 @@ def full_study(seeds: int = 3) -> pd.DataFrame:
 def test_headline_count_on_the_full_study_and_read_back_from_csv():
     tables = build_tables(full_study())
     assert within_ci_count(tables) == (72 - 9, 72)  # 18 rows x 4 numbers; 9 rows on 4x4
-    assert within_ci_headline(tables) == (
-        "63 of 72 report numbers inside our 95% intervals. 63 of 72 within the middle 95% of "
-        "our single runs (what one run, as the report has, could give).")
+    # 17 lengths at the shortest path are trivial (MC 10x10 original says never): 55 others,
+    # 9 of them (the 4x4 falls) off
+    assert headline(tables) == (
+        "46 of 55 informative report numbers within the middle 95% of our single runs (what "
+        "one run, as the report has, could give); 46 of 55 inside our 95% intervals. Apart, "
+        "the 17 trivial numbers (an episode length equal to the shortest path, which any "
+        "converged policy gives): 17 of 17 within our single runs.")
     assert within_ci_count(tables, "report_within_runs") == (63, 72)  # every seed alike
     back = pd.read_csv(StringIO(tables_csv(tables)))
     assert list(back.columns) == list(TABLE_COLUMNS_OUT)
@@ -318,7 +336,10 @@ def test_marks_in_tables_md_report_md_and_report_html():
     tables = build_tables(full_study())
     inside, total = within_ci_count(tables)
     text = tables_markdown(tables)
-    assert text.startswith(f"{inside} of {total} report numbers inside our 95% intervals.")
+    first = headline(tables)
+    assert text.startswith(first + "\n")
+    # the marks are the single-runs count (here equal to the intervals': every seed alike)
+    assert within_ci_count(tables, "report_within_runs") == (inside, total)
     assert text.count(INSIDE_MARK) == inside + 1 and text.count(OUTSIDE_MARK) == total - inside + 1
     # Table 3 (SARSA 4x4): the ratio of falling is 0.2 off (outside); the report's 7.2% kept
     original = next(line for line in text.split("### Table 3")[1].splitlines()
@@ -330,28 +351,23 @@ def test_marks_in_tables_md_report_md_and_report_html():
 
     md = render_markdown(title="t", intro=[], tables=tables, claims=[], figures=[])
     after = md.split("## Tables\n", 1)[1].lstrip("\n").splitlines()
-    runs_in, runs_total = within_ci_count(tables, "report_within_runs")
-    assert after[0] == (f"**{inside} of {total} report numbers inside our 95% intervals. "
-                        f"{runs_in} of {runs_total} within the middle 95% of our single runs "
-                        "(what one run, as the report has, could give).**")
+    assert after[0] == f"**{first}**"
     assert INSIDE_MARK in after[2] and OUTSIDE_MARK in after[2]  # the legend
     assert BEST_TITLE not in md
 
     html = render_html(title="t", intro=[], tables=tables, claims=[], figures=[])
     section = html.split('<h2 id="tables">Tables</h2>', 1)[1]
-    assert section.lstrip().startswith(f'<p class="headline"><b>{inside} of {total} report '
-                                       f"numbers inside our 95% intervals. {runs_in} of "
-                                       f"{runs_total} within the middle 95% of our single runs "
-                                       "(what one run, as the report has, could give).</b></p>")
+    assert section.lstrip().startswith(f'<p class="headline"><b>{first}</b></p>')
     assert len(re.findall(r'<td class="inside">', html)) == inside
     assert len(re.findall(r'<td class="outside">', html)) == total - inside
-    # ours and the report's number share one cell: 1 + 4 columns per row of a main table
+    # ours and the report's number share one cell: 1 + 6 columns per row of a main table (the
+    # report's four, and the two readings beside the stable one)
     mains = re.findall(r'<table class="main">(.*?)</table>', html)
     assert len(mains) == 6
     for table in mains:
         for row in re.findall(r"<tr>(.*?)</tr>", table.split("<tbody>")[1]):
             tds = re.findall(r"<td[^>]*>(.*?)</td>", row)
-            assert len(tds) == 5
+            assert len(tds) == 7
             assert all('<span class="ref">report ' in td for td in tds[1:])
 
 
@@ -498,14 +514,14 @@ def test_within_runs_against_numpy_percentiles():
     assert not cell.loc["ratio_reaching", "report_within_ci"]
     finite = [e for e in episodes if not math.isnan(e)]
     lo, hi = np.percentile(finite, [2.5, 97.5])
-    assert lo <= 1000 <= hi and cell.loc["episodes_to_correct", "report_within_runs"]
+    assert lo <= 1000 <= hi and cell.loc["episodes_to_stable", "report_within_runs"]
     # the report's never (MC 10x10 original): one of our 8 seeds never found one either
     mc = build_tables(pd.DataFrame(runs("mc", "10x10", "original", reach=[0.0] * 8,
                                         episodes=episodes))).set_index("metric")
-    assert mc.loc["episodes_to_correct", "report_never"]
-    assert mc.loc["episodes_to_correct", "report_within_runs"]
+    assert mc.loc["episodes_to_stable", "report_never"]
+    assert mc.loc["episodes_to_stable", "report_within_runs"]
     every = build_tables(pd.DataFrame(runs("mc", "10x10", "original", reach=[0.0] * 8,
                                            episodes=finite + [700]))).set_index("metric")
-    assert every.loc["episodes_to_correct", "report_within_runs"] is False
+    assert every.loc["episodes_to_stable", "report_within_runs"] is False
     # the other metrics have no report number, so no mark
     assert cell.loc["first_success", "report_within_runs"] is None
