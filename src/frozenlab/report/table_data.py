@@ -1,11 +1,19 @@
 """Tables 1-6 of the report as numbers: one tidy table, one row per (table, environment,
 metric), our mean and 95% bootstrap interval over seeds beside the report's single-run number.
 
-:func:`build_tables` makes it from the results table (one row per run), marking each of the
-report's numbers inside or outside our interval (``report_within_ci``, the rule of
-:func:`frozenlab.metrics.within_interval`) and within or outside the spread of our single runs
-(``report_within_runs``); :func:`within_ci_count` counts the marks. Printing it is
-:mod:`frozenlab.report.tables`' job.
+:func:`build_tables` makes it from the results table (one row per run). Each of the report's
+numbers sits on the row it is compared with: its ratio of reaching; its ratio of falling, or
+our falling + cut in a table where episodes are cut (:func:`falling_compared`); its episode
+number, a plateau read off training plots, on episodes to stable reaching (the two greedy
+readings, first correct and correct to the end, are rows beside it); its episode length. Each
+is marked inside or outside our interval (``report_within_ci``, the rule of
+:func:`frozenlab.metrics.within_interval`), within or outside the middle 95% of our single runs
+(``report_within_runs``), trivial or not (``report_trivial``: a length at the shortest path,
+which any converged policy gives) and comparable or not (``report_comparable``: the calibration
+finds no setting that honours the report's protocol, or the results lack the metric).
+:func:`headline_counts` counts the marks as the headline does, :func:`within_ci_count` the raw
+marks. Printing the table is :mod:`frozenlab.report.tables`' job, reading it
+:mod:`frozenlab.report.reading`'s.
 """
 
 from __future__ import annotations
