@@ -29,9 +29,10 @@ from frozenlab.report.robustness import (
 ENVS = ("original", "reshaped", "valid")
 SEEDS = 4
 #: Monte Carlo's share of seeds with a correct policy per environment, per kind of setting
-#: (claim 5): "hold" as the report says, "rev" most seeds find one on the original lake, "none"
-#: neither (no seed finds one anywhere), "low" reversed with few seeds found in the variants
-C5 = {"hold": (0.0, 1.0, 1.0), "rev": (1.0, 0.0, 1.0), "none": (0.0, 0.0, 0.0),
+#: (claim 5): "hold" as the report says, "rev" reversed: most seeds find one on the original
+#: lake and at most half in each variant, "none" neither (no seed finds one anywhere), "low"
+#: reversed with no seed found in the variants
+C5 = {"hold": (0.0, 1.0, 1.0), "rev": (1.0, 0.25, 0.5), "none": (0.0, 0.0, 0.0),
       "low": (1.0, 0.0, 0.0)}
 
 
@@ -208,9 +209,12 @@ def test_best_settings_compare_each_algorithm_at_its_own_best():
                                ("mc", "10x10"): False}))
     s = across_settings(Evidence(pd.DataFrame(rows)), 3)
     assert s is not None
-    assert (s["settings"], s["holds"], s["reversed"]) == (2, 0, 2)
-    assert s["robustness"] == REVERSED
+    # at each grid point SARSA or Q-learning finds no correct policy on 10x10: not competent,
+    # left out; Monte Carlo finds none either, but claim 3 does not ask it to
+    assert (s["settings"], s["holds"], s["reversed"], s["incompetent"]) == (0, 0, 0, 2)
+    assert s["robustness"] is None
     best = s["best_settings"]
+    assert best["competent"] is True
     chosen = {(c["algorithm"], c["lake"]): c["setting"] for c in best["settings"]}
     assert chosen == {("mc", "4x4"): "A", ("sarsa", "4x4"): "A", ("q_learning", "4x4"): "B",
                       ("mc", "10x10"): "A", ("sarsa", "10x10"): "A",
@@ -267,17 +271,21 @@ def test_path_claim_without_paths_is_no_data_in_that_setting():
     assert s is not None
     assert (s["settings"], s["holds"], s["no_data"], s["unpaired"]) == (1, 1, 1, 0)
     assert s["robustness"] is None
+    # every seed agrees, so does chance: the rate of 1 is above it, the margin 0
     assert s["most_favourable"] == {"setting": "A", "verdict": SUPPORTED,
-                                    "min_share_6_step_path": 1.0}
-    # with every path, setting B ends on another 6-step path for Monte Carlo: reversed
+                                    "same_path_above_chance": 0.0}
+    # with every path, in setting B each method ends on either 6-step path in half the seeds,
+    # paired so that the three never agree, against a chance rate of 1/8 + 1/8: reversed
     down = [0, 4, 8, 9, 13, 14, 15]
-    for rid, st, alg in zip(grid["run_id"], grid["setting"], grid["algorithm"], strict=True):
+    for rid, st, alg, seed in zip(grid["run_id"], grid["setting"], grid["algorithm"],
+                                  grid["seed"], strict=True):
         if st == "B":
-            paths[rid] = down if alg == "mc" else right
+            paths[rid] = right if (seed < 2) == (alg != "sarsa") else down
     s = across_settings(Evidence(grid, paths, {"4x4": lake}), 1)
     assert s is not None
     assert (s["settings"], s["holds"], s["reversed"], s["no_data"]) == (2, 1, 1, 0)
     assert s["robustness"] == REVERSED
+    assert s["least_favourable"]["same_path_above_chance"] == pytest.approx(-0.25)
 
 
 # ---------------------------------------------------------------------------- random lakes

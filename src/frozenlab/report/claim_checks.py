@@ -9,8 +9,12 @@ here is written by hand about the outcome. How a claim fares across the settings
 across random lakes is :mod:`frozenlab.report.robustness`' job.
 
 Conventions: "an algorithm does X" means it does X in more than half of its seeds; rates are
-pooled over the environments of a lake unless the claim names one; a difference is "similar"
-when it is within 2 percentage points or its 95% bootstrap interval holds zero.
+pooled over the environments of a lake unless the claim names one. Runs are paired seed k
+against seed k (:mod:`frozenlab.report.claim_stats`): two algorithms within each (lake,
+environment), an environment variant and the original within each (lake, algorithm), and every
+interval of a comparison is a paired bootstrap (:func:`frozenlab.metrics.paired_difference`).
+A difference is "similar" when it is within 2 percentage points or its 95% paired interval
+holds zero; claim 4's many comparisons are corrected together by Holm's method.
 """
 
 from __future__ import annotations
@@ -23,12 +27,13 @@ import numpy as np
 import pandas as pd
 
 from ..algorithms import LABELS
-from ..metrics import bootstrap_ci, bootstrap_diff_ci
+from ..metrics import bootstrap_ci, paired_difference
+from .claim_stats import ALPHA, matched, paired_comparisons, paired_improvement, path_agreement
 from .columns import flags
 
 __all__ = ["Claim", "Evidence", "CLAIM_CHECKS", "claim_1", "claim_2", "claim_3", "claim_4",
            "claim_5", "hole_adjacency", "SUPPORTED", "NOT_SUPPORTED", "PARTLY", "NO_DATA",
-           "SIMILAR"]
+           "SIMILAR", "CONFOUNDS"]
 
 SUPPORTED, NOT_SUPPORTED, PARTLY, NO_DATA = "supported", "not supported", "partly", "no data"
 #: |difference| of two ratios below which they count as similar.
@@ -167,34 +172,60 @@ def _goal_path(evidence: Evidence, run_id, lake_name) -> tuple | None:
 
 
 # ---------------------------------------------------------------------------- the claims
+_THREE = ("mc", "sarsa", "q_learning")
+
+
 def claim_1(evidence: Evidence, text: str) -> Claim:
-    """On 4x4 all three algorithms choose the same 6-step path."""
-    algorithms = ("mc", "sarsa", "q_learning")
-    numbers, details = {}, []
-    modal = {}
-    share6 = {}
-    for algorithm in algorithms:
-        rows = evidence.rows(algorithm, "4x4")
-        if rows.empty or not evidence.paths:
-            return Claim(1, text, NO_DATA, [(f"{LABELS[algorithm]} ran on 4x4", None)])
-        goal_paths = _goal_paths(evidence, rows)
+    """On 4x4 all three algorithms choose the same 6-step path.
+
+    Paired by seed: a unit is one (environment, seed) that all three ran, and in each unit the
+    three final greedy paths are compared. Parts: all three end on a 6-step path in most units;
+    all three end on the same path in most units; and they share one more often than chance
+    (:func:`~frozenlab.report.claim_stats.path_agreement`: the paired rate's 95% interval above
+    the rate expected if each method's paths were re-paired with random seeds of the same
+    environment), so that a common path that is only each method's own favourite (or a
+    tie-break) does not count as the three choosing the same one."""
+    rows = {a: evidence.rows(a, "4x4") for a in _THREE}
+    if any(r.empty for r in rows.values()) or not evidence.paths:
+        return Claim(1, text, NO_DATA, [("Monte Carlo, SARSA and Q-learning ran on 4x4", None)])
+    numbers: dict = {}
+    details = []
+    for algorithm in _THREE:
+        goal_paths = _goal_paths(evidence, rows[algorithm])
         six = [p for p in goal_paths if p is not None and len(p) - 1 == 6]
-        share6[algorithm] = len(six) / len(rows)
         counts = Counter(six)
-        modal[algorithm] = counts.most_common(1)[0][0] if counts else None
-        numbers[algorithm] = {"seeds": len(rows), "share_6_step_path": share6[algorithm],
-                              "modal_path": list(modal[algorithm]) if modal[algorithm] else None,
-                              "modal_path_share": (counts.most_common(1)[0][1] / len(rows)
-                                                   if counts else 0.0)}
-        details.append(f"{LABELS[algorithm]}: {_pct(share6[algorithm])} of {len(rows)} runs end "
-                       f"on a 6-step path to the goal; most common path "
-                       f"{_fmt_path(modal[algorithm])} "
+        modal = counts.most_common(1)[0] if counts else None
+        n = len(rows[algorithm])
+        numbers[algorithm] = {"seeds": n, "share_6_step_path": len(six) / n,
+                              "modal_path": list(modal[0]) if modal else None,
+                              "modal_path_share": modal[1] / n if modal else 0.0}
+        details.append(f"{LABELS[algorithm]}: {_pct(len(six) / n)} of {n} runs end on a "
+                       f"6-step path to the goal; most common path "
+                       f"{_fmt_path(modal[0] if modal else None)} "
                        f"({_pct(numbers[algorithm]['modal_path_share'])} of runs)")
-    same = len({modal[a] for a in algorithms}) == 1 and modal[algorithms[0]] is not None
+    keys, positions = matched([rows[a] for a in _THREE])
+    paths = [_goal_paths(evidence, rows[a].iloc[p]) for a, p in zip(_THREE, positions,
+                                                                     strict=True)]
+    six_all = np.array([all(p is not None and len(p) - 1 == 6 for p in unit)
+                        for unit in zip(*paths, strict=True)], dtype=float)
+    m6, lo6, hi6 = bootstrap_ci(six_all)
+    same = path_agreement(paths, [k[0] for k in keys])
+    numbers["units"] = len(keys)
+    numbers["all_6_step"] = {"share": m6, "low": lo6, "high": hi6}
+    numbers["same_path"] = same
+    if not keys:
+        return Claim(1, text, NO_DATA, [("the three ran with shared seeds on 4x4", None)],
+                     numbers, details)
+    details.append(f"paired by seed, in {len(keys)} (environment, seed) units: all three end "
+                   f"on a 6-step path in {_pct(m6)} [{_pct(lo6)}, {_pct(hi6)}], on the same "
+                   f"path in {_pct(same['rate'])} [{_pct(same['low'])}, {_pct(same['high'])}] "
+                   f"against {_pct(same['chance'])} by chance (seeds re-paired at random)")
     parts: list[tuple[str, bool | None]]
-    parts = [("each algorithm ends on a 6-step path in most runs",
-              all(share6[a] > 0.5 for a in algorithms)),
-             ("the most common path is the same for all three", same)]
+    parts = [("paired by seed, all three end on a 6-step path in most units", m6 > 0.5),
+             ("paired by seed, all three end on the same path in most units",
+              same["rate"] > 0.5),
+             ("they end on the same path more often than chance (paired rate's 95% interval "
+              "above the chance rate)", same["above_chance"])]
     return Claim(1, text, _verdict(parts), parts, numbers, details)
 
 
@@ -255,40 +286,88 @@ def _ratio_by_algorithm(evidence: Evidence, lake: str) -> dict[str, np.ndarray]:
     return out
 
 
+def _paired(evidence: Evidence, lake: str, a: str, b: str, metric: str) -> dict | None:
+    """``a`` minus ``b`` on ``metric``, seed k against seed k in each environment of ``lake``
+    (:func:`frozenlab.metrics.paired_difference`); None when the results lack the column."""
+    ra, rb = evidence.rows(a, lake), evidence.rows(b, lake)
+    if metric not in ra.columns or metric not in rb.columns:
+        return None
+    _, (pa, pb) = matched([ra, rb])
+    va = pd.to_numeric(ra[metric], errors="coerce").to_numpy(dtype=float)[pa]
+    vb = pd.to_numeric(rb[metric], errors="coerce").to_numpy(dtype=float)[pb]
+    return paired_difference(va, vb)
+
+
+def _points(d: dict | None) -> str:
+    if d is None or d["n"] == 0:
+        return "no data"
+    return (f"{100 * d['mean']:+.1f} points [{100 * d['low']:+.1f}, {100 * d['high']:+.1f}] "
+            f"({d['n']} pairs)")
+
+
+#: the readings of SARSA − Q-learning beside the ratio of reaching over all of training, for
+#: the exploration confound of claim 3: the behaviour once ε has decayed, the final policy
+CONFOUNDS = {"ratio_reaching_late": "last 10% of training",
+             "success_probability": "final greedy policy"}
+
+
 def claim_3(evidence: Evidence, text: str, *, cell_intervals: bool = True) -> Claim:
     """Monte Carlo performs worst on both maps; SARSA and Q-learning are similar on 4x4; SARSA
     beats Q-learning on 10x10 (ratio of reaching).
 
-    ``cell_intervals=False`` leaves out the interval of each algorithm's mean (NaN), which the
-    verdict does not use (the claim across settings runs it so)."""
+    Every comparison is paired, seed k against seed k in each environment
+    (:func:`frozenlab.metrics.paired_difference`). Beside the verdict, the SARSA − Q-learning
+    comparison is repeated on the share of reaching over the last 10% of training and on the
+    final greedy policy's success probability (:data:`CONFOUNDS`, ``numbers["confounds"]``):
+    the ratio over all of training also measures how much each explores. A study without
+    those columns shows "no data" there.
+
+    ``cell_intervals=False`` leaves out the interval of each algorithm's mean (NaN) and the
+    confounds, which the verdict does not use (the claim across settings runs it so)."""
     small, big = _ratio_by_algorithm(evidence, "4x4"), _ratio_by_algorithm(evidence, "10x10")
     if len(small) < 3 or len(big) < 3:
         return Claim(3, text, NO_DATA, [("all three algorithms ran on 4x4 and 10x10", None)])
-    numbers, details = {}, []
+    numbers: dict = {}
+    details = []
     worst = True
     for lake, data in (("4x4", small), ("10x10", big)):
         means = {a: (bootstrap_ci(v) if cell_intervals else _mean_only(v))
                  for a, v in data.items()}
         numbers[lake] = {a: {"mean": m, "low": lo, "high": hi} for a, (m, lo, hi) in
                          means.items()}
-        worst &= means["mc"][0] < min(means["sarsa"][0], means["q_learning"][0])
         details.append(f"{lake} ratio of reaching: " + ", ".join(
             f"{LABELS[a]} {_pct(m)} [{_pct(lo)}, {_pct(hi)}]" for a, (m, lo, hi) in
             means.items()))
-    d4 = bootstrap_diff_ci(small["sarsa"], small["q_learning"])
-    d10 = bootstrap_diff_ci(big["sarsa"], big["q_learning"])
-    similar = abs(d4[0]) <= SIMILAR or (d4[1] <= 0.0 <= d4[2])
-    beats = d10[1] > 0.0
-    numbers["sarsa_minus_q_4x4"] = dict(zip(("mean", "low", "high"), d4, strict=True))
-    numbers["sarsa_minus_q_10x10"] = dict(zip(("mean", "low", "high"), d10, strict=True))
-    details.append(f"SARSA − Q-learning: 4x4 {100 * d4[0]:+.1f} points [{100 * d4[1]:+.1f}, "
-                   f"{100 * d4[2]:+.1f}], 10x10 {100 * d10[0]:+.1f} points "
-                   f"[{100 * d10[1]:+.1f}, {100 * d10[2]:+.1f}]")
+        for other in ("sarsa", "q_learning"):
+            d = _paired(evidence, lake, "mc", other, "ratio_reaching")
+            numbers[f"mc_minus_{other}_{lake}"] = d
+            worst &= d is not None and d["n"] > 0 and d["high"] < 0.0
+    d4 = _paired(evidence, "4x4", "sarsa", "q_learning", "ratio_reaching")
+    d10 = _paired(evidence, "10x10", "sarsa", "q_learning", "ratio_reaching")
+    assert d4 is not None and d10 is not None  # the ratio of reaching is read above
+    similar = d4["n"] > 0 and (abs(d4["mean"]) <= SIMILAR or d4["low"] <= 0.0 <= d4["high"])
+    beats = d10["n"] > 0 and d10["low"] > 0.0
+    numbers["sarsa_minus_q_4x4"] = d4
+    numbers["sarsa_minus_q_10x10"] = d10
+    details.append(f"Monte Carlo − SARSA, paired: 4x4 {_points(numbers['mc_minus_sarsa_4x4'])}"
+                   f", 10x10 {_points(numbers['mc_minus_sarsa_10x10'])}; Monte Carlo − "
+                   f"Q-learning: 4x4 {_points(numbers['mc_minus_q_learning_4x4'])}, 10x10 "
+                   f"{_points(numbers['mc_minus_q_learning_10x10'])}")
+    details.append(f"SARSA − Q-learning, paired by seed: 4x4 {_points(d4)}, 10x10 "
+                   f"{_points(d10)}")
+    if cell_intervals:
+        numbers["confounds"] = {
+            metric: {lake: _paired(evidence, lake, "sarsa", "q_learning", metric)
+                     for lake in ("4x4", "10x10")} for metric in CONFOUNDS}
+        details.append("exploration confound, SARSA − Q-learning: " + "; ".join(
+            f"{label}: 4x4 {_points(numbers['confounds'][m]['4x4'])}, 10x10 "
+            f"{_points(numbers['confounds'][m]['10x10'])}" for m, label in CONFOUNDS.items()))
     parts: list[tuple[str, bool | None]]
-    parts = [("Monte Carlo has the lowest ratio of reaching on both lakes", bool(worst)),
-             ("SARSA and Q-learning are similar on 4x4 (within 2 points or interval holds 0)",
-              bool(similar)),
-             ("SARSA's ratio of reaching beats Q-learning's on 10x10 (interval above 0)",
+    parts = [("Monte Carlo's ratio of reaching is below SARSA's and Q-learning's on both lakes "
+              "(paired intervals below 0)", bool(worst)),
+             ("SARSA and Q-learning are similar on 4x4 (within 2 points or the paired "
+              "interval holds 0)", bool(similar)),
+             ("SARSA's ratio of reaching beats Q-learning's on 10x10 (paired interval above 0)",
               bool(beats))]
     return Claim(3, text, _verdict(parts), parts, numbers, details)
 
@@ -301,58 +380,81 @@ def _mean_only(values) -> tuple[float, float, float]:
 
 def claim_4(evidence: Evidence, text: str) -> Claim:
     """Reshaping the reward and taking only valid actions improve performance and efficiency in
-    most cases."""
-    improved = worse = tied = 0
-    cases = []
+    most cases.
+
+    A comparison is one (algorithm, lake, variant, metric): the variant environment against the
+    original, seed k against seed k (:func:`~frozenlab.report.claim_stats.paired_comparisons`),
+    on the ratio of reaching (performance) and on the episodes to a correct policy (efficiency;
+    a run that never finds one counts as its training length). It is a significant improvement
+    or worsening when its paired bootstrap p-value, Holm-corrected over all the comparisons
+    (family-wise 5%), is below 0.05. Parts: more than half of the comparisons improve
+    significantly; none is significantly worse. Beside them: the paired probability of
+    improvement across the comparisons (:func:`~frozenlab.report.claim_stats.
+    paired_improvement`) and the count of comparisons that improve in the mean alone."""
     r = evidence.results
     algorithms, lakes, envs = (r[c].to_numpy(dtype=object)
                                for c in ("algorithm", "lake", "environment"))
     measures: dict[str, np.ndarray] = {}  # each metric of every row, read when first needed
     pairs = {(a, lk) for a, lk in zip(algorithms, lakes, strict=True)
              if not (pd.isna(a) or pd.isna(lk))}
+    cases = []
     for algorithm, lake in sorted(pairs):  # the order of a sorted groupby
         cell = (algorithms == algorithm) & (lakes == lake)
-        base = cell & (envs == "original")
-        if not base.any():
+        base = np.flatnonzero(cell & (envs == "original"))
+        if not base.size:
             continue
         for variant in ("reshaped", "valid"):
-            rows = cell & (envs == variant)
-            if not rows.any():
+            rows = np.flatnonzero(cell & (envs == variant))
+            if not rows.size:
                 continue
+            _, (pv, pb) = matched([r.iloc[rows], r.iloc[base]], ("seed",))
             for metric, better in (("ratio_reaching", 1), ("episodes_to_correct", -1)):
                 if metric not in measures:
                     measures[metric] = _efficiency(r, metric)
-                a, b = measures[metric][rows], measures[metric][base]
-                delta = float(np.mean(a) - np.mean(b))
-                if delta * better > 0:
-                    improved += 1
-                elif delta == 0:
-                    tied += 1
-                else:
-                    worse += 1
+                a, b = measures[metric][rows[pv]], measures[metric][base[pb]]
                 cases.append({"algorithm": algorithm, "lake": lake, "variant": variant,
-                              "metric": metric, "variant_mean": float(np.mean(a)),
-                              "original_mean": float(np.mean(b)),
-                              "improved": bool(delta * better > 0)})
-    total = improved + worse + tied
-    if total == 0:
+                              "metric": metric, "better": better,
+                              "variant_mean": float(np.nanmean(a)) if a.size else math.nan,
+                              "original_mean": float(np.nanmean(b)) if b.size else math.nan,
+                              "a": a, "b": b})
+    if not cases:
         return Claim(4, text, NO_DATA, [("an environment variant ran beside the original",
                                          None)])
-    share = improved / total
-    numbers = {"comparisons": total, "improved": improved, "worse": worse, "tied": tied,
-               "share_improved": share, "cases": cases}
-    details = [f"{improved} of {total} comparisons improve on the original environment "
-               f"({worse} worse, {tied} tied); performance = mean ratio of reaching, efficiency "
-               f"= mean episodes to a correct policy (a run that never finds one counts as its "
-               f"training length)"]
+    chance = paired_improvement(cases)
+    tested = paired_comparisons(cases)
+    for c in tested:
+        c["improved"] = c["outcome"] == "improved"
+    count = Counter(c["outcome"] for c in tested)
+    total = len(tested)
+    improved, worse = count["improved"], count["worse"]
+    in_mean = sum(bool(c["mean"] * c["better"] > 0) for c in tested)
+    numbers = {"comparisons": total, "improved": improved, "worse": worse,
+               "not_significant": count["not significant"], "no_data": count["no data"],
+               "share_improved": improved / total, "improved_in_mean": in_mean,
+               "correction": f"Holm, family-wise {ALPHA:g} over the {total} comparisons",
+               "probability_of_improvement": chance, "cases": tested}
+    details = [f"{improved} of {total} comparisons improve significantly on the original "
+               f"environment, {worse} are significantly worse, {count['not significant']} "
+               f"not significant (paired by seed, Holm-corrected over the {total} at "
+               f"family-wise {ALPHA:g}; {in_mean} improve in the mean); performance = ratio "
+               f"of reaching, efficiency = episodes to a correct policy (a run that never "
+               f"finds one counts as its training length)",
+               f"paired probability of improvement (a variant's seed beats the original's, "
+               f"ties one half), averaged over the {chance['tasks']} comparisons: "
+               f"{_pct(chance['mean'])} [{_pct(chance['low'])}, {_pct(chance['high'])}]"]
     for variant in ("reshaped", "valid"):
-        mine = [c for c in cases if c["variant"] == variant]
+        mine = [c for c in tested if c["variant"] == variant]
         if mine:
             details.append(f"{variant}: {sum(c['improved'] for c in mine)} of {len(mine)} "
-                           "improve")
+                           f"improve significantly, "
+                           f"{sum(c['outcome'] == 'worse' for c in mine)} are worse" + "".join(
+                               f"; worse: {LABELS.get(c['algorithm'], c['algorithm'])} "
+                               f"{c['lake']} {c['metric']}" for c in mine
+                               if c["outcome"] == "worse"))
     parts: list[tuple[str, bool | None]]
-    parts = [("more than half of the comparisons improve", share > 0.5),
-             ("at least a quarter of the comparisons improve", share >= 0.25)]
+    parts = [("more than half of the comparisons improve significantly (paired, Holm)",
+              improved > 0.5 * total),
+             ("no comparison is significantly worse (paired, Holm)", worse == 0)]
     return Claim(4, text, _verdict(parts), parts, numbers, details)
 
 

@@ -25,18 +25,26 @@ claim holds:
   (lake, algorithm) at its best setting, pooled).
 - **Counts.** A unit *holds* when its verdict is ``supported``; a unit whose verdict is ``no
   data`` (a missing environment or algorithm, or, for the path claims 1 and 2, a run without a
-  final path in :attr:`Evidence.paths`) is not evaluated and is counted as ``no_data``.
+  final path in :attr:`Evidence.paths`) is not evaluated and is counted as ``no_data``. A unit
+  counts only where the compared methods are competent (:func:`~frozenlab.report.claim_stats.
+  competent`, a correct policy in half the runs: 1-3 each algorithm compared, not Monte Carlo
+  in 3, whose point is that it does worst; 4 the algorithm in one environment; 5 none, it is
+  about that), else it is ``incompetent`` (None without ``found_correct``).
 - **Reversed**, per claim (each excludes ``supported``):
-  1. every algorithm ends on a 6-step path in most runs, but their most common paths differ;
+  1. paired by seed, the three share a final path less often than chance (the rate's 95%
+     interval below the chance rate of :func:`~frozenlab.report.claim_stats.path_agreement`);
   2. SARSA reaches the goal in most runs on paths with more cells next to a hole than the
      comparator's (Q-learning's goal paths, else the optimal path);
-  3. SARSA − Q-learning's ratio of reaching on 10x10 has its 95% interval below zero;
-  4. more than half of the comparisons are worse than the original environment;
-  5. most Monte Carlo seeds find a correct policy on the original 10x10 lake.
+  3. SARSA − Q-learning's ratio of reaching on 10x10 has its 95% paired interval below zero;
+  4. more than half of the comparisons are significantly worse than the original environment;
+  5. the claim's contrast the other way round: most Monte Carlo seeds find a correct policy on
+     the original 10x10 lake, and at most half do with the reshaped reward and with valid
+     actions (a setting where every environment finds one is not reversed, only not as
+     claimed).
 - **Key number** (larger is more favourable to the claim), by which the most and least
   favourable units are chosen (holding units first, then the key number, NaN last; ties: the
-  first in grid order): 1 ``min_share_6_step_path`` (the smallest share, over the three, of
-  runs ending on a 6-step path); 2 ``hole_adjacency_margin`` (the comparator's share of path
+  first in grid order): 1 ``same_path_above_chance`` (the paired rate of one shared path
+  minus its chance rate); 2 ``hole_adjacency_margin`` (the comparator's share of path
   cells next to a hole minus SARSA's); 3 ``sarsa_minus_q_10x10``; 4 ``share_improved``;
   5 ``variant_margin`` (the smaller of the reshaped and valid shares of seeds that found a
   correct policy minus the original's).
@@ -45,10 +53,9 @@ claim holds:
   ``fragile`` otherwise; None with fewer than 2 units evaluated.
 - **Random lakes.** The claims about the 10x10 lake (2, 3 and 5; claim 3 keeps its 4x4 rows)
   are also evaluated with the 10x10 lake replaced by each lake ``<base>-<k>`` of size 10x10
-  (its size from :attr:`Evidence.lakes`, else the results' ``model`` column, ``lake 10x10``):
-  ``across_lakes``. A random lake's rows per algorithm are those of ``results``, else its one
-  setting in ``all_results``, else the setting the algorithm has on 10x10 in ``results``, else
-  its best setting.
+  (from :attr:`Evidence.lakes`, else the ``model`` column, ``lake 10x10``): ``across_lakes``.
+  A random lake's rows per algorithm are those of ``results``, else its one setting in
+  ``all_results``, else the setting the algorithm has on 10x10 in ``results``, else its best.
 
 :attr:`Claim.across_settings` is None when no (lake, algorithm) the claim names has more than
 one setting, and :attr:`Claim.across_lakes` when there is no random 10x10 lake (or the claim is
@@ -69,6 +76,7 @@ import pandas as pd
 
 from .best import best_settings_by_cell
 from .claim_checks import CLAIM_CHECKS, NO_DATA, SUPPORTED, Claim, Evidence
+from .claim_stats import ANY_ENVIRONMENT, COMPETENT_SHARE, competent
 from .reference import claims as reference_claims
 
 __all__ = ["ROBUST", "REVERSED", "FRAGILE", "ROBUST_SHARE", "REVERSED_SHARE", "CLAIM_COLUMNS",
@@ -97,6 +105,9 @@ class _Scope:
     value: Callable[[Claim], float]
     reversed: Callable[[Claim], bool]
     options: dict = field(default_factory=dict)  # keywords of the check, across settings
+    #: who must be competent for a unit to count: these algorithms on each lake of the unit,
+    #: :data:`ANY_ENVIRONMENT` (the unit's one algorithm in one of its environments), or None
+    competent: tuple[str, ...] | str | None = None
 
 
 def _c5_share(claim: Claim, env: str) -> float:
@@ -104,26 +115,30 @@ def _c5_share(claim: Claim, env: str) -> float:
 
 
 _SCOPES = {
-    1: _Scope(_THREE, ("4x4",), True, True, False, "min_share_6_step_path",
-              lambda c: min(float(c.numbers[a]["share_6_step_path"]) for a in _THREE),
-              lambda c: c.parts[0][1] is True and c.parts[1][1] is False),
+    1: _Scope(_THREE, ("4x4",), True, True, False, "same_path_above_chance",
+              lambda c: (float(c.numbers["same_path"]["rate"])
+                         - float(c.numbers["same_path"]["chance"])),
+              lambda c: bool(c.numbers["same_path"]["below_chance"]), competent=_THREE),
     2: _Scope(("sarsa", "q_learning"), ("10x10",), True, True, True, "hole_adjacency_margin",
               lambda c: (float(c.numbers["comparator_hole_adjacency"])
                          - float(c.numbers["sarsa_hole_adjacency"])),
               lambda c: (c.numbers["sarsa_share_correct"] > 0.5
                          and c.numbers["sarsa_hole_adjacency"]
-                         > c.numbers["comparator_hole_adjacency"])),
+                         > c.numbers["comparator_hole_adjacency"]),
+              competent=("sarsa", "q_learning")),
     3: _Scope(_THREE, ("4x4", "10x10"), True, False, True, "sarsa_minus_q_10x10",
               lambda c: float(c.numbers["sarsa_minus_q_10x10"]["mean"]),
               lambda c: c.numbers["sarsa_minus_q_10x10"]["high"] < 0.0,
-              {"cell_intervals": False}),
+              {"cell_intervals": False}, ("sarsa", "q_learning")),
     4: _Scope(None, None, False, False, False, "share_improved",
               lambda c: float(c.numbers["share_improved"]),
-              lambda c: c.numbers["worse"] > 0.5 * c.numbers["comparisons"]),
+              lambda c: c.numbers["worse"] > 0.5 * c.numbers["comparisons"],
+              competent=ANY_ENVIRONMENT),
     5: _Scope(("mc",), ("10x10",), False, False, True, "variant_margin",
               lambda c: (min(_c5_share(c, "reshaped"), _c5_share(c, "valid"))
                          - _c5_share(c, "original")),
-              lambda c: _c5_share(c, "original") > 0.5),
+              lambda c: (_c5_share(c, "original") > 0.5 and _c5_share(c, "reshaped") <= 0.5
+                         and _c5_share(c, "valid") <= 0.5)),
 }
 
 
@@ -279,25 +294,34 @@ def across_settings(evidence: Evidence, number: int, *, grid: SettingsGrid | Non
         for lk, alg in cells:
             for setting, positions in grid.cells[lk, alg].items():
                 units.append(({"lake": lk, "algorithm": alg, "setting": setting}, [positions]))
+    incompetent, checked = 0, True
     for label, positions in units:
-        claim = _evaluate(check, text, scope, _restricted(evidence, grid.take(positions)))
+        rows = grid.take(positions)
+        able = competent(rows, scope.competent)
+        checked &= able is not None
+        if able is False:
+            incompetent += 1
+            continue
+        claim = _evaluate(check, text, scope, _restricted(evidence, rows))
         if claim is None:
             no_data += 1
         else:
             records.append(_record(claim, scope, label))
     out = _summarise(records, scope, "settings")
     out["no_data"] = no_data
+    out["incompetent"] = incompetent if checked and scope.competent is not None else None
     if scope.compares:
         out["unpaired"] = unpaired
     present = [cell for cell in cells if cell in grid.cells]
     chosen = [{"lake": lk, "algorithm": alg, "setting": grid.best(lk, alg)} for lk, alg in present]
-    best = _evaluate(check, text, scope, _restricted(evidence, grid.take(
-        [grid.cells[c["lake"], c["algorithm"]][c["setting"]] for c in chosen])))
+    rows = grid.take([grid.cells[c["lake"], c["algorithm"]][c["setting"]] for c in chosen])
+    best = _evaluate(check, text, scope, _restricted(evidence, rows))
     if best is None:
         out["best_settings"] = {"holds": None, "reversed": None, "verdict": NO_DATA,
                                 scope.key: None, "settings": chosen}
     else:
         out["best_settings"] = {**_record(best, scope, {}), "settings": chosen}
+    out["best_settings"]["competent"] = competent(rows, scope.competent)
     return out
 
 
@@ -367,7 +391,7 @@ def across_lakes(evidence: Evidence, number: int, *, grid: SettingsGrid | None =
     r = evidence.results
     others = [lk for lk in scope.lakes if lk != "10x10"]
     kept = _narrow(r[r["lake"].isin(others).to_numpy()] if others else r.iloc[:0])
-    records, no_data = [], 0
+    records, no_data, incompetent, checked = [], 0, 0, True
     for lake in (lk for members in groups.values() for lk in members):
         frames = [_random_lake_rows(evidence, grid, lake, alg) for alg in scope.algorithms]
         frames = [f.assign(lake="10x10") for f in frames if not f.empty]
@@ -378,6 +402,11 @@ def across_lakes(evidence: Evidence, number: int, *, grid: SettingsGrid | None =
             lakes["10x10"] = evidence.lakes[lake]
         if lake in evidence.optimal_paths:
             optimal["10x10"] = evidence.optimal_paths[lake]
+        able = competent(rows, scope.competent)
+        checked &= able is not None
+        if able is False:
+            incompetent += 1
+            continue
         claim = _evaluate(check, text, scope, _restricted(evidence, rows, lakes, optimal))
         if claim is None:
             no_data += 1
@@ -385,6 +414,7 @@ def across_lakes(evidence: Evidence, number: int, *, grid: SettingsGrid | None =
             records.append(_record(claim, scope, {"lake": lake}))
     out = _summarise(records, scope, "lakes")
     out["no_data"] = no_data
+    out["incompetent"] = incompetent if checked and scope.competent is not None else None
     out["groups"] = {base: len(members) for base, members in groups.items()}
     return out
 
@@ -413,6 +443,8 @@ def _across_line(claim: Claim) -> str:
         else:
             text = f"Across {unit}: none evaluated"
         extra = [f"no data in {s['no_data']}"] if s["no_data"] else []
+        if s.get("incompetent"):
+            extra.append(_incompetent_note(s["incompetent"]))
         if s.get("unpaired"):
             extra.append(f"{s['unpaired']} without a partner skipped")
         if extra:
@@ -431,13 +463,22 @@ def _across_line(claim: Claim) -> str:
             text = f"across {lk['lakes']} random 10x10 lakes: holds in {lk['holds']}"
             if lk["reversed"]:
                 text += f", reversed in {lk['reversed']}"
-            if lk["no_data"]:
-                text += f" [no data in {lk['no_data']}]"
+            extra = [f"no data in {lk['no_data']}"] if lk["no_data"] else []
+            if lk.get("incompetent"):
+                extra.append(_incompetent_note(lk["incompetent"]))
+            if extra:
+                text += f" [{'; '.join(extra)}]"
+        elif lk.get("incompetent"):
+            text = f"across random 10x10 lakes: none [{_incompetent_note(lk['incompetent'])}]"
         else:
             text = f"across random 10x10 lakes: no data in any of the {lk['no_data']}"
         out.append(text)
     line = "; ".join(out)
     return line[:1].upper() + line[1:]
+
+
+def _incompetent_note(n: int) -> str:
+    return f"{n} left out: a compared method correct in under {COMPETENT_SHARE:.0%} of seeds"
 
 
 def add_robustness(claim: Claim, evidence: Evidence, grid: SettingsGrid | None = None) -> Claim:
