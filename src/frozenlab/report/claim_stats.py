@@ -23,8 +23,8 @@ import pandas as pd
 from ..metrics import bootstrap_ci, holm, paired_difference
 from .columns import flags
 
-__all__ = ["matched", "path_agreement", "paired_comparisons", "paired_improvement", "competent",
-           "ALPHA", "COMPETENT_SHARE", "ANY_ENVIRONMENT"]
+__all__ = ["matched", "path_agreement", "sign_flip_p", "paired_comparisons", "paired_improvement",
+           "competent", "EXACT_PAIRS", "ALPHA", "COMPETENT_SHARE", "ANY_ENVIRONMENT"]
 
 #: the family-wise error rate of Holm's correction, and 1 - the intervals' confidence
 ALPHA = 0.05
@@ -101,22 +101,56 @@ def path_agreement(paths: Sequence[Sequence[tuple | None]], strata: Sequence,
             "below_chance": bool(high < chance), "units": n}
 
 
+#: up to this many pairs :func:`sign_flip_p` enumerates every sign pattern
+EXACT_PAIRS = 12
+
+
+def sign_flip_p(d, n_flips: int = 9999, seed: int = 0) -> float:
+    """The two-sided p-value of the paired randomization test of "no difference" (Fisher's
+    sign-flip test, :func:`scipy.stats.permutation_test` with ``permutation_type="samples"``):
+    the share of sign patterns ``s`` under which ``|mean(s * d)| >= |mean(d)|`` (up to
+    floating-point rounding), over all ``2**n`` patterns for up to :data:`EXACT_PAIRS` pairs,
+    else ``(1 + hits) / (1 + n_flips)`` over ``n_flips`` random ones (seeded). Unlike a
+    bootstrap p-value it cannot be 0: with 4 pairs the smallest is 2/16 = 0.125. NaN entries
+    dropped; NaN with none."""
+    d = np.asarray(d, dtype=float).ravel()
+    d = d[np.isfinite(d)]
+    if d.size == 0:
+        return math.nan
+    if d.size <= EXACT_PAIRS:
+        signs = 1 - 2 * ((np.arange(2 ** d.size)[:, None] >> np.arange(d.size)) & 1)
+        extra = 0
+    else:
+        signs = np.random.default_rng(seed).choice([-1, 1], size=(n_flips, d.size))
+        extra = 1
+    observed = abs(float(d.mean()))
+    flipped = np.abs(signs @ d) / d.size
+    hits = int(np.sum(flipped >= observed - 1e-12 * max(1.0, observed)))
+    return (hits + extra) / (len(signs) + extra)
+
+
 def paired_comparisons(cases: Sequence[dict], alpha: float = ALPHA) -> list[dict]:
     """Paired comparisons, corrected together for multiplicity by Holm's method.
 
     Each case is a dict with ``a`` and ``b`` (paired values, seed k against seed k: the same
     length) and ``better`` (+1 when a larger value is better, -1 when a smaller one is) and any
     other keys, kept. Returns each case without ``a`` and ``b``, with ``mean``, ``low``,
-    ``high``, ``p`` and ``n`` of :func:`frozenlab.metrics.paired_difference` (``a - b``),
-    ``p_holm`` (Holm-adjusted over all the cases) and ``outcome``: ``improved`` or ``worse``
-    when the adjusted p-value is below ``alpha`` (by the sign of the mean times ``better``),
-    else ``not significant`` (``no data`` without a pair). Raises ``ValueError`` for a
-    ``better`` other than +1 or -1."""
+    ``high`` and ``n`` of :func:`frozenlab.metrics.paired_difference` (``a - b``, its paired
+    bootstrap interval; its p-value as ``p_bootstrap``), ``p`` the sign-flip test's
+    (:func:`sign_flip_p`: the bootstrap's p-value is 0 whenever every difference has one sign,
+    which with 4 seeds happens by chance one time in 8), ``p_holm`` (``p`` Holm-adjusted over
+    all the cases) and ``outcome``: ``improved`` or ``worse`` when the adjusted p-value is
+    below ``alpha`` (by the sign of the mean times ``better``), else ``not significant``
+    (``no data`` without a pair). Raises ``ValueError`` for a ``better`` other than +1 or
+    -1."""
     out = []
     for i, case in enumerate(cases):
         if case.get("better") not in (1, -1):
             raise ValueError(f"cases[{i}].better: expected +1 or -1, got {case.get('better')!r}")
         diff = paired_difference(case["a"], case["b"], 1 - alpha)
+        diff["p_bootstrap"] = diff.pop("p")
+        a, b = (np.asarray(case[k], dtype=float).ravel() for k in ("a", "b"))
+        diff["p"] = sign_flip_p(a - b)
         out.append({**{k: v for k, v in case.items() if k not in ("a", "b")}, **diff})
     adjusted, rejected = holm([c["p"] for c in out], alpha)
     for c, p, significant in zip(out, adjusted, rejected, strict=True):
