@@ -101,22 +101,32 @@ def test_robustness_thresholds(kinds, expected):
     assert s["robustness"] == expected
 
 
-def test_claim_4_per_lake_algorithm_and_setting():
-    """Claim 4's units are (lake, algorithm, setting): the variants improve on the original in
-    setting "a" and are worse in "b", for each of two algorithms."""
+def claim_4_grid(seeds: int) -> pd.DataFrame:
+    """The variants improve on the original in setting "a" and are worse in "b", in every
+    seed, for each of two algorithms."""
     rows = []
     for alg in ("sarsa", "q_learning"):
         for setting, variant_ratio, variant_k in (("a", 0.8, 50), ("b", 0.2, 900)):
             for env in ENVS:
-                for seed in range(SEEDS):
+                for seed in range(seeds):
                     r = row("4x4", env, alg, setting, seed,
                             ratio=0.5 if env == "original" else variant_ratio)
                     r["episodes_to_correct"] = 300 if env == "original" else variant_k
                     rows.append(r)
-    grid = pd.DataFrame(rows)
-    s = across_settings(Evidence(grid), 4)
+    return pd.DataFrame(rows)
+
+
+def test_claim_4_per_lake_algorithm_and_setting():
+    """Claim 4's units are (lake, algorithm, setting). With 10 seeds each comparison's
+    sign-flip p-value is 2/1024, below 0.05 after Holm's correction over a unit's 4 comparisons
+    and over the best settings' 8; with 4 seeds none can be significant (2/16 = 0.125): no
+    data."""
+    s = across_settings(Evidence(claim_4_grid(SEEDS)), 4)
     assert s is not None
-    assert (s["settings"], s["holds"], s["reversed"]) == (4, 2, 2)
+    assert (s["settings"], s["no_data"]) == (0, 4)
+    s = across_settings(Evidence(claim_4_grid(10)), 4)
+    assert s is not None
+    assert (s["settings"], s["holds"], s["reversed"], s["incompetent"]) == (4, 2, 2, 0)
     assert s["robustness"] == REVERSED
     assert s["most_favourable"] == {"lake": "4x4", "algorithm": "sarsa", "setting": "a",
                                     "verdict": SUPPORTED, "share_improved": 1.0}

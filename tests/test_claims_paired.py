@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Sequence
 
 import numpy as np
 import pandas as pd
@@ -213,7 +214,7 @@ def test_paired_probability_of_improvement_against_counting():
 
 
 # ---------------------------------------------------------------------------- claim 1
-def claim_1_evidence(choices: list[tuple[tuple, tuple, tuple]]):
+def claim_1_evidence(choices: Sequence[tuple[tuple, ...]]):
     """One unit (seed) per entry: Monte Carlo's, SARSA's and Q-learning's final path."""
     rows, paths = [], {}
     for k, unit in enumerate(choices):

@@ -263,18 +263,23 @@ def test_claim_4_known_answers():
     base = {(a, lake, e): 0.5 for a in ALGORITHMS for lake in LAKES for e in envs}
     better = {k: (0.5 if k[2] == "original" else 0.8) for k in base}
     faster = {k: (500 if k[2] == "original" else 200) for k in base}
-    claim = claim_4(Evidence(fake_frame(better, episodes_to_correct=faster)), "c4")
+    # 12 seeds: a paired comparison's sign-flip p-value can reach 2/4096, 24 times that < 0.05
+    claim = claim_4(Evidence(fake_frame(better, 12, episodes_to_correct=faster)), "c4")
     assert claim.verdict == SUPPORTED
     assert claim.numbers["improved"] == claim.numbers["comparisons"] == 24
     worse = {k: (0.8 if k[2] == "original" else 0.5) for k in base}
     slower = {k: (200 if k[2] == "original" else 500) for k in base}
-    claim = claim_4(Evidence(fake_frame(worse, episodes_to_correct=slower)), "c4")
+    claim = claim_4(Evidence(fake_frame(worse, 12, episodes_to_correct=slower)), "c4")
     assert claim.verdict == NOT_SUPPORTED
-    assert claim.numbers["improved"] == 0
+    assert claim.numbers["improved"] == 0 and claim.numbers["worse"] == 24
     # never finding a policy counts as the whole training (1000 episodes): slower than 500
-    never = fake_frame(better, episodes_to_correct=faster,
+    never = fake_frame(better, 12, episodes_to_correct=faster,
                        found={k: k[2] == "original" for k in base})
     assert claim_4(Evidence(never), "c4").numbers["improved"] == 12
+    # 6 seeds: 24 x 2/64 >= 0.05, no comparison can be significant: no data, said so
+    claim = claim_4(Evidence(fake_frame(better, episodes_to_correct=faster)), "c4")
+    assert claim.verdict == NO_DATA and claim.numbers["smallest_p"] == 2 / 64
+    assert claim.details[-1].startswith("too few paired seeds to test: with 6 the smallest")
 
 
 def _paths_frame(lake, algorithms, env="original", seeds=3):
@@ -349,7 +354,12 @@ def test_claim_2_known_answers():
 def test_claims_of_the_built_report(built):
     texts = load_reference()["claims"]
     assert [c.text for c in built.claims] == texts
-    assert all(c.verdict in (SUPPORTED, NOT_SUPPORTED, PARTLY) for c in built.claims)
+    # the built study has 2 seeds: too few for claim 4's paired tests to reach 5% after
+    # Holm's correction (the smallest sign-flip p-value is 2/4), which it says
+    four = built.claims[3]
+    assert four.verdict == NO_DATA and four.details[-1].startswith("too few paired seeds")
+    assert all(c.verdict in (SUPPORTED, NOT_SUPPORTED, PARTLY) for c in built.claims
+               if c is not four)
     stored = json.loads(built.claims_json.read_text())
     assert [c["verdict"] for c in stored] == [c.verdict for c in built.claims]
     assert all(c["numbers"] for c in stored)

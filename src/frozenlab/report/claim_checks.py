@@ -27,8 +27,16 @@ import numpy as np
 import pandas as pd
 
 from ..algorithms import LABELS
-from ..metrics import bootstrap_ci, paired_difference
-from .claim_stats import ALPHA, matched, paired_comparisons, paired_improvement, path_agreement
+from ..metrics import bootstrap_ci
+from .claim_stats import (
+    ALPHA,
+    matched,
+    paired_comparisons,
+    paired_improvement,
+    paired_metric,
+    path_agreement,
+    sign_flip_floor,
+)
 from .columns import flags
 
 __all__ = ["Claim", "Evidence", "CLAIM_CHECKS", "claim_1", "claim_2", "claim_3", "claim_4",
@@ -134,8 +142,6 @@ def _pct(x) -> str:
     return "n/a" if x is None or not math.isfinite(x) else f"{100 * x:.1f}%"
 
 
-
-
 def hole_adjacency(lake, path) -> float:
     """Share of the non-terminal cells on ``path`` that have a hole as a 4-neighbour (lower = the
     path keeps further from the holes)."""
@@ -178,13 +184,12 @@ _THREE = ("mc", "sarsa", "q_learning")
 def claim_1(evidence: Evidence, text: str) -> Claim:
     """On 4x4 all three algorithms choose the same 6-step path.
 
-    Paired by seed: a unit is one (environment, seed) that all three ran, and in each unit the
-    three final greedy paths are compared. Parts: all three end on a 6-step path in most units;
-    all three end on the same path in most units; and they share one more often than chance
-    (:func:`~frozenlab.report.claim_stats.path_agreement`: the paired rate's 95% interval above
-    the rate expected if each method's paths were re-paired with random seeds of the same
-    environment), so that a common path that is only each method's own favourite (or a
-    tie-break) does not count as the three choosing the same one."""
+    Paired by seed: a unit is an (environment, seed) all three ran, their final greedy paths
+    compared. Parts: all three end on a 6-step path in most units; on the same path in most
+    units; and on one more often than chance (:func:`~frozenlab.report.claim_stats.
+    path_agreement`: the paired rate's 95% interval above the rate if each method's paths were
+    re-paired with random seeds of the environment): each one's favourite (or a tie-break)
+    coinciding is not the three choosing one path."""
     rows = {a: evidence.rows(a, "4x4") for a in _THREE}
     if any(r.empty for r in rows.values()) or not evidence.paths:
         return Claim(1, text, NO_DATA, [("Monte Carlo, SARSA and Q-learning ran on 4x4", None)])
@@ -287,15 +292,9 @@ def _ratio_by_algorithm(evidence: Evidence, lake: str) -> dict[str, np.ndarray]:
 
 
 def _paired(evidence: Evidence, lake: str, a: str, b: str, metric: str) -> dict | None:
-    """``a`` minus ``b`` on ``metric``, seed k against seed k in each environment of ``lake``
-    (:func:`frozenlab.metrics.paired_difference`); None when the results lack the column."""
-    ra, rb = evidence.rows(a, lake), evidence.rows(b, lake)
-    if metric not in ra.columns or metric not in rb.columns:
-        return None
-    _, (pa, pb) = matched([ra, rb])
-    va = pd.to_numeric(ra[metric], errors="coerce").to_numpy(dtype=float)[pa]
-    vb = pd.to_numeric(rb[metric], errors="coerce").to_numpy(dtype=float)[pb]
-    return paired_difference(va, vb)
+    """Algorithm ``a`` minus ``b`` on ``metric`` on ``lake`` (:func:`~frozenlab.report.
+    claim_stats.paired_metric`: seed k against seed k in each environment), or None."""
+    return paired_metric(evidence.rows(a, lake), evidence.rows(b, lake), metric)
 
 
 def _points(d: dict | None) -> str:
@@ -318,12 +317,13 @@ def claim_3(evidence: Evidence, text: str, *, cell_intervals: bool = True) -> Cl
     Every comparison is paired, seed k against seed k in each environment
     (:func:`frozenlab.metrics.paired_difference`). Beside the verdict, the SARSA − Q-learning
     comparison is repeated on the share of reaching over the last 10% of training and on the
-    final greedy policy's success probability (:data:`CONFOUNDS`, ``numbers["confounds"]``):
-    the ratio over all of training also measures how much each explores. A study without
-    those columns shows "no data" there.
+    final greedy policy's success probability (:data:`CONFOUNDS`, ``numbers["confounds"]``;
+    "no data" for a study without them): the ratio over training also measures exploration.
 
     ``cell_intervals=False`` leaves out the interval of each algorithm's mean (NaN) and the
     confounds, which the verdict does not use (the claim across settings runs it so)."""
+    read = ("algorithm", "lake", "environment", "seed", "ratio_reaching", *CONFOUNDS)
+    evidence = Evidence(evidence.results[[c for c in read if c in evidence.results.columns]])
     small, big = _ratio_by_algorithm(evidence, "4x4"), _ratio_by_algorithm(evidence, "10x10")
     if len(small) < 3 or len(big) < 3:
         return Claim(3, text, NO_DATA, [("all three algorithms ran on 4x4 and 10x10", None)])
@@ -390,14 +390,16 @@ def claim_4(evidence: Evidence, text: str) -> Claim:
     (family-wise 5%), is below 0.05. Parts: more than half of the comparisons improve
     significantly; none is significantly worse. Beside them: the paired probability of
     improvement across the comparisons (:func:`~frozenlab.report.claim_stats.
-    paired_improvement`) and the count of comparisons that improve in the mean alone."""
+    paired_improvement`) and the count of comparisons that improve in the mean alone. With too
+    few seeds for any comparison to be significant after the correction (4 seeds: the smallest
+    sign-flip p-value is 0.125) the verdict is ``no data``, and says why."""
     r = evidence.results
     algorithms, lakes, envs = (r[c].to_numpy(dtype=object)
                                for c in ("algorithm", "lake", "environment"))
     measures: dict[str, np.ndarray] = {}  # each metric of every row, read when first needed
     pairs = {(a, lk) for a, lk in zip(algorithms, lakes, strict=True)
              if not (pd.isna(a) or pd.isna(lk))}
-    cases = []
+    cases, seeds = [], r[["seed"]]
     for algorithm, lake in sorted(pairs):  # the order of a sorted groupby
         cell = (algorithms == algorithm) & (lakes == lake)
         base = np.flatnonzero(cell & (envs == "original"))
@@ -407,7 +409,7 @@ def claim_4(evidence: Evidence, text: str) -> Claim:
             rows = np.flatnonzero(cell & (envs == variant))
             if not rows.size:
                 continue
-            _, (pv, pb) = matched([r.iloc[rows], r.iloc[base]], ("seed",))
+            _, (pv, pb) = matched([seeds.iloc[rows], seeds.iloc[base]], ("seed",))
             for metric, better in (("ratio_reaching", 1), ("episodes_to_correct", -1)):
                 if metric not in measures:
                     measures[metric] = _efficiency(r, metric)
@@ -434,7 +436,7 @@ def claim_4(evidence: Evidence, text: str) -> Claim:
                "correction": f"Holm, family-wise {ALPHA:g} over the {total} comparisons",
                "probability_of_improvement": chance, "cases": tested}
     details = [f"{improved} of {total} comparisons improve significantly on the original "
-               f"environment, {worse} are significantly worse, {count['not significant']} "
+               f"environment, {worse} significantly worse, {count['not significant']} "
                f"not significant (paired by seed, Holm-corrected over the {total} at "
                f"family-wise {ALPHA:g}; {in_mean} improve in the mean); performance = ratio "
                f"of reaching, efficiency = episodes to a correct policy (a run that never "
@@ -443,15 +445,23 @@ def claim_4(evidence: Evidence, text: str) -> Claim:
                f"ties one half), averaged over the {chance['tasks']} comparisons: "
                f"{_pct(chance['mean'])} [{_pct(chance['low'])}, {_pct(chance['high'])}]"]
     for variant in ("reshaped", "valid"):
-        mine = [c for c in tested if c["variant"] == variant]
+        mine = Counter(c["outcome"] for c in tested if c["variant"] == variant)
         if mine:
-            details.append(f"{variant}: {sum(c['improved'] for c in mine)} of {len(mine)} "
-                           f"improve significantly, "
-                           f"{sum(c['outcome'] == 'worse' for c in mine)} are worse" + "".join(
-                               f"; worse: {LABELS.get(c['algorithm'], c['algorithm'])} "
-                               f"{c['lake']} {c['metric']}" for c in mine
-                               if c["outcome"] == "worse"))
+            details.append(f"{variant}: {mine['improved']} of {mine.total()} improve "
+                           f"significantly, {mine['worse']} significantly worse")
+    details += [f"significantly worse: {LABELS.get(c['algorithm'], c['algorithm'])} on "
+                f"{c['lake']} {c['variant']}, {c['metric']}" for c in tested
+                if c["outcome"] == "worse"]
+    floor = min(sign_flip_floor(c["n"]) for c in tested)
+    numbers["smallest_p"] = floor
     parts: list[tuple[str, bool | None]]
+    if total * floor >= ALPHA:  # too few seeds: no comparison can be significant
+        details.append(f"too few paired seeds to test: with {max(c['n'] for c in tested)} the "
+                       f"smallest p-value is {floor:.3g}, {total * floor:.3g} after Holm's "
+                       f"correction over {total}")
+        parts = [("enough paired seeds for a comparison to be significant after Holm's "
+                  "correction", None)]
+        return Claim(4, text, NO_DATA, parts, numbers, details)
     parts = [("more than half of the comparisons improve significantly (paired, Holm)",
               improved > 0.5 * total),
              ("no comparison is significantly worse (paired, Holm)", worse == 0)]

@@ -23,7 +23,8 @@ import pandas as pd
 from ..metrics import bootstrap_ci, holm, paired_difference
 from .columns import flags
 
-__all__ = ["matched", "path_agreement", "sign_flip_p", "paired_comparisons", "paired_improvement",
+__all__ = ["matched", "paired_metric", "path_agreement", "sign_flip_p", "sign_flip_floor",
+           "paired_comparisons", "paired_improvement",
            "competent", "EXACT_PAIRS", "ALPHA", "COMPETENT_SHARE", "ANY_ENVIRONMENT"]
 
 #: the family-wise error rate of Holm's correction, and 1 - the intervals' confidence
@@ -55,6 +56,19 @@ def matched(frames: Sequence[pd.DataFrame], on: tuple[str, ...] = ("environment"
         return [], []
     shared = [k for k in index[0] if all(k in mine for mine in index[1:])]
     return shared, [np.array([mine[k] for k in shared], dtype=np.int64) for mine in index]
+
+
+def paired_metric(a_rows: pd.DataFrame, b_rows: pd.DataFrame, metric: str) -> dict | None:
+    """``a_rows`` minus ``b_rows`` on the column ``metric``, matched seed k against seed k in
+    each environment (:func:`matched`), by :func:`frozenlab.metrics.paired_difference`
+    (``mean``, ``low``, ``high``, ``p``, ``n``); None when either lacks the column (a study
+    made before it was stored)."""
+    if metric not in a_rows.columns or metric not in b_rows.columns:
+        return None
+    _, (pa, pb) = matched([a_rows, b_rows])
+    va = pd.to_numeric(a_rows[metric], errors="coerce").to_numpy(dtype=float)[pa]
+    vb = pd.to_numeric(b_rows[metric], errors="coerce").to_numpy(dtype=float)[pb]
+    return paired_difference(va, vb)
 
 
 def path_agreement(paths: Sequence[Sequence[tuple | None]], strata: Sequence,
@@ -127,6 +141,15 @@ def sign_flip_p(d, n_flips: int = 9999, seed: int = 0) -> float:
     flipped = np.abs(signs @ d) / d.size
     hits = int(np.sum(flipped >= observed - 1e-12 * max(1.0, observed)))
     return (hits + extra) / (len(signs) + extra)
+
+
+def sign_flip_floor(n: int, n_flips: int = 9999) -> float:
+    """The smallest p-value :func:`sign_flip_p` can give with ``n`` pairs: ``2 / 2**n`` when it
+    enumerates them (the pattern itself and its mirror), ``1 / (1 + n_flips)`` otherwise; 1
+    with none."""
+    if n < 1:
+        return 1.0
+    return 2.0 / 2 ** n if n <= EXACT_PAIRS else 1.0 / (1 + n_flips)
 
 
 def paired_comparisons(cases: Sequence[dict], alpha: float = ALPHA) -> list[dict]:
