@@ -29,9 +29,10 @@ from frozenlab.report.robustness import (
 ENVS = ("original", "reshaped", "valid")
 SEEDS = 4
 #: Monte Carlo's share of seeds with a correct policy per environment, per kind of setting
-#: (claim 5): "hold" as the report says, "rev" most seeds find one on the original lake, "none"
-#: neither (no seed finds one anywhere), "low" reversed with few seeds found in the variants
-C5 = {"hold": (0.0, 1.0, 1.0), "rev": (1.0, 0.0, 1.0), "none": (0.0, 0.0, 0.0),
+#: (claim 5): "hold" as the report says, "rev" reversed: most seeds find one on the original
+#: lake and at most half in each variant, "none" neither (no seed finds one anywhere), "low"
+#: reversed with no seed found in the variants
+C5 = {"hold": (0.0, 1.0, 1.0), "rev": (1.0, 0.25, 0.5), "none": (0.0, 0.0, 0.0),
       "low": (1.0, 0.0, 0.0)}
 
 
@@ -100,22 +101,32 @@ def test_robustness_thresholds(kinds, expected):
     assert s["robustness"] == expected
 
 
-def test_claim_4_per_lake_algorithm_and_setting():
-    """Claim 4's units are (lake, algorithm, setting): the variants improve on the original in
-    setting "a" and are worse in "b", for each of two algorithms."""
+def claim_4_grid(seeds: int) -> pd.DataFrame:
+    """The variants improve on the original in setting "a" and are worse in "b", in every
+    seed, for each of two algorithms."""
     rows = []
     for alg in ("sarsa", "q_learning"):
         for setting, variant_ratio, variant_k in (("a", 0.8, 50), ("b", 0.2, 900)):
             for env in ENVS:
-                for seed in range(SEEDS):
+                for seed in range(seeds):
                     r = row("4x4", env, alg, setting, seed,
                             ratio=0.5 if env == "original" else variant_ratio)
                     r["episodes_to_correct"] = 300 if env == "original" else variant_k
                     rows.append(r)
-    grid = pd.DataFrame(rows)
-    s = across_settings(Evidence(grid), 4)
+    return pd.DataFrame(rows)
+
+
+def test_claim_4_per_lake_algorithm_and_setting():
+    """Claim 4's units are (lake, algorithm, setting). With 10 seeds each comparison's
+    sign-flip p-value is 2/1024, below 0.05 after Holm's correction over a unit's 4 comparisons
+    and over the best settings' 8; with 4 seeds none can be significant (2/16 = 0.125): no
+    data."""
+    s = across_settings(Evidence(claim_4_grid(SEEDS)), 4)
     assert s is not None
-    assert (s["settings"], s["holds"], s["reversed"]) == (4, 2, 2)
+    assert (s["settings"], s["no_data"]) == (0, 4)
+    s = across_settings(Evidence(claim_4_grid(10)), 4)
+    assert s is not None
+    assert (s["settings"], s["holds"], s["reversed"], s["incompetent"]) == (4, 2, 2, 0)
     assert s["robustness"] == REVERSED
     assert s["most_favourable"] == {"lake": "4x4", "algorithm": "sarsa", "setting": "a",
                                     "verdict": SUPPORTED, "share_improved": 1.0}
@@ -208,9 +219,12 @@ def test_best_settings_compare_each_algorithm_at_its_own_best():
                                ("mc", "10x10"): False}))
     s = across_settings(Evidence(pd.DataFrame(rows)), 3)
     assert s is not None
-    assert (s["settings"], s["holds"], s["reversed"]) == (2, 0, 2)
-    assert s["robustness"] == REVERSED
+    # at each grid point SARSA or Q-learning finds no correct policy on 10x10: not competent,
+    # left out; Monte Carlo finds none either, but claim 3 does not ask it to
+    assert (s["settings"], s["holds"], s["reversed"], s["incompetent"]) == (0, 0, 0, 2)
+    assert s["robustness"] is None
     best = s["best_settings"]
+    assert best["competent"] is True
     chosen = {(c["algorithm"], c["lake"]): c["setting"] for c in best["settings"]}
     assert chosen == {("mc", "4x4"): "A", ("sarsa", "4x4"): "A", ("q_learning", "4x4"): "B",
                       ("mc", "10x10"): "A", ("sarsa", "10x10"): "A",
@@ -267,17 +281,21 @@ def test_path_claim_without_paths_is_no_data_in_that_setting():
     assert s is not None
     assert (s["settings"], s["holds"], s["no_data"], s["unpaired"]) == (1, 1, 1, 0)
     assert s["robustness"] is None
+    # every seed agrees, so does chance: the rate of 1 is above it, the margin 0
     assert s["most_favourable"] == {"setting": "A", "verdict": SUPPORTED,
-                                    "min_share_6_step_path": 1.0}
-    # with every path, setting B ends on another 6-step path for Monte Carlo: reversed
+                                    "same_path_above_chance": 0.0}
+    # with every path, in setting B each method ends on either 6-step path in half the seeds,
+    # paired so that the three never agree, against a chance rate of 1/8 + 1/8: reversed
     down = [0, 4, 8, 9, 13, 14, 15]
-    for rid, st, alg in zip(grid["run_id"], grid["setting"], grid["algorithm"], strict=True):
+    for rid, st, alg, seed in zip(grid["run_id"], grid["setting"], grid["algorithm"],
+                                  grid["seed"], strict=True):
         if st == "B":
-            paths[rid] = down if alg == "mc" else right
+            paths[rid] = right if (seed < 2) == (alg != "sarsa") else down
     s = across_settings(Evidence(grid, paths, {"4x4": lake}), 1)
     assert s is not None
     assert (s["settings"], s["holds"], s["reversed"], s["no_data"]) == (2, 1, 1, 0)
     assert s["robustness"] == REVERSED
+    assert s["least_favourable"]["same_path_above_chance"] == pytest.approx(-0.25)
 
 
 # ---------------------------------------------------------------------------- random lakes
