@@ -21,11 +21,18 @@ from .claim_checks import Claim, Evidence
 from .claims import check_claims
 from .columns import ordered
 from .drawing import Drawer
+from .fitting import is_builtin_report, load_calibration
+from .fitting import section as fitting_section
 from .html import FigureEntry, render_html, render_markdown
+from .long_episodes import measure as measure_long_episodes
+from .long_episodes import section as long_episodes_section
 from .plan import plan_figures, sensitivity_figures
 from .reference import ALGORITHMS, LAKES, load_reference
 from .runs import RunReader
+from .sections import Section
 from .source import MemorySource, ResultsSource, StoreSource, open_source
+from .stable import run_outcomes, sensitivity
+from .stable import section as stable_section
 from .style import DPI
 from .table_data import build_tables
 from .tables import table_blocks, table_summaries, tables_csv, tables_markdown
@@ -46,11 +53,13 @@ class ReportBuild:
     tables_md: Path
     tables_csv: Path
     claims_json: Path
+    measurements_json: Path | None = None
     figures: list[Path] = field(default_factory=list)
     gifs: list[Path] = field(default_factory=list)
     tables: pd.DataFrame | None = None
     claims: list[Claim] = field(default_factory=list)
     summaries: list[str] = field(default_factory=list)
+    sections: list[Section] = field(default_factory=list)
 
 
 def build_report(dir, out=None, *, source: ResultsSource | None = None) -> Path:
@@ -123,6 +132,10 @@ def make_report(dir, out=None, *, source: ResultsSource | None = None,
                                        all_results=everything if chosen else None))
         claims_json = writer.text(
             out / "claims.json", json.dumps([c.to_dict() for c in claims], indent=2) + "\n")
+        sections = measured_sections(results, source, dir)
+        measurements_json = writer.text(
+            out / "measurements.json",
+            json.dumps({s.key: s.data for s in sections}, indent=2, default=_plain) + "\n")
 
         entries: list[FigureEntry] = []
         written_figures, written_gifs = [], []
@@ -139,15 +152,36 @@ def make_report(dir, out=None, *, source: ResultsSource | None = None,
 
         # the report
         markdown, html = _write_report(writer, out, dir, results, everything, chosen, tables,
-                                       claims, entries, blocks, best)
+                                       claims, entries, blocks, best, sections)
     return ReportBuild(out=out, html=html, markdown=markdown, tables_md=tables_md,
                        tables_csv=tables_csv_path, claims_json=claims_json,
+                       measurements_json=measurements_json,
                        figures=written_figures, gifs=written_gifs, tables=tables,
-                       claims=claims, summaries=table_summaries(tables))
+                       claims=claims, summaries=table_summaries(tables), sections=sections)
+
+
+def measured_sections(results: pd.DataFrame, source: ResultsSource, dir) -> list[Section]:
+    """The report's measured sections, in order, those that have something to show: the long
+    episodes (:mod:`.long_episodes`: the cells whose training cut episodes), the episode
+    number's sensitivity to its window and level (:mod:`.stable`: runs with stored traces) and,
+    for the built-in ``report`` study only (:func:`.fitting.is_builtin_report`), the fitting's
+    checks from the shipped calibration file (:mod:`.fitting`; none when it is absent)."""
+    found = [long_episodes_section(measure_long_episodes(results, source, dir)),
+             stable_section(sensitivity(results, run_outcomes(results, source, dir)))]
+    if isinstance(source, StoreSource) and is_builtin_report(dir):
+        found.append(fitting_section(load_calibration()))
+    return [s for s in found if s is not None]
+
+
+def _plain(x):
+    """JSON for the NumPy scalars a section's data may hold."""
+    if isinstance(x, np.generic):
+        return x.item()
+    raise TypeError(f"not JSON: {type(x).__name__}")
 
 
 def _write_report(writer, out, dir, results, everything, chosen, tables, claims, entries,
-                  blocks, best) -> tuple[Path, Path]:
+                  blocks, best, sections) -> tuple[Path, Path]:
     """report.md and report.html."""
     algorithms = ordered(results["algorithm"], ALGORITHMS)
     lakes = ordered(results["lake"], LAKES)
@@ -174,7 +208,7 @@ def _write_report(writer, out, dir, results, everything, chosen, tables, claims,
             "then reaches the goal most often). The best settings, the sensitivity figures and "
             "the claims across settings use every setting."))
     parts = {"title": TITLE, "intro": intro, "tables": tables, "claims": claims,
-             "figures": entries, "blocks": blocks, "best": best}
+             "figures": entries, "blocks": blocks, "best": best, "sections": sections}
     return (writer.text(out / "report.md", render_markdown(**parts)),
             writer.text(out / "report.html", render_html(**parts)))
 

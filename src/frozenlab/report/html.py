@@ -3,9 +3,11 @@
 beside it).
 
 Both are printed from the same pieces: the tables (:func:`frozenlab.report.tables.table_blocks`,
-headed by how many of the report's numbers lie inside our intervals), for a grid study the best
-setting per lake, environment and algorithm (:func:`frozenlab.report.best.best_settings`), the
-checked claims (:mod:`frozenlab.report.claims`) and the figures (:class:`FigureEntry`).
+headed by how many of the report's numbers lie inside our intervals), the measured sections
+after them (:class:`frozenlab.report.sections.Section`: the long episodes, the episode number's
+sensitivity, the fitting's checks), for a grid study the best setting per lake, environment and
+algorithm (:func:`frozenlab.report.best.best_settings`), the checked claims
+(:mod:`frozenlab.report.claims`) and the figures (:class:`FigureEntry`).
 
 In the HTML each cell of the report's layout holds our number and, under it, the report's, so
 Tables 1-6 fit a 1400-pixel-wide window without sideways scrolling; a cell's class says whether
@@ -20,6 +22,7 @@ from html import escape
 
 from .best import BEST_RULE
 from .claim_checks import NO_DATA, NOT_SUPPORTED, PARTLY, SUPPORTED, Claim
+from .sections import Section, Table
 from .tables import (
     INSIDE_MARK,
     OUTSIDE_MARK,
@@ -85,14 +88,29 @@ def _md_row(cells) -> str:
     return "| " + " | ".join(str(c).replace("|", "\\|") for c in cells) + " |"
 
 
+def _md_section(section: Section) -> list[str]:
+    """A :class:`~frozenlab.report.sections.Section` as Markdown lines."""
+    out = [f"## {section.title}", ""]
+    for block in section.blocks:
+        if isinstance(block, Table):
+            if block.caption:
+                out += [f"### {block.caption}", ""]
+            out += [_md_row(block.head), _md_row(["---"] * len(block.head))]
+            out += [_md_row(r) for r in block.rows]
+            out.append("")
+        else:
+            out += [block, ""]
+    return out
+
+
 def render_markdown(*, title: str, intro: list[str], tables, claims: list[Claim],
                     figures: list[FigureEntry], blocks: list[dict] | None = None,
-                    best=None) -> str:
+                    best=None, sections: list[Section] | None = None) -> str:
     """``report.md``: the metrics, the tables (headed by how many of the report's numbers lie
     inside our intervals), the best settings (``best``, a DataFrame from
     :func:`~frozenlab.report.best.best_settings`, if given), the claims and links to the
     figures. ``blocks``: :func:`~frozenlab.report.tables.table_blocks` of ``tables``, if
-    already made."""
+    already made; ``sections``: the measured sections, printed after the tables."""
     out = [f"# {title}", ""]
     out += [line for p in intro for line in (p, "")]
     out += ["## Metrics", ""]
@@ -110,6 +128,8 @@ def render_markdown(*, title: str, intro: list[str], tables, claims: list[Claim]
             out += [_md_row(head), _md_row(["---"] * len(head))]
             out += [_md_row(r) for r in rows]
             out.append("")
+    for section in sections or []:
+        out += _md_section(section)
     if best is not None:
         head, rows = best_rows(best)
         out += [f"## {BEST_TITLE}", "", BEST_RULE, "", _md_row(head), _md_row(["---"] * len(head))]
@@ -153,6 +173,7 @@ td.outside .mark { color: #b3261e; }
 td.outside { background: #fdf3f2; }
 td.text, th.text { text-align: left; }
 td.setting { text-align: left; overflow-wrap: break-word; max-width: 24rem; }
+table.measured td { overflow-wrap: anywhere; max-width: 16rem; }
 .headline { font-size: 1.05rem; }
 .legend { font-size: .85rem; color: #555; }
 .legend .inside { color: #1b7f3b; font-weight: bold; }
@@ -257,22 +278,43 @@ def _slug(text: str) -> str:
     return "".join(ch if ch.isalnum() else "-" for ch in text.lower()).strip("-")
 
 
+def _html_section(section: Section) -> list[str]:
+    """A :class:`~frozenlab.report.sections.Section` as HTML."""
+    out = [f'<h2 id="{_slug(section.title)}">{escape(section.title)}</h2>']
+    for block in section.blocks:
+        if not isinstance(block, Table):
+            out.append(f"<p>{escape(block)}</p>")
+            continue
+        if block.caption:
+            out.append(f"<h3>{escape(block.caption)}</h3>")
+        parts = ['<div class="scroll"><table class="measured"><thead><tr>']
+        parts += [f"<th>{escape(h)}</th>" for h in block.head]
+        parts.append("</tr></thead><tbody>")
+        for row in block.rows:
+            parts.append("<tr>" + "".join(f"<td>{escape(c)}</td>" for c in row) + "</tr>")
+        parts.append("</tbody></table></div>")
+        out.append("".join(parts))
+    return out
+
+
 def render_html(*, title: str, intro: list[str], tables, claims: list[Claim],
                 figures: list[FigureEntry], blocks: list[dict] | None = None,
-                best=None) -> str:
+                best=None, sections: list[Section] | None = None) -> str:
     """``report.html``: the same content as :func:`render_markdown`, with every figure inline.
-    ``blocks`` and ``best`` as for :func:`render_markdown`."""
-    sections = list(dict.fromkeys(f.section for f in figures))
+    ``blocks``, ``best`` and ``sections`` as for :func:`render_markdown`."""
+    measured = list(sections or [])
+    figure_sections = list(dict.fromkeys(f.section for f in figures))
     out = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
            '<meta name="viewport" content="width=device-width, initial-scale=1">',
            f"<title>{escape(title)}</title><style>{_CSS}</style></head><body>",
            f"<h1>{escape(title)}</h1>"]
     out += [f"<p>{escape(p)}</p>" for p in intro]
     nav = ['<a href="#metrics">Metrics</a>', '<a href="#tables">Tables</a>']
+    nav += [f'<a href="#{_slug(m.title)}">{escape(m.title.split(":")[0])}</a>' for m in measured]
     if best is not None:
         nav.append(f'<a href="#{_slug(BEST_TITLE)}">Best settings</a>')
     nav.append('<a href="#claims">Claims</a>')
-    nav += [f'<a href="#{_slug(s)}">{escape(s)}</a>' for s in sections]
+    nav += [f'<a href="#{_slug(s)}">{escape(s)}</a>' for s in figure_sections]
     out.append(f"<nav>{''.join(nav)}</nav>")
 
     out.append('<h2 id="metrics">Metrics</h2><dl>')
@@ -293,6 +335,8 @@ def render_html(*, title: str, intro: list[str], tables, claims: list[Claim],
             out.append(f'<p class="note">{escape(block["note"])}</p>')
         out.append(_main_table(block))
         out.append(_extra_table(block))
+    for section in measured:
+        out += _html_section(section)
 
     if best is not None:
         out.append(f'<h2 id="{_slug(BEST_TITLE)}">{escape(BEST_TITLE)}</h2>')
@@ -311,7 +355,7 @@ def render_html(*, title: str, intro: list[str], tables, claims: list[Claim],
         out += [f"<li>{escape(d)}</li>" for d in claim.details]
         out.append("</ul></div>")
 
-    for section in sections:
+    for section in figure_sections:
         out.append(f'<h2 id="{_slug(section)}">{escape(section)}</h2>')
         group = [f for f in figures if f.section == section]
         gifs = all(f.mime == "image/gif" for f in group)
