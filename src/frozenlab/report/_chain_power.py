@@ -1,5 +1,6 @@
-"""Compiled: a distribution moved ``n`` steps along a Markov chain, for several ``n`` at once
-(:func:`advance`), by repeated squaring of the chain's matrix on one core.
+"""Compiled: a distribution moved ``n`` steps along a Markov chain (:func:`advance`), by the
+chain's matrix squared again and again (:func:`squarings`, made once for every ``n`` up to a
+bound), on one core.
 
 Imported only when the report measures long episodes (:mod:`.long_episodes`): it imports numba.
 NumPy's ``@`` would call the BLAS library, whose threads, on a machine whose cores are busy
@@ -14,7 +15,7 @@ from numba import njit
 
 from ..algorithms import jit
 
-__all__ = ["advance"]
+__all__ = ["squarings", "advance"]
 
 #: Cached in the kernels' directory (importing ``algorithms.jit`` points numba at it, before
 #: anything here is decorated), with the kernels' error model.
@@ -47,24 +48,32 @@ def _times(v, a, out):
 
 
 @njit(**_OPTIONS)
-def advance(start, m, steps):
-    """Rows ``start @ m ** steps[i]`` for each entry of ``steps`` (positive integers): binary
-    exponentiation, the squarings of ``m`` shared by every entry."""
+def squarings(m, steps):
+    """``m`` to the powers 1, 2, 4, ..., up to the highest power of 2 not above ``steps``
+    (a positive integer): shape (bits, n, n)."""
     n = m.shape[0]
-    out = np.empty((steps.size, n))
-    rest = steps.copy()
-    for i in range(steps.size):
-        out[i, :] = start
-    power = m.copy()
-    scratch = np.empty((n, n))
-    row = np.empty(n)
-    while rest.max() > 0:
-        for i in range(steps.size):
-            if rest[i] & 1:
-                _times(out[i], power, row)
-                out[i, :] = row
-            rest[i] >>= 1
-        if rest.max() > 0:
-            _square(power, scratch)
-            power[:, :] = scratch
+    bits = 0
+    rest = steps
+    while rest > 0:
+        bits += 1
+        rest >>= 1
+    out = np.empty((bits, n, n))
+    out[0] = m
+    for b in range(1, bits):
+        _square(out[b - 1], out[b])
+    return out
+
+
+@njit(**_OPTIONS)
+def advance(v, powers, steps):
+    """``v @ m ** steps`` from :func:`squarings` of ``m`` (taken for at least ``steps``)."""
+    out = v.copy()
+    row = np.empty(v.size)
+    b = 0
+    while steps > 0:
+        if steps & 1:
+            _times(out, powers[b], row)
+            out[:] = row
+        steps >>= 1
+        b += 1
     return out

@@ -15,7 +15,7 @@ sampled: the chance that an episode is still going after ``n`` moves, and that i
 goal or fell by then, are the rows of the chain's matrix raised to the power ``n`` (repeated
 squaring), exact up to floating-point rounding, as the report's success probabilities are
 (:func:`frozenlab.planning.evaluate_policy`). With ``LONG_BOUND`` = 10⁶ moves this costs two
-matrix powers of (S + 2) × (S + 2) per run, their 20 squarings shared: about 6 ms on the
+matrix powers of (S + 2) × (S + 2) per run, their 20 squarings shared: about 10 ms on the
 10x10 lake (compiled, :mod:`._chain_power`).
 
 - :func:`behaviour_policy`: π(a | s) of the ε-greedy policy of a Q table.
@@ -97,27 +97,32 @@ def long_episode_shares(model: TabularModel, q, epsilon: float, cap: int,
     moves (the share a cap of ``cap`` cuts); and, given that, ``reached`` and ``fell``, the
     probabilities that it reaches the goal or falls in a hole by move ``bound``, and ``going``,
     that it is still going after ``bound`` moves (the three sum to 1). The last three are NaN
-    when ``long`` is 0. Exact: the chain's matrix to the powers ``cap`` and ``bound``. Raises
+    when ``long`` is 0. Exact: the chain's matrix to the powers ``cap`` and ``bound - cap``. Raises
     ``ValueError`` for a cap < 1 or a bound < cap."""
     for name, value in (("cap", cap), ("bound", bound)):
         if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
             raise ValueError(f"{name}: expected a whole number of moves >= 1, got {value!r}")
     if bound < cap:
         raise ValueError(f"bound: expected at least the cap ({cap}), got {bound}")
-    from ._chain_power import advance  # numba, only when measured
+    from ._chain_power import advance, squarings  # numba, only when measured
 
     m = _chain(model, behaviour_policy(model, q, epsilon))
     S = model.n_states
+    powers = squarings(m, int(max(cap, bound - cap, 1)))
     start = np.zeros(S + 2)
     start[:S] = model.start
-    at_cap, at_bound = advance(start, m, np.array([cap, bound], dtype=np.int64))
+    at_cap = advance(start, powers, int(cap))
     long = float(at_cap[:S].sum())
     out = {"long": long, "reached": math.nan, "fell": math.nan, "going": math.nan}
     if long > 0:
-        reached = max(0.0, float(at_bound[S] - at_cap[S]))
-        fell = max(0.0, float(at_bound[S + 1] - at_cap[S + 1]))
-        going = max(0.0, float(at_bound[:S].sum()))
-        total = reached + fell + going  # = long, up to rounding
+        # the long episodes' own distribution at the cap, moved on to the bound (no
+        # difference of two nearly equal numbers, however few the long episodes are)
+        later = np.zeros(S + 2)
+        later[:S] = at_cap[:S] / long
+        at_bound = advance(later, powers, int(bound - cap))
+        reached, fell = float(at_bound[S]), float(at_bound[S + 1])
+        going = float(at_bound[:S].sum())
+        total = reached + fell + going  # 1, up to rounding
         out.update(reached=reached / total, fell=fell / total, going=going / total)
     return out
 
