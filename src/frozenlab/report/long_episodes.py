@@ -75,18 +75,22 @@ def behaviour_policy(model: TabularModel, q, epsilon: float) -> np.ndarray:
 
 
 def _chain(model: TabularModel, pi: np.ndarray) -> np.ndarray:
-    """The (S + 2) × (S + 2) transition matrix of one move under ``pi``: states 0..S-1 while the
-    episode goes on, then two absorbing ones, S (reached the goal) and S + 1 (fell)."""
-    S = model.n_states
-    m = np.zeros((S + 2, S + 2))
-    weight = pi[:, :, None] * model.prob  # (S, A, K): the chance of each outcome slot
-    going = model.outcome == CONTINUE
-    rows = np.broadcast_to(np.arange(S)[:, None, None], weight.shape)
-    np.add.at(m, (rows[going], model.next_state[going]), weight[going])
-    m[:S, S] = np.where(model.outcome == GOAL, weight, 0.0).sum(axis=(1, 2))
-    m[:S, S + 1] = np.where(model.outcome == FAIL, weight, 0.0).sum(axis=(1, 2))
-    m[np.asarray(model.terminal, bool).nonzero()[0], :] = 0.0  # never acted from
-    m[S, S] = m[S + 1, S + 1] = 1.0
+    """The (n + 2) × (n + 2) transition matrix of one move under ``pi``, over the n states that
+    are not terminal (in state order: no move continues into a terminal state, whose outcome
+    is a flag on the move), then two absorbing ones, n (reached the goal) and n + 1 (fell)."""
+    going_states = np.flatnonzero(~np.asarray(model.terminal, bool))
+    n = going_states.size
+    index = np.full(model.n_states, -1)
+    index[going_states] = np.arange(n)
+    weight = (pi[:, :, None] * model.prob)[going_states]  # (n, A, K): each outcome slot
+    outcome = model.outcome[going_states]
+    going = outcome == CONTINUE
+    m = np.zeros((n + 2, n + 2))
+    rows = np.broadcast_to(np.arange(n)[:, None, None], weight.shape)
+    np.add.at(m, (rows[going], index[model.next_state[going_states][going]]), weight[going])
+    m[:n, n] = np.where(outcome == GOAL, weight, 0.0).sum(axis=(1, 2))
+    m[:n, n + 1] = np.where(outcome == FAIL, weight, 0.0).sum(axis=(1, 2))
+    m[n, n] = m[n + 1, n + 1] = 1.0
     return m
 
 
@@ -107,10 +111,10 @@ def long_episode_shares(model: TabularModel, q, epsilon: float, cap: int,
     from ._chain_power import advance, squarings  # numba, only when measured
 
     m = _chain(model, behaviour_policy(model, q, epsilon))
-    S = model.n_states
+    S = m.shape[0] - 2  # the states that are not terminal, then goal and hole
     powers = squarings(m, int(max(cap, bound - cap, 1)))
     start = np.zeros(S + 2)
-    start[:S] = model.start
+    start[:S] = model.start[~np.asarray(model.terminal, bool)]
     at_cap = advance(start, powers, int(cap))
     long = float(at_cap[:S].sum())
     out = {"long": long, "reached": math.nan, "fell": math.nan, "going": math.nan}
