@@ -141,7 +141,7 @@ def mc_probe(seeds: int, lengths=(20_000, 100_000)) -> str:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(description=(__doc__ or "").split("\n")[0])
     p.add_argument("--seeds", type=int, default=10)
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--candidates", default=",".join([*CANDIDATES, "chosen"]))

@@ -78,6 +78,25 @@ SUMMARY_ROWS = [
 ]
 
 
+def no_goal_hint(algorithm: str, episodes: int, cells: int, own_settings: bool) -> str:
+    """The one line ``frozenlab train`` writes on stderr when the final greedy policy does not
+    reach the goal: what happened, and what to try (docs/defaults.md has the evidence)."""
+    from ..defaults import EPISODES_4X4, EPISODES_10X10, MC_10X10_NOTE
+
+    head = f"frozenlab: note: the final greedy policy does not reach the goal after " \
+           f"{episodes:,} episodes"
+    if algorithm == "mc" and cells > 16:
+        return f"{head}; {MC_10X10_NOTE}: try a TD learner (-a q-learning)"
+    shown = EPISODES_4X4 if cells <= 16 else EPISODES_10X10
+    if own_settings:
+        return (f"{head}; train longer (--episodes {2 * episodes:,}), or leave out --gamma, "
+                f"--alpha, --epsilon and --q-init: the defaults find a correct policy in every "
+                f"seed of the evidence at {shown:,} episodes on this size of lake")
+    return (f"{head}; train longer (--episodes {max(2 * episodes, shown):,}): the defaults "
+            f"find a correct policy in every seed of the evidence at {shown:,} episodes on the "
+            f"built-in lake of this size")
+
+
 @app.command()
 def train(
     algorithm: str = typer.Option("q-learning", "--algorithm", "-a",
@@ -86,12 +105,19 @@ def train(
     rewards: str = typer.Option("original", help="original | reshaped | GOAL,HOLE,STEP"),
     actions: str = typer.Option("all", help="all | valid"),
     slip: float = typer.Option(0.0, help="probability of sliding sideways (0 = deterministic)"),
-    episodes: int = typer.Option(3000, "--episodes", "-n", help="training episodes"),
+    episodes: int = typer.Option(
+        None, "--episodes", "-n", show_default=False,
+        help="training episodes (default: 3000 on a lake of at most 16 cells such as 4x4, "
+             "20000 on a larger one such as 10x10: where the defaults are shown to work)"),
     seed: int = typer.Option(0, help="seed (same seed, same bits)"),
     gamma: float = typer.Option(None, help="discount (default 0.99)"),
-    alpha: str = typer.Option(None, help="step size: 0.1, linear:0.5:0.05:N, visit_count, ..."),
-    epsilon: str = typer.Option(None, help="exploration: 0.1, linear:1:0.01:N, "
+    alpha: str = typer.Option(None, help="step size (default 0.05): 0.1, linear:0.5:0.05:N, "
+                                         "visit_count, ..."),
+    epsilon: str = typer.Option(None, help="exploration (default linear 1 → 0.01 over the "
+                                           "first half): 0.1, linear:1:0.01:N, "
                                            "exponential:1:0.999:0.01"),
+    q_init: float = typer.Option(None, "--q-init",
+                                 help="initial value of every Q(s, a) (default 1.0)"),
     max_steps: str = typer.Option(
         None, help="step limit per episode (default max(100, 2·cells)), or none: the report's "
                    "protocol, an episode ends only at the goal or in a hole"),
@@ -102,8 +128,11 @@ def train(
     as_json: bool = typer.Option(False, "--json", help="print the summary as JSON"),
     save: Path = typer.Option(None, help="write the result (.npz) for `frozenlab show --policy`"),
 ):
-    """Train one learner on one lake and print its summary (the report's metrics and more)."""
+    """Train one learner on one lake and print its summary (the report's metrics and more).
+    When the final greedy policy does not reach the goal, a one-line note on stderr says so
+    and what to try."""
     from ..algorithms import canonical
+    from ..defaults import default_episodes, default_hyperparameters
     from ..training import train as run_training
 
     algo = canonical(algorithm)
@@ -118,12 +147,19 @@ def train(
             raise CLIError(f"--save: folder {str(parent)!r} does not exist")
         if not os.access(parent, os.W_OK):
             raise CLIError(f"--save: folder {str(parent)!r} is not writable")
+    if episodes is None:
+        episodes = default_episodes(map)
+    own_settings = any(v is not None for v in (gamma, alpha, epsilon, q_init))
+    if q_init is None:
+        q_init = default_hyperparameters(algo, episodes)["q_init"]  # checks episodes too
     result = run_training(
         algo, map, episodes=episodes, seed=seed, gamma=gamma, alpha=alpha, epsilon=epsilon,
-        max_steps=limit, step_cap=cap, rewards=_rewards_arg(rewards), actions=actions, slip=slip,
-        first_visit=first_visit)
+        q_init=q_init, max_steps=limit, step_cap=cap, rewards=_rewards_arg(rewards),
+        actions=actions, slip=slip, first_visit=first_visit)
     summary = result.summary()
     saved = result.save(save) if save is not None else None
+    if not summary["success_probability"]:
+        typer.echo(no_goal_hint(algo, episodes, result.model.n_states, own_settings), err=True)
     if as_json:
         if saved is not None:
             summary["saved"] = str(saved)
@@ -139,7 +175,8 @@ def train(
     steps = (f"at most {cfg['max_steps']:,} moves" if cfg["max_steps"] is not None else
              f"no step limit, cut at {cfg['step_cap']:,} moves")
     console.print(f"{episodes:,} episodes ({steps}), seed {seed}, γ {cfg['gamma']:g}, "
-                  f"ε {result.epsilon_schedule}, α {result.alpha_schedule}")
+                  f"ε {result.epsilon_schedule}, α {result.alpha_schedule}, Q starts at "
+                  f"{cfg['q_init']:g}")
     if summary["episodes_cut"] and cfg["max_steps"] is None:
         console.print(f"[bold]{summary['episodes_cut']:,} episodes hit the cap of "
                       f"{cfg['step_cap']:,} moves[/bold] (counted as cut)")
