@@ -5,6 +5,7 @@ environments, for every TD learner (docs/defaults.md has the sweep they were cho
 from __future__ import annotations
 
 import inspect
+from typing import Any
 
 import numpy as np
 import pytest
@@ -108,7 +109,7 @@ def test_the_old_rule_failed_where_the_new_one_works():
     episodes; the old rule (α 0.5 → 0.05 linear, Q starting at 0) finds no correct policy in
     seeds 0-2, the new one in all three."""
     n = 20_000
-    old = dict(gamma=0.99, epsilon=Schedule.linear(1.0, 0.01, n // 2),
+    old: dict[str, Any] = dict(gamma=0.99, epsilon=Schedule.linear(1.0, 0.01, n // 2),
                alpha=Schedule.linear(0.5, 0.05, n), q_init=0.0)
     rows = list(LakeMap.builtin("10x10").rows)
     for s in range(3):
