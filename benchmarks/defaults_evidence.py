@@ -2,6 +2,7 @@
 
     python benchmarks/defaults_evidence.py [--seeds 10] [--workers 1] [--candidates A,B]
                                            [--algorithms sarsa,q_learning] [--json FILE]
+                                           [--first-seed 0] [--lengths 3000,20000]
     python benchmarks/defaults_evidence.py --mc-probe [--seeds 3]
 
 Each candidate is a rule that gives γ, ε, α and the initial value of Q from the number of
@@ -14,7 +15,7 @@ the default step limit. A run counts when its final greedy policy is correct
 
 The table printed has one row per (candidate, learner), one column per (lake, environment),
 each cell the number of seeds with a correct policy; the last column is the worst cell. The
-chosen defaults (:func:`frozenlab.defaults.default_hyperparameters`) are the candidate
+chosen defaults (:func:`frozenlab.defaults.train_defaults`) are the candidate
 ``chosen``; docs/defaults.md holds the command and its output. A measurement, not a test.
 """
 
@@ -64,11 +65,11 @@ CANDIDATES = {
 
 def hyperparameters(candidate: str, episodes: int) -> dict:
     """The keyword arguments of ``train`` that candidate ``candidate`` gives for ``episodes``;
-    ``chosen`` is :func:`frozenlab.defaults.default_hyperparameters` itself."""
+    ``chosen`` is :func:`frozenlab.defaults.train_defaults` itself."""
     if candidate == "chosen":
-        from frozenlab.defaults import default_hyperparameters
+        from frozenlab.defaults import train_defaults
 
-        return default_hyperparameters("sarsa", episodes)
+        return train_defaults("sarsa", episodes)
     gamma, eps, alpha, q_init = CANDIDATES[candidate]
     return {"gamma": gamma, "epsilon": eps(episodes), "alpha": alpha(episodes),
             "q_init": q_init}
@@ -76,11 +77,10 @@ def hyperparameters(candidate: str, episodes: int) -> dict:
 
 def one_run(job: tuple) -> tuple:
     """``(job, found_correct, ratio_reaching)`` of one training run
-    ``job = (candidate, algorithm, lake, environment, seed)``."""
+    ``job = (candidate, algorithm, lake, environment, seed, episodes)``."""
     from frozenlab import train
 
-    candidate, algorithm, lake, environment, seed = job
-    episodes = LAKES[lake]
+    candidate, algorithm, lake, environment, seed, episodes = job
     rewards, actions = ENVIRONMENTS[environment]
     hp = hyperparameters(candidate, episodes)
     summary = train(algorithm, lake, episodes=episodes, seed=seed, rewards=rewards,
@@ -88,17 +88,22 @@ def one_run(job: tuple) -> tuple:
     return job, bool(summary["found_correct"]), float(summary["ratio_reaching"])
 
 
-def sweep(candidates, algorithms, seeds: int, workers: int) -> dict:
-    """``{(candidate, algorithm, lake, environment): [found_correct per seed]}``."""
-    jobs = [(c, a, lake, env, s) for c in candidates for a in algorithms for lake in LAKES
-            for env in ENVIRONMENTS for s in range(seeds)]
+def sweep(candidates, algorithms, seeds: int, workers: int, first_seed: int = 0,
+          lengths: dict | None = None) -> dict:
+    """``{(candidate, algorithm, lake, environment): [found_correct per seed]}`` over seeds
+    ``first_seed`` … ``first_seed + seeds - 1``, each lake trained for ``lengths[lake]``
+    episodes (default :data:`LAKES`)."""
+    lengths = LAKES if lengths is None else lengths
+    jobs = [(c, a, lake, env, s, lengths[lake]) for c in candidates for a in algorithms
+            for lake in LAKES for env in ENVIRONMENTS
+            for s in range(first_seed, first_seed + seeds)]
     out: dict = {}
     if workers > 1:
         with ProcessPoolExecutor(workers) as pool:
             results = list(pool.map(one_run, jobs, chunksize=8))
     else:
         results = [one_run(j) for j in jobs]
-    for (c, a, lake, env, _seed), found, _ in sorted(results):
+    for (c, a, lake, env, _seed, _n), found, _ in sorted(results):
         out.setdefault((c, a, lake, env), []).append(found)
     return out
 
@@ -146,6 +151,9 @@ def main(argv=None) -> int:
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--candidates", default=",".join([*CANDIDATES, "chosen"]))
     p.add_argument("--algorithms", default=",".join(TD))
+    p.add_argument("--first-seed", type=int, default=0, help="seeds start here (default 0)")
+    p.add_argument("--lengths", default="3000,20000",
+                   help="episodes on 4x4 and on 10x10 (default 3000,20000)")
     p.add_argument("--json", default=None, help="also write the per-seed results here")
     p.add_argument("--mc-probe", action="store_true",
                    help="instead: Monte Carlo on 10x10 over 36 settings (see mc_probe)")
@@ -160,9 +168,15 @@ def main(argv=None) -> int:
                 f"{', '.join([*CANDIDATES, 'chosen'])}")
     if args.seeds < 1:
         p.error(f"--seeds: expected an integer >= 1, got {args.seeds}")
+    try:
+        lengths = dict(zip(LAKES, (int(v) for v in args.lengths.split(",")), strict=True))
+    except ValueError:
+        p.error(f"--lengths: expected two integers N4x4,N10x10, got {args.lengths!r}")
+    if min(lengths.values()) < 1:
+        p.error(f"--lengths: expected integers >= 1, got {args.lengths!r}")
     algorithms = [a for a in args.algorithms.split(",") if a]
     t0 = time.perf_counter()
-    results = sweep(candidates, algorithms, args.seeds, args.workers)
+    results = sweep(candidates, algorithms, args.seeds, args.workers, args.first_seed, lengths)
     print(table(results, candidates, algorithms, args.seeds))
     print(f"\n{len(results) * args.seeds} runs, {time.perf_counter() - t0:.0f} s",
           file=sys.stderr)

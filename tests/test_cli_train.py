@@ -8,7 +8,7 @@ import pytest
 
 from frozenlab import train
 from frozenlab.cli import main
-from frozenlab.defaults import default_hyperparameters
+from frozenlab.defaults import train_defaults
 from frozenlab.training import TrainingResult
 from helpers import assert_same_bits, one_line_error
 
@@ -16,9 +16,9 @@ from helpers import assert_same_bits, one_line_error
 def test_train_json_matches_the_api(capsys):
     assert main(["train", "-a", "sarsa", "--map", "4x4", "-n", "400", "--seed", "3", "--json"]) == 0
     printed = json.loads(capsys.readouterr().out)
-    # the command line's defaults are default_hyperparameters(), Q's start value included
+    # the command line's defaults are train_defaults(), Q's start value included
     direct = train("sarsa", "4x4", episodes=400, seed=3,
-                   **default_hyperparameters("sarsa", 400)).summary()
+                   **train_defaults("sarsa", 400)).summary()
     for key in ("ratio_reaching", "ratio_falling", "episodes_to_correct", "final_path_length",
                 "success_probability", "steps"):
         assert printed[key] == direct[key]
@@ -32,7 +32,7 @@ def test_train_table_and_save(tmp_path, capsys):
     assert "ratio of reaching" in text and "Q-learning" in text
     loaded = TrainingResult.load(out)
     direct = train("q_learning", "4x4", episodes=500, seed=0, rewards="reshaped",
-                   actions="valid", **default_hyperparameters("q_learning", 500))
+                   actions="valid", **train_defaults("q_learning", 500))
     assert_same_bits(loaded, direct)  # Q and every per-episode array, through the .npz
     assert loaded.config["actions"] == "valid"
     assert loaded.summary()["final_path_length"] == direct.summary()["final_path_length"]
@@ -89,7 +89,7 @@ def test_default_episodes_depend_on_the_lake(map_name, episodes, capsys):
     assert summary["episodes"] == episodes and summary["found_correct"]
     assert out.err == ""  # the policy reaches the goal: no note
     direct = train("q_learning", map_name, episodes=episodes, seed=0,
-                   **default_hyperparameters("q_learning", episodes)).summary()
+                   **train_defaults("q_learning", episodes)).summary()
     assert summary["ratio_reaching"] == direct["ratio_reaching"]
 
 
@@ -104,7 +104,7 @@ def test_a_policy_that_misses_the_goal_gets_a_note(as_json, capsys):
     args = ["train", "-a", "sarsa", "-n", "3", "--seed", "1", "--alpha", "0.1"]
     # the same run through the API: its greedy policy does not reach the goal
     direct = train("sarsa", "4x4", episodes=3, seed=1, alpha=0.1,
-                   q_init=default_hyperparameters("sarsa", 3)["q_init"]).summary()
+                   q_init=train_defaults("sarsa", 3)["q_init"]).summary()
     assert direct["success_probability"] == 0 and direct["final_path_length"] is None
     assert main(args + (["--json"] if as_json else [])) == 0
     out = capsys.readouterr()
@@ -129,5 +129,5 @@ def test_monte_carlo_on_10x10_says_what_the_evidence_found(capsys):
     assert main(["train", "-a", "mc", "-m", "10x10", "-n", "200", "--json"]) == 0
     out = capsys.readouterr()
     assert json.loads(out.out)["found_correct"] is False
-    assert "Monte Carlo found no correct policy on the 10x10 lake" in out.err
+    assert "Monte Carlo on the 10x10 lake found a correct policy in no seed" in out.err
     assert "try a TD learner (-a q-learning)" in out.err and len(out.err.splitlines()) == 1

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from frozenlab import LakeMap, train
-from frozenlab.defaults import default_episodes, default_hyperparameters
+from frozenlab.defaults import default_episodes, default_hyperparameters, train_defaults
 from frozenlab.maps import MapError
 from frozenlab.schedules import Schedule
 
@@ -41,7 +41,7 @@ def walk_reaches_goal(rows, policy) -> bool:
 
 @pytest.mark.parametrize("episodes", [1, 2, 3, 3000, 20_001])
 def test_the_rule_as_documented(episodes):
-    hp = default_hyperparameters("sarsa", episodes)
+    hp = train_defaults("sarsa", episodes)
     assert set(hp) == {"gamma", "epsilon", "alpha", "q_init"}
     assert hp["gamma"] == 0.99 and hp["q_init"] == 1.0
     half = max(1, episodes // 2)
@@ -50,7 +50,7 @@ def test_the_rule_as_documented(episodes):
     by_hand = np.where(k < half, 1.0 + (0.01 - 1.0) * (k / half), 0.01)
     np.testing.assert_allclose(hp["epsilon"].values(episodes + 5), by_hand, rtol=0, atol=1e-15)
     assert hp["alpha"] == Schedule.constant(0.05)
-    assert all(default_hyperparameters(a, episodes) == hp for a in [*TD, "mc", "q-learning"])
+    assert all(train_defaults(a, episodes) == hp for a in [*TD, "mc", "q-learning"])
 
 
 @pytest.mark.parametrize("algorithm,episodes,needle", [
@@ -60,7 +60,15 @@ def test_the_rule_as_documented(episodes):
 ])
 def test_bad_input_is_named(algorithm, episodes, needle):
     with pytest.raises(ValueError, match=needle):
-        default_hyperparameters(algorithm, episodes)
+        train_defaults(algorithm, episodes)
+
+
+def test_the_rule_of_study_files_is_the_old_one_unchanged():
+    """Study files that leave γ, ε or α out keep the rule their run ids were made of."""
+    for n in (1, 7, 3000):
+        assert default_hyperparameters("mc", n) == {
+            "gamma": 0.99, "epsilon": Schedule.linear(1.0, 0.01, max(1, n // 2)),
+            "alpha": Schedule.linear(0.5, 0.05, n)}
 
 
 def test_default_episodes_per_lake(tmp_path):
@@ -83,7 +91,7 @@ def _successes(algorithm, lake, environment, seeds=SEEDS):
     found = 0
     for s in seeds:
         res = train(algorithm, lake, episodes=episodes, seed=s, rewards=rewards,
-                    actions=actions, **default_hyperparameters(algorithm, episodes))
+                    actions=actions, **train_defaults(algorithm, episodes))
         walked = walk_reaches_goal(rows, res.greedy_policy())
         assert walked == res.summary()["found_correct"]  # deterministic: correct = reaches
         found += walked
@@ -122,11 +130,11 @@ _READS_Q_INIT = inspect.signature(train).parameters["q_init"].default is None
 
 
 @pytest.mark.xfail(not _READS_Q_INIT, strict=True,
-                   reason="train() takes q_init from default_hyperparameters only once its "
-                          "q_init defaults to None")
+                   reason="train() reads train_defaults() once its q_init defaults to None "
+                          "(docs/defaults.md, 'What train() needs')")
 def test_train_without_hyperparameters_uses_the_defaults():
     plain = train("double_q", "4x4", episodes=200, seed=4)
     explicit = train("double_q", "4x4", episodes=200, seed=4,
-                     **default_hyperparameters("double_q", 200))
+                     **train_defaults("double_q", 200))
     assert plain.config == explicit.config
     assert plain.q.tobytes() == explicit.q.tobytes()

@@ -1,6 +1,13 @@
-"""The default hyperparameters, defined once: :func:`frozenlab.train`, the planner, the study
-files and the report all read them from here, and ``frozenlab train`` its default training
-length. The evidence for them is ``benchmarks/defaults_evidence.py`` (docs/defaults.md)."""
+"""The default hyperparameters, defined once, in two rules:
+
+- :func:`train_defaults`: the defaults a user gets, chosen from evidence so that every TD learner
+  finds a correct policy on both built-in lakes in the three environments
+  (``benchmarks/defaults_evidence.py``, docs/defaults.md); ``frozenlab train`` uses them, with
+  its default training length :func:`default_episodes`.
+- :func:`default_hyperparameters`: the rule before that evidence (α 0.5 → 0.05, Q starting at
+  0), which study files that leave γ, ε or α out resolve to (their run ids and fingerprints are
+  made of it), the planner, and :func:`frozenlab.train` until it reads :func:`train_defaults`.
+"""
 
 from __future__ import annotations
 
@@ -9,8 +16,8 @@ from .maps import LakeMap
 from .schedules import Schedule
 from .validate import check_int
 
-__all__ = ["GAMMA", "ALPHA", "Q_INIT", "default_hyperparameters", "default_episodes",
-           "MC_10X10_NOTE"]
+__all__ = ["GAMMA", "ALPHA", "Q_INIT", "train_defaults", "default_hyperparameters",
+           "default_episodes", "MC_10X10_NOTE"]
 
 #: The default discount, for learning and for the exact ground truth alike.
 GAMMA = 0.99
@@ -24,9 +31,10 @@ ALPHA = 0.05
 Q_INIT = 1.0
 
 #: What the evidence says of Monte Carlo on the 10x10 lake (docs/defaults.md).
-MC_10X10_NOTE = ("Monte Carlo found no correct policy on the 10x10 lake in any seed of the "
-                 "evidence (docs/defaults.md), with these defaults or any setting tried, up to "
-                 "100,000 episodes")
+MC_10X10_NOTE = ("Monte Carlo on the 10x10 lake found a correct policy in no seed with the "
+                 "defaults, and in most seeds with none of 36 settings tried at 20,000 and "
+                 "100,000 episodes (at best 1 of 3 seeds: γ 1, ε 0.1, α visit_count, 100,000 "
+                 "episodes; docs/defaults.md)")
 
 #: ``frozenlab train``'s default episodes: the shorter lengths of the calibration sweep, at
 #: which the defaults find a correct policy on the built-in lakes (docs/defaults.md).
@@ -34,21 +42,22 @@ EPISODES_4X4 = 3000
 EPISODES_10X10 = 20_000
 
 
-def default_hyperparameters(algorithm: str, episodes: int) -> dict:
-    """The defaults of :func:`frozenlab.train`, the same for every learner, as keyword
-    arguments of ``train``: ``gamma`` = :data:`GAMMA` (0.99); ``epsilon`` decays linearly from
+def train_defaults(algorithm: str, episodes: int) -> dict:
+    """The defaults a user gets, the same for every learner, as keyword arguments of
+    :func:`frozenlab.train`: ``gamma`` = :data:`GAMMA` (0.99); ``epsilon`` decays linearly from
     1 to 0.01 over the first half of training (``max(1, episodes // 2)`` episodes), then holds
     (explore first, exploit later); ``alpha`` is :data:`ALPHA` (0.05) throughout; ``q_init`` is
     :data:`Q_INIT` (1.0), optimistic for the original reward.
 
     With these the four TD learners (SARSA, Q-learning, Expected SARSA, Double Q) find a
-    correct greedy policy in every seed of the evidence (10 seeds) on both built-in lakes and
-    in all three environments (original, reshaped, valid actions), at 3000 episodes on 4x4 and
-    20,000 on 10x10; before (α 0.5 → 0.05 linear, Q starting at 0) SARSA, Expected SARSA and
+    correct greedy policy on both built-in lakes and in all three environments (original,
+    reshaped, valid actions), at 3000 episodes on 4x4 and 20,000 on 10x10, in every one of the
+    sweep's seeds 0-9 and in 239 of 240 runs on the held-out seeds 100-109 (SARSA, 10x10,
+    valid actions: 9 of 10); before (α 0.5 → 0.05 linear, Q starting at 0) SARSA, Expected SARSA and
     Double Q found none on 10x10 with the original reward. For Monte Carlo this is constant-α
     MC (``alpha="visit_count"`` is the sample average); it finds a correct policy on 4x4 in
-    every seed, but on 10x10 it found none in any seed of the evidence, with these defaults or
-    any setting tried, up to 100,000 episodes (:data:`MC_10X10_NOTE`).
+    every seed, but on 10x10 in none: no setting tried finds one in most seeds, up to 100,000
+    episodes (:data:`MC_10X10_NOTE`).
     """
     canonical(algorithm)
     episodes = check_int("episodes", episodes, 1)
@@ -57,6 +66,20 @@ def default_hyperparameters(algorithm: str, episodes: int) -> dict:
         "epsilon": Schedule.linear(1.0, 0.01, max(1, episodes // 2)),
         "alpha": Schedule.constant(ALPHA),
         "q_init": Q_INIT,
+    }
+
+
+def default_hyperparameters(algorithm: str, episodes: int) -> dict:
+    """The rule before :func:`train_defaults`, unchanged: γ = :data:`GAMMA`; ε decays linearly
+    from 1 to 0.01 over the first half of training, then holds; α anneals linearly from 0.5 to
+    0.05 over all episodes; Q starts at 0 (no ``q_init`` key). Study files that leave γ, ε or α
+    out resolve to it, so their run ids stay those of the runs they stored. On 10x10 with the
+    original reward it finds a correct policy for Q-learning only (docs/defaults.md)."""
+    canonical(algorithm)
+    return {
+        "gamma": GAMMA,
+        "epsilon": Schedule.linear(1.0, 0.01, max(1, episodes // 2)),
+        "alpha": Schedule.linear(0.5, 0.05, max(1, episodes)),
     }
 
 

@@ -132,7 +132,7 @@ def train(
     When the final greedy policy does not reach the goal, a one-line note on stderr says so
     and what to try."""
     from ..algorithms import canonical
-    from ..defaults import default_episodes, default_hyperparameters
+    from ..defaults import default_episodes, train_defaults
     from ..training import train as run_training
 
     algo = canonical(algorithm)
@@ -150,12 +150,15 @@ def train(
     if episodes is None:
         episodes = default_episodes(map)
     own_settings = any(v is not None for v in (gamma, alpha, epsilon, q_init))
-    if q_init is None:
-        q_init = default_hyperparameters(algo, episodes)["q_init"]  # checks episodes too
+    defaults = train_defaults(algo, episodes)  # what is not given; checks episodes as train()
     result = run_training(
-        algo, map, episodes=episodes, seed=seed, gamma=gamma, alpha=alpha, epsilon=epsilon,
-        q_init=q_init, max_steps=limit, step_cap=cap, rewards=_rewards_arg(rewards),
-        actions=actions, slip=slip, first_visit=first_visit)
+        algo, map, episodes=episodes, seed=seed,
+        gamma=defaults["gamma"] if gamma is None else gamma,
+        alpha=defaults["alpha"] if alpha is None else alpha,
+        epsilon=defaults["epsilon"] if epsilon is None else epsilon,
+        q_init=defaults["q_init"] if q_init is None else q_init, max_steps=limit,
+        step_cap=cap, rewards=_rewards_arg(rewards), actions=actions, slip=slip,
+        first_visit=first_visit)
     summary = result.summary()
     saved = result.save(save) if save is not None else None
     if not summary["success_probability"]:
