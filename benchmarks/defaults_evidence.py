@@ -60,6 +60,8 @@ CANDIDATES = {
     "g999_eps10_a0.1_q1": (0.999, _linear_eps(0.1), lambda n: "0.1", 1.0),
     "g999_eps25_a0.1_q1": (0.999, _linear_eps(0.25), lambda n: "0.1", 1.0),
     "g999_eps10_a0.2_q1": (0.999, _linear_eps(0.1), lambda n: "0.2", 1.0),
+    "a0.05_q1_cap10k": (0.99, lambda n: f"linear:1:0.01:{max(1, min(n // 2, 10_000))}",
+                        lambda n: "0.05", 1.0),
 }
 
 

@@ -39,13 +39,14 @@ def walk_reaches_goal(rows, policy) -> bool:
     return False
 
 
-@pytest.mark.parametrize("episodes", [1, 2, 3, 3000, 20_001])
-def test_the_rule_as_documented(episodes):
+@pytest.mark.parametrize("episodes,half", [(1, 1), (2, 1), (3, 1), (3000, 1500),
+                                           (20_001, 10_000), (50_000, 10_000)])
+def test_the_rule_as_documented(episodes, half):
     hp = train_defaults("sarsa", episodes)
     assert set(hp) == {"gamma", "epsilon", "alpha", "q_init"}
     assert hp["gamma"] == 0.99 and hp["q_init"] == 1.0
-    half = max(1, episodes // 2)
-    # ε: 1 at the first episode, linear to 0.01 at episode `half` (0-based), then 0.01
+    # ε: 1 at the first episode, linear to 0.01 at episode `half` (0-based), then 0.01;
+    # `half` is half of training, at most 10,000
     k = np.arange(episodes + 5)
     by_hand = np.where(k < half, 1.0 + (0.01 - 1.0) * (k / half), 0.01)
     np.testing.assert_allclose(hp["epsilon"].values(episodes + 5), by_hand, rtol=0, atol=1e-15)

@@ -16,11 +16,16 @@ from .maps import LakeMap
 from .schedules import Schedule
 from .validate import check_int
 
-__all__ = ["GAMMA", "ALPHA", "Q_INIT", "train_defaults", "default_hyperparameters",
-           "default_episodes", "MC_10X10_NOTE"]
+__all__ = ["GAMMA", "EPSILON_EPISODES", "ALPHA", "Q_INIT", "train_defaults",
+           "default_hyperparameters", "default_episodes", "MC_10X10_NOTE"]
 
 #: The default discount, for learning and for the exact ground truth alike.
 GAMMA = 0.99
+
+#: The most episodes over which the default ε decays: with a longer decay, SARSA's estimates
+#: lose the optimism of Q's start while ε is still high, and on 10x10 with the original reward
+#: it found a correct policy in 0 of 5 seeds at 50,000 episodes (docs/defaults.md).
+EPSILON_EPISODES = 10_000
 
 #: The default step size, constant.
 ALPHA = 0.05
@@ -45,9 +50,10 @@ EPISODES_10X10 = 20_000
 def train_defaults(algorithm: str, episodes: int) -> dict:
     """The defaults a user gets, the same for every learner, as keyword arguments of
     :func:`frozenlab.train`: ``gamma`` = :data:`GAMMA` (0.99); ``epsilon`` decays linearly from
-    1 to 0.01 over the first half of training (``max(1, episodes // 2)`` episodes), then holds
-    (explore first, exploit later); ``alpha`` is :data:`ALPHA` (0.05) throughout; ``q_init`` is
-    :data:`Q_INIT` (1.0), optimistic for the original reward.
+    1 to 0.01 over the first half of training but at most :data:`EPSILON_EPISODES` (10,000)
+    episodes (``max(1, min(episodes // 2, 10_000))``), then holds (explore first, exploit
+    later); ``alpha`` is :data:`ALPHA` (0.05) throughout; ``q_init`` is :data:`Q_INIT` (1.0),
+    optimistic for the original reward.
 
     With these the four TD learners (SARSA, Q-learning, Expected SARSA, Double Q) find a
     correct greedy policy on both built-in lakes and in all three environments (original,
@@ -63,7 +69,7 @@ def train_defaults(algorithm: str, episodes: int) -> dict:
     episodes = check_int("episodes", episodes, 1)
     return {
         "gamma": GAMMA,
-        "epsilon": Schedule.linear(1.0, 0.01, max(1, episodes // 2)),
+        "epsilon": Schedule.linear(1.0, 0.01, max(1, min(episodes // 2, EPSILON_EPISODES))),
         "alpha": Schedule.constant(ALPHA),
         "q_init": Q_INIT,
     }
