@@ -131,8 +131,7 @@ _READS_Q_INIT = inspect.signature(train).parameters["q_init"].default is None
 
 
 @pytest.mark.xfail(not _READS_Q_INIT, strict=True,
-                   reason="train() reads train_defaults() once its q_init defaults to None "
-                          "(docs/defaults.md, 'What train() needs')")
+                   reason="train() reads train_defaults() once its q_init defaults to None")
 def test_train_without_hyperparameters_uses_the_defaults():
     plain = train("double_q", "4x4", episodes=200, seed=4)
     explicit = train("double_q", "4x4", episodes=200, seed=4,
