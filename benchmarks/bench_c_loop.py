@@ -47,7 +47,7 @@ def build(cc: str, out_dir: Path) -> Path:
 
 def workload(episodes: int) -> dict:
     return {"gamma": 0.99, "epsilon": Schedule.linear(1.0, 0.01, episodes // 2),
-            "alpha": Schedule.linear(0.5, 0.05, episodes), "max_steps": 200}
+            "alpha": Schedule.linear(0.5, 0.05, episodes), "q_init": 0.0, "max_steps": 200}
 
 
 def run_c(exe: Path, model: TabularModel, episodes: int, seed: int, work_dir: Path):

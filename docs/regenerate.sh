@@ -23,6 +23,7 @@ printf '{"seconds": %d}\n' "$SECONDS" > "$out/reproduce_wall.json"
 report="$out/study/report"
 mkdir -p docs/study
 cp "$report/tables.md" docs/study/tables.md
+cp "$report/tables.csv" docs/study/tables.csv
 cp "$report/claims.json" docs/study/claims.json
 for f in paths_10x10_original paths_10x10_reshaped curves_10x10_reshaped fig11_mc_4x4_original \
          episodes_to_correct_10x10 values_10x10_reshaped; do
@@ -32,7 +33,6 @@ done
 # sensitivity figures, best settings, the claims across settings.
 frozenlab run calibration --out "$out/calibration" --quiet
 frozenlab report "$out/calibration" > /dev/null
-frozenlab calibrate "$out/calibration" --json > "$out/calibrate.json"
 cp "$out/calibration/report/claims.json" docs/study/claims_calibration.json
 cp "$out/calibration/report/figures/sensitivity_10x10_reshaped.png" docs/study/
 # The fitted settings on other maps: the claims across random lakes.

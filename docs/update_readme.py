@@ -89,26 +89,50 @@ def report_layout_tables(tables_md: str) -> str:
 
 
 def headline(tables_md: str) -> str:
-    """The first line of the report's tables: how many report numbers lie inside our
-    intervals."""
+    """The first line of the report's tables: how many of the report's informative numbers lie
+    within the middle 95% of our single runs, then inside our intervals."""
     first = tables_md.strip().splitlines()[0]
-    if "report numbers inside our 95% intervals" not in first:
+    if "informative report numbers within the middle 95% of our single runs" not in first:
         raise SystemExit(f"tables.md: expected the headline first, got {first!r}")
-    return (f"**{first}** (✓ and ✗ below mark the first count; the intervals are over 20 seeds "
-            "at the fitted settings)")
+    return (f"**{first}** (✓ and ✗ below mark the first count, on 20 seeds none of which "
+            "chose a setting)")
+
+
+def reading_block(tables_csv: Path) -> str:
+    """The reading of the tables, as bullets, every number from tables.csv and the shipped
+    calibration (frozenlab.report.reading), with the random-setting baseline first."""
+    import pandas as pd
+
+    from frozenlab.report.calibration_file import load_calibration
+    from frozenlab.report.reading import reading
+    from frozenlab.report.tables import headline_context
+
+    calibration = load_calibration()
+    lines = [headline_context(calibration)] if calibration else []
+    lines += reading(pd.read_csv(tables_csv), calibration)
+    return "\n".join(f"- {line}" for line in lines if line)
 
 
 def fitted_table(calibration: dict) -> str:
-    """The fitted setting of each (lake, algorithm), from ``frozenlab calibrate --json``."""
-    rows = ["| lake | algorithm | fitted setting (of the calibration sweep) | distance | "
-            "runner-up |", "| --- | --- | --- | ---: | ---: |"]
+    """The fitted setting of each (lake, algorithm) and how firmly the data choose it, from
+    ``frozenlab calibrate --json``."""
+    rows = ["| lake | algorithm | fitted setting (of the calibration sweep) | score | "
+            "runner-up | chosen in resamples |", "| --- | --- | --- | ---: | ---: | ---: |"]
     for c in calibration["choices"]:
         ru = c.get("runner_up") or {}
+        if c["setting"] is None:
+            rows.append(f"| {c['lake']} | {c['algorithm']} | none compatible with the "
+                        f"protocol (runs `{c['fallback']}`) | | | |")
+            continue
         rows.append(f"| {c['lake']} | {c['algorithm']} | `{c['setting']}` | "
-                    f"{c['distance']:.1f} | {ru.get('distance', float('nan')):.1f} |")
-    n = {len(c["ranking"]) for c in calibration["choices"]}
-    rows += ["", f"Distances in points over the three environments ({min(n)} to {max(n)} "
-             "settings compared per row; `frozenlab calibrate` prints the definition)."]
+                    f"{c['score']:.2f} | {ru.get('score', float('nan')):.2f} | "
+                    f"{100 * c['chosen_share']:.0f}% |")
+    n = {c["compatible_settings"] for c in calibration["choices"]}
+    rows += ["", f"Scores over the three environments, in one unit (0 at the median of our "
+             f"single runs, 1 beyond them all, per number; {min(n)} to {max(n)} compatible "
+             "settings compared per row; `frozenlab calibrate` prints the definition). "
+             "Chosen in resamples: the share of resamples of the sweep's seeds that choose "
+             "the same setting."]
     return "\n".join(rows)
 
 
@@ -128,10 +152,14 @@ def _across_line(name: str, entry: dict | None, count: str) -> str | None:
             f"{entry['reversed']}")
     if entry.get("robustness"):
         text += f" (**{entry['robustness']}**)"
+    if entry.get("incompetent"):
+        text += (f" [{entry['incompetent']} left out: a compared method correct in under 50% "
+                 "of seeds]")
     best = entry.get("best_settings")
     if best:
         text += "; at each algorithm's best setting: " + (
-            "holds" if best["holds"] else "reversed" if best["reversed"] else "does not hold")
+            "no data" if best["holds"] is None else "holds" if best["holds"]
+            else "reversed" if best["reversed"] else "does not hold")
     return text
 
 
@@ -178,7 +206,9 @@ def update(text: str, out: Path, docs_study: Path) -> str:
         (docs_study / "tables.md").read_text()))
     tables_md = (docs_study / "tables.md").read_text()
     text = replace_block(text, "study-headline", headline(tables_md))
-    text = replace_block(text, "study-fitted", fitted_table(read_json(out / "calibrate.json")))
+    text = replace_block(text, "study-reading", reading_block(docs_study / "tables.csv"))
+    text = replace_block(text, "study-fitted", fitted_table(
+        read_json(ROOT / "src" / "frozenlab" / "data" / "calibration.json")))
     text = replace_block(text, "study-best", best_table(out / "calibration"))
     text = replace_block(text, "study-claims", claims_list(
         read_json(docs_study / "claims.json"), read_json(docs_study / "claims_calibration.json"),

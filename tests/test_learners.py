@@ -55,9 +55,11 @@ def test_td_two_episodes_by_hand(algorithm):
     # 0 -(-0.1)-> 1 -(+1)-> goal, α = 0.5, γ = 0.9, one action so no choice is random.
     # Episode 1: Q(1) = 0 + .5(1 - 0) = .5 is updated after Q(0) = 0 + .5(-.1 + .9·0 - 0) = -.05.
     # Episode 2: Q(0) = -.05 + .5(-.1 + .9·.5 + .05) = .15;  Q(1) = .5 + .5(1 - .5) = .75.
-    r1 = train(algorithm, chain(), episodes=1, seed=0, alpha=0.5, gamma=0.9, epsilon=0.0)
+    r1 = train(algorithm, chain(), episodes=1, seed=0, alpha=0.5, gamma=0.9, epsilon=0.0,
+               q_init=0.0)
     assert r1.q[:2, 0].tolist() == pytest.approx([-0.05, 0.5], abs=1e-15)
-    r2 = train(algorithm, chain(), episodes=2, seed=0, alpha=0.5, gamma=0.9, epsilon=0.0)
+    r2 = train(algorithm, chain(), episodes=2, seed=0, alpha=0.5, gamma=0.9, epsilon=0.0,
+               q_init=0.0)
     assert r2.q[:2, 0].tolist() == pytest.approx([0.15, 0.75], abs=1e-15)
     assert r2.outcomes.tolist() == [1, 1] and r2.lengths.tolist() == [2, 2]
     assert r2.returns.tolist() == pytest.approx([0.9, 0.9], abs=1e-6)
@@ -66,17 +68,19 @@ def test_td_two_episodes_by_hand(algorithm):
 def test_double_q_by_hand():
     # Each step updates Q1 or Q2 (a coin); whichever learns, the reported Q is (Q1 + Q2)/2 and
     # with one action the target is the same: Q1(1) or Q2(1) = .5 after episode 1.
-    r = train("double_q", chain(), episodes=1, seed=0, alpha=0.5, gamma=0.9, epsilon=0.0)
+    r = train("double_q", chain(), episodes=1, seed=0, alpha=0.5, gamma=0.9, epsilon=0.0,
+              q_init=0.0)
     assert r.q[1, 0] == pytest.approx(0.25)  # (0.5 + 0) / 2
     assert r.q[0, 0] == pytest.approx(-0.025)  # (-0.05 + 0) / 2
 
 
 def test_mc_one_episode_by_hand():
     # Returns: G_1 = 1, G_0 = -0.1 + 0.9·1 = 0.8; constant α = 0.5 gives Q = α·G.
-    r = train("mc", chain(), episodes=1, seed=0, alpha=0.5, gamma=0.9, epsilon=0.0)
+    r = train("mc", chain(), episodes=1, seed=0, alpha=0.5, gamma=0.9, epsilon=0.0, q_init=0.0)
     assert r.q[:2, 0].tolist() == pytest.approx([0.4, 0.5], abs=1e-15)
     # Sample average (α = 1/n): after one episode Q equals the return itself.
-    r = train("mc", chain(), episodes=1, seed=0, alpha="visit_count", gamma=0.9, epsilon=0.0)
+    r = train("mc", chain(), episodes=1, seed=0, alpha="visit_count", gamma=0.9, epsilon=0.0,
+              q_init=0.0)
     assert r.q[:2, 0].tolist() == pytest.approx([0.8, 1.0], abs=1e-15)
 
 
@@ -84,7 +88,7 @@ def _revisiting_episode():
     """A seed whose single episode stays in state 0 at least twice (T >= 3)."""
     for seed in range(100):
         r = train("mc", chain(stay=0.6), episodes=1, seed=seed, alpha="visit_count",
-                  gamma=0.9, epsilon=0.0)
+                  gamma=0.9, epsilon=0.0, q_init=0.0)
         if r.lengths[0] >= 4:
             return seed, int(r.lengths[0])
     raise AssertionError("no revisiting episode in 100 seeds")
@@ -101,7 +105,7 @@ def test_first_visit_versus_every_visit():
     for t in range(T - 1, -1, -1):
         acc = gamma * acc + rewards[t]
         G[t] = acc
-    kw = dict(episodes=1, seed=seed, alpha="visit_count", gamma=gamma, epsilon=0.0)
+    kw = dict(episodes=1, seed=seed, alpha="visit_count", gamma=gamma, epsilon=0.0, q_init=0.0)
     first = train("mc", chain(stay=0.6), first_visit=True, **kw)
     every = train("mc", chain(stay=0.6), first_visit=False, **kw)
     # first visit: only t = 0 counts; every visit: the mean over t = 0 .. T-2 (state 0)
@@ -138,7 +142,7 @@ def test_bootstrap_at_the_step_limit(algorithm):
 
 
 def test_mc_truncated_episode_is_learned_or_skipped():
-    kw = dict(episodes=1, seed=0, alpha=0.5, gamma=0.9, epsilon=0.0, max_steps=1)
+    kw = dict(episodes=1, seed=0, alpha=0.5, gamma=0.9, epsilon=0.0, max_steps=1, q_init=0.0)
     learned = train("mc", chain(), **kw)
     assert learned.q[0, 0] == pytest.approx(0.5 * -0.1)  # the truncated return -0.1
     skipped = train("mc", chain(), learn_truncated=False, **kw)
@@ -159,7 +163,7 @@ CASES = [
 def test_kernel_equals_reference_bit_for_bit(algorithm, lake, rewards, actions, slip, episodes):
     model = TabularModel.from_lake(lake, rewards=rewards, actions=actions, slip=slip)
     eps, alpha = (0.9, 0.05, episodes // 2), (0.5, 0.1, episodes)
-    res = train(algorithm, model, episodes=episodes, seed=7, gamma=0.95,
+    res = train(algorithm, model, episodes=episodes, seed=7, gamma=0.95, q_init=0.0,
                 epsilon=Schedule.linear(*eps), alpha=Schedule.linear(*alpha), max_steps=100)
     Q, outcomes, lengths, greedy = reference.run(
         algorithm, model, episodes=episodes, seed=7, gamma=0.95, eps=eps, alpha=alpha,
@@ -175,7 +179,8 @@ def test_sarsa_bootstraps_from_the_action_it_executes():
     # Were SARSA to draw a fresh action for its next step instead of executing A', the random
     # stream and so the whole run would differ from the box; the reference executes A'.
     model = TabularModel.from_lake("4x4")
-    res = train("sarsa", model, episodes=200, seed=3, gamma=0.9, epsilon=0.3, alpha=0.3)
+    res = train("sarsa", model, episodes=200, seed=3, gamma=0.9, epsilon=0.3, alpha=0.3,
+                q_init=0.0)
     Q, *_ = reference.run("sarsa", model, episodes=200, seed=3, gamma=0.9, eps=(0.3, 0.3, 1),
                           alpha=(0.3, 0.3, 1), max_steps=100)
     np.testing.assert_array_equal(res.q, Q)
@@ -226,7 +231,8 @@ def test_q_learning_converges_to_value_iteration():
     # Deterministic lake, uniformly random behaviour (ε = 1), α = 1: each backup is exact, so
     # enough sweeps of experience give Q* to rounding.
     model = TabularModel.from_lake("4x4")
-    res = train("q_learning", model, episodes=20_000, seed=1, gamma=0.9, epsilon=1.0, alpha=1.0)
+    res = train("q_learning", model, episodes=20_000, seed=1, gamma=0.9, epsilon=1.0, alpha=1.0,
+                q_init=0.0)
     sol = value_iteration(model, 0.9)
     live = ~model.terminal
     np.testing.assert_allclose(res.q[live], sol.q[live], atol=1e-9)
@@ -235,7 +241,7 @@ def test_q_learning_converges_to_value_iteration():
 def test_q_learning_converges_on_a_slippery_lake():
     model = TabularModel.from_lake("4x4", slip=2 / 3)
     res = train("q_learning", model, episodes=100_000, seed=2, gamma=0.9, epsilon=1.0,
-                alpha="visit_count:0.8")
+                alpha="visit_count:0.8", q_init=0.0)
     sol = value_iteration(model, 0.9)
     live = ~model.terminal
     err = np.abs(res.q[live] - sol.q[live])

@@ -95,7 +95,7 @@ def test_the_cut_count_equals_the_reference_learner(algorithm):
     model = TabularModel.from_lake("4x4", rewards=(0.0, -1.0, 0.0))
     eps, alpha, cap, n = (1.0, 0.0, 150), (0.5, 0.5, 1), 40, 300
     r = train(algorithm, model, episodes=n, seed=5, gamma=0.9, epsilon=Schedule.linear(*eps),
-              alpha=Schedule.linear(*alpha), max_steps=None, step_cap=cap)
+              alpha=Schedule.linear(*alpha), q_init=0.0, max_steps=None, step_cap=cap)
     _, outcomes, lengths, _ = reference.run(algorithm, model, episodes=n, seed=5, gamma=0.9,
                                             eps=eps, alpha=alpha, max_steps=cap)
     np.testing.assert_array_equal(r.outcomes, outcomes)
@@ -109,7 +109,7 @@ def test_the_cut_count_equals_the_reference_learner(algorithm):
 
 def test_monte_carlo_buffers_hold_a_capped_episode():
     # MC keeps an episode in step_cap-long arrays; an episode of exactly the cap fits.
-    r = train("mc", trap(), episodes=2, seed=0, max_steps=None, step_cap=5000)
+    r = train("mc", trap(), episodes=2, seed=0, q_init=0.0, max_steps=None, step_cap=5000)
     assert r.lengths.tolist() == [5000, 5000] and r.q[0, 0] == 0.0
 
 

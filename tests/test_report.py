@@ -494,7 +494,7 @@ def test_workers_draw_the_same_bytes_as_this_process(source, built, tmp_path, mo
     names = sorted(str(p.relative_to(here.out)) for p in here.out.rglob("*") if p.is_file())
     assert names == sorted(str(p.relative_to(pool.out)) for p in pool.out.rglob("*")
                            if p.is_file())
-    assert len(names) == len(FIGURE_NAMES) + len(GIF_NAMES) + 5
+    assert len(names) == len(FIGURE_NAMES) + len(GIF_NAMES) + 6
     for name in names:
         assert (here.out / name).read_bytes() == (pool.out / name).read_bytes(), name
     for name in FIGURE_NAMES:  # and the module fixture (default workers) drew them alike

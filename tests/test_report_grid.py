@@ -89,11 +89,13 @@ def test_the_grid_sections_use_every_setting(built):
     md = build.markdown.read_text()
     assert "Best setting per lake, environment and algorithm" in md
     assert "A grid study: 216 runs in all, 4 to 4 settings per lake and algorithm" in md
-    assert "report numbers inside our 95% intervals" in md
+    assert "informative report numbers within the middle 95% of our single runs" in md
     claims = json.loads(build.claims_json.read_text())
     across = {c["number"]: c["across_settings"] for c in claims}
     assert across[1]["settings"] == 4  # the 4 grid points all three algorithms share, on 4x4
-    assert across[4]["settings"] == 2 * 3 * 4  # per lake, algorithm and setting
+    # per lake, algorithm and setting: 2 * 3 * 4 units, each "no data" with this grid's few
+    # seeds (claim 4 asks for significance after Holm's correction, out of reach of 3 seeds)
+    assert across[4]["settings"] + across[4]["no_data"] == 2 * 3 * 4
     assert 0 <= across[1]["holds"] <= 4 and across[1]["robustness"] in (
         "robust", "fragile", "reversed")
     html = build.html.read_text()

@@ -275,16 +275,13 @@ def test_choices_say_identified_and_compatible_per_row():
 
 def test_no_calibration_file_no_section():
     assert fitting.section(None) is None
-    # the package ships none yet: the reader says so (None), it does not fail
-    if not (fitting.resources.files("frozenlab") / fitting.CALIBRATION_FILE).is_file():
-        assert fitting.load_calibration() is None
 
 
 def test_a_calibration_of_another_format_is_one_line():
-    with pytest.raises(ValueError, match="^calibration: expected format 1, got 2$"):
+    with pytest.raises(ValueError, match="^calibration.format: expected 1, got 2$"):
         fitting.section({**CALIBRATION, "format": 2})
-    with pytest.raises(ValueError, match="calibration: expected a list under 'choices'"):
-        fitting.check_calibration({"format": 1})
+    with pytest.raises(ValueError, match="^calibration.choices: expected a list, got 3$"):
+        fitting.section({**CALIBRATION, "choices": 3})
 
 
 def test_only_the_builtin_report_study_shows_the_fitting(tmp_path):

@@ -238,8 +238,12 @@ def test_headline_context_from_the_calibration():
     # the preamble: headline, then the context (kept with the tables or given), then legend
     kept = tables_preamble(build_tables(study(), calibration=CALIBRATION))
     given = tables_preamble(build_tables(study()), CALIBRATION)
-    assert kept[1] == given[1] == text and len(kept) == 3
-    assert len(tables_preamble(build_tables(study()))) == 2
+    # then the reading's sentences (frozenlab.report.reading), after the legend
+    assert kept[1] == given[1] == text
+    assert kept[3:] == reading(build_tables(study(), calibration=CALIBRATION), CALIBRATION)
+    assert len(kept) > 3
+    plain = build_tables(study())  # no calibration: headline, legend, reading
+    assert tables_preamble(plain)[2:] == reading(plain) and len(tables_preamble(plain)) > 2
 
 
 def test_calibration_is_checked():

@@ -45,7 +45,7 @@ def baseline_steps_per_second(map_name: str = "10x10", steps: int = 30_000, seed
     import gymnasium
     from gymnasium.spaces import Discrete
 
-    from .defaults import default_hyperparameters
+    from .defaults import train_defaults
     from .maps import LakeMap
     from .step_limit import default_max_steps
 
@@ -53,7 +53,7 @@ def baseline_steps_per_second(map_name: str = "10x10", steps: int = 30_000, seed
     rows = list(lake.rows)
     n_states = len(rows) * len(rows[0])
     max_steps = default_max_steps(n_states)
-    hp = default_hyperparameters("q_learning", episodes)
+    hp = train_defaults("q_learning", episodes)
     gamma = hp["gamma"]
     eps = hp["epsilon"].values(episodes)
     alpha = hp["alpha"].values(episodes)
@@ -63,7 +63,7 @@ def baseline_steps_per_second(map_name: str = "10x10", steps: int = 30_000, seed
     if not isinstance(obs_space, Discrete) or not isinstance(act_space, Discrete):
         raise TypeError("FrozenLake-v1: expected discrete observation and action spaces")
     rng = np.random.default_rng(seed)
-    q_table = np.zeros((int(obs_space.n), int(act_space.n)))
+    q_table = np.full((int(obs_space.n), int(act_space.n)), float(hp["q_init"]))
     n_actions = int(act_space.n)
     total = 0
     ep = 0

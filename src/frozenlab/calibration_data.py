@@ -2,8 +2,9 @@
 its protocol checks (:mod:`frozenlab.calibration_protocol`), its checks on the data
 (:mod:`frozenlab.calibration_checks`) and the grid's per-setting summary, in one JSON-ready
 dict. ``frozenlab calibrate DIR --write-data FILE`` writes it; the built-in report study's is
-shipped as ``frozenlab/data/calibration.json`` and :func:`shipped_calibration` reads it (the
-report shows its baseline, ceiling, identification, leave-one-out scores and cap check).
+shipped as ``frozenlab/data/calibration.json`` and
+:func:`frozenlab.report.calibration_file.load_calibration` reads it (the report shows its
+baseline, ceiling, identification, leave-one-out scores and cap check).
 
 Format 1::
 
@@ -25,7 +26,6 @@ from __future__ import annotations
 
 import json
 import math
-from importlib import resources
 from typing import Any
 
 import numpy as np
@@ -43,7 +43,7 @@ from .calibration_protocol import (
 )
 from .metrics import RUNS_SHARE
 
-__all__ = ["FORMAT", "SHIPPED_DATA", "calibration_data", "shipped_calibration", "dumps"]
+__all__ = ["FORMAT", "SHIPPED_DATA", "calibration_data", "dumps"]
 
 FORMAT = 1
 SHIPPED_DATA = "frozenlab/data/calibration.json"
@@ -148,15 +148,3 @@ def dumps(data: dict[str, Any]) -> str:
     head = json.dumps(clean, indent=1, ensure_ascii=False)
     rows = ",\n".join("  " + json.dumps(row, ensure_ascii=False) for row in grid)
     return head[:-2] + ',\n "grid": [\n' + rows + "\n ]\n}\n"
-
-
-def shipped_calibration() -> dict[str, Any] | None:
-    """The shipped calibration of the built-in report study (``frozenlab/data/
-    calibration.json``), or None when the package has none."""
-    path = resources.files("frozenlab").joinpath("data/calibration.json")
-    if not path.is_file():
-        return None
-    data = json.loads(path.read_text("utf-8"))
-    if data.get("format") != FORMAT:
-        raise ValueError(f"{SHIPPED_DATA}: expected format {FORMAT}, got {data.get('format')!r}")
-    return data

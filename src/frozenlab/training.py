@@ -21,7 +21,7 @@ from . import metrics
 from ._files import atomic_write
 from .algorithms import LABELS, canonical
 from .algorithms.arguments import prepare
-from .defaults import default_hyperparameters
+from .defaults import train_defaults
 from .maps import LakeMap
 from .model import Rewards, TabularModel, resolve_model
 from .planning import GroundTruth
@@ -62,7 +62,7 @@ def train(
     rewards: Rewards = "original",
     actions: str = "all",
     slip: float = 0.0,
-    q_init: float = 0.0,
+    q_init: float | None = None,
     first_visit: bool = True,
     learn_truncated: bool = True,
     check_every: int | None = None,
@@ -78,9 +78,12 @@ def train(
         seed: the run's seed (an int >= 0); the same seed gives bit-identical results.
         gamma: discount in [0, 1] (default 0.99).
         alpha: step size: a number in (0, 1], a :class:`Schedule` or its string/dict form
-            (default: see :func:`default_hyperparameters`). For MC, ``"visit_count"`` is the
-            sample average.
-        epsilon: exploration rate in [0, 1], a number or a schedule.
+            (default 0.05, :func:`frozenlab.defaults.train_defaults`). For MC,
+            ``"visit_count"`` is the sample average.
+        epsilon: exploration rate in [0, 1], a number or a schedule (default: linear from 1 to
+            0.01 over half of training, at most 10,000 episodes). The defaults find a correct
+            policy for every TD learner on 4x4 (3000 episodes) and 10x10 (20,000) in the three
+            environments; Monte Carlo on 10x10 finds none (docs/defaults.md).
         max_steps: step limit per episode: an integer, or ``"default"`` (the env's own limit,
             else ``max(100, 2·states)``), or ``None`` (also ``"none"``) for the report's
             protocol: no step limit, an episode ends only at the goal or in a hole, and
@@ -94,7 +97,8 @@ def train(
             for 10⁵).
         rewards, actions, slip: the lake variant when ``env`` is a map (see
             :meth:`TabularModel.from_lake`).
-        q_init: initial value of every Q(s, a) of a non-terminal state.
+        q_init: initial value of every Q(s, a) of a non-terminal state (default: see
+            :func:`frozenlab.defaults.train_defaults`, 1.0).
         first_visit: MC only; False gives every-visit MC.
         learn_truncated: MC only; whether episodes cut by the step limit (or the cap) are
             learned from.
@@ -110,7 +114,7 @@ def train(
         seed_value = check_int("seed", seed, 0)
         seq = np.random.SeedSequence(seed_value)
     model, env_limit = resolve_model(env, rewards, actions, slip)
-    defaults = default_hyperparameters(algorithm, episodes)
+    defaults = train_defaults(algorithm, episodes)
     gamma = check_unit("gamma", defaults["gamma"] if gamma is None else gamma)
     eps_s = Schedule.coerce(defaults["epsilon"] if epsilon is None else epsilon, "epsilon")
     eps_s.validate("epsilon", 0.0, 1.0)
@@ -126,7 +130,7 @@ def train(
     # The kernels take one per-episode limit, the moves after which a running episode is cut:
     # the step limit, or else the cap (the same code and speed for both).
     cut_length = limit.moves
-    q_init = check_finite("q_init", q_init)
+    q_init = check_finite("q_init", defaults["q_init"] if q_init is None else q_init)
     deterministic = model.is_deterministic
     if check_every is None:
         check_every = 1 if deterministic else max(1, episodes // 1000)

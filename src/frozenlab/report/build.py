@@ -17,11 +17,12 @@ from .._system import available_cores
 from ..calibrate import TargetError, calibrate, shipped_target
 from ..rollout import policy_path
 from .best import best_settings, best_settings_by_cell, is_grid
+from .calibration_file import load_calibration
 from .claim_checks import Claim, Evidence
 from .claims import check_claims
 from .columns import ordered
 from .drawing import Drawer
-from .fitting import is_builtin_report, load_calibration
+from .fitting import is_builtin_report
 from .fitting import section as fitting_section
 from .html import FigureEntry, render_html, render_markdown
 from .long_episodes import measure as measure_long_episodes
@@ -116,7 +117,9 @@ def make_report(dir, out=None, *, source: ResultsSource | None = None,
                                                             drawer.submit, recompute_workers)
         grid_figures = sensitivity_figures(everything, drawer.submit) if chosen else []
         # tables and claims while the figures are drawn
-        tables = build_tables(results)
+        calibration = (load_calibration() if isinstance(source, StoreSource)
+                       and is_builtin_report(dir) else None)
+        tables = build_tables(results, calibration=calibration)
         blocks = table_blocks(tables)
         tables_md = writer.text(out / "tables.md", tables_markdown(tables, blocks=blocks))
         tables_csv_path = writer.text(out / "tables.csv", tables_csv(tables))
@@ -132,7 +135,7 @@ def make_report(dir, out=None, *, source: ResultsSource | None = None,
                                        all_results=everything if chosen else None))
         claims_json = writer.text(
             out / "claims.json", json.dumps([c.to_dict() for c in claims], indent=2) + "\n")
-        sections = measured_sections(results, source, dir)
+        sections = measured_sections(results, source, dir, calibration)
         measurements_json = writer.text(
             out / "measurements.json",
             json.dumps({s.key: s.data for s in sections}, indent=2, default=_plain) + "\n")
@@ -160,16 +163,18 @@ def make_report(dir, out=None, *, source: ResultsSource | None = None,
                        claims=claims, summaries=table_summaries(tables), sections=sections)
 
 
-def measured_sections(results: pd.DataFrame, source: ResultsSource, dir) -> list[Section]:
+def measured_sections(results: pd.DataFrame, source: ResultsSource, dir,
+                      calibration: dict | None = None) -> list[Section]:
     """The report's measured sections, in order, those that have something to show: the long
     episodes (:mod:`.long_episodes`: the cells whose training cut episodes), the episode
     number's sensitivity to its window and level (:mod:`.stable`: runs with stored traces) and,
     for the built-in ``report`` study only (:func:`.fitting.is_builtin_report`), the fitting's
-    checks from the shipped calibration file (:mod:`.fitting`; none when it is absent)."""
+    checks from the shipped calibration file (:mod:`.fitting`; ``calibration``, None when it is
+    absent or the study is another)."""
     found = [long_episodes_section(measure_long_episodes(results, source, dir)),
              stable_section(sensitivity(results, run_outcomes(results, source, dir)))]
-    if isinstance(source, StoreSource) and is_builtin_report(dir):
-        found.append(fitting_section(load_calibration()))
+    if calibration is not None:
+        found.append(fitting_section(calibration))
     return [s for s in found if s is not None]
 
 

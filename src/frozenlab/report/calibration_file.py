@@ -9,7 +9,8 @@ settings drawn at random (``baseline``: median and range) and for the best one s
 The file belongs to one study, so nothing reads it behind the caller's back:
 :func:`load_calibration` reads it and the caller hands it to
 :func:`frozenlab.report.table_data.build_tables` for that study only. Every other part of the
-file (``choices``, ``cap``, ...) is the calibration's own and is not checked here.
+file (``cap``, ...) is the calibration's own and is not checked here; ``choices``, if given, must
+be a list (the report's fitting section, :mod:`frozenlab.report.fitting`, reads it).
 """
 
 from __future__ import annotations
@@ -18,10 +19,13 @@ import json
 import math
 from importlib import resources
 
+from ..calibration_data import FORMAT
+
 __all__ = ["CALIBRATION_FORMAT", "load_calibration", "check_calibration", "not_comparable"]
 
-#: The format of ``calibration.json`` this module reads.
-CALIBRATION_FORMAT = 1
+#: The format of ``calibration.json`` this module reads (the writer's,
+#: :data:`frozenlab.calibration_data.FORMAT`).
+CALIBRATION_FORMAT = FORMAT
 
 
 def load_calibration() -> dict | None:
@@ -97,6 +101,8 @@ def check_calibration(calibration) -> dict:
     if "not_comparable" in calibration:
         _entries("calibration.not_comparable", calibration["not_comparable"],
                  ("lake", "algorithm", "why"))
+    if "choices" in calibration and not isinstance(calibration["choices"], list):
+        raise _fail("calibration.choices", "a list", calibration["choices"])
     return calibration
 
 

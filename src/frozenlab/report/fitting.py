@@ -16,9 +16,8 @@ The section is shown only for a results directory of the built-in ``report`` stu
 study of other settings, even one named ``report``, does not: the file describes the fit of the
 shipped settings only.
 
-- :func:`load_calibration`: the shipped file, or None when there is none.
-- :func:`check_calibration`: a one-line ``ValueError`` for a file of another format.
-- :func:`is_builtin_report`: the rule above.
+- :func:`is_builtin_report`: the rule above (the file is read by
+  :func:`frozenlab.report.calibration_file.load_calibration`).
 - :func:`section`: the report's section of a calibration dict.
 """
 
@@ -29,44 +28,14 @@ import math
 from importlib import resources
 from pathlib import Path
 
+from .calibration_file import check_calibration
 from .sections import Section, Table
 from .style import algorithm_label
 
-__all__ = ["CALIBRATION_FILE", "CALIBRATION_FORMAT", "SECTION", "load_calibration",
-           "check_calibration", "is_builtin_report", "section"]
+__all__ = ["SECTION", "is_builtin_report", "section"]
 
-#: The shipped file, relative to the package, and the format this module reads.
-CALIBRATION_FILE = "data/calibration.json"
-CALIBRATION_FORMAT = 1
 #: The section's heading.
 SECTION = "The fitting's checks"
-
-
-def check_calibration(data) -> dict:
-    """``data`` if it is a calibration dict of :data:`CALIBRATION_FORMAT` with its ``choices``
-    list, else a one-line ``ValueError`` naming what is wrong."""
-    if not isinstance(data, dict):
-        raise ValueError(f"calibration: expected a JSON object, got {type(data).__name__}")
-    if data.get("format") != CALIBRATION_FORMAT:
-        raise ValueError(f"calibration: expected format {CALIBRATION_FORMAT}, got "
-                         f"{data.get('format')!r}")
-    if not isinstance(data.get("choices"), list):
-        raise ValueError("calibration: expected a list under 'choices', got "
-                         f"{type(data.get('choices')).__name__}")
-    return data
-
-
-def load_calibration() -> dict | None:
-    """The shipped calibration file (:data:`CALIBRATION_FILE`), checked
-    (:func:`check_calibration`); None when the package ships none."""
-    path = resources.files("frozenlab").joinpath(CALIBRATION_FILE)
-    if not path.is_file():
-        return None
-    try:
-        data = json.loads(path.read_text("utf-8"))
-    except ValueError as exc:
-        raise ValueError(f"calibration: {CALIBRATION_FILE} is not JSON ({exc})") from None
-    return check_calibration(data)
 
 
 def is_builtin_report(directory) -> bool:
@@ -112,7 +81,7 @@ def _choices(data: dict) -> tuple[list[str], list[list[str]]]:
             "chosen in resamples", "identified", "not told apart from it", "compatible",
             "cut at the check"]
     rows = []
-    for c in data["choices"]:
+    for c in data.get("choices", []):
         runner = c.get("runner_up") or {}
         rows.append([str(c.get("lake")), _label(c.get("algorithm")), str(c.get("setting")),
                      _num(c.get("score")), str(runner.get("setting", "none")),
@@ -128,7 +97,7 @@ def _leave_one_out(data: dict) -> tuple[list[str], list[list[str]]]:
             "the choice's held-out score"]
     rows = [[str(c.get("lake")), _label(c.get("algorithm")), str(h.get("held_out")),
              str(h.get("setting")), _num(h.get("score")), _num(h.get("chosen_score"))]
-            for c in data["choices"] for h in c.get("leave_one_out") or []]
+            for c in data.get("choices", []) for h in c.get("leave_one_out") or []]
     return head, rows
 
 

@@ -43,7 +43,13 @@ METRIC_NOTES = (
      "share of training episodes that ended at the goal, in a hole, or cut by the step limit "
      "(under the report's protocol, no step limit, by the safety cap)."),
     ("first success", "the first training episode that reached the goal."),
-    ("episode number (episodes to a correct policy)",
+    ("episode number (episodes to stable reaching)",
+     "the report's own reading of its training plots: the smallest episode count e ≥ W from "
+     "which the share of the last W episodes that reached the goal stays at least q to the end "
+     "(W and q under each table). Compared with the report's episode number."),
+    ("first correct greedy policy",
+     "the first episode after which the greedy policy reaches the goal, whatever came later."),
+    ("correct to the end (episodes to a correct policy)",
      "the smallest episode count after which the greedy policy reaches the goal after every "
      "later episode, to the end of training (on a slippery lake: its exact success probability "
      "stays within 0.01 of the optimum). Averaged over the seeds that found one; “k/n seeds” "

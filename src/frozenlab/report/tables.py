@@ -25,6 +25,7 @@ from ..algorithms import LABELS
 from .best import BEST_COLUMNS, BEST_RULE
 from .calibration_file import check_calibration, not_comparable
 from .columns import is_missing, ordered
+from .reading import reading
 from .reference import ENVIRONMENTS, ROW_LABELS, table_number
 from .table_data import (
     CONDITIONAL,
@@ -373,13 +374,15 @@ def tables_preamble(tables: pd.DataFrame, calibration: dict | None = None) -> li
     """The lines above the tables: :func:`headline`, then, with a calibration (``calibration``,
     default: the one :func:`build_tables` kept with ``tables``), the baseline and ceiling
     beside it (:func:`headline_context`), and, when the report has numbers here,
-    :func:`within_ci_legend`."""
+    :func:`within_ci_legend` and the reading (:func:`frozenlab.report.reading.reading`)."""
+    calibration = _calibration(tables, calibration)
     lines = [headline(tables)]
-    context = headline_context(_calibration(tables, calibration))
+    context = headline_context(calibration)
     if context:
         lines.append(context)
     if headline_counts(tables)["numbers"]:
         lines.append(within_ci_legend())
+        lines += reading(tables, calibration)
     return lines
 
 
