@@ -327,3 +327,26 @@ def test_reading_refuses_bad_input_and_is_empty_without_the_report():
     assert parse_value_counts(NAN) == {}
     with pytest.raises(ValueError, match="^value_counts: expected"):
         parse_value_counts("18-17")
+
+
+def test_the_reading_names_numbers_the_fit_matched_but_unseen_seeds_do_not():
+    """The calibration says SARSA's original and reshaped reaching and its original episode
+    number were within its single runs on the seeds that chose it; on this study's seeds the
+    original reaching is (at the report's number), the reshaped one (1 point off, all seeds
+    alike) and the episode number (300 against 1000) are not."""
+    def cell(env, **within):
+        return {"environment": env, "ours": {k: {"within_runs": v} for k, v in within.items()}}
+
+    calibration = {**CALIBRATION, "not_comparable": [], "choices": [{
+        "lake": "4x4", "algorithm": "sarsa", "setting": "s",
+        "cells": [cell("original", ratio_reaching=True, episodes_to_stable=True),
+                  cell("reshaped", ratio_reaching=True, episodes_to_stable=False),
+                  cell("valid", ratio_reaching=False)]}]}
+    tables = build_tables(study(), calibration=calibration)
+    [sentence] = [s for s in reading(tables) if "which the fit never saw" in s]
+    assert sentence.startswith("Of the 3 informative numbers within the chosen settings' single "
+                               "runs on the seeds that chose them (the sweep's 1000–1003), 2 "
+                               "are not within them on these seeds")
+    assert "SARSA on 4x4, reshape reward, ratio of reaching" in sentence
+    assert "SARSA on 4x4, original, episodes to stable reaching" in sentence
+    assert not any("which the fit never saw" in s for s in reading(build_tables(study())))

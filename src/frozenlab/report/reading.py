@@ -176,6 +176,41 @@ def _comparable_sentences(targets: list[dict], calibration: dict | None) -> list
     return out
 
 
+def _unseen_sentence(targets: list[dict], calibration: dict | None) -> str:
+    """The informative numbers that were within the chosen settings' single runs on the seeds
+    that chose them (the calibration's cells) and are not on this study's seeds, which the fit
+    never saw."""
+    if not calibration:
+        return ""
+    fit: dict[tuple[str, str, str, str], bool] = {}
+    for choice in calibration.get("choices", []):
+        for cell in choice.get("cells") or []:
+            for key, entry in (cell.get("ours") or {}).items():
+                if isinstance(entry, dict) and "within_runs" in entry:
+                    fit[choice["algorithm"], choice["lake"], cell["environment"],
+                        key.replace("ratio_falling", "falling")] = bool(entry["within_runs"])
+    within_then = lost = 0
+    names: list[str] = []
+    for r in targets:
+        if _flag(r, "report_trivial") is not False:
+            continue
+        metric = "falling" if str(r["metric"]).startswith("ratio_falling") else r["metric"]
+        if not fit.get((r["algorithm"], r["lake"], r["environment"], metric)):
+            continue
+        within_then += 1
+        if _flag(r, "report_within_runs") is False:
+            lost += 1
+            names.append(f"{_where(r)}, {r['label']}")
+    if not within_then:
+        return ""
+    seeds = (calibration.get("study") or {}).get("seeds") or []
+    where = f" {min(seeds)}–{max(seeds)}" if seeds else ""
+    text = (f"Of the {within_then} informative numbers within the chosen settings' single runs "
+            f"on the seeds that chose them (the sweep's{where}), {lost} are not within them on "
+            "these seeds, which the fit never saw")
+    return text + (f": {_and(names)}." if names else ".")
+
+
 def reading(tables: pd.DataFrame, calibration: dict | None = None) -> list[str]:
     """The honest reading of ``tables`` (:func:`~frozenlab.report.table_data.build_tables`,
     or tables.csv read back) as sentences, every number from the table:
@@ -191,7 +226,9 @@ def reading(tables: pd.DataFrame, calibration: dict | None = None) -> list[str]:
     - the final path lengths our seeds end on (``value_counts``), per lake or per (lake,
       algorithm) and environment;
     - where episodes are cut, and the (lake, algorithm) pairs that cannot be compared, with
-      the reason from ``calibration`` (default: the one kept with ``tables``).
+      the reason from ``calibration`` (default: the one kept with ``tables``);
+    - with a calibration, the numbers within the chosen settings' single runs on the seeds
+      that chose them but not on the study's own seeds.
 
     Empty when no table is in the report."""
     if not isinstance(tables, pd.DataFrame):
@@ -210,5 +247,5 @@ def reading(tables: pd.DataFrame, calibration: dict | None = None) -> list[str]:
         return []
     out = [_ratio_sentence(targets), *_readings_sentences(tables, targets),
            *_paths_sentences(tables), _cut_sentence(tables),
-           *_comparable_sentences(targets, calibration)]
+           *_comparable_sentences(targets, calibration), _unseen_sentence(targets, calibration)]
     return [s for s in out if s]
