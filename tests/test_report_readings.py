@@ -13,7 +13,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from frozenlab.report.calibration_file import check_calibration, load_calibration
+from frozenlab.report.calibration_file import (
+    check_calibration,
+    kept_calibration,
+    load_calibration,
+    table_part,
+)
 from frozenlab.report.reading import reading
 from frozenlab.report.reference import reference_cell
 from frozenlab.report.table_data import (
@@ -175,7 +180,9 @@ def test_not_comparable_and_no_data():
     computed marks, and counts as not matched; a study without the stable reading has no data
     there ("no data", not "never") and counts as not matched too."""
     tables = build_tables(study(), calibration=CALIBRATION)
-    assert tables.attrs["calibration"] is CALIBRATION
+    assert kept_calibration(tables) == table_part(CALIBRATION)
+    # kept by reference through pandas' copies of attrs
+    assert kept_calibration(tables.copy()) is kept_calibration(tables)
     q = row(tables, "ratio_reaching", "q_learning")
     assert q["report_comparable"] is False and q["report_within_runs"] is True
     assert row(tables, "ratio_reaching")["report_comparable"] is True  # SARSA

@@ -100,7 +100,8 @@ def calibration_data(results, study: dict, target: Target, *, check: bool = Fals
     data: dict[str, Any] = {
         "format": FORMAT,
         "study": {"name": study.get("name"), "seeds": list(study.get("seeds", [])),
-                  "step_cap": {g.lake: protocol_of(study, g.lake) for g in grids}},
+                  "step_cap": max((c for c in (protocol_of(study, g.lake) for g in grids)
+                                   if c is not None), default=None)},
         "target": cal.target, "score": SCORE,
         "statistic": (f"within the middle {100 * RUNS_SHARE:g}% of single runs "
                       "(frozenlab.metrics.within_runs; the report's falling against our "

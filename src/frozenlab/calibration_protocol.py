@@ -27,10 +27,13 @@ The converged cap
 =================
 
 :func:`cap_check` trains each chosen setting at caps 10× apart (from the sweep's own, on the
-sweep's seeds) and, per lake, chooses the smallest cap at which every number of every chosen
+sweep's seeds) and, per lake, chooses the smallest cap of at least :data:`CHECK_CAP` (where
+compatibility is defined) at which every number of every chosen
 setting (ratio of reaching, falling + cut, episode number, episode length; per environment)
-moves by at most the seeds' spread (their standard deviation at that cap) when the cap grows
-10×, and no seed gains or loses a value (found / never).
+moves by at most the seeds' spread (the root mean square of the two caps' standard deviations
+over seeds) when the cap grows 10×, and so does the share of seeds that have a value (found /
+never) against the spread of that 0/1 indicator. When no cap up to :data:`CAP_LIMIT` converges, the
+fitted study takes the longest cap tried, and says so.
 """
 
 from __future__ import annotations
@@ -156,18 +159,28 @@ def check_protocol(study: dict, grid: Grid, workers: int = 1, say: Say = _stderr
     return out
 
 
+def _within_spread(a: np.ndarray, b: np.ndarray) -> float:
+    """The seeds' spread at two caps: the root mean square of each cap's standard deviation
+    (ddof 1; a cap with one value adds none), so that the move between the caps is not part of
+    it."""
+    parts = [float(x.var(ddof=1)) for x in (a, b) if x.size > 1]
+    return float(np.sqrt(np.mean(parts))) if parts else 0.0
+
+
 def _moves(low: np.ndarray, high: np.ndarray) -> tuple[float | None, float | None, float, bool]:
-    """Means over seeds at a cap and at 10× (the seeds with a value), the spread (standard
-    deviation at the cap) and whether the number has converged."""
+    """Means over seeds at a cap and at 10× (the seeds with a value), the seeds' spread
+    (:func:`_within_spread`) and whether the number has converged: its mean moved by at most
+    that spread, and the share of seeds with a value (found, not never) by at most the spread
+    of that share's 0/1 indicator."""
     a, b = low[np.isfinite(low)], high[np.isfinite(high)]
     ma = float(a.mean()) if a.size else None
     mb = float(b.mean()) if b.size else None
-    spread = float(a.std(ddof=1)) if a.size > 1 else 0.0
-    if a.size != b.size:
-        return ma, mb, spread, False
-    if ma is None or mb is None:
-        return ma, mb, spread, True
-    return ma, mb, spread, abs(mb - ma) <= spread + 1e-12 * max(1.0, abs(ma))
+    spread = _within_spread(a, b)
+    fa, fb = np.isfinite(low).astype(float), np.isfinite(high).astype(float)
+    ok = abs(float(fb.mean()) - float(fa.mean())) <= _within_spread(fa, fb) + 1e-12
+    if ma is not None and mb is not None:
+        ok = ok and abs(mb - ma) <= spread + 1e-12 * max(1.0, abs(ma))
+    return ma, mb, spread, ok
 
 
 def cap_check(study: dict, grids: list[Grid], chosen: dict[tuple[str, str], int],
@@ -215,7 +228,7 @@ def cap_check(study: dict, grids: list[Grid], chosen: dict[tuple[str, str], int]
                                      "metric": key, "cap": cap, "at_cap": a, "at_10x": b,
                                      "spread": spread, "converged": ok})
                         converged &= ok
-            if converged:
+            if converged and cap >= CHECK_CAP:  # compatibility is defined at CHECK_CAP
                 found = cap
                 break
             cap = bigger

@@ -177,10 +177,13 @@ def _write_study(path: Path, directory: Path, calibration, data: dict, seeds: in
     start = 0 if sweep_seeds.isdisjoint(range(seeds)) else max(sweep_seeds) + 1
     written_seeds: int | list[int] = seeds if start == 0 else list(range(start, start + seeds))
     caps = (data.get("cap") or {}).get("lakes", {})
+    unconverged = []
     for lk in study["lakes"]:  # the converged cap of each lake under the protocol
-        chosen_cap = caps.get(lk["name"], {}).get("chosen")
-        if chosen_cap is not None:
-            lk["step_cap"] = chosen_cap
+        info = caps.get(lk["name"])
+        if info:
+            lk["step_cap"] = info["chosen"] or info["caps"][-1]
+            if info["chosen"] is None:
+                unconverged.append(f"{lk['name']} (not converged by {info['caps'][-1]})")
     choices = []
     for c in calibration.choices:
         item = c.to_dict()
@@ -204,7 +207,10 @@ def _write_study(path: Path, directory: Path, calibration, data: dict, seeds: in
               f"{', '.join(map(str, sorted(sweep_seeds)))}) whose single runs look most like "
               f"the target\n{target} (score: see frozenlab.calibrate), among the settings "
               "compatible with its protocol,\n"
-              f"on {seeds_text}, none of which chose a setting. Written (and refitted) by\n"
+              f"on {seeds_text}, none of which chose a setting; each lake's safety cap is where "
+              "the fitted settings'\nnumbers converged"
+              + (f" (the longest tried for {', '.join(unconverged)})" if unconverged else "")
+              + ". Written (and refitted) by\n"
               f"    frozenlab run {study.get('name')} --out {directory}\n" + command)
     description = (f"Fitted settings: per (lake, algorithm) the setting of {study.get('name')!r} "
                    f"closest to {target}, on seeds apart from the fit's")

@@ -21,7 +21,8 @@ from importlib import resources
 
 from ..calibration_data import FORMAT
 
-__all__ = ["CALIBRATION_FORMAT", "load_calibration", "check_calibration", "not_comparable"]
+__all__ = ["CALIBRATION_FORMAT", "load_calibration", "check_calibration", "not_comparable",
+           "table_part", "kept_calibration"]
 
 #: The format of ``calibration.json`` this module reads (the writer's,
 #: :data:`frozenlab.calibration_data.FORMAT`).
@@ -114,3 +115,42 @@ def not_comparable(calibration: dict | None) -> dict[tuple[str, str], str]:
     check_calibration(calibration)
     return {(e["lake"], e["algorithm"]): e["why"]
             for e in calibration.get("not_comparable", [])}
+
+
+#: The parts of a calibration the tables and their reading use.
+TABLE_PARTS = ("format", "study", "headline", "not_comparable")
+
+
+def table_part(calibration: dict) -> dict:
+    """What the tables keep of ``calibration`` (in their frame's ``attrs``, which pandas
+    deep-copies on every operation, so never the whole file): :data:`TABLE_PARTS`, and of each
+    choice its lake, algorithm, setting and cells."""
+    part = {k: calibration[k] for k in TABLE_PARTS if k in calibration}
+    if "choices" in calibration:
+        part["choices"] = [{k: c.get(k) for k in ("lake", "algorithm", "setting", "cells")}
+                           for c in calibration["choices"]]
+    return part
+
+
+class _Kept:
+    """A calibration kept with a table (``attrs["calibration"]``) by reference: pandas
+    deep-copies ``attrs`` on every operation, and the tables only read it."""
+
+    __slots__ = ("data",)
+
+    def __init__(self, data: dict):
+        self.data = data
+
+    def __deepcopy__(self, memo) -> _Kept:
+        return self
+
+
+def keep(calibration: dict) -> _Kept:
+    """What :func:`frozenlab.report.table_data.build_tables` puts in its frame's ``attrs``."""
+    return _Kept(table_part(calibration))
+
+
+def kept_calibration(tables) -> dict | None:
+    """The calibration :func:`keep` kept with ``tables`` (a DataFrame), or None."""
+    kept = tables.attrs.get("calibration")
+    return kept.data if isinstance(kept, _Kept) else None

@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 
 from ..algorithms import LABELS
-from .calibration_file import not_comparable
+from .calibration_file import kept_calibration, not_comparable
 from .columns import ordered
 from .reference import ALGORITHMS, ENVIRONMENTS, LAKES, ROW_LABELS
 from .table_data import RATIOS, READINGS, parse_value_counts, within_value
@@ -144,6 +144,11 @@ def _paths_sentences(tables: pd.DataFrame) -> list[str]:
     return out
 
 
+def _percent(share: float) -> str:
+    """A share as a percentage: one decimal, or two significant digits below 0.1%."""
+    return f"{100 * share:.1f}%" if share >= 0.001 else f"{100 * share:.2g}%"
+
+
 def _cut_sentence(tables: pd.DataFrame) -> str:
     """In how many rows episodes are cut, the most, and what the falling is compared with."""
     cut = tables[tables["metric"] == "ratio_timeout"]
@@ -153,7 +158,7 @@ def _cut_sentence(tables: pd.DataFrame) -> str:
         return ""
     worst = cut.iloc[int(np.nanargmax(np.where(hit, shares, -1.0)))].to_dict()
     return (f"Episodes are cut in {int(hit.sum())} of the {len(cut)} rows (up to "
-            f"{100 * float(worst['mean']):.1f}% of a row's episodes, {_where(worst)}); in their "
+            f"{_percent(float(worst['mean']))} of a row's episodes, {_where(worst)}); in their "
             "tables the report's ratio of falling is compared with our falling + cut.")
 
 
@@ -241,7 +246,7 @@ def reading(tables: pd.DataFrame, calibration: dict | None = None) -> list[str]:
         raise ValueError(f"tables: missing the column(s) {', '.join(missing)} (make it with "
                          "build_tables)")
     if calibration is None:
-        calibration = tables.attrs.get("calibration")
+        calibration = kept_calibration(tables)
     targets = _targets(tables)
     if not targets:
         return []

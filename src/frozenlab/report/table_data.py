@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 
 from ..metrics import RUNS_SHARE, aggregate, bootstrap_ci, within_interval, within_runs
-from .calibration_file import not_comparable
+from .calibration_file import keep, not_comparable
 from .columns import flags, is_missing, ordered
 from .reference import (
     ALGORITHMS,
@@ -289,8 +289,10 @@ def build_tables(results: pd.DataFrame, calibration: dict | None = None) -> pd.D
 
     ``calibration``: the calibration's summary of the study these results are
     (:func:`frozenlab.report.calibration_file.load_calibration` for the built-in ``report``
-    study), or None; it is checked, and kept in the frame's ``attrs["calibration"]`` for the
-    headline (:func:`frozenlab.report.tables.tables_preamble`)."""
+    study), or None; it is checked, and what the tables use of it
+    (:func:`~frozenlab.report.calibration_file.table_part`) is kept in the frame's
+    ``attrs["calibration"]`` for the headline (:func:`frozenlab.report.tables.tables_preamble`)
+    and the reading."""
     if not isinstance(results, pd.DataFrame):
         raise ValueError(f"results: expected a pandas DataFrame, got {type(results).__name__}")
     missing = [c for c in ("algorithm", "lake", "environment") if c not in results.columns]
@@ -347,7 +349,7 @@ def build_tables(results: pd.DataFrame, calibration: dict | None = None) -> pd.D
                    "report_within_runs"):
         frame[column] = frame[column].astype(object)
     if calibration is not None:
-        frame.attrs["calibration"] = calibration
+        frame.attrs["calibration"] = keep(calibration)
     return frame
 
 

@@ -23,7 +23,7 @@ import pandas as pd
 
 from ..algorithms import LABELS
 from .best import BEST_COLUMNS, BEST_RULE
-from .calibration_file import check_calibration, not_comparable
+from .calibration_file import check_calibration, kept_calibration, not_comparable
 from .columns import is_missing, ordered
 from .reading import reading
 from .reference import ENVIRONMENTS, ROW_LABELS, table_number
@@ -68,7 +68,7 @@ def _calibration(tables: pd.DataFrame, calibration: dict | None) -> dict | None:
     """``calibration`` if given, else the one :func:`build_tables` kept with ``tables``."""
     if calibration is not None:
         return check_calibration(calibration)
-    return tables.attrs.get("calibration")
+    return kept_calibration(tables)
 
 
 def headline(tables: pd.DataFrame) -> str:
