@@ -98,3 +98,14 @@ def test_baseline_and_ceiling_by_hand():
     head = headline(grids)
     assert head["ceiling"] == 0 and head["baseline"]["median"] == 0
     assert len(head["unreachable"]) == 9
+
+
+def test_a_tie_broken_by_grid_order_is_not_identified():
+    # two settings with the very same runs: every resample ties them, and grid order would
+    # always pick the first; the vote is split, so neither is identified
+    results = rows("first", spread(0.5, 0.05), spread(1000, 100))
+    results += rows("second", spread(0.5, 0.05), spread(1000, 100))
+    grid, choice = fit(results)
+    assert choice.setting == "first" and choice.runner_up[1] == choice.score
+    ident = identification(grid, 0)
+    assert ident["chosen_share"] == pytest.approx(0.5) and not ident["identified"]

@@ -206,11 +206,14 @@ def test_tables_csv_and_markdown(built):
     for n in range(1, 7):
         assert f"### Table {n}: " in text
     for label in ("reshape reward", "valid action", "ratio of reaching (ours)", "(report)",
-                  "ratio of cut episodes", "first success", "episodes to optimal policy",
+                  "ratio of cut episodes", "first success",
                   "final success probability", "seeds with a correct policy",
                   "episodes to stable reaching (W=100, q=0.8) (ours)",
                   "first correct greedy policy", "correct to the end"):
         assert label in text
+    # left out of the printed tables (they fit a window), kept in tables.csv
+    assert "episodes to optimal policy" not in text
+    assert "episodes_to_optimal" in set(csv["metric"])
     assert re.search(r"\(\d+/2 seeds\)", text)
     assert "| 85.6% |" in text and "| 83.518% |" in text  # the report's numbers, as printed
 

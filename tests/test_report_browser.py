@@ -84,7 +84,11 @@ def test_every_image_loads_in_chromium(report_html, tmp_path):
     dom = _dump_dom(exe, html, tmp_path / "profile")
     assert _count(dom, "images-total") == expected
     assert _count(dom, "images-ok") == expected
-    assert _count(dom, "tables-total") == 2 * 3  # Tables 1, 3, 5: the report's layout, extras
+    # Tables 1, 3, 5 (the report's layout, the readings, extras) and one table per section
+    sections = sum(sum(not isinstance(b, str) for b in s.blocks)
+                   for s in report_html.sections)
+    assert sections > 0
+    assert _count(dom, "tables-total") == 3 * 3 + sections
     assert _count(dom, "tables-wide") == 0
 
 
@@ -128,7 +132,7 @@ def test_wide_tables_fit_1400_pixels(tmp_path):
     page.write_text(render_html(title="wide", intro=[], tables=build_tables(results),
                                 claims=[], figures=[], best=best_settings(results)))
     dom = _dump_dom(exe, page, tmp_path / "profile")
-    assert _count(dom, "tables-total") == 8 * 2 + 1
+    assert _count(dom, "tables-total") == 8 * 3 + 1
     assert _count(dom, "tables-wide") == 0
     narrow = _dump_dom(exe, page, tmp_path / "profile", width=900)
     assert _count(narrow, "tables-wide") > 0

@@ -360,14 +360,14 @@ def test_marks_in_tables_md_report_md_and_report_html():
     assert section.lstrip().startswith(f'<p class="headline"><b>{first}</b></p>')
     assert len(re.findall(r'<td class="inside">', html)) == inside
     assert len(re.findall(r'<td class="outside">', html)) == total - inside
-    # ours and the report's number share one cell: 1 + 6 columns per row of a main table (the
-    # report's four, and the two readings beside the stable one)
+    # ours and the report's number share one cell: 1 + 4 columns per row of a main table (the
+    # report's four; the three readings of the episode number have a table of their own)
     mains = re.findall(r'<table class="main">(.*?)</table>', html)
     assert len(mains) == 6
     for table in mains:
         for row in re.findall(r"<tr>(.*?)</tr>", table.split("<tbody>")[1]):
             tds = re.findall(r"<td[^>]*>(.*?)</td>", row)
-            assert len(tds) == 7
+            assert len(tds) == 5
             assert all('<span class="ref">report ' in td for td in tds[1:])
 
 

@@ -70,7 +70,6 @@ __all__ = [
     "our_values",
     "build_grids",
     "setting_scores",
-    "best_per_resample",
     "aggregate_row",
     "inside",
     "calibrate",
@@ -120,9 +119,8 @@ def our_values(rows, key: str) -> np.ndarray:
                              "frozenlab: run it again to calibrate on it)")
         return pd.to_numeric(rows[name], errors="coerce").to_numpy(dtype=float)
 
-    if key == "ratio_falling":
-        cut = column("ratio_cut") if "ratio_cut" in rows.columns else column("ratio_timeout")
-        return column("ratio_falling") + np.nan_to_num(cut)
+    if key == "ratio_falling":  # results without a cut column cut nothing
+        return column("ratio_falling") + _cut(rows)
     return column(key)
 
 
@@ -157,6 +155,16 @@ class Grid:
                     and self.shortest is not None and self.targets[e][key] == self.shortest)
 
 
+def _cut(rows) -> np.ndarray:
+    """The per-seed cut share of ``rows`` (0 where the results have no cut column)."""
+    import pandas as pd
+
+    name = next((c for c in ("ratio_cut", "ratio_timeout") if c in rows.columns), None)
+    if name is None:
+        return np.zeros(len(rows))
+    return np.nan_to_num(pd.to_numeric(rows[name], errors="coerce").to_numpy(dtype=float))
+
+
 def _ordered(values) -> list:
     return list(dict.fromkeys(values))
 
@@ -180,9 +188,7 @@ def _grid(part, lake: str, alg: str, envs: list[str], rows: dict[str, Row],
                 break
             g = g.sort_values("seed")
             for k, key in enumerate(keys):
-                block[k, e] = (our_values(g, key) if key != "ratio_cut" else np.nan_to_num(
-                    pd.to_numeric(g.get("ratio_cut", g.get("ratio_timeout")),
-                                  errors="coerce").to_numpy(dtype=float)))
+                block[k, e] = our_values(g, key) if key != "ratio_cut" else _cut(g)
         if not complete:
             incomplete += 1
             continue
@@ -276,13 +282,6 @@ def setting_scores(grid: Grid, idx: np.ndarray | None = None,
         for key in FIT_COLUMNS:
             total = total + number_scores(grid, e, key, idx)
     return np.asarray(total, dtype=float)
-
-
-def best_per_resample(scores: np.ndarray, compatible: np.ndarray) -> np.ndarray:
-    """For scores of shape (settings, resamples), the index of the smallest score among the
-    compatible settings in each resample (the first on a tie), -1 where none is compatible."""
-    masked = np.where(compatible[:, None], scores, math.inf)
-    return np.where(compatible.any(), np.argmin(masked, axis=0), -1)
 
 
 # --------------------------------------------------------------------------- the rows shown

@@ -8,10 +8,12 @@ Identification
 
 The sweep's seeds are resampled with replacement (:data:`RESAMPLES` times, seeded; one draw of
 seed indices for every setting, as seeds are paired across settings) and the choice is made
-again on each resample, among the compatible settings. ``chosen_share`` is the share of
-resamples that choose the choice; the data *identify* it when that share is at least
-:data:`IDENTIFIED` (a majority); ``near`` lists the other settings chosen in at least
-:data:`NEAR` of the resamples. The margin is the runner-up's score minus the choice's.
+again on each resample, among the compatible settings; a resample whose best score several
+settings share gives each of them an equal part of its vote (grid order breaks the fit's ties,
+but it is no evidence). ``chosen_share`` is the share of the votes the choice gets; the data
+*identify* it when that share is more than :data:`IDENTIFIED` (a majority); ``near`` lists the
+other settings with at least :data:`NEAR` of the votes. The margin is the runner-up's score
+minus the choice's.
 
 Leaving one environment out
 ===========================
@@ -42,7 +44,6 @@ from .calibrate import (
     COLUMNS,
     FIT_COLUMNS,
     Grid,
-    best_per_resample,
     number_scores,
     setting_scores,
 )
@@ -64,14 +65,17 @@ def identification(grid: Grid, chosen: int, resamples: int = RESAMPLES,
     and ``resamples``."""
     n = len(grid.seeds)
     idx = np.random.default_rng(seed).integers(0, n, size=(resamples, n))
-    winners = best_per_resample(setting_scores(grid, idx), grid.compatible)
-    winners = winners[winners >= 0]
-    shares = np.bincount(winners, minlength=len(grid.settings)) / max(1, resamples)
+    scores = np.where(grid.compatible[:, None], setting_scores(grid, idx), np.inf)
+    best = scores.min(axis=0)
+    # a resample whose best score is shared splits its vote among the tied settings: grid
+    # order breaks the fit's ties, but it is no evidence for either
+    tied = np.isfinite(best) & (scores <= best + 1e-9)
+    shares = (tied / np.maximum(1, tied.sum(axis=0))).sum(axis=1) / max(1, resamples)
     near = [{"setting": grid.settings[i], "share": float(shares[i])}
             for i in np.argsort(-shares, kind="stable")
             if i != chosen and shares[i] >= NEAR]
     share = float(shares[chosen])
-    return {"chosen_share": share, "identified": share >= IDENTIFIED, "near": near,
+    return {"chosen_share": share, "identified": share > IDENTIFIED, "near": near,
             "resamples": resamples}
 
 

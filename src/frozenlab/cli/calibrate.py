@@ -202,15 +202,17 @@ def _write_study(path: Path, directory: Path, calibration, data: dict, seeds: in
                + (f" --write-data {write_data.name}" if write_data is not None else ""))
     seeds_text = ("seeds 0.." + str(seeds - 1) if start == 0 else
                   f"seeds {start}..{start + seeds - 1}")
-    header = (f"A study of fitted settings: each (lake, algorithm) runs the setting of the grid "
-              f"study\n{study.get('name')!r} ({len(study.get('runs', []))} runs, seeds "
-              f"{', '.join(map(str, sorted(sweep_seeds)))}) whose single runs look most like "
-              f"the target\n{target} (score: see frozenlab.calibrate), among the settings "
-              "compatible with its protocol,\n"
-              f"on {seeds_text}, none of which chose a setting; each lake's safety cap is where "
-              "the fitted settings'\nnumbers converged"
-              + (f" (the longest tried for {', '.join(unconverged)})" if unconverged else "")
-              + ". Written (and refitted) by\n"
+    import textwrap
+
+    prose = (f"A study of fitted settings: each (lake, algorithm) runs the setting of the grid "
+             f"study {study.get('name')!r} ({len(study.get('runs', []))} runs, seeds "
+             f"{', '.join(map(str, sorted(sweep_seeds)))}) whose single runs look most like "
+             f"the target {target} (score: see frozenlab.calibrate), among the settings "
+             f"compatible with its protocol, on {seeds_text}, none of which chose a setting; "
+             "each lake's safety cap is where the fitted settings' numbers converged"
+             + (f" (the longest tried for {', '.join(unconverged)})" if unconverged else "")
+             + ". Written (and refitted) by")
+    header = (textwrap.fill(prose, 96) + "\n"
               f"    frozenlab run {study.get('name')} --out {directory}\n" + command)
     description = (f"Fitted settings: per (lake, algorithm) the setting of {study.get('name')!r} "
                    f"closest to {target}, on seeds apart from the fit's")

@@ -26,6 +26,7 @@ from .sections import Section, Table
 from .tables import (
     INSIDE_MARK,
     OUTSIDE_MARK,
+    PARTS,
     best_rows,
     table_blocks,
     tables_preamble,
@@ -129,7 +130,7 @@ def render_markdown(*, title: str, intro: list[str], tables, claims: list[Claim]
         out += [f"### {block['title']}", ""]
         if block.get("note"):
             out += [block["note"], ""]
-        for part in ("main", "extra"):
+        for part in PARTS:
             head, rows = block[part]
             out += [_md_row(head), _md_row(["---"] * len(head))]
             out += [_md_row(r) for r in rows]
@@ -245,11 +246,11 @@ def _main_table(block: dict) -> str:
     return "".join(parts)
 
 
-def _extra_table(block: dict) -> str:
+def _extra_table(block: dict, key: str = "extra_cells") -> str:
     parts = ['<div class="scroll"><table class="extra"><thead><tr><th></th>']
-    parts += [f"<th>{escape(c['label'])}</th>" for c in block["extra_cells"][0][1]]
+    parts += [f"<th>{escape(c['label'])}</th>" for c in block[key][0][1]]
     parts.append("</tr></thead><tbody>")
-    for label, cells in block["extra_cells"]:
+    for label, cells in block[key]:
         parts.append(f"<tr><td>{escape(label)}</td>")
         parts += [f"<td>{_pieces(c['value'], c['seeds'])}</td>" for c in cells]
         parts.append("</tr>")
@@ -340,6 +341,7 @@ def render_html(*, title: str, intro: list[str], tables, claims: list[Claim],
         if block.get("note"):
             out.append(f'<p class="note">{escape(block["note"])}</p>')
         out.append(_main_table(block))
+        out.append(_extra_table(block, "readings_cells"))
         out.append(_extra_table(block))
     for section in measured:
         out += _html_section(section)

@@ -294,19 +294,31 @@ def _comparable_note(block: pd.DataFrame, calibration: dict | None) -> str:
     return " ".join(notes)
 
 
+#: The printed tables of each of Tables 1-6, in order: the report's layout, the three
+#: readings of the episode number side by side, the columns the report lacked.
+PARTS = ("main", "readings", "extra")
+#: Metrics of tables.csv the printed tables leave out, so that each fits a 1400-pixel window:
+#: the episodes to an optimal policy (on a deterministic lake, correct to the end with a
+#: shortest path; the readings table shows correct to the end).
+CSV_ONLY = ("episodes_to_optimal",)
+
+
 def table_blocks(tables: pd.DataFrame, calibration: dict | None = None) -> list[dict]:
     """Each table as printable cells: ``{"number", "algorithm", "lake", "title", "note",
     "main": (header, rows), "extra": (header, rows), "cells", "extra_cells"}``.
 
     "main" is the report's layout: ratio of reaching, ratio of falling (of falling + cut where
-    episodes are cut), the episode number as episodes to stable reaching and, beside it, the
-    first correct greedy policy and correct to the end, then the episode length; our number,
-    marked ✓, ✗ or n/c (:func:`within_ci_legend`) where the report has a number, beside the
-    report's number. "extra" holds the columns it lacked. "note" is the lines for under the
-    title: the runs' setting when they share one that is not ``default``, the falling + cut
-    comparison, the cells not comparable ("" if none). "cells" and "extra_cells" hold the same
-    per environment as ``(row label, [cell, ...])``, each cell a dict: ``metric``, ``label``,
-    ``ours`` (:func:`format_ours`), its two parts ``value`` and ``seeds`` (the ``(k/n
+    episodes are cut), the episode number as episodes to stable reaching, then the episode
+    length; our number, marked ✓, ✗ or n/c (:func:`within_ci_legend`) where the report has a
+    number, beside the report's number. "readings" holds the three readings of the episode
+    number side by side (episodes to stable reaching, first correct greedy policy, correct to
+    the end), "extra" the columns the report lacked (but :data:`CSV_ONLY`). "note" is the
+    lines for under the title: the runs' setting when they share one that is not
+    ``default``, the falling + cut
+    comparison, the cells not comparable ("" if none). "cells", "readings_cells" and
+    "extra_cells" hold the same per environment as ``(row label, [cell, ...])``, each cell a
+    dict: ``metric``, ``label``, ``ours`` (:func:`format_ours`), its two parts ``value`` and
+    ``seeds`` (the ``(k/n
     seeds)`` note or ""), ``report`` (:func:`format_report`; for the two readings shown beside
     the stable one, the report's episode number again), ``compared`` (whether the report's
     number is compared with this one), ``within`` (True, False or None) and ``mark`` (✓, ✗,
@@ -323,10 +335,14 @@ def table_blocks(tables: pd.DataFrame, calibration: dict | None = None) -> list[
             records.setdefault((record["environment"], record["metric"]), record)
         falling = _falling_row(block)
         other = "ratio_falling" if falling == "ratio_falling_cut" else None
+        # the other two readings of the episode number lead the extra columns, right under
+        # the stable one: in the main table they would make it wider than a window
         main_metrics = [m for m in MAIN_METRICS if m not in ("ratio_falling",
-                                                             "ratio_falling_cut")]
+                                                             "ratio_falling_cut",
+                                                             *READINGS[1:])]
         main_metrics.insert(1, falling)
-        extra_metrics = ([other] if other else []) + list(EXTRA_METRICS)
+        extra_metrics = ([other] if other else []) + [m for m in EXTRA_METRICS
+                                                       if m not in CSV_ONLY]
 
         def cell(row: dict, env: str, records=records) -> dict:
             within, mark = _mark(row)
@@ -346,6 +362,8 @@ def table_blocks(tables: pd.DataFrame, calibration: dict | None = None) -> list[
                                              for m in main_metrics]) for env in envs]
         extra_cells = [(ROW_LABELS.get(env, env), [cell(records[(env, m)], env)
                                                     for m in extra_metrics]) for env in envs]
+        readings_cells = [(ROW_LABELS.get(env, env), [cell(records[(env, m)], env)
+                                                       for m in READINGS]) for env in envs]
         main_head = [""]
         for c in cells[0][1]:
             main_head += ([f"{c['label']} (ours)", "(report)"] if c["metric"] not in
@@ -361,12 +379,17 @@ def table_blocks(tables: pd.DataFrame, calibration: dict | None = None) -> list[
         extra_head = [""] + [c["label"] for c in extra_cells[0][1]]
         extra_rows = [[label] + [c["ours"] for c in row_cells]
                       for label, row_cells in extra_cells]
+        readings_head = [""] + [c["label"] for c in readings_cells[0][1]]
+        readings_rows = [[label] + [c["ours"] for c in row_cells]
+                         for label, row_cells in readings_cells]
         notes = [_setting_note(block), _cut_note(block), _comparable_note(block, calibration)]
         blocks.append({"number": int(number), "algorithm": algorithm, "lake": lake,
                        "title": _title(number, algorithm, lake, int(block["of"].max())),
                        "note": " ".join(n for n in notes if n),
-                       "main": (main_head, main_rows), "extra": (extra_head, extra_rows),
-                       "cells": cells, "extra_cells": extra_cells})
+                       "main": (main_head, main_rows),
+                       "readings": (readings_head, readings_rows),
+                       "extra": (extra_head, extra_rows), "cells": cells,
+                       "readings_cells": readings_cells, "extra_cells": extra_cells})
     return blocks
 
 
@@ -397,7 +420,7 @@ def tables_markdown(tables: pd.DataFrame, level: int = 3, *,
         out.append(f"{'#' * level} {block['title']}\n")
         if block.get("note"):
             out.append(f"{block['note']}\n")
-        for part in ("main", "extra"):
+        for part in PARTS:
             head, rows = block[part]
             out.append(_md_row(head))
             out.append(_md_row(["---"] * len(head)))
