@@ -372,3 +372,30 @@ def test_pure_refusals():
         calibrate(results.drop(columns="setting"), lenient)
 
 
+
+
+def test_write_data_and_a_fitted_study_on_seeds_apart(grid, results, tmp_path, capsys):
+    """--write-data writes the whole calibration; --write-study writes seeds none of which the
+    grid ran (the grid has seeds 0-2, so --seeds 5 gives 3-7). The grid has a step limit, so
+    no protocol applies: every setting is compatible and nothing is trained again."""
+    data_path, study_path = tmp_path / "cal.json", tmp_path / "fitted.toml"
+    code, out, err = run_cli(["calibrate", grid, "--check-protocol", "--write-data", data_path,
+                              "--write-study", study_path, "--seeds", 5], capsys)
+    assert code == 0, err
+    data = json.loads(data_path.read_text())
+    assert data["format"] == 1 and data["cap"] == {"chosen": None, "lakes": {}, "check": [],
+                                                   "cap_limit": 100000}
+    assert {c["algorithm"] for c in data["choices"]} == set(ALGORITHMS)
+    assert data["not_comparable"] == []
+    assert all(p["compatible_settings"] == 3 for p in data["protocol"])
+    assert len(data["grid"]) == 3 * 3 * 3  # algorithms × settings × environments
+    head = data["headline"]
+    assert head["baseline"]["low"] <= head["baseline"]["median"] <= head["baseline"]["high"] \
+        <= head["ceiling"] <= head["informative"]
+    from frozenlab.study.config import read_study
+
+    fitted = read_study(study_path)
+    assert fitted.seeds == (3, 4, 5, 6, 7)
+    assert set(fitted.seeds).isdisjoint(results["seed"])
+    code, out, err = run_cli(["calibrate", grid, "--workers", -1], capsys)
+    assert code == 2 and "--workers -1: expected a number of processes" in one_line_error(err)

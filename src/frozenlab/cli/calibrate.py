@@ -86,7 +86,8 @@ def calibrate(
     from ..study_dir import load_finished_results
 
     if workers < 0:
-        raise CLIError(f"--workers {workers}: expected a number of processes >= 1", 2)
+        raise CLIError(f"--workers {workers}: expected a number of processes >= 1 (0: all "
+                       "cores)", 2)
     if write_study is not None:
         _check_write_options(seeds, name, traces, random_lakes)
     for option, path in (("--write-data", write_data), ("--write-study", write_study)):
