@@ -63,6 +63,7 @@ from .study_dir import load_finished_results
 
 __all__ = [
     "FIT_COLUMNS",
+    "VALUE_KEYS",
     "SCORE",
     "Grid",
     "Choice",
@@ -91,6 +92,9 @@ LABELS = {"ratio_reaching": "ratio of reaching", "ratio_falling": "ratio of fall
 #: The target numbers the score sums (per environment); falling is reaching's complement.
 FIT_COLUMNS = ("ratio_reaching", "episodes_to_stable", "final_path_length")
 
+#: What a grid keeps per setting, environment and seed: the target's columns and the cut share.
+VALUE_KEYS = (*COLUMNS, "ratio_cut")
+
 #: The score's definition, as printed and as ``--json``'s ``"score"``.
 SCORE: dict[str, Any] = {
     "definition": (
@@ -108,9 +112,10 @@ SCORE: dict[str, Any] = {
 
 # --------------------------------------------------------------------------- our side
 def our_values(rows, key: str) -> np.ndarray:
-    """Our per-seed values that a target's ``key`` (one of :data:`COLUMNS`) is compared with,
-    for the runs ``rows`` (a DataFrame, a row a seed): NaN where a seed has none (never).
-    ``ratio_falling`` is falling + cut (see the module docstring)."""
+    """Our per-seed values of ``key`` (one of :data:`VALUE_KEYS`: what a target's number is
+    compared with, and the cut share) for the runs ``rows`` (a DataFrame, a row a seed): NaN
+    where a seed has none (never). ``ratio_falling`` is falling + cut (see the module
+    docstring); ``ratio_cut`` is 0 for results without a cut column."""
     import pandas as pd
 
     def column(name: str) -> np.ndarray:
@@ -119,6 +124,8 @@ def our_values(rows, key: str) -> np.ndarray:
                              "frozenlab: run it again to calibrate on it)")
         return pd.to_numeric(rows[name], errors="coerce").to_numpy(dtype=float)
 
+    if key == "ratio_cut":
+        return _cut(rows)
     if key == "ratio_falling":  # results without a cut column cut nothing
         return column("ratio_falling") + _cut(rows)
     return column(key)
@@ -176,7 +183,7 @@ def _grid(part, lake: str, alg: str, envs: list[str], rows: dict[str, Row],
     part = part[part["environment"].isin(envs)]
     seeds = sorted(int(s) for s in _ordered(part["seed"]))
     settings, arrays, incomplete = [], [], 0
-    keys = (*COLUMNS, "ratio_cut")
+    keys = VALUE_KEYS
     groups = {k: g for k, g in part.groupby(["setting", "environment"], sort=False)}
     for setting in _ordered(part["setting"]):
         block = np.full((len(keys), len(envs), len(seeds)), math.nan)
@@ -188,7 +195,7 @@ def _grid(part, lake: str, alg: str, envs: list[str], rows: dict[str, Row],
                 break
             g = g.sort_values("seed")
             for k, key in enumerate(keys):
-                block[k, e] = our_values(g, key) if key != "ratio_cut" else _cut(g)
+                block[k, e] = our_values(g, key)
         if not complete:
             incomplete += 1
             continue

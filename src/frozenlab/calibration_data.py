@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from .calibrate import COLUMNS, SCORE, Calibration, Target, build_grids, calibrate
+from .calibrate import SCORE, VALUE_KEYS, Calibration, Target, build_grids, calibrate
 from .calibration_checks import headline, identification, leave_one_out
 from .calibration_protocol import (
     CHECK_CAP,
@@ -122,7 +122,7 @@ def calibration_data(results, study: dict, target: Target, *, check: bool = Fals
         "grid": [{"lake": g.lake, "algorithm": g.algorithm, "setting": setting,
                   "environment": env, "compatible": bool(g.compatible[s]),
                   "runs": {key: [_round(v) for v in g.values[key][s, e]]
-                           for key in (*COLUMNS, "ratio_cut")}}
+                           for key in VALUE_KEYS}}
                  for g in grids for s, setting in enumerate(g.settings)
                  for e, env in enumerate(g.environments)],
     }

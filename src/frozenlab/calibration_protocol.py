@@ -44,7 +44,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .calibrate import COLUMNS, Grid, our_values, setting_scores
+from .calibrate import COLUMNS, VALUE_KEYS, Grid, our_values, setting_scores
 
 __all__ = ["CHECK_CAP", "MAX_CUT", "SCREEN", "CANDIDATES", "CAP_LIMIT", "screen",
            "check_protocol", "cap_check", "protocol_of"]
@@ -112,17 +112,11 @@ def _train(configs: list[dict], workers: int):
 
 
 def _block(grid: Grid, frame) -> dict[str, np.ndarray]:
-    """Per key of :data:`COLUMNS` (and ratio_cut), an (environments, seeds) array of ``frame``'s
-    runs, ordered as the grid's."""
-    out: dict[str, np.ndarray] = {}
-    for key in (*COLUMNS, "ratio_cut"):
-        arr = np.full((len(grid.environments), len(grid.seeds)), math.nan)
-        for e, env in enumerate(grid.environments):
-            g = frame[frame["environment"] == env].sort_values("seed")
-            arr[e] = (our_values(g, key) if key != "ratio_cut"
-                      else g["ratio_cut"].to_numpy(dtype=float))
-        out[key] = arr
-    return out
+    """Per key of :data:`~frozenlab.calibrate.VALUE_KEYS`, an (environments, seeds) array of
+    ``frame``'s runs, ordered as the grid's (:func:`~frozenlab.calibrate.our_values`)."""
+    by_env = [frame[frame["environment"] == env].sort_values("seed")
+              for env in grid.environments]
+    return {key: np.stack([our_values(g, key) for g in by_env]) for key in VALUE_KEYS}
 
 
 def check_protocol(study: dict, grid: Grid, workers: int = 1, say: Say = _stderr) -> dict:
