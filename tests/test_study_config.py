@@ -97,8 +97,9 @@ def test_grid_counts_and_order():
     assert [c["lake"] for c in s.cells[:5]] == ["4x4"] * 5
     assert s.cells[3]["rewards"] == [5.0, -2.0, -0.1] and s.cells[3]["slip"] == 0.2
     assert s.cells[0]["max_steps"] == 100 and s.cells[5]["max_steps"] == 200  # train()'s default
-    # a stochastic lake gets train()'s default check interval, resolved
-    assert s.cells[1]["check_every"] == 1 and s.cells[0]["check_every"] == 1
+    # a stochastic lake gets train()'s default check, null (the checks' budget), a
+    # deterministic one its check after every episode, 1
+    assert s.cells[1]["check_every"] is None and s.cells[0]["check_every"] == 1
 
 
 def test_reward_triple_is_one_scheme_not_a_grid():

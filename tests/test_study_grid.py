@@ -65,7 +65,10 @@ GOLDEN = {
     "ok_rows_map.toml": ("62e965e836239e1a", "22cec71c08dc50cc", 1),
     "ok_schedules.toml": ("01a929e1a0da3f66", "28dbb9a226325be7", 1),
     "ok_seed_list.toml": ("19bb6ddc51a38a3a", "50152039497d488a", 3),
-    "ok_slippery.toml": ("ef044752b92890fd", "44d13eff86c7e8f3", 2),
+    # its slippery run: check_every null (the exact check's budget, issue 19) where it was 1,
+    # a new id (its deterministic run keeps its id, 9762012ca92465c8): a directory holding
+    # the old run, checked by the old iteration, is refused rather than mixed with new runs
+    "ok_slippery.toml": ("c91fc39235102bba", "73fbb2bfcbac2a56", 2),
     "ok_top_level_lake_table.toml": ("b25116e45082c2e8", "626ad7cc9ac016d8", 1),
 }
 

@@ -3,6 +3,11 @@
 Python does the bookkeeping (resolve the environment, validate and encode the schedules, seed the
 generator through ``numpy.random.SeedSequence``, allocate the trace); one compiled kernel does the
 work and fills the trace; :class:`TrainingResult` reads it.
+
+The kernel runs in calls of about :attr:`Chunking.seconds` each (:data:`CHUNKING`), each going on
+where the last stopped, with the same bits as one call: between calls ``train()`` reports
+progress (its ``progress`` callback) and Python sees a Ctrl-C, which propagates as an ordinary
+``KeyboardInterrupt``.
 """
 
 from __future__ import annotations
@@ -11,6 +16,7 @@ import json
 import math
 import os
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -30,12 +36,63 @@ from .schedules import Schedule
 from .step_limit import StepLimit, check_step_limit, default_max_steps
 from .validate import check_finite, check_int, check_unit
 
-__all__ = ["train", "TrainingResult", "TRACE_BYTES_PER_EPISODE"]
+__all__ = ["train", "TrainingResult", "TRACE_BYTES_PER_EPISODE", "Chunking", "CHUNKING"]
 
 #: Bytes the trace keeps per episode: outcome (int8) + length (int32) + return (float32) +
 #: greedy path length (int32). Stochastic models add 4 (greedy success, float32); a visit-count
 #: α adds 4 (mean α of the episode, float32). ε and α of a schedule are recomputed, not stored.
 TRACE_BYTES_PER_EPISODE = 1 + 4 + 4 + 4
+
+
+@dataclass(frozen=True)
+class Chunking:
+    """How ``train()`` cuts a run into kernel calls. A call stops after the episode at which
+    it has done its work (units: an episode's moves plus one, and an exact greedy check's
+    :attr:`~frozenlab.algorithms.arguments.Books.solve_units`), or at ``episodes`` episodes if
+    that is set. The first call may do ``first_work``; each later one as much as the last call
+    did in ``seconds`` (between ``min_work`` and ``max_work``), so a call takes about
+    ``seconds`` whatever the learner, lake and machine. A run whose work fits in the first
+    call is one call. The results do not depend on any of this (tests/test_train_chunks.py)."""
+
+    seconds: float = 0.1
+    first_work: int = 1 << 20  # about 10-50 ms of a kernel
+    min_work: int = 1 << 12
+    max_work: int = 1 << 32
+    episodes: int | None = None
+
+
+#: The chunking of every ``train()`` call.
+CHUNKING = Chunking()
+
+
+def _run_chunks(run, algorithm: str, kernel_env, params, q, rng, books, work,
+                progress: Callable[[int, int], object] | None) -> float:
+    """Run the kernel over all of ``params.episodes`` in calls cut by :data:`CHUNKING`, calling
+    ``progress(episodes done, episodes)`` before the first and after each; return the seconds
+    spent in the calls."""
+    chunking = CHUNKING
+    total = params.episodes
+    state = books.run  # (next episode, work this call may still do), read by the kernel
+    state[0] = 0
+    budget = chunking.first_work
+    seconds = 0.0
+    if progress is not None:
+        progress(0, total)
+    while state[0] < total:
+        stop = total if chunking.episodes is None else min(total, int(state[0]) +
+                                                           chunking.episodes)
+        state[1] = budget
+        t0 = time.perf_counter()
+        run(algorithm, kernel_env, params._replace(episodes=stop), q, rng, books, work)
+        dt = time.perf_counter() - t0
+        seconds += dt
+        if progress is not None:
+            progress(int(state[0]), total)
+        done = budget - int(state[1])
+        if dt > 0:
+            budget = min(chunking.max_work, max(chunking.min_work,
+                                                int(done / dt * chunking.seconds)))
+    return seconds
 
 
 def _own_step_cap(env, env_limit: int | None) -> int | None:
@@ -66,6 +123,7 @@ def train(
     first_visit: bool = True,
     learn_truncated: bool = True,
     check_every: int | None = None,
+    progress: Callable[[int, int], object] | None = None,
 ) -> TrainingResult:
     """Train one learner and return its :class:`TrainingResult`.
 
@@ -102,8 +160,28 @@ def train(
         first_visit: MC only; False gives every-visit MC.
         learn_truncated: MC only; whether episodes cut by the step limit (or the cap) are
             learned from.
-        check_every: on stochastic models, compute the greedy policy's exact success
-            probability every this many episodes (default: 1000 checks per run).
+        check_every: on stochastic models, when the greedy policy's exact success probability
+            (the trace's ``greedy_success``) is computed, by a direct solve of the policy's
+            Markov chain. It is computed only after an episode in which the greedy policy
+            changed: the value of an unchanged policy is unchanged, so carrying it forward is
+            exact. With the default (None), after every such episode as long as the checks so
+            far have cost at most a quarter of the learning's work (in a cost model:
+            :func:`frozenlab.algorithms.arguments.solve_units`), and after the last episode;
+            so the checks take at most about a fifth of the run. Where the policy changes
+            faster than that, a changed policy waits for its check, at most about
+            ``4 · solve_units`` units of work (moves + 1 per episode) after the last check:
+            548 on a 4x4 lake, 1,888 on 8x8, 3,728 on 10x10; meanwhile the trace holds the
+            last checked value, and ``episodes_to_correct`` (``first_correct``,
+            ``correct_late``) may be off by the episodes of that wait (docs/design.md, "The
+            greedy check on a stochastic lake"). An integer k: at episodes 0, k, 2k, ...
+            (0-based) and the last, when the policy changed, whatever the cost (k = 1: exact
+            after every episode); ``greedy_checks`` on the result counts the checks.
+            Deterministic models walk the greedy path after every episode, whatever this is.
+        progress: called as ``progress(episodes_done, episodes)`` when the learning starts
+            (0 done) and after each part of the run (about every 0.1 s, :data:`CHUNKING`),
+            for a progress bar (a :class:`frozenlab.progress.Progress` is such a function).
+            A ``KeyboardInterrupt`` (Ctrl-C) stops ``train()`` within about that time and
+            propagates as usual.
     """
     algorithm = canonical(algorithm)
     episodes = check_int("episodes", episodes, 1)
@@ -133,8 +211,12 @@ def train(
     q_init = check_finite("q_init", defaults["q_init"] if q_init is None else q_init)
     deterministic = model.is_deterministic
     if check_every is None:
-        check_every = 1 if deterministic else max(1, episodes // 1000)
-    check_every = check_int("check_every", check_every, 1)
+        check_every = 1 if deterministic else None  # None: as the credit allows
+    else:
+        check_every = check_int("check_every", check_every, 1)
+    if progress is not None and not callable(progress):
+        raise TypeError(f"progress: expected a function of (episodes done, episodes), got "
+                        f"{progress!r}")
 
     S, A = model.n_states, model.n_actions
     Q = np.zeros((S, A))
@@ -144,17 +226,15 @@ def train(
         st[0] = np.uint64(1)
     kernel_env, params, books, work = prepare(
         algorithm, model, Q, episodes=episodes, cut_length=cut_length, gamma=gamma,
-        epsilon=eps_s, alpha=alpha_s, check_every=check_every, first_visit=first_visit,
-        learn_truncated=learn_truncated)
+        epsilon=eps_s, alpha=alpha_s, check_every=0 if check_every is None else check_every,
+        first_visit=first_visit, learn_truncated=learn_truncated)
     # numba comes with the kernels, here and not with the package (docs/design.md).
     from .algorithms.kernels import run
 
     # A call with zero episodes loads (or compiles) the kernel for these argument types, so the
-    # timed call below measures learning only.
-    for n_episodes in (0, episodes):
-        t0 = time.perf_counter()
-        run(algorithm, kernel_env, params._replace(episodes=n_episodes), Q, st, books, work)
-    elapsed = time.perf_counter() - t0
+    # timed calls below measure learning only.
+    run(algorithm, kernel_env, params._replace(episodes=0), Q, st, books, work)
+    elapsed = _run_chunks(run, algorithm, kernel_env, params, Q, st, books, work, progress)
     if algorithm == "double_q":
         Q = Q / 2  # (Q1 + Q2) / 2
     trace = books.trace
@@ -174,6 +254,7 @@ def train(
         returns=trace.ret, greedy_lengths=trace.greedy_length,
         greedy_success=trace.greedy_success if trace.greedy_success.size else None,
         alpha_means=trace.alpha_mean if trace.alpha_mean.size else None, elapsed=elapsed,
+        greedy_checks=None if deterministic else int(books.check[2]),
     )
 
 
@@ -187,7 +268,9 @@ class TrainingResult:
     ``lengths`` (moves), ``returns`` (undiscounted), ``greedy_lengths`` (moves the greedy policy
     after this episode takes to the goal, -1 if it does not get there; deterministic models),
     ``greedy_success`` (its exact success probability; stochastic models, else None),
-    ``epsilons`` and ``alphas`` (the values used).
+    ``epsilons`` and ``alphas`` (the values used). ``greedy_checks``: on a stochastic model, how
+    many times that probability was computed (after the other episodes it is carried forward,
+    see ``train()``'s ``check_every``); None on a deterministic one.
     """
 
     config: dict
@@ -200,6 +283,7 @@ class TrainingResult:
     greedy_success: np.ndarray | None = None
     alpha_means: np.ndarray | None = None
     elapsed: float = math.nan
+    greedy_checks: int | None = None
     _summary: dict | None = field(default=None, repr=False)
 
     # ----------------------------------------------------------------- views
@@ -343,7 +427,7 @@ class TrainingResult:
         if self.alpha_means is not None:
             arrays["alpha_means"] = self.alpha_means
         meta = {"format": "frozenlab.TrainingResult/1", "config": self.config,
-                "elapsed": self.elapsed,
+                "elapsed": self.elapsed, "greedy_checks": self.greedy_checks,
                 "model": {"name": self.model.name, "rewards": self.model.rewards,
                           "actions": self.model.actions, "slip": self.model.slip,
                           "shape": self.model.shape,
@@ -385,4 +469,5 @@ class TrainingResult:
                    outcomes=arrays["outcomes"], lengths=arrays["lengths"],
                    returns=arrays["returns"], greedy_lengths=arrays["greedy_lengths"],
                    greedy_success=arrays.get("greedy_success"),
-                   alpha_means=arrays.get("alpha_means"), elapsed=meta.get("elapsed", math.nan))
+                   alpha_means=arrays.get("alpha_means"), elapsed=meta.get("elapsed", math.nan),
+                   greedy_checks=meta.get("greedy_checks"))

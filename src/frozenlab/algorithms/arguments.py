@@ -8,7 +8,8 @@ Every kernel has one signature, ``kernel(env, params, q, rng, books, work)``:
 - ``q``: the (S, A) float64 table, learned in place;
 - ``rng``: the four uint64 words of the xoshiro256** generator, advanced in place;
 - ``books`` (:class:`Books`): the bookkeeping outside the learner's box: the :class:`Trace` it
-  writes (one entry per episode), the running episode's tallies and the greedy checks' state;
+  writes (one entry per episode), the running episode's tallies, the greedy checks' state and
+  the call's own range (:attr:`Books.run`: the episode it starts at, the work it may do);
 - ``work`` (:class:`Work`): what the box itself keeps: visit counts (for α = 1/n), Double Q's
   two tables, Monte Carlo's episode buffers.
 
@@ -17,6 +18,13 @@ reference counting): numba compiles a field access to a load, so a kernel reads 
 or ``books.trace.length[ep]`` at the speed of a positional argument. Fields a learner does not
 use hold empty arrays. :func:`prepare` builds all four for a run; :func:`.kernels.run` calls the
 kernel. This module imports no numba: the package imports it without compiling anything.
+
+A run may be cut into several calls (``training.train()`` does, so that it can report progress
+and be interrupted): everything a kernel carries from one episode to the next is in ``q``,
+``rng``, ``books`` and ``work``, so calls that continue where the last one stopped give the
+bits of one call. A call runs episodes ``books.run[0]`` up to ``params.episodes`` and stops
+early, after a whole episode, once it has done ``books.run[1]`` units of work (an episode's
+moves plus one; an exact greedy check, :attr:`Books.solve_units`).
 """
 
 from __future__ import annotations
@@ -25,10 +33,11 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..model import TabularModel
+from ..model import CONTINUE, TabularModel
 from ..schedules import Schedule
 
-__all__ = ["Env", "Params", "Trace", "Books", "Work", "TARGET_MAX", "TARGET_EXPECTED", "prepare"]
+__all__ = ["Env", "Params", "Trace", "Books", "Work", "TARGET_MAX", "TARGET_EXPECTED", "prepare",
+           "band_width", "solve_units", "CHECK_FIXED_UNITS", "OPS_PER_UNIT"]
 
 #: TD control targets (``Params.target``): Q-learning's max over valid actions, or Expected
 #: SARSA's expectation under the ε-greedy policy.
@@ -83,12 +92,25 @@ class Books(NamedTuple):
     trace: Trace
     tally: np.ndarray  # float64 (3,): the running episode's undiscounted return, and (for a
     # visit-count α) the sum of its updates' α and their number
+    run: np.ndarray  # int64 (2,): the next episode to run, and the work units this call may
+    # still do (books.end_episode); the caller sets both before a call
     walk: np.ndarray  # int64 (2,): the tag base of the last greedy walk, and 1 while an update
     # since then may have changed it (books.check_greedy)
-    path_tag: np.ndarray  # int64 (S,): tags of the greedy walks (books.greedy_path_length)
-    x: np.ndarray  # float64 (S,): success-probability iterates
-    y: np.ndarray
-    check_every: int  # stochastic models: exact greedy success every this many episodes
+    path_tag: np.ndarray  # int64 (S,): tags of the greedy walks (books.greedy_path_length); on
+    # a stochastic model, the greedy action of every state when it was last compared
+    check: np.ndarray  # int64 (3,), stochastic models: 1 while the greedy policy may differ from
+    # the one last checked exactly, the checks' credit in work units, and the number of exact
+    # checks made (books.check_greedy)
+    x: np.ndarray  # float64 (S,): the exact check's right-hand side, then its solution
+    band: np.ndarray  # float64 (S·(2·band_width + 1),): the exact check's banded matrix
+    reach: np.ndarray  # int64 (S,): 1 where the greedy policy can reach the goal
+    rev_start: np.ndarray  # int64 (S + 1,): the greedy policy's moves, by target state
+    rev_from: np.ndarray  # int64 (S·K,)
+    queue: np.ndarray  # int64 (S,)
+    band_width: int  # the largest |s' − s| of a move that does not end the episode
+    solve_units: int  # work units of one exact check
+    check_every: int  # stochastic models: check at episodes 0, k, 2k, ... (k >= 1), or when the
+    # credit allows (0, the default: books.check_greedy)
 
 
 class Work(NamedTuple):
@@ -109,6 +131,39 @@ def _encode(schedule: Schedule) -> tuple:
     return int(kind), float(a), float(b), float(c)
 
 
+def band_width(model: TabularModel) -> int:
+    """The largest distance |s' − s| between a state and a state its moves may lead to without
+    ending the episode: the half-width of the band in which the exact check's matrix lies
+    (the number of columns of a lake, whose states are numbered row by row)."""
+    moves = (model.prob > 0) & (model.outcome == CONTINUE)
+    if not moves.any():
+        return 0
+    s = np.broadcast_to(np.arange(model.n_states)[:, None, None], moves.shape)
+    return int(np.abs(model.next_state[moves] - s[moves]).max())
+
+
+def solve_units(n_states: int, width: int, n_outcomes: int) -> int:
+    """The work units of one exact greedy check on a model of ``n_states`` states, band
+    half-width ``width`` and ``n_outcomes`` outcome slots: :data:`CHECK_FIXED_UNITS`, and the
+    elimination's S·w² multiply-adds and the assembly's S·(2w + 1 + 4K) steps at
+    :data:`OPS_PER_UNIT` of them a unit (a unit is about one environment step of a kernel)."""
+    ops = n_states * (width * width + 2 * width + 1 + 4 * n_outcomes)
+    return CHECK_FIXED_UNITS + -(-ops // OPS_PER_UNIT)
+
+
+#: The calibration of :func:`solve_units`, from the time a check adds to the episode after
+#: which it is made, in a run (``benchmarks/bench_slippery.py --price``: a check every 100
+#: episodes, whose code and data the learning between two checks has pushed out of the
+#: processor's caches and branch predictor, so that it costs several times what checks in a
+#: loop do): about 6 µs on the 4x4 lake with slip 0.2, 15-19 µs on a random 8x8 lake, 17-35 µs
+#: on 10x10 and 46-56 µs on 16x16, where an environment step took 50-100 ns. A fixed part, and
+#: a part that grows more slowly than S·w² (much of the band stays zero): the units below are
+#: at least the measured price on each of these lakes (137, 472, 932 and 4916 units), and
+#: about twice it on the small ones, so the budget of :data:`.books.CHECK_COST_RATIO` holds.
+CHECK_FIXED_UNITS = 100
+OPS_PER_UNIT = 16
+
+
 def prepare(algorithm: str, model: TabularModel, q: np.ndarray, *, episodes: int, cut_length: int,
             gamma: float, epsilon: Schedule, alpha: Schedule, check_every: int,
             first_visit: bool = True, learn_truncated: bool = True
@@ -116,7 +171,10 @@ def prepare(algorithm: str, model: TabularModel, q: np.ndarray, *, episodes: int
     """The kernel arguments of one run of ``algorithm`` (a canonical name) on ``model``, with
     ``q`` the initial table (Double Q splits it into two halves). The books start the greedy
     checks afresh (no walk yet: the first check walks); a kernel call continues them, so the
-    same arguments may be passed to several calls (``train()`` first calls with no episode)."""
+    same arguments may be passed to several calls (``train()`` first calls with no episode,
+    then runs the episodes in calls of bounded work). ``books.run`` starts at episode 0 with no
+    bound on the work. ``check_every`` 0 lets the credit decide when a stochastic model's
+    greedy policy is checked exactly (:func:`.books.check_greedy`)."""
     S, A, K = model.n_states, model.n_actions, model.max_outcomes
     next_state, cum_prob, reward, outcome, _n_outcomes, valid, start_cum = model.kernel_arrays
     env = Env(next_state=next_state, cum_prob=cum_prob, reward=reward, outcome=outcome,
@@ -136,8 +194,18 @@ def prepare(algorithm: str, model: TabularModel, q: np.ndarray, *, episodes: int
         greedy_success=np.zeros(episodes if stochastic else 0, dtype=np.float32),
         alpha_mean=np.zeros(episodes if alpha.kind == "visit_count" else 0, dtype=np.float32),
     )
-    books = Books(trace=trace, tally=np.zeros(3), walk=np.array([0, 1], dtype=np.int64),
-                  path_tag=np.zeros(S, dtype=np.int64), x=np.zeros(S), y=np.zeros(S),
+    width = band_width(model) if stochastic else 0
+    n_exact = S if stochastic else 0  # the exact check's arrays, on stochastic models only
+    books = Books(trace=trace, tally=np.zeros(3),
+                  run=np.array([0, np.iinfo(np.int64).max], dtype=np.int64),
+                  walk=np.array([0, 1], dtype=np.int64), path_tag=np.zeros(S, dtype=np.int64),
+                  check=np.array([1, 0, 0], dtype=np.int64), x=np.zeros(n_exact),
+                  band=np.zeros(n_exact * (2 * width + 1)),
+                  reach=np.zeros(n_exact, dtype=np.int64),
+                  rev_start=np.zeros(n_exact + 1 if stochastic else 0, dtype=np.int64),
+                  rev_from=np.zeros(n_exact * K, dtype=np.int64),
+                  queue=np.zeros(n_exact, dtype=np.int64), band_width=width,
+                  solve_units=solve_units(S, width, K) if stochastic else 0,
                   check_every=check_every)
     double = algorithm == "double_q"
     mc = algorithm == "mc"

@@ -25,7 +25,15 @@ import numpy as np
 from numba import njit
 
 from ..model import CONTINUE
-from .books import begin_episode, check_greedy, note_reward, note_update, record_episode, step_size
+from .books import (
+    begin_episode,
+    check_greedy,
+    end_episode,
+    note_reward,
+    note_update,
+    record_episode,
+    step_size,
+)
 from .core import env_step, epsilon_greedy, reset_state, rng_below, rng_next, rng_uniform
 from .exact_product import bits, mul_exact
 from .jit import HELPER, KERNEL
@@ -74,13 +82,14 @@ def bootstrap_value(QL, QO, s, env, st):
 
 @njit(**KERNEL)
 def double_q_kernel(env, params, Q, st, books, work):
-    """Train ``work.q1``, ``work.q2`` and ``Q = q1 + q2`` in place for ``params.episodes``
-    episodes of Double Q-learning; see :mod:`.arguments` for the arguments."""
+    """Train ``work.q1``, ``work.q2`` and ``Q = q1 + q2`` in place, episodes ``books.run[0]``
+    to ``params.episodes`` (or until the call's work is done), of Double Q-learning; see
+    :mod:`.arguments` for the arguments."""
     gamma = params.gamma
     Q1, Q2, visits = work.q1, work.q2, work.visits
     nA = env.n_actions
     nSA = Q.shape[0] * nA
-    for ep in range(params.episodes):
+    for ep in range(books.run[0], params.episodes):
         epsilon, alpha_ep = begin_episode(books, params, ep)
         S = reset_state(env, st)
         end = CONTINUE
@@ -118,3 +127,5 @@ def double_q_kernel(env, params, Q, st, books, work):
             S = S2
         record_episode(books, ep, end, T)
         check_greedy(books, ep, Q, env)
+        if end_episode(books, ep, T):
+            return

@@ -25,19 +25,31 @@ from __future__ import annotations
 from numba import njit
 
 from ..model import CONTINUE
-from .books import begin_episode, check_greedy, note_reward, record_episode, step_size
+from .books import (
+    begin_episode,
+    check_greedy,
+    end_episode,
+    note_reward,
+    note_update,
+    record_episode,
+    step_size,
+)
 from .core import env_step, epsilon_greedy, reset_state
 from .jit import KERNEL
 
 
 @njit(**KERNEL)
 def mc_kernel(env, params, Q, st, books, work):
-    """Train ``Q`` in place for ``params.episodes`` episodes of Monte Carlo control (first-visit
-    unless ``params.first_visit`` is false); see :mod:`.arguments` for the arguments."""
+    """Train ``Q`` in place, episodes ``books.run[0]`` to ``params.episodes`` (or until the
+    call's work is done), of Monte Carlo control (first-visit unless ``params.first_visit`` is
+    false); see :mod:`.arguments` for the arguments."""
     gamma, nA = params.gamma, env.n_actions
+    # On a stochastic model the exact greedy check is made only when the greedy policy may
+    # have changed, which note_update tells after each update.
+    stochastic = books.trace.greedy_success.shape[0] > 0
     ep_states, ep_actions, ep_rewards = work.ep_states, work.ep_actions, work.ep_rewards
     first_time = work.first_time
-    for ep in range(params.episodes):
+    for ep in range(books.run[0], params.episodes):
         epsilon, alpha_ep = begin_episode(books, params, ep)
         # ---- generate one episode with the current ε-greedy policy
         S = reset_state(env, st)
@@ -70,13 +82,18 @@ def mc_kernel(env, params, Q, st, books, work):
                     continue  # (S_t, A_t) also occurs earlier: not its first visit
                 alpha = step_size(books, params, alpha_ep, work.visits, idx)
                 s, a = ep_states[t], ep_actions[t]
-                Q[s, a] += alpha * (G - Q[s, a])
+                q_old = Q[s, a]
+                Q[s, a] = q_old + alpha * (G - q_old)
+                if stochastic:
+                    note_update(books, Q, env, s, a, q_old)
         # reset the first-visit marks of this episode only: O(T), not O(states × actions)
         for t in range(T):
             first_time[ep_states[t] * nA + ep_actions[t]] = -1
         record_episode(books, ep, end, T)
-        # The greedy walk is recomputed after every episode (``rewalk``): checking each update of
-        # the backward pass with ``note_update``, as Q-learning does, was measured to cost about
-        # what the recomputations it saves cost (slightly more with the default
-        # hyperparameters), so MC keeps the plain recomputation.
+        # On a deterministic model the greedy walk is recomputed after every episode
+        # (``rewalk``): checking each update of the backward pass with ``note_update``, as
+        # Q-learning does, was measured to cost about what the recomputations it saves cost
+        # (slightly more with the default hyperparameters), so MC keeps the plain recomputation.
         check_greedy(books, ep, Q, env, rewalk=True)
+        if end_episode(books, ep, T):
+            return

@@ -19,17 +19,28 @@ from __future__ import annotations
 from numba import njit
 
 from ..model import CONTINUE
-from .books import begin_episode, check_greedy, note_reward, record_episode, step_size
+from .books import (
+    begin_episode,
+    check_greedy,
+    end_episode,
+    note_reward,
+    note_update,
+    record_episode,
+    step_size,
+)
 from .core import env_step, epsilon_greedy, reset_state
 from .jit import KERNEL
 
 
 @njit(**KERNEL)
 def sarsa_kernel(env, params, Q, st, books, work):
-    """Train ``Q`` in place for ``params.episodes`` episodes of SARSA; see :mod:`.arguments` for
-    the arguments."""
+    """Train ``Q`` in place, episodes ``books.run[0]`` to ``params.episodes`` (or until the
+    call's work is done), of SARSA; see :mod:`.arguments` for the arguments."""
     gamma = params.gamma
-    for ep in range(params.episodes):
+    # On a stochastic model the exact greedy check is made only when the greedy policy may
+    # have changed, which note_update tells after each update.
+    stochastic = books.trace.greedy_success.shape[0] > 0
+    for ep in range(books.run[0], params.episodes):
         epsilon, alpha_ep = begin_episode(books, params, ep)
         S = reset_state(env, st)
         A = epsilon_greedy(Q, S, env, epsilon, st)
@@ -42,16 +53,25 @@ def sarsa_kernel(env, params, Q, st, books, work):
             alpha = step_size(books, params, alpha_ep, work.visits, S * env.n_actions + A)
             if o != CONTINUE:
                 # Terminal: Q(terminal, ·) = 0, so the target is R alone; no A' is drawn.
-                Q[S, A] += alpha * (R - Q[S, A])
+                q_old = Q[S, A]
+                Q[S, A] = q_old + alpha * (R - q_old)
+                if stochastic:
+                    note_update(books, Q, env, S, A, q_old)
                 end = o
                 break
             # A' is drawn now and executed in the next iteration (A ← A'). When the episode is
             # about to be cut we still bootstrap from Q(S', A'): the cut is not a terminal state.
             A2 = epsilon_greedy(Q, S2, env, epsilon, st)
-            Q[S, A] += alpha * (R + gamma * Q[S2, A2] - Q[S, A])
+            q_old = Q[S, A]
+            Q[S, A] = q_old + alpha * (R + gamma * Q[S2, A2] - q_old)
+            if stochastic:
+                note_update(books, Q, env, S, A, q_old)
             S, A = S2, A2
         record_episode(books, ep, end, T)
-        # The greedy walk is recomputed after every episode (``rewalk``): checking each update
-        # with ``note_update``, as Q-learning does, was measured to cost SARSA more than the
-        # recomputations it saves (about 5 % slower on both built-in lakes).
+        # On a deterministic model the greedy walk is recomputed after every episode
+        # (``rewalk``): checking each update with ``note_update``, as Q-learning does, was
+        # measured to cost SARSA more than the recomputations it saves (about 5 % slower on
+        # both built-in lakes).
         check_greedy(books, ep, Q, env, rewalk=True)
+        if end_episode(books, ep, T):
+            return

@@ -21,19 +21,27 @@ from numba import njit
 
 from ..model import CONTINUE
 from .arguments import TARGET_EXPECTED
-from .books import begin_episode, check_greedy, note_reward, note_update, record_episode, step_size
+from .books import (
+    begin_episode,
+    check_greedy,
+    end_episode,
+    note_reward,
+    note_update,
+    record_episode,
+    step_size,
+)
 from .core import env_step, epsilon_greedy, expected_value, max_valid, reset_state
 from .jit import KERNEL
 
 
 @njit(**KERNEL)
 def td_control_kernel(env, params, Q, st, books, work):
-    """Train ``Q`` in place for ``params.episodes`` episodes of Q-learning (``params.target ==
-    TARGET_MAX``) or Expected SARSA (``TARGET_EXPECTED``); see :mod:`.arguments` for the
-    arguments."""
+    """Train ``Q`` in place, episodes ``books.run[0]`` to ``params.episodes`` (or until the
+    call's work is done), of Q-learning (``params.target == TARGET_MAX``) or Expected SARSA
+    (``TARGET_EXPECTED``); see :mod:`.arguments` for the arguments."""
     gamma = params.gamma
     expected = params.target == TARGET_EXPECTED
-    for ep in range(params.episodes):
+    for ep in range(books.run[0], params.episodes):
         epsilon, alpha_ep = begin_episode(books, params, ep)
         S = reset_state(env, st)
         end = CONTINUE  # unless a terminal move ends it, the episode is cut
@@ -62,3 +70,5 @@ def td_control_kernel(env, params, Q, st, books, work):
             S = S2
         record_episode(books, ep, end, T)
         check_greedy(books, ep, Q, env)
+        if end_episode(books, ep, T):
+            return

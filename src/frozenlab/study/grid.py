@@ -281,8 +281,8 @@ def materialise(lakes, environments, algorithms, plans, deterministic):
                     cell = {"lake": lake["name"], "map": rows, "environment": env["name"],
                             "rewards": env["rewards"], "actions": env["actions"],
                             "slip": env["slip"], "algorithm": algorithm, SETTING: sid, **hyper}
-                    if cell["check_every"] is None:  # train()'s own default
-                        cell["check_every"] = 1 if det else max(1, cell["episodes"] // 1000)
+                    if cell["check_every"] is None and det:  # train()'s own default
+                        cell["check_every"] = 1  # (slippery: null, the checks' budget)
                     if cell["max_steps"] is None:  # no step limit: the cap is part of the run
                         cell["step_cap"] = step_cap_of(lake)
                     cells.append(cell)
