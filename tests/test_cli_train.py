@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import json
+import os
+import re
 
+import numpy as np
 import pytest
 
 from frozenlab import train
@@ -131,3 +134,218 @@ def test_monte_carlo_on_10x10_says_what_the_evidence_found(capsys):
     assert json.loads(out.out)["found_correct"] is False
     assert "Monte Carlo on the 10x10 lake found a correct policy in no seed" in out.err
     assert "try a TD learner (-a q-learning)" in out.err and len(out.err.splitlines()) == 1
+
+
+# --------------------------------------------------------------------------- slippery lakes
+def test_check_every_reaches_train(capsys):
+    args = ["train", "-a", "expected-sarsa", "-m", "4x4", "--slip", "0.2", "-n", "300",
+            "--seed", "2", "--json"]
+    for every in (None, 1, 25):
+        assert main(args + ([] if every is None else ["--check-every", str(every)])) == 0
+        printed = json.loads(capsys.readouterr().out)
+        direct = train("expected_sarsa", "4x4", episodes=300, seed=2, slip=0.2,
+                       check_every=every, **train_defaults("expected_sarsa", 300))
+        for key in ("episodes_to_correct", "correct_late", "first_correct", "ratio_reaching"):
+            assert printed[key] == direct.summary()[key], (every, key)
+    assert main(["train", "-n", "5", "--slip", "0.2", "--check-every", "0"]) == 1
+    assert "--check-every 0: expected an integer >= 1" in one_line_error(capsys.readouterr().err)
+
+
+def test_the_table_says_how_often_the_slippery_check_ran(capsys):
+    assert main(["train", "-a", "q-learning", "--slip", "0.2", "-n", "200", "--seed", "1"]) == 0
+    direct = train("q_learning", "4x4", episodes=200, seed=1, slip=0.2,
+                   **train_defaults("q_learning", 200))
+    text = " ".join(capsys.readouterr().out.split())
+    assert (f"success probability computed exactly after {direct.greedy_checks} episodes (as "
+            "the checks' budget allows") in text
+
+
+# --------------------------------------------------------------------------- learning curves
+def _moving(values: np.ndarray, window: int) -> np.ndarray:
+    """The trailing-window mean of each episode, by hand."""
+    return np.array([values[max(0, i - window + 1):i + 1].mean() for i in range(len(values))])
+
+
+@pytest.mark.parametrize("slip", [0.0, 0.2])
+def test_curves_are_written_as_the_png_of_the_runs_curves(tmp_path, capsys, slip):
+    from matplotlib.lines import Line2D
+    from PIL import Image
+
+    from frozenlab.curves import curves_data, curves_figure, curves_points
+
+    out = tmp_path / "curves.png"
+    assert main(["train", "-a", "sarsa", "-n", "500", "--seed", "3", "--slip", str(slip),
+                 "--curves", str(out), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["curves"] == str(out)
+    with Image.open(out) as image:
+        assert image.format == "PNG" and image.size == (990, 880)  # 9 x 8 inches at 110 dpi
+        image.verify()
+    direct = train("sarsa", "4x4", episodes=500, seed=3, slip=slip,
+                   **train_defaults("sarsa", 500))
+    data = curves_data(direct)
+    assert data["window"] == 100 and np.array_equal(curves_points(500), np.arange(500))
+    reached = (direct.outcomes == 1).astype(float)
+    fell = (direct.outcomes == 2).astype(float)
+    np.testing.assert_allclose(data["reaching"], _moving(reached, 100), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(data["falling"], _moving(fell, 100), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(data["length"], _moving(direct.lengths.astype(float), 100),
+                               rtol=0, atol=1e-9)
+    fig = curves_figure(direct)
+    ax_out, ax_len, ax_greedy = fig.axes[:3]
+    lines = {ax: [a for a in ax.get_children() if isinstance(a, Line2D) and len(a.get_xdata())
+                  == 500] for ax in (ax_out, ax_len, ax_greedy)}
+    np.testing.assert_array_equal(lines[ax_out][0].get_ydata(), data["reaching"])
+    np.testing.assert_array_equal(lines[ax_out][1].get_ydata(), data["falling"])
+    np.testing.assert_array_equal(lines[ax_len][0].get_ydata(), data["length"])
+    np.testing.assert_array_equal(lines[ax_out][0].get_xdata(), np.arange(1, 501))
+    greedy = lines[ax_greedy][0].get_ydata()
+    if slip:
+        np.testing.assert_array_equal(greedy, direct.greedy_success.astype(float))
+    else:
+        walk = direct.greedy_lengths.astype(float)
+        np.testing.assert_array_equal(greedy, np.where(walk >= 0, walk, np.nan))
+
+
+def test_a_long_run_is_drawn_at_some_hundred_points_with_a_wider_window():
+    from frozenlab.curves import curves_data, curves_points, curves_window
+
+    assert curves_window(50) == 50 and curves_window(20_000) == 100
+    assert curves_window(1_000_000) == 5000
+    at = curves_points(100_000)
+    assert at[0] == 0 and at[-1] == 99_999 and 550 <= len(at) <= 600
+    result = train("q_learning", "4x4", episodes=30_000, seed=0)
+    data = curves_data(result)
+    reached = (result.outcomes == 1).astype(float)
+    k = int(curves_points(30_000)[300])
+    assert data["episode"][300] == k + 1
+    assert data["reaching"][300] == pytest.approx(reached[k - 149:k + 1].mean(), abs=1e-12)
+
+
+@pytest.mark.parametrize("path,needle", [
+    ("curves.svg", "--curves: expected a .png file name, got"),
+    ("missing/curves.png", "--curves: folder"),
+])
+def test_bad_curves_paths_are_refused_before_the_run(tmp_path, capsys, path, needle):
+    assert main(["train", "-n", "5", "--curves", str(tmp_path / path)]) == 1
+    assert needle in one_line_error(capsys.readouterr().err)
+    assert not any(tmp_path.iterdir())
+
+
+# --------------------------------------------------------------------------- long runs
+#: The run of issue 19 that could not be stopped: about 20 s on an idle core.
+LONG = ["train", "-a", "mc", "-m", "10x10", "-n", "6000000"]
+
+
+def _read_until(proc, stream, pattern: str, timeout: float = 120.0) -> str:
+    """What ``stream`` (a pipe or a pseudo-terminal's file descriptor) gives until it holds
+    ``pattern``, within ``timeout`` seconds."""
+    import selectors
+    import time
+
+    fd = stream if isinstance(stream, int) else stream.fileno()
+    seen = b""
+    selector = selectors.DefaultSelector()
+    selector.register(fd, selectors.EVENT_READ)
+    deadline = time.monotonic() + timeout
+    while pattern.encode() not in seen:
+        assert time.monotonic() < deadline, f"no {pattern!r} in {timeout} s: {seen[-500:]!r}"
+        assert proc.poll() is None, f"ended first: {seen[-500:]!r}"
+        if selector.select(timeout=0.5):
+            seen += os.read(fd, 65536)
+    selector.close()
+    return seen.decode(errors="replace")
+
+
+@pytest.mark.slow
+def test_ctrl_c_stops_a_long_run_with_one_line_and_no_file(tmp_path):
+    """Status 130 within seconds of the SIGINT (the run would take about 20 s more), the
+    progress lines and then one error line on stderr, no traceback, no --save file, no
+    temporary file left."""
+    import signal
+    import subprocess
+    import time
+
+    from helpers import frozenlab_cmd
+
+    saved = tmp_path / "run.npz"
+    proc = subprocess.Popen(frozenlab_cmd(*LONG, "--save", str(saved)), cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        first = _read_until(proc, proc.stderr, "\n")  # a progress line: the run is going
+        sent = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    stopped = time.monotonic() - sent
+    assert proc.returncode == 130, err
+    lines = (first + err.decode()).splitlines()
+    assert lines[-1] == "frozenlab: error: interrupted"
+    assert all(re.match(r"frozenlab train: [\d,]+/6,000,000 episodes \(\d+%\), ", line)
+               for line in lines[:-1]) and len(lines) >= 2, lines
+    assert "Traceback" not in err.decode() and out == b""
+    assert stopped < 10, stopped
+    assert list(tmp_path.iterdir()) == []  # neither the result nor a temporary file
+
+
+@pytest.mark.slow
+def test_quiet_shows_no_progress_and_ctrl_c_still_stops(tmp_path):
+    import signal
+    import subprocess
+    import time
+
+    from helpers import frozenlab_cmd
+
+    proc = subprocess.Popen(frozenlab_cmd(*LONG, "-q"), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    try:
+        time.sleep(6)  # long enough for progress lines, were there any
+        assert proc.poll() is None
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130 and err.decode() == "frozenlab: error: interrupted\n"
+
+
+@pytest.mark.slow
+def test_a_terminal_gets_a_bar_for_a_long_run_and_none_for_a_short_one():
+    import pty
+    import signal
+    import subprocess
+
+    from helpers import frozenlab_cmd
+
+    env = {**os.environ, "COLUMNS": "120", "TERM": "xterm"}
+    master, slave = pty.openpty()
+    short = subprocess.run(frozenlab_cmd("train", "-n", "300", "--json"), stdout=subprocess.PIPE,
+                           stderr=slave, env=env, timeout=120)
+    assert short.returncode == 0
+    os.set_blocking(master, False)
+    try:
+        leftover = os.read(master, 65536)
+    except BlockingIOError:
+        leftover = b""
+    assert leftover == b""  # nothing drawn for a 0.01 s run
+    os.set_blocking(master, True)
+    proc = subprocess.Popen(frozenlab_cmd(*LONG), stdout=subprocess.PIPE, stderr=slave, env=env)
+    os.close(slave)
+    try:
+        drawn = _read_until(proc, master, "elapsed")
+        assert "episodes" in drawn and "/6000000" in drawn  # Rich's bar: done/total
+        proc.send_signal(signal.SIGINT)
+        proc.communicate(timeout=60)
+        rest = b""
+        while True:
+            try:
+                chunk = os.read(master, 65536)
+            except OSError:  # the terminal's other side is closed
+                break
+            if not chunk:
+                break
+            rest += chunk
+    finally:
+        proc.kill()
+        os.close(master)
+    assert proc.returncode == 130
+    assert "frozenlab: error: interrupted" in rest.decode(errors="replace")

@@ -2,7 +2,9 @@
 
 A bad study file is refused whole (every mistake on one line, separated by ``; ``) before
 anything is written; a directory of another study, or one another run is using, is refused;
-Ctrl-C keeps the finished runs and exits with status 130.
+Ctrl-C keeps the finished runs and exits with status 130. Progress goes to stderr: a bar on a
+terminal, else a plain line at each tenth of the runs or every 30 s (none in the first 2 s);
+``-q`` and ``--json`` show none.
 """
 
 from __future__ import annotations
@@ -24,7 +26,9 @@ AddressOpt = Annotated[
                              "default: start a local Ray.")]
 SeedsOpt = Annotated[
     int | None, typer.Option("--seeds", help="Use seeds 0..N-1 instead of the study's.")]
-QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar, no summary line.")]
+QuietOpt = Annotated[bool, typer.Option(
+    "--quiet", "-q", help="No progress (the bar on a terminal, else a line at each tenth of the "
+                          "runs or every 30 s), no summary line.")]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print a JSON summary on stdout at the end.")]
 TracesOpt = Annotated[
     str | None, typer.Option("--traces", help="What to keep of each run besides its summary and "
@@ -51,7 +55,7 @@ def _options(workers, backend, address, seeds, traces=None) -> None:
 
 
 def _execute(study_path, out: Path, workers, backend, address, seeds, quiet, json_out,
-             traces=None):
+             traces=None, label="frozenlab run"):
     """Validate, run, and report; returns the :class:`RunReport`."""
     from ..study.config import StudyError, read_study
     from ..study.runner import StudyInterrupted, run_study
@@ -64,7 +68,8 @@ def _execute(study_path, out: Path, workers, backend, address, seeds, quiet, jso
         raise CLIError(str(exc)) from None
     try:
         report = run_study(study, out, workers=workers, backend=backend, address=address,
-                           progress=False if (quiet or json_out) else None, traces=traces)
+                           progress=False if (quiet or json_out) else None, traces=traces,
+                           progress_label=label)
     except StoreError as exc:
         raise CLIError(str(exc)) from None
     except StudyInterrupted as exc:
@@ -137,7 +142,8 @@ def reproduce(
     if out is None:
         out = Path("frozenlab-report" if study == "report" else f"frozenlab-{study}")
     with _builtin(builtin_study_path(study)) as path:
-        report = _execute(path, out, workers, backend, address, seeds, quiet, json_out)
+        report = _execute(path, out, workers, backend, address, seeds, quiet, json_out,
+                          label="frozenlab reproduce")
     result = report.to_dict()
     result["report"] = None
     if not no_report:

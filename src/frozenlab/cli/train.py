@@ -1,4 +1,12 @@
-"""``frozenlab train``: one training run, its summary as a table (or JSON), optionally saved."""
+"""``frozenlab train``: one training run, its summary as a table (or JSON), optionally saved and
+its learning curves drawn.
+
+Progress goes to stderr while the run lasts more than a second (a bar on a terminal, else a
+plain line at each tenth of the episodes or every 30 s; ``-q`` and ``--json`` show none). Ctrl-C
+stops the run within about 0.1 s (``train()`` runs the kernel in parts of about that long):
+status 130, one line on stderr, and nothing written (the result and the figure are written
+only after the run, each atomically).
+"""
 
 from __future__ import annotations
 
@@ -47,6 +55,20 @@ def _step_limit_args(max_steps: str | None, step_cap: int | None):
         return check_step_limit(value, step_cap, names=("--max-steps", "--step-cap"))
     except ValueError as exc:
         raise CLIError(str(exc)) from None
+
+
+def _output_path(option: str, path: Path, suffix: str) -> None:
+    """Refuse an output file path that cannot be written, before the run: a directory, a
+    missing or read-only folder, or (``suffix``) another kind of file."""
+    if suffix and path.suffix.lower() != suffix:
+        raise CLIError(f"{option}: expected a {suffix} file name, got {str(path)!r}")
+    parent = path.parent if str(path.parent) else Path(".")
+    if path.exists() and path.is_dir():
+        raise CLIError(f"{option}: {str(path)!r} is a directory, expected a file path")
+    if not parent.is_dir():
+        raise CLIError(f"{option}: folder {str(parent)!r} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise CLIError(f"{option}: folder {str(parent)!r} is not writable")
 
 
 def value_text(value) -> str:
@@ -125,12 +147,24 @@ def train(
         None, help="with --max-steps none: cut an episode after this many moves (default "
                    "100000); cut episodes are counted (ratio_cut)"),
     first_visit: bool = typer.Option(True, "--first-visit/--every-visit", help="MC only"),
+    check_every: int = typer.Option(
+        None, "--check-every", show_default=False,
+        help="slippery lakes: compute the greedy policy's exact success probability at "
+             "episodes 0, N, 2N, ... and the last, when the policy changed (1: after every "
+             "change). Default: after every change while the checks cost at most about a "
+             "fifth of the run"),
     as_json: bool = typer.Option(False, "--json", help="print the summary as JSON"),
     save: Path = typer.Option(None, help="write the result (.npz) for `frozenlab show --policy`"),
+    curves: Path = typer.Option(
+        None, "--curves", show_default=False,
+        help="draw the run's learning curves into this PNG file: the moving shares of reaching "
+             "and falling, the episode length, and the greedy check after each episode"),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress on stderr"),
 ):
     """Train one learner on one lake and print its summary (the report's metrics and more).
     When the final greedy policy does not reach the goal, a one-line note on stderr says so
-    and what to try."""
+    and what to try. A run of more than a second shows its progress on stderr (a bar on a
+    terminal, else a line at each tenth or every 30 s); Ctrl-C stops it (status 130)."""
     from ..algorithms import canonical
     from ..defaults import default_episodes, train_defaults
     from ..training import train as run_training
@@ -140,32 +174,40 @@ def train(
     if actions not in ("all", "valid"):
         raise CLIError(f"--actions: expected all or valid, got {actions!r}")
     if save is not None:
-        parent = save.parent if str(save.parent) else Path(".")
-        if save.exists() and save.is_dir():
-            raise CLIError(f"--save: {str(save)!r} is a directory, expected a file path")
-        if not parent.is_dir():
-            raise CLIError(f"--save: folder {str(parent)!r} does not exist")
-        if not os.access(parent, os.W_OK):
-            raise CLIError(f"--save: folder {str(parent)!r} is not writable")
+        _output_path("--save", save, "")
+    if curves is not None:
+        _output_path("--curves", curves, ".png")
+    if check_every is not None and check_every < 1:
+        raise CLIError(f"--check-every {check_every}: expected an integer >= 1")
     if episodes is None:
         episodes = default_episodes(map)
     own_settings = any(v is not None for v in (gamma, alpha, epsilon, q_init))
     defaults = train_defaults(algo, episodes)  # what is not given; checks episodes as train()
-    result = run_training(
-        algo, map, episodes=episodes, seed=seed,
-        gamma=defaults["gamma"] if gamma is None else gamma,
-        alpha=defaults["alpha"] if alpha is None else alpha,
-        epsilon=defaults["epsilon"] if epsilon is None else epsilon,
-        q_init=defaults["q_init"] if q_init is None else q_init, max_steps=limit,
-        step_cap=cap, rewards=_rewards_arg(rewards), actions=actions, slip=slip,
-        first_visit=first_visit)
+    from ..progress import Progress
+
+    with Progress("frozenlab train", episodes, "episodes",
+                  mode="off" if quiet or as_json else "auto", transient=True) as progress:
+        result = run_training(
+            algo, map, episodes=episodes, seed=seed,
+            gamma=defaults["gamma"] if gamma is None else gamma,
+            alpha=defaults["alpha"] if alpha is None else alpha,
+            epsilon=defaults["epsilon"] if epsilon is None else epsilon,
+            q_init=defaults["q_init"] if q_init is None else q_init, max_steps=limit,
+            step_cap=cap, rewards=_rewards_arg(rewards), actions=actions, slip=slip,
+            first_visit=first_visit, check_every=check_every, progress=progress)
     summary = result.summary()
     saved = result.save(save) if save is not None else None
+    if curves is not None:
+        from ..curves import write_curves
+
+        write_curves(result, curves)
     if not summary["success_probability"]:
         typer.echo(no_goal_hint(algo, episodes, result.model.n_states, own_settings), err=True)
     if as_json:
         if saved is not None:
             summary["saved"] = str(saved)
+        if curves is not None:
+            summary["curves"] = str(curves)
         typer.echo(json.dumps(summary, indent=2))
         return
     from rich.console import Console
@@ -180,6 +222,13 @@ def train(
     console.print(f"{episodes:,} episodes ({steps}), seed {seed}, γ {cfg['gamma']:g}, "
                   f"ε {result.epsilon_schedule}, α {result.alpha_schedule}, Q starts at "
                   f"{cfg['q_init']:g}")
+    if result.greedy_checks is not None:
+        every = cfg["check_every"]
+        console.print(f"greedy policy's success probability computed exactly after "
+                      f"{result.greedy_checks:,} episodes (" +
+                      (f"at most every {every:,} episodes, " if every is not None else
+                       "as the checks' budget allows, ") +
+                      "when it had changed; carried forward in between)")
     if summary["episodes_cut"] and cfg["max_steps"] is None:
         console.print(f"[bold]{summary['episodes_cut']:,} episodes hit the cap of "
                       f"{cfg['step_cap']:,} moves[/bold] (counted as cut)")
@@ -199,3 +248,5 @@ def train(
         console.print(lake_text(result.lake, path=path, color=False))
     if saved is not None:
         console.print(f"saved: {saved}  (draw it: frozenlab show --policy {saved})")
+    if curves is not None:
+        console.print(f"learning curves: {curves}")

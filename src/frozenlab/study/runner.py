@@ -43,6 +43,7 @@ from typing import Any
 
 from .._pool import process_pool
 from .._system import available_cores
+from ..progress import MODES, Progress
 from ..step_limit import DEFAULT_STEP_CAP
 from ..training import TRACE_BYTES_PER_EPISODE
 from .compute import PRELOAD, ModelCache, compute_batch, warm_up
@@ -145,56 +146,25 @@ def default_workers() -> int:
 
 
 # --------------------------------------------------------------------------- progress
-class _Progress:
-    """A Rich progress bar: runs done out of the total, runs per second, time left; or nothing."""
-
-    def __init__(self, enabled: bool, total_runs: int, done: int):
-        self.total_runs = total_runs
-        self.done = done
-        self.start_done = done
-        self.t0 = time.perf_counter()
-        self._bar = None
-        if not enabled:
-            return
-        from rich.console import Console
-        from rich.progress import (
-            BarColumn,
-            MofNCompleteColumn,
-            Progress,
-            TextColumn,
-            TimeElapsedColumn,
-            TimeRemainingColumn,
-        )
-
-        self._bar = Progress(
-            TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-            TextColumn("runs,"), TextColumn("{task.fields[rate]}"), TimeElapsedColumn(),
-            TextColumn("elapsed,"), TimeRemainingColumn(), TextColumn("left"),
-            console=Console(file=sys.stderr), transient=False)
-        self._task = self._bar.add_task("study", total=max(1, total_runs), completed=done,
-                                        rate="")
-        self._bar.start()
-
-    def advance(self, runs: int) -> None:
-        self.done += runs
-        if self._bar is None:
-            return
-        elapsed = time.perf_counter() - self.t0
-        new = self.done - self.start_done
-        rate = f"{new / elapsed:,.0f} runs/s," if elapsed > 0 else ""
-        self._bar.update(self._task, advance=runs, rate=rate)
-
-    def close(self) -> None:
-        if self._bar is not None:
-            self._bar.stop()
-            self._bar = None
+def _progress_mode(progress) -> str:
+    """``run_study``'s ``progress`` as a :class:`~frozenlab.progress.Progress` mode: True the
+    bar, False nothing, None the bar on a terminal and plain lines elsewhere (``"auto"``), or a
+    mode by name."""
+    if progress is None:
+        return "auto"
+    if isinstance(progress, bool):
+        return "bar" if progress else "off"
+    if progress not in MODES:
+        raise ValueError(f"progress: expected true, false, none or one of {', '.join(MODES)}, "
+                         f"got {progress!r}")
+    return progress
 
 
 # --------------------------------------------------------------------------- the study
 def run_study(study: Study, out, *, workers: int | None = None, backend: str = "local",
-              address: str | None = None, progress: bool | None = None,
+              address: str | None = None, progress: bool | str | None = None,
               notice: Callable[[str], None] | None = None,
-              traces: str | None = None) -> RunReport:
+              traces: str | None = None, progress_label: str = "study") -> RunReport:
     """Compute every unfinished run of ``study`` into the study directory ``out``.
 
     Args:
@@ -207,11 +177,17 @@ def run_study(study: Study, out, *, workers: int | None = None, backend: str = "
             worker (with ``address`` and no ``workers``: per CPU of the cluster).
         backend: ``"local"`` or ``"ray"``.
         address: Ray cluster address (``ray`` backend only); default: start a local Ray.
-        progress: show the progress bar (default: when stdout and stderr are terminals).
+        progress: how to show the progress on stderr (:class:`frozenlab.progress.Progress`):
+            True a bar, False nothing, None (the default) a bar when stderr is a terminal and
+            else a plain line at each tenth of the runs or every 30 s (none in the first 2 s),
+            such as ``frozenlab run: 1200/8352 runs (14%), 41 s, about 4 min left``; or a
+            mode by name (``"bar"``, ``"lines"``, ``"off"``, ``"auto"``).
         notice: where one-line notices go (default: stderr), e.g. a damaged file recomputed.
         traces: ``"binned"`` (summaries, Q and binned curves) or ``"full"`` (also every
             episode's trace); default: the study's ``traces`` (``"binned"``). Runs already
             stored keep what they were stored with.
+        progress_label: what the progress bar and lines are labelled with (the command line
+            passes ``"frozenlab run"`` or ``"frozenlab reproduce"``).
 
     Raises :class:`StudyInterrupted` on Ctrl-C (finished runs kept) and
     :class:`~frozenlab.study.store.StoreError` for an unusable directory.
@@ -237,8 +213,7 @@ def run_study(study: Study, out, *, workers: int | None = None, backend: str = "
 
     if notice is None:
         notice = _stderr_notice
-    if progress is None:
-        progress = sys.stdout.isatty() and sys.stderr.isatty()
+    mode = _progress_mode(progress)
 
     runs = study.runs
     with ResultsStore(out, study, traces) as store:
@@ -251,7 +226,9 @@ def run_study(study: Study, out, *, workers: int | None = None, backend: str = "
         report = RunReport(out=str(out), study=study.name, backend=backend, workers=workers,
                            runs=len(runs), skipped=skipped, computed=0, recomputed=recomputed,
                            steps=0, seconds=0.0, traces=traces)
-        bar = _Progress(bool(progress) and bool(todo), len(runs), skipped)
+        bar = Progress(progress_label, len(runs), "runs", done=skipped,
+                       mode=mode if todo else "off", bar_after=0.0, rate=True)
+        bar.update(skipped)  # the work starts
         models = ModelCache()  # the models of the runs this process computes
         try:
             if backend == "ray" and todo:
@@ -274,7 +251,7 @@ def run_study(study: Study, out, *, workers: int | None = None, backend: str = "
     return report
 
 
-def _done(report: RunReport, bar: _Progress, store: ResultsStore, records: list[dict]) -> None:
+def _done(report: RunReport, bar: Progress, store: ResultsStore, records: list[dict]) -> None:
     store.write(records)
     report.computed += len(records)
     report.steps += _steps(records)
@@ -283,12 +260,12 @@ def _done(report: RunReport, bar: _Progress, store: ResultsStore, records: list[
 
 
 def _here(store: ResultsStore, batch: list[dict], traces: str, models: ModelCache,
-          bar: _Progress, report: RunReport) -> None:
+          bar: Progress, report: RunReport) -> None:
     _done(report, bar, store, compute_batch(batch, traces, models=models))
 
 
 def _run_local(store: ResultsStore, batches: list[list[dict]], workers: int, traces: str,
-               models: ModelCache, bar: _Progress, report: RunReport) -> None:
+               models: ModelCache, bar: Progress, report: RunReport) -> None:
     """The batches on ``workers - 1`` processes of the pool and this one: each worker kept one
     batch ahead, this process taking the shortest batches left; every batch file written
     here. Leaving by an exception (Ctrl-C, a failed task) cancels the batches not started and
@@ -338,7 +315,7 @@ def _ray_task(configs: list[dict], traces: str) -> list[dict]:
 
 
 def _run_ray(store: ResultsStore, todo: list[dict], workers: int, address: str | None,
-             traces: str, bar: _Progress, report: RunReport, cluster_cpus: bool,
+             traces: str, bar: Progress, report: RunReport, cluster_cpus: bool,
              models: ModelCache) -> None:
     try:
         import ray
