@@ -183,13 +183,22 @@ def claims_list(claims: list[dict], grid: list[dict] | None = None,
 
 
 def bench_table(bench: dict) -> str:
-    lake = bench["maps"]["10x10"]
-    base = lake["baseline"]["steps_per_second"]
-    rows = ["| learner (10x10, trace on) | M steps/s | × Gymnasium loop |", "| --- | ---: | ---: |"]
-    for res in lake["learners"].values():
-        rows.append(f"| {res['label']} | {res['steps_per_second'] / 1e6:.1f} | "
-                    f"{res['ratio']:,.0f}× |")
-    rows.append(f"| {lake['baseline']['label']} | {base / 1e6:.3f} | 1× |")
+    """The 10x10 rows of ``frozenlab bench --json``, and its slippery lake's (8x8, slip 0.2) in
+    a table of their own when it has them."""
+    rows = []
+    for key, head in (("10x10", "learner (10x10, trace on)"),
+                      ("8x8 slip 0.2", "learner (8x8, slip 0.2, trace and exact greedy check "
+                                       "on)")):
+        lake = bench["maps"].get(key)
+        if lake is None:
+            continue
+        base = lake["baseline"]["steps_per_second"]
+        rows += [""] if rows else []
+        rows += [f"| {head} | M steps/s | × Gymnasium loop |", "| --- | ---: | ---: |"]
+        for res in lake["learners"].values():
+            rows.append(f"| {res['label']} | {res['steps_per_second'] / 1e6:.1f} | "
+                        f"{res['ratio']:,.0f}× |")
+        rows.append(f"| {lake['baseline']['label']} | {base / 1e6:.3f} | 1× |")
     p = bench["platform"]
     rows.append("")
     rows.append(f"{bench['episodes']:,} episodes a run, medians of {bench['repeats']}; "

@@ -1,14 +1,18 @@
 """Speed of the learners: environment steps per second, side by side with a Gymnasium baseline.
 
-For each lake (10x10, then 4x4) and each learner, :func:`run_benchmark` trains with the default
-hyperparameters and full trace recording (outcome, length, return and the greedy check after every
-episode), ``repeats`` times with seeds 0, 1, ..., after one short warm-up run that compiles (or
-loads) the kernel. Speed is ``result.steps / result.elapsed``: the steps the kernel took over the
-time spent inside it. The whole ``train()`` call (validation, allocation, kernel) is timed too
-(``steps_per_second_wall``). Every figure is the median over the repeats.
+For each lake (10x10, 4x4, then Gymnasium's 8x8 with slip 0.2) and each learner,
+:func:`run_benchmark` trains with the default hyperparameters and full trace recording (outcome,
+length, return and the greedy check after every episode: the walk on a deterministic lake, the
+exact success probability within its budget on the slippery one), ``repeats`` times with seeds 0,
+1, ..., after one short warm-up run that compiles (or loads) the kernel. Speed is
+``result.steps / result.elapsed``: the steps the kernel took over the time spent inside it. The
+whole ``train()`` call (validation, allocation, kernel) is timed too (``steps_per_second_wall``).
+Every figure is the median over the repeats.
 
 The baseline is what the Gymnasium tutorials write: ``gymnasium.make("FrozenLake-v1", desc=<the
-same rows>, is_slippery=False, reward_schedule=(1, -1, 0))`` (the wrappers ``make`` adds included),
+same rows>, is_slippery=False, reward_schedule=(1, -1, 0))`` (on the slippery lake
+``is_slippery=True, success_rate=0.8``: the same slip of 0.2, half to each side; the wrappers
+``make`` adds included),
 a numpy Q table, a Python loop, ε-greedy with random tie-breaking by
 ``rng.choice(np.flatnonzero(q == q.max()))`` and the Q-learning update, with the same γ, ε and α
 schedules and step limit as ``train()``. It is slow, so it runs only ``baseline_steps`` steps per
@@ -29,15 +33,39 @@ import numpy as np
 
 from .algorithms import ALGORITHMS, LABELS, canonical
 
-__all__ = ["run_benchmark", "baseline_steps_per_second", "format_table", "main"]
+__all__ = ["run_benchmark", "baseline_steps_per_second", "format_table", "main", "lake_spec",
+           "DEFAULT_MAPS"]
 
-DEFAULT_MAPS = ("10x10", "4x4")
+#: The lakes measured: built-in map names, and ``"<name> slip <p>"`` for a slippery one.
+DEFAULT_MAPS = ("10x10", "4x4", "8x8 slip 0.2")
+
+
+def lake_spec(text: str) -> tuple[str, float]:
+    """A lake of the benchmark, ``"10x10"`` or ``"8x8 slip 0.2"``, as (built-in map name,
+    slip); a ValueError naming the text for anything else."""
+    parts = str(text).split()
+    slip = 0.0
+    if len(parts) == 3 and parts[1] == "slip":
+        try:
+            slip = float(parts[2])
+        except ValueError:
+            slip = -1.0
+    elif len(parts) != 1:
+        slip = -1.0
+    if not 0.0 <= slip < 1.0:
+        raise ValueError(f"lake {text!r}: expected a built-in map name, or NAME slip P with P "
+                         "in [0, 1), such as '8x8 slip 0.2'")
+    from .maps import LakeMap
+
+    LakeMap.builtin(parts[0])  # a MapError (ValueError) for an unknown name
+    return parts[0], slip
 
 
 def baseline_steps_per_second(map_name: str = "10x10", steps: int = 30_000, seed: int = 0,
-                              episodes: int = 20_000) -> tuple[float, int]:
-    """Steps per second of the tutorial-style Gymnasium Q-learning loop on ``map_name``, over at
-    least ``steps`` environment steps (whole episodes). Returns ``(steps_per_second, steps)``.
+                              episodes: int = 20_000, slip: float = 0.0) -> tuple[float, int]:
+    """Steps per second of the tutorial-style Gymnasium Q-learning loop on ``map_name`` (with
+    ``slip``: Gymnasium's slippery lake with ``success_rate = 1 - slip``), over at least
+    ``steps`` environment steps (whole episodes). Returns ``(steps_per_second, steps)``.
 
     The schedules are those ``train()`` would use for ``episodes`` episodes, read episode by
     episode while the loop runs, so the baseline behaves as the first episodes of such a run.
@@ -57,8 +85,10 @@ def baseline_steps_per_second(map_name: str = "10x10", steps: int = 30_000, seed
     gamma = hp["gamma"]
     eps = hp["epsilon"].values(episodes)
     alpha = hp["alpha"].values(episodes)
-    env = gymnasium.make("FrozenLake-v1", desc=rows, is_slippery=False,
-                         reward_schedule=(1, -1, 0), max_episode_steps=max_steps)
+    slippery = {"is_slippery": True, "success_rate": 1.0 - slip} if slip else \
+        {"is_slippery": False}
+    env = gymnasium.make("FrozenLake-v1", desc=rows, reward_schedule=(1, -1, 0),
+                         max_episode_steps=max_steps, **slippery)
     obs_space, act_space = env.observation_space, env.action_space
     if not isinstance(obs_space, Discrete) or not isinstance(act_space, Discrete):
         raise TypeError("FrozenLake-v1: expected discrete observation and action spaces")
@@ -90,12 +120,12 @@ def baseline_steps_per_second(map_name: str = "10x10", steps: int = 30_000, seed
     return total / elapsed, total
 
 
-def _learner_speed(algorithm: str, map_name: str, episodes: int, seed: int
+def _learner_speed(algorithm: str, map_name: str, episodes: int, seed: int, slip: float = 0.0
                    ) -> tuple[float, float, int]:
     from .training import train
 
     t0 = time.perf_counter()
-    result = train(algorithm, map_name, episodes=episodes, seed=seed)
+    result = train(algorithm, map_name, episodes=episodes, seed=seed, slip=slip)
     wall = time.perf_counter() - t0
     return result.steps / result.elapsed, result.steps / wall, result.steps
 
@@ -110,14 +140,16 @@ def run_benchmark(episodes: int = 20_000, repeats: int = 5, algorithms=None, jso
         repeats: timed runs per learner and per baseline (>= 1); figures are medians.
         algorithms: learner names (default: all five, in the registry's order).
         json: print the result as JSON instead of a table.
-        maps: lake names to measure (default ``("10x10", "4x4")``).
+        maps: the lakes to measure (:func:`lake_spec`; default :data:`DEFAULT_MAPS`:
+            10x10, 4x4, and Gymnasium's 8x8 with slip 0.2).
         baseline_steps: environment steps per baseline repeat (>= 1).
         output: where to print (default standard output).
         quiet: print nothing.
 
-    Returns ``{"episodes", "repeats", "baseline_steps", "platform", "maps": {name: {"baseline":
-    {...}, "learners": {algorithm: {"steps_per_second", "steps_per_second_wall", "steps",
-    "ratio", "label"}}}}}``, speeds in environment steps per second.
+    Returns ``{"episodes", "repeats", "baseline_steps", "platform", "maps": {lake: {"map",
+    "slip", "baseline": {...}, "learners": {algorithm: {"steps_per_second",
+    "steps_per_second_wall", "steps", "ratio", "label"}}}}}`` (``lake`` as given, e.g.
+    ``"8x8 slip 0.2"``), speeds in environment steps per second.
     """
     for name, value in (("episodes", episodes), ("repeats", repeats),
                         ("baseline_steps", baseline_steps)):
@@ -126,11 +158,7 @@ def run_benchmark(episodes: int = 20_000, repeats: int = 5, algorithms=None, jso
     algs = list(ALGORITHMS) if algorithms is None else [canonical(a) for a in algorithms]
     if not algs:
         raise ValueError("algorithms: expected at least one learner")
-    from .maps import LakeMap
-
-    maps = list(maps)
-    for m in maps:
-        LakeMap.builtin(m)  # a MapError (ValueError) for an unknown name, before any work
+    specs = {m: lake_spec(m) for m in maps}  # a ValueError before any work
     import numba
 
     out = {"episodes": episodes, "repeats": repeats, "baseline_steps": baseline_steps,
@@ -138,17 +166,20 @@ def run_benchmark(episodes: int = 20_000, repeats: int = 5, algorithms=None, jso
                         "numpy": np.__version__, "machine": platform.machine(),
                         "processor": _cpu_name()},
            "maps": {}}
-    for map_name in maps:
-        base = [baseline_steps_per_second(map_name, baseline_steps, seed=r, episodes=episodes)
+    for label, (map_name, slip) in specs.items():
+        base = [baseline_steps_per_second(map_name, baseline_steps, seed=r, episodes=episodes,
+                                          slip=slip)
                 for r in range(repeats)]
         base_sps = statistics.median(b[0] for b in base)
-        entry = {"baseline": {"steps_per_second": base_sps,
+        entry = {"map": map_name, "slip": slip,
+                 "baseline": {"steps_per_second": base_sps,
                               "steps": int(statistics.median(b[1] for b in base)),
-                              "label": "Gymnasium FrozenLake-v1 + numpy Q-learning (Python loop)"},
+                              "label": "Gymnasium FrozenLake-v1 + numpy Q-learning (Python loop)"
+                              + (f", slip {slip:g}" if slip else "")},
                  "learners": {}}
         for alg in algs:
-            _learner_speed(alg, map_name, min(episodes, 200), 0)  # compile or load the kernel
-            runs = [_learner_speed(alg, map_name, episodes, r) for r in range(repeats)]
+            _learner_speed(alg, map_name, min(episodes, 200), 0, slip)  # compile or load it
+            runs = [_learner_speed(alg, map_name, episodes, r, slip) for r in range(repeats)]
             sps = statistics.median(r[0] for r in runs)
             entry["learners"][alg] = {
                 "label": LABELS[alg],
@@ -157,7 +188,7 @@ def run_benchmark(episodes: int = 20_000, repeats: int = 5, algorithms=None, jso
                 "steps": int(statistics.median(r[2] for r in runs)),
                 "ratio": sps / base_sps,
             }
-        out["maps"][map_name] = entry
+        out["maps"][label] = entry
     if not quiet:
         stream = sys.stdout if output is None else output
         if json:

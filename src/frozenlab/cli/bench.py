@@ -27,8 +27,9 @@ def bench(
     ] = None,
     json_out: Annotated[bool, typer.Option("--json", help="Print the numbers as JSON.")] = False,
 ) -> int:
-    """Print environment steps per second of each learner (10x10 and 4x4 lakes, trace on) next
-    to a Gymnasium-tutorial-style Q-learning loop, and their ratio."""
+    """Print environment steps per second of each learner (10x10, 4x4, and 8x8 with slip 0.2;
+    trace on) next to a Gymnasium-tutorial-style Q-learning loop on the same lake, and their
+    ratio."""
     from ..bench import run_benchmark
 
     for name, value in (("--episodes", episodes), ("--repeats", repeats),
