@@ -173,3 +173,51 @@ def test_the_band_is_a_lakes_number_of_columns_and_the_units_follow_it():
 def test_check_every_is_an_integer_of_at_least_one():
     with pytest.raises(ValueError, match="^check_every: expected an integer >= 1, got 0"):
         train("q_learning", "4x4", episodes=5, slip=0.2, check_every=0)
+
+
+def _variable_memsets(ir: str) -> int:
+    import re
+
+    return sum(1 for line in ir.splitlines() if "call void @llvm.memset" in line
+               and not re.search(r"i64 \d+, i1", line))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("algorithm", ["mc", "sarsa", "q_learning", "double_q"])
+def test_the_kernels_clear_no_array_with_a_memset(algorithm):
+    """The exact check clears its band and counts without a loop of plain stores, which LLVM
+    turns into a memset whose ``rep stosb`` (glibc, from 2 kB) slowed the learning after each
+    check by more than the check cost (benchmarks/README.md): the kernels' LLVM IR has no
+    memset of a size known only at run time (those of a fixed size are numba's own small
+    structs)."""
+    from numba import njit
+
+    from frozenlab.algorithms.arguments import prepare
+    from frozenlab.algorithms.jit import KERNEL
+    from frozenlab.algorithms.kernels import KERNELS
+    from frozenlab.schedules import Schedule
+
+    model = TabularModel.from_lake("4x4", slip=0.2)
+    q = np.zeros((model.n_states, model.n_actions))
+    env, params, books, work = prepare(
+        algorithm, model, q, episodes=3, cut_length=20, gamma=0.99,
+        epsilon=Schedule.constant(0.5), alpha=Schedule.constant(0.1), check_every=0)
+    kernel = njit(**{k: v for k, v in KERNEL.items() if k != "cache"})(
+        KERNELS[algorithm].py_func)
+    kernel(env, params, q, np.array([1, 2, 3, 4], dtype=np.uint64), books, work)
+    (ir,) = kernel.inspect_llvm().values()
+    assert _variable_memsets(ir) == 0
+
+
+@pytest.mark.slow
+def test_the_memset_check_can_fail():
+    from numba import njit
+
+    @njit(error_model="numpy", _nrt=False)
+    def clear(a):
+        for i in range(a.shape[0]):
+            a[i] = 0.0
+
+    clear(np.ones(5))
+    (ir,) = clear.inspect_llvm().values()
+    assert _variable_memsets(ir) == 1

@@ -93,7 +93,7 @@ class Books(NamedTuple):
     tally: np.ndarray  # float64 (3,): the running episode's undiscounted return, and (for a
     # visit-count α) the sum of its updates' α and their number
     run: np.ndarray  # int64 (2,): the next episode to run, and the work units this call may
-    # still do (books.end_episode); the caller sets both before a call
+    # do; the caller sets both before a call, the kernel both when it returns (books.end_call)
     walk: np.ndarray  # int64 (2,): the tag base of the last greedy walk, and 1 while an update
     # since then may have changed it (books.check_greedy)
     path_tag: np.ndarray  # int64 (S,): tags of the greedy walks (books.greedy_path_length); on
@@ -154,12 +154,12 @@ def solve_units(n_states: int, width: int, n_outcomes: int) -> int:
 #: The calibration of :func:`solve_units`, from the time a check adds to the episode after
 #: which it is made, in a run (``benchmarks/bench_slippery.py --price``: a check every 100
 #: episodes, whose code and data the learning between two checks has pushed out of the
-#: processor's caches and branch predictor, so that it costs several times what checks in a
-#: loop do): about 6 µs on the 4x4 lake with slip 0.2, 15-19 µs on a random 8x8 lake, 17-35 µs
-#: on 10x10 and 46-56 µs on 16x16, where an environment step took 50-100 ns. A fixed part, and
-#: a part that grows more slowly than S·w² (much of the band stays zero): the units below are
-#: at least the measured price on each of these lakes (137, 472, 932 and 4916 units), and
-#: about twice it on the small ones, so the budget of :data:`.books.CHECK_COST_RATIO` holds.
+#: processor's caches and branch predictor, so that it costs about twice what checks in a
+#: loop do): about 8 µs on the 4x4 lake with slip 0.2, 18-26 µs on a random 8x8 lake, 23-52 µs
+#: on 10x10 and 49-53 µs on 16x16, over the five learners, where an environment step took
+#: 80-150 ns. A fixed part, and a part that grows more slowly than S·w² (much of the band
+#: stays zero): the units below (137, 472, 932 and 4916 units) are at least the measured price
+#: on each of these lakes, so the budget of :data:`.books.CHECK_COST_RATIO` holds.
 CHECK_FIXED_UNITS = 100
 OPS_PER_UNIT = 16
 

@@ -5,8 +5,8 @@ after each episode.
 A kernel calls :func:`begin_episode` first in each episode, :func:`note_reward` after each move,
 :func:`step_size` for the α of each update, :func:`note_update` after an update of Q (the
 kernels that skip unchanged greedy walks, and every kernel on a stochastic model), and
-:func:`record_episode`, :func:`check_greedy` and :func:`end_episode` at the end of the episode
-(the last says whether the call has done its share of work and returns). Every function is a
+:func:`record_episode` and :func:`check_greedy` at the end of the episode; :func:`end_call`
+when the call has done its share of work, or its episodes. Every function is a
 plain ``njit`` helper inlined into the kernel; what it keeps across calls is in the books'
 arrays, never in a global, so a run cut into several calls gives the bits of one call.
 """
@@ -57,13 +57,15 @@ def step_size(books, params, alpha_ep, visits, idx):
 
 
 @njit(**HELPER)
-def end_episode(books, ep, T):
-    """After episode ``ep`` of ``T`` moves: the next episode is ``ep + 1``, and the call's work
-    left shrinks by ``T + 1`` units; true when it is used up (the kernel returns)."""
+def end_call(books, next_episode, work_left):
+    """Where a kernel call stops: ``books.run`` becomes (the next episode to run, the work
+    left), which the caller reads. A kernel keeps the work left in a local variable while it
+    runs (each episode takes its moves + 1 units, and each exact check the units
+    :func:`check_greedy` returns) and returns when it is used up, after the episode."""
     run = books.run
-    run[0] = ep + 1
-    run[1] -= T + 1
-    return run[1] <= 0
+    if next_episode > run[0]:
+        run[0] = next_episode
+    run[1] = work_left
 
 
 @njit(**HELPER)
@@ -202,9 +204,12 @@ def exact_success(env, books):
     nS = x.shape[0]
     w = books.band_width
     W = 2 * w + 1
-    # 1. the policy's moves by target state (counts, offsets, then the sources), and R
+    # 1. the policy's moves by target state (counts, offsets, then the sources), and R; the
+    # counts are cleared by a test and a store (a plain loop of stores would become a memset,
+    # see step 2)
     for s in range(nS + 1):
-        rev_start[s] = 0
+        if rev_start[s] != 0:
+            rev_start[s] = 0
     for s in range(nS):
         base = (s * nA + pol[s]) * K
         prev = 0.0
@@ -248,12 +253,15 @@ def exact_success(env, books):
                 reach[u] = 1
                 queue[tail] = u
                 tail += 1
-    # 2. the banded system: row s of I − P_RR at band[s·W + (j − s + w)], b in x
-    for i in range(nS * W):
-        band[i] = 0.0
+    # 2. the banded system: row s of I − P_RR at band[s·W + (j − s + w)], b in x. Each row
+    # is written whole, 1 on the diagonal and 0 elsewhere, then the moves: a loop writing
+    # one value would become a memset of the band, whose "rep stosb" (glibc, from 2 kB) was
+    # measured to slow the learning after it by more than the whole check costs
+    # (benchmarks/README.md, issue 19).
     for s in range(nS):
         row = s * W
-        band[row + w] = 1.0
+        for j in range(W):
+            band[row + j] = 1.0 if j == w else 0.0
         x[s] = 0.0
         if not reach[s]:
             continue
@@ -330,8 +338,8 @@ def check_greedy(books, ep, Q, env, rewalk=False):
     default) while the credit ``check[1]`` is >= 0 (each episode adds its work, each check
     takes ``CHECK_COST_RATIO`` times its own), and always after the last episode. Otherwise
     the last value is carried forward, which is the exact value whenever the policy has not
-    changed since (the value depends on the policy alone). Each check takes its work units
-    from the call's (``books.run[1]``)."""
+    changed since (the value depends on the policy alone). Returns the work units the check
+    took (0 without an exact check), which the kernel counts against the call's."""
     trace, walk = books.trace, books.walk
     greedy_len, greedy_success = trace.greedy_length, trace.greedy_success
     if greedy_success.shape[0] == 0:
@@ -341,7 +349,7 @@ def check_greedy(books, ep, Q, env, rewalk=False):
         else:
             greedy_len[ep] = greedy_len[ep - 1]
         walk[1] = 0
-        return
+        return 0
     greedy_len[ep] = -1
     check = books.check
     check[1] += trace.length[ep] + 1
@@ -357,6 +365,6 @@ def check_greedy(books, ep, Q, env, rewalk=False):
         check[0] = 0
         check[1] -= CHECK_COST_RATIO * books.solve_units
         check[2] += 1
-        books.run[1] -= books.solve_units
-    else:
-        greedy_success[ep] = greedy_success[ep - 1]
+        return books.solve_units
+    greedy_success[ep] = greedy_success[ep - 1]
+    return 0

@@ -28,7 +28,7 @@ from ..model import CONTINUE
 from .books import (
     begin_episode,
     check_greedy,
-    end_episode,
+    end_call,
     note_reward,
     note_update,
     record_episode,
@@ -89,6 +89,7 @@ def double_q_kernel(env, params, Q, st, books, work):
     Q1, Q2, visits = work.q1, work.q2, work.visits
     nA = env.n_actions
     nSA = Q.shape[0] * nA
+    work_left = books.run[1]
     for ep in range(books.run[0], params.episodes):
         epsilon, alpha_ep = begin_episode(books, params, ep)
         S = reset_state(env, st)
@@ -126,6 +127,8 @@ def double_q_kernel(env, params, Q, st, books, work):
                 break
             S = S2
         record_episode(books, ep, end, T)
-        check_greedy(books, ep, Q, env)
-        if end_episode(books, ep, T):
+        work_left -= T + 1 + check_greedy(books, ep, Q, env)
+        if work_left <= 0:
+            end_call(books, ep + 1, work_left)
             return
+    end_call(books, params.episodes, work_left)

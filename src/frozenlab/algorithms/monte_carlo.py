@@ -28,7 +28,7 @@ from ..model import CONTINUE
 from .books import (
     begin_episode,
     check_greedy,
-    end_episode,
+    end_call,
     note_reward,
     note_update,
     record_episode,
@@ -49,6 +49,7 @@ def mc_kernel(env, params, Q, st, books, work):
     stochastic = books.trace.greedy_success.shape[0] > 0
     ep_states, ep_actions, ep_rewards = work.ep_states, work.ep_actions, work.ep_rewards
     first_time = work.first_time
+    work_left = books.run[1]
     for ep in range(books.run[0], params.episodes):
         epsilon, alpha_ep = begin_episode(books, params, ep)
         # ---- generate one episode with the current ε-greedy policy
@@ -94,6 +95,8 @@ def mc_kernel(env, params, Q, st, books, work):
         # (``rewalk``): checking each update of the backward pass with ``note_update``, as
         # Q-learning does, was measured to cost about what the recomputations it saves cost
         # (slightly more with the default hyperparameters), so MC keeps the plain recomputation.
-        check_greedy(books, ep, Q, env, rewalk=True)
-        if end_episode(books, ep, T):
+        work_left -= T + 1 + check_greedy(books, ep, Q, env, rewalk=True)
+        if work_left <= 0:
+            end_call(books, ep + 1, work_left)
             return
+    end_call(books, params.episodes, work_left)

@@ -22,7 +22,7 @@ from ..model import CONTINUE
 from .books import (
     begin_episode,
     check_greedy,
-    end_episode,
+    end_call,
     note_reward,
     note_update,
     record_episode,
@@ -40,6 +40,7 @@ def sarsa_kernel(env, params, Q, st, books, work):
     # On a stochastic model the exact greedy check is made only when the greedy policy may
     # have changed, which note_update tells after each update.
     stochastic = books.trace.greedy_success.shape[0] > 0
+    work_left = books.run[1]
     for ep in range(books.run[0], params.episodes):
         epsilon, alpha_ep = begin_episode(books, params, ep)
         S = reset_state(env, st)
@@ -72,6 +73,8 @@ def sarsa_kernel(env, params, Q, st, books, work):
         # (``rewalk``): checking each update with ``note_update``, as Q-learning does, was
         # measured to cost SARSA more than the recomputations it saves (about 5 % slower on
         # both built-in lakes).
-        check_greedy(books, ep, Q, env, rewalk=True)
-        if end_episode(books, ep, T):
+        work_left -= T + 1 + check_greedy(books, ep, Q, env, rewalk=True)
+        if work_left <= 0:
+            end_call(books, ep + 1, work_left)
             return
+    end_call(books, params.episodes, work_left)

@@ -24,7 +24,7 @@ from .arguments import TARGET_EXPECTED
 from .books import (
     begin_episode,
     check_greedy,
-    end_episode,
+    end_call,
     note_reward,
     note_update,
     record_episode,
@@ -41,6 +41,7 @@ def td_control_kernel(env, params, Q, st, books, work):
     (``TARGET_EXPECTED``); see :mod:`.arguments` for the arguments."""
     gamma = params.gamma
     expected = params.target == TARGET_EXPECTED
+    work_left = books.run[1]
     for ep in range(books.run[0], params.episodes):
         epsilon, alpha_ep = begin_episode(books, params, ep)
         S = reset_state(env, st)
@@ -69,6 +70,8 @@ def td_control_kernel(env, params, Q, st, books, work):
                 break
             S = S2
         record_episode(books, ep, end, T)
-        check_greedy(books, ep, Q, env)
-        if end_episode(books, ep, T):
+        work_left -= T + 1 + check_greedy(books, ep, Q, env)
+        if work_left <= 0:
+            end_call(books, ep + 1, work_left)
             return
+    end_call(books, params.episodes, work_left)
