@@ -126,17 +126,19 @@ def test_durations_read_as_a_person_would_say_them():
 # --------------------------------------------------------------------------- the commands
 STUDY = """
     name = "progress"
-    seeds = 160
-    algorithms = ["q_learning"]
+    seeds = 8
+    algorithms = ["mc"]
     [[lakes]]
     map = "10x10"
-    episodes = 20000
+    episodes = 300000
 """
 
 
 @pytest.mark.slow
 def test_frozenlab_run_writes_lines_into_a_pipe_and_none_with_quiet(tmp_path):
-    """160 runs of 20,000 episodes on one worker: several seconds, batches of 20 runs."""
+    """8 runs of Monte Carlo on 10x10, 300,000 episodes each, on one worker: about a second a
+    run on an idle core, one run a batch, so a line at each of several eighths after the first
+    2 s."""
     path = write_study(tmp_path, textwrap.dedent(STUDY))
     env = {**os.environ, "COLUMNS": "100"}
     done = subprocess.run(frozenlab_cmd("run", str(path), "--out", str(tmp_path / "a"),
@@ -149,9 +151,8 @@ def test_frozenlab_run_writes_lines_into_a_pipe_and_none_with_quiet(tmp_path):
     assert all(parsed), lines
     assert {m.group(1) for m in parsed} == {"frozenlab run"}
     counts = [int(m.group(2).replace(",", "")) for m in parsed]
-    assert counts == sorted(counts) and counts[-1] == 160 and {m.group(3) for m in parsed} == \
-        {"160"}
-    assert "160 runs of study 'progress'" in done.stdout
+    assert counts == sorted(counts) and counts[-1] == 8 and {m.group(3) for m in parsed} == {"8"}
+    assert len(lines) >= 2 and "8 runs of study 'progress'" in done.stdout
     quiet = subprocess.run(frozenlab_cmd("run", str(path), "--out", str(tmp_path / "b"),
                                          "--workers", "1", "-q"),
                            capture_output=True, text=True, timeout=600, env=env)
