@@ -2,7 +2,7 @@
 # Regenerate every number and picture the README shows, from scratch:
 #   bash docs/regenerate.sh [OUT]
 # Runs the built-in studies: `frozenlab reproduce` (the report's 360 runs at the fitted
-# settings), the calibration sweep the settings were fitted on (7200 runs, tens of minutes on 2
+# settings), the calibration sweep the settings were fitted on (8352 runs, tens of minutes on 2
 # cores; an OUT/calibration left by an earlier call is resumed, so only missing runs are
 # computed) and the lakes study (the fitted settings on 20 random 10x10 lakes). Copies their
 # tables, claims and key figures into docs/study/, draws the lakes and a training run's path,

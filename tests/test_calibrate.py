@@ -27,6 +27,7 @@ from frozenlab.calibrate import (
     parse_target,
     shipped_target,
 )
+from frozenlab.calibration_protocol import CAP_LIMIT
 from frozenlab.cli import main
 from frozenlab.metrics import runs_score
 from frozenlab.study.store import load_results
@@ -384,7 +385,7 @@ def test_write_data_and_a_fitted_study_on_seeds_apart(grid, results, tmp_path, c
     assert code == 0, err
     data = json.loads(data_path.read_text())
     assert data["format"] == 1 and data["cap"] == {"chosen": None, "lakes": {}, "check": [],
-                                                   "cap_limit": 100000}
+                                                   "cap_limit": CAP_LIMIT}
     assert {c["algorithm"] for c in data["choices"]} == set(ALGORITHMS)
     assert data["not_comparable"] == []
     assert all(p["compatible_settings"] == 3 for p in data["protocol"])

@@ -355,10 +355,12 @@ def test_builtin_report_study_runs_the_calibration_sweeps_fitted_settings():
 
 def test_builtin_calibration_sweep():
     s = read_study(builtin_study_path("calibration"))
-    assert s.name == "calibration" and len(s.seeds) == 4 and len(s.runs) == 7200
+    assert s.name == "calibration" and len(s.seeds) == 4 and len(s.runs) == 8352
     assert all(c["max_steps"] is None for c in s.cells)
     per = {(e["lake"], e["algorithm"]): e for e in s.settings}
-    assert len(per["4x4", "mc"]["settings"]) == 120 and len(per["10x10", "sarsa"]["settings"]) == 90
+    # ε 6 (5 for Monte Carlo on 10x10) x α 3 (Monte Carlo 4) x γ 3 x training length 2
+    assert len(per["4x4", "mc"]["settings"]) == 144 and len(per["10x10", "mc"]["settings"]) == 120
+    assert len(per["10x10", "sarsa"]["settings"]) == 108
     assert per["10x10", "mc"]["axes"] == ["episodes", "epsilon", "alpha", "gamma"]
 
 

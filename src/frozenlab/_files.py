@@ -1,16 +1,20 @@
 """Atomic file writes, used by every module that writes: a temporary file beside the target,
 written, fsync'ed, then renamed over it, so a reader never sees half a file and a crash leaves
-nothing but a ``.<name>.*.tmp`` file (which the study store sweeps up on resume)."""
+nothing but a ``.<name>.*.tmp`` file (which the study store sweeps up on resume). And
+:func:`jsonable`, the one conversion of results to what JSON can hold."""
 
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import secrets
 from collections.abc import Callable
 from pathlib import Path
 
-__all__ = ["atomic_write", "atomic_write_bytes", "atomic_write_text"]
+import numpy as np
+
+__all__ = ["atomic_write", "atomic_write_bytes", "atomic_write_text", "jsonable"]
 
 
 def atomic_write(path, write: Callable[[str], object]) -> Path:
@@ -61,3 +65,20 @@ def atomic_write_bytes(path, data: bytes) -> Path:
 def atomic_write_text(path, text: str) -> Path:
     """Write ``text`` (UTF-8) to ``path`` through a temporary file."""
     return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def jsonable(value, rounding: Callable[[float], float] | None = None):
+    """``value`` with what JSON cannot hold made plain: NumPy scalars as Python numbers, tuples
+    as lists, keys as strings, non-finite floats as None (JSON has no NaN). ``rounding``, if
+    given, is applied to every finite float."""
+    if isinstance(value, dict):
+        return {str(k): jsonable(v, rounding) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [jsonable(v, rounding) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            return None
+        return value if rounding is None else rounding(value)
+    return value

@@ -28,8 +28,7 @@ import json
 import math
 from typing import Any
 
-import numpy as np
-
+from ._files import jsonable
 from .calibrate import SCORE, VALUE_KEYS, Calibration, Target, build_grids, calibrate
 from .calibration_checks import headline, identification, leave_one_out
 from .calibration_protocol import (
@@ -129,22 +128,10 @@ def calibration_data(results, study: dict, target: Target, *, check: bool = Fals
     return cal, data
 
 
-def _clean(value) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _clean(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_clean(v) for v in value]
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float):
-        return _round(value) if math.isfinite(value) else None
-    return value
-
-
 def dumps(data: dict[str, Any]) -> str:
     """The data as JSON text: floats to 6 significant digits, NaN as null, one grid row a
     line (a diff of a refit reads setting by setting)."""
-    clean: dict[str, Any] = _clean(data)
+    clean: dict[str, Any] = jsonable(data, _round)
     grid = clean.pop("grid", [])
     head = json.dumps(clean, indent=1, ensure_ascii=False)
     rows = ",\n".join("  " + json.dumps(row, ensure_ascii=False) for row in grid)

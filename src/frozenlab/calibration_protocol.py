@@ -54,7 +54,7 @@ MAX_CUT = 0.01
 SCREEN = 0.5
 CANDIDATES = 10
 #: The longest cap :func:`cap_check` tries.
-CAP_LIMIT = 100_000
+CAP_LIMIT = 1_000_000
 
 Say = Callable[[str], None]
 

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .._files import atomic_write_bytes
+from .._files import atomic_write_bytes, jsonable
 from .._system import available_cores
 from ..calibrate import TargetError, calibrate, shipped_target
 from ..rollout import policy_path
@@ -36,7 +36,7 @@ from .stable import run_outcomes, sensitivity
 from .stable import section as stable_section
 from .style import DPI
 from .table_data import build_tables
-from .tables import table_blocks, table_summaries, tables_csv, tables_markdown
+from .tables import table_blocks, table_summaries, tables_csv, tables_markdown, tables_preamble
 
 __all__ = ["build_report", "make_report", "choose_settings", "ReportBuild", "ResultsSource",
            "StoreSource", "MemorySource"]
@@ -120,8 +120,9 @@ def make_report(dir, out=None, *, source: ResultsSource | None = None,
         calibration = (load_calibration() if isinstance(source, StoreSource)
                        and is_builtin_report(dir) else None)
         tables = build_tables(results, calibration=calibration)
-        blocks = table_blocks(tables)
-        tables_md = writer.text(out / "tables.md", tables_markdown(tables, blocks=blocks))
+        blocks, preamble = table_blocks(tables), tables_preamble(tables)
+        tables_md = writer.text(out / "tables.md",
+                                tables_markdown(tables, blocks=blocks, preamble=preamble))
         tables_csv_path = writer.text(out / "tables.csv", tables_csv(tables))
         best = best_settings(everything) if chosen else None
         if chosen:  # every run's final greedy path, for the path claims across settings
@@ -138,7 +139,7 @@ def make_report(dir, out=None, *, source: ResultsSource | None = None,
         sections = measured_sections(results, source, dir, calibration)
         measurements_json = writer.text(
             out / "measurements.json",
-            json.dumps({s.key: s.data for s in sections}, indent=2, default=_plain) + "\n")
+            json.dumps(jsonable({s.key: s.data for s in sections}), indent=2) + "\n")
 
         entries: list[FigureEntry] = []
         written_figures, written_gifs = [], []
@@ -155,7 +156,7 @@ def make_report(dir, out=None, *, source: ResultsSource | None = None,
 
         # the report
         markdown, html = _write_report(writer, out, dir, results, everything, chosen, tables,
-                                       claims, entries, blocks, best, sections)
+                                       claims, entries, blocks, preamble, best, sections)
     return ReportBuild(out=out, html=html, markdown=markdown, tables_md=tables_md,
                        tables_csv=tables_csv_path, claims_json=claims_json,
                        measurements_json=measurements_json,
@@ -178,15 +179,8 @@ def measured_sections(results: pd.DataFrame, source: ResultsSource, dir,
     return [s for s in found if s is not None]
 
 
-def _plain(x):
-    """JSON for the NumPy scalars a section's data may hold."""
-    if isinstance(x, np.generic):
-        return x.item()
-    raise TypeError(f"not JSON: {type(x).__name__}")
-
-
 def _write_report(writer, out, dir, results, everything, chosen, tables, claims, entries,
-                  blocks, best, sections) -> tuple[Path, Path]:
+                  blocks, preamble, best, sections) -> tuple[Path, Path]:
     """report.md and report.html."""
     algorithms = ordered(results["algorithm"], ALGORITHMS)
     lakes = ordered(results["lake"], LAKES)
@@ -213,7 +207,8 @@ def _write_report(writer, out, dir, results, everything, chosen, tables, claims,
             "then reaches the goal most often). The best settings, the sensitivity figures and "
             "the claims across settings use every setting."))
     parts = {"title": TITLE, "intro": intro, "tables": tables, "claims": claims,
-             "figures": entries, "blocks": blocks, "best": best, "sections": sections}
+             "figures": entries, "blocks": blocks, "preamble": preamble, "best": best,
+             "sections": sections}
     return (writer.text(out / "report.md", render_markdown(**parts)),
             writer.text(out / "report.html", render_html(**parts)))
 

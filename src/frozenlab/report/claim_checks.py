@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from .._files import jsonable
 from ..algorithms import LABELS
 from ..metrics import bootstrap_ci
 from .claim_stats import (
@@ -68,21 +69,9 @@ class Claim:
     def to_dict(self) -> dict:
         return {"number": self.number, "text": self.text, "verdict": self.verdict,
                 "parts": [{"statement": s, "holds": h} for s, h in self.parts],
-                "numbers": _jsonable(self.numbers), "details": list(self.details),
-                "across_settings": _jsonable(self.across_settings),
-                "across_lakes": _jsonable(self.across_lakes), "robustness": self.robustness}
-
-
-def _jsonable(x):
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.generic):
-        x = x.item()
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
+                "numbers": jsonable(self.numbers), "details": list(self.details),
+                "across_settings": jsonable(self.across_settings),
+                "across_lakes": jsonable(self.across_lakes), "robustness": self.robustness}
 
 
 @dataclass

@@ -112,18 +112,20 @@ def _md_section(section: Section) -> list[str]:
 
 def render_markdown(*, title: str, intro: list[str], tables, claims: list[Claim],
                     figures: list[FigureEntry], blocks: list[dict] | None = None,
-                    best=None, sections: list[Section] | None = None) -> str:
+                    best=None, sections: list[Section] | None = None,
+                    preamble: list[str] | None = None) -> str:
     """``report.md``: the metrics, the tables (headed by how many of the report's numbers lie
     inside our intervals), the best settings (``best``, a DataFrame from
     :func:`~frozenlab.report.best.best_settings`, if given), the claims and links to the
-    figures. ``blocks``: :func:`~frozenlab.report.tables.table_blocks` of ``tables``, if
-    already made; ``sections``: the measured sections, printed after the tables."""
+    figures. ``blocks`` and ``preamble``: :func:`~frozenlab.report.tables.table_blocks` and
+    :func:`~frozenlab.report.tables.tables_preamble` of ``tables``, if already made;
+    ``sections``: the measured sections, printed after the tables."""
     out = [f"# {title}", ""]
     out += [line for p in intro for line in (p, "")]
     out += ["## Metrics", ""]
     out += [f"- **{name}**: {text}" for name, text in METRIC_NOTES]
     out += ["", "## Tables", ""]
-    headline, *legend = tables_preamble(tables)
+    headline, *legend = tables_preamble(tables) if preamble is None else preamble
     out += [f"**{headline}**", ""]
     out += [line for text in legend for line in (text, "")]
     for block in table_blocks(tables) if blocks is None else blocks:
@@ -306,9 +308,10 @@ def _html_section(section: Section) -> list[str]:
 
 def render_html(*, title: str, intro: list[str], tables, claims: list[Claim],
                 figures: list[FigureEntry], blocks: list[dict] | None = None,
-                best=None, sections: list[Section] | None = None) -> str:
+                best=None, sections: list[Section] | None = None,
+                preamble: list[str] | None = None) -> str:
     """``report.html``: the same content as :func:`render_markdown`, with every figure inline.
-    ``blocks``, ``best`` and ``sections`` as for :func:`render_markdown`."""
+    ``blocks``, ``best``, ``sections`` and ``preamble`` as for :func:`render_markdown`."""
     measured = list(sections or [])
     figure_sections = list(dict.fromkeys(f.section for f in figures))
     out = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
@@ -329,7 +332,7 @@ def render_html(*, title: str, intro: list[str], tables, claims: list[Claim],
     out.append("</dl>")
 
     out.append('<h2 id="tables">Tables</h2>')
-    headline, *legend = tables_preamble(tables)
+    headline, *legend = tables_preamble(tables) if preamble is None else preamble
     out.append(f'<p class="headline"><b>{escape(headline)}</b></p>')
     for text in legend:
         text = escape(text)

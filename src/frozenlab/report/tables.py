@@ -410,12 +410,15 @@ def tables_preamble(tables: pd.DataFrame, calibration: dict | None = None) -> li
 
 
 def tables_markdown(tables: pd.DataFrame, level: int = 3, *,
-                    blocks: list[dict] | None = None, calibration: dict | None = None) -> str:
+                    blocks: list[dict] | None = None, calibration: dict | None = None,
+                    preamble: list[str] | None = None) -> str:
     """The headline, its context and the legend (:func:`tables_preamble`), then each table
     twice: the report's layout (ours, marked, beside the report's number), then the extra
-    columns. ``blocks``: :func:`table_blocks` of ``tables``, if already made;
-    ``calibration``: as for :func:`tables_preamble`."""
-    out = [line for text in tables_preamble(tables, calibration) for line in (text, "")]
+    columns. ``blocks`` and ``preamble``: :func:`table_blocks` and :func:`tables_preamble` of
+    ``tables``, if already made; ``calibration``: as for :func:`tables_preamble`."""
+    if preamble is None:
+        preamble = tables_preamble(tables, calibration)
+    out = [line for text in preamble for line in (text, "")]
     for block in table_blocks(tables, calibration) if blocks is None else blocks:
         out.append(f"{'#' * level} {block['title']}\n")
         if block.get("note"):
