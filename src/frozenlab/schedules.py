@@ -17,16 +17,28 @@ Kinds:
 
 from __future__ import annotations
 
+import json
 import math
+import re
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Schedule", "schedule_value", "CONSTANT", "LINEAR", "EXPONENTIAL", "VISIT_COUNT"]
+__all__ = ["Schedule", "schedule_value", "has_share", "number_label", "CONSTANT", "LINEAR",
+           "EXPONENTIAL", "VISIT_COUNT", "FIELDS", "SHARE"]
 
 CONSTANT, LINEAR, EXPONENTIAL, VISIT_COUNT = 0, 1, 2, 3
 KIND_NAMES = {"constant": CONSTANT, "linear": LINEAR, "exponential": EXPONENTIAL,
               "visit_count": VISIT_COUNT}
+#: Each kind's fields, in the order of its label (``linear:start:end:episodes``).
+FIELDS = {"constant": ("start",), "linear": ("start", "end", "episodes"),
+          "exponential": ("start", "decay", "floor"), "visit_count": ("power",)}
+#: The fields that may be left out, and their values then.
+OPTIONAL = {"floor": 0.0, "power": 1.0}
+#: A linear schedule's episodes as a share of the training length: ``50%``, ``12.5%``.
+SHARE = re.compile(r"^\s*(\d+(?:\.\d*)?|\.\d+)\s*%\s*$")
+_EXAMPLES = ("expected e.g. '0.1', 'linear:1:0.01:5000', 'linear:1:0.01:50%', "
+             "'exponential:1:0.999:0.01' or 'visit_count'")
 
 
 #: Above this exponent numba computes ``b ** k`` (a float to an integer power) as
@@ -79,62 +91,88 @@ class Schedule:
         return cls("visit_count", 1.0, power=float(power))
 
     @classmethod
-    def coerce(cls, spec, name: str) -> Schedule:
-        """A schedule from a number (constant), a :class:`Schedule`, a mapping such as
-        ``{"kind": "linear", "start": 1, "end": 0.01, "episodes": 5000}``, or a string
-        ``"linear:1:0.01:5000"``, ``"exponential:1:0.999:0.01"``, ``"visit_count"``, ``"0.1"``."""
+    def coerce(cls, spec, name: str, episodes: int | None = None) -> Schedule:
+        """A schedule from any form frozenlab writes or reads: a number (constant), a
+        :class:`Schedule`, a mapping such as ``{"kind": "linear", "start": 1, "end": 0.01,
+        "episodes": 5000}``, or its label, ``"0.1"``, ``"constant:0.1"``,
+        ``"linear:1:0.01:5000"``, ``"exponential:1:0.999:0.01"``, ``"visit_count"``,
+        ``"visit_count:0.8"`` (the setting labels of ``frozenlab.study.ids.setting_label`` and
+        :meth:`label`).
+
+        A linear schedule's ``episodes`` may be a share of the training length, ``"50%"``
+        (``"linear:1:0.01:50%"``, or ``"50%"`` in the mapping): it needs ``episodes``, the run's
+        number of episodes, and becomes ``max(1, round(episodes · share / 100))``. Anything
+        else raises a one-line ``ValueError`` that starts with ``name``."""
         if isinstance(spec, Schedule):
             return spec
         if isinstance(spec, bool):
             raise ValueError(f"{name}: expected a number or a schedule, got {spec!r}")
         if isinstance(spec, int | float | np.floating | np.integer):
             return cls.constant(float(spec))
+        shown = spec
         if isinstance(spec, str):
-            parts = spec.strip().split(":")
-            kind = parts[0].strip().replace("-", "_")
-            try:
-                if len(parts) == 1 and kind not in KIND_NAMES:
-                    return cls.constant(float(kind))
-                nums = [float(p) for p in parts[1:]]
-            except ValueError:
-                raise ValueError(
-                    f"{name}: cannot read schedule {spec!r}; expected e.g. '0.1', "
-                    "'linear:1:0.01:5000', 'exponential:1:0.999:0.01' or 'visit_count'"
-                ) from None
-            fields = {"constant": ("start",), "linear": ("start", "end", "episodes"),
-                      "exponential": ("start", "decay", "floor"), "visit_count": ("power",)}
-            if kind not in fields:
-                raise ValueError(f"{name}: unknown schedule kind {kind!r}, expected one of "
-                                 f"{', '.join(fields)}")
-            if len(nums) > len(fields[kind]):
-                raise ValueError(f"{name}: schedule {spec!r} has too many numbers for {kind} "
-                                 f"({', '.join(fields[kind])})")
-            spec = {"kind": kind, **dict(zip(fields[kind], nums, strict=False))}
+            spec = _read_label(spec, name)
         if isinstance(spec, dict):
-            spec = dict(spec)
-            kind = str(spec.pop("kind", "constant")).replace("-", "_")
-            try:
-                if kind == "constant":
-                    sched = cls.constant(spec.pop("value", spec.pop("start", None)))
-                elif kind == "linear":
-                    sched = cls.linear(spec.pop("start"), spec.pop("end"), spec.pop("episodes"))
-                elif kind == "exponential":
-                    sched = cls.exponential(spec.pop("start"), spec.pop("decay"),
-                                            spec.pop("floor", 0.0))
-                elif kind == "visit_count":
-                    sched = cls.visit_count(spec.pop("power", 1.0))
-                else:
-                    raise ValueError(f"{name}: unknown schedule kind {kind!r}, expected one of "
-                                     f"{', '.join(KIND_NAMES)}")
-            except KeyError as exc:
-                raise ValueError(f"{name}: a {kind} schedule needs {exc.args[0]!r}") from None
-            except TypeError:
-                raise ValueError(f"{name}: schedule values must be numbers, got {spec!r}") from None
-            if spec:
-                raise ValueError(f"{name}: unknown schedule field(s) {', '.join(map(repr, spec))} "
-                                 f"for a {kind} schedule")
-            return sched
-        raise ValueError(f"{name}: expected a number or a schedule, got {spec!r}")
+            return cls._from_table(spec, name, episodes, shown)
+        what = "a list" if isinstance(spec, list | tuple) else type(spec).__name__
+        raise ValueError(f"{name}: expected a number or a schedule, got {what} {_show(spec)}")
+
+    @classmethod
+    def _from_table(cls, spec: dict, name: str, episodes: int | None, shown) -> Schedule:
+        """:meth:`coerce` of a mapping (also what a label reads as)."""
+        spec = dict(spec)
+        kind = spec.pop("kind", "constant")
+        if not isinstance(kind, str):
+            raise ValueError(f"{name}: schedule kind must be a string, got {kind!r}")
+        kind = kind.strip().replace("-", "_")
+        if kind not in FIELDS:
+            raise ValueError(f"{name}: unknown schedule kind {kind!r}, expected one of "
+                             f"{', '.join(FIELDS)}")
+        if kind == "constant" and "value" in spec:
+            if "start" in spec:
+                raise ValueError(f"{name}: a constant schedule takes 'start' or 'value', "
+                                 "not both")
+            spec["start"] = spec.pop("value")
+        values: dict[str, float | int] = {}
+        for key in FIELDS[kind]:
+            if key not in spec:
+                if key not in OPTIONAL:
+                    raise ValueError(f"{name}: a {kind} schedule needs {key!r}")
+                values[key] = OPTIONAL[key]
+                continue
+            value = spec.pop(key)
+            if key == "episodes":
+                values[key] = _episodes(value, name, episodes, shown)
+            elif isinstance(value, bool) or not isinstance(
+                    value, int | float | np.floating | np.integer):
+                raise ValueError(f"{name}: schedule field {key!r} must be a number, got "
+                                 f"{_show(value)}")
+            else:
+                values[key] = float(value)
+        if spec:
+            raise ValueError(f"{name}: unknown schedule field(s) {', '.join(map(repr, spec))} "
+                             f"for a {kind} schedule")
+        if kind == "constant":
+            return cls.constant(values["start"])
+        if kind == "linear":
+            return cls("linear", float(values["start"]), end=float(values["end"]),
+                       episodes=int(values["episodes"]))
+        if kind == "exponential":
+            return cls.exponential(values["start"], values["decay"], values["floor"])
+        return cls.visit_count(values["power"])
+
+    def label(self) -> str:
+        """The schedule's label, the text a setting id holds and :meth:`coerce` reads back to
+        this schedule: ``0.1``, ``linear:1:0.01:5000``, ``exponential:1:0.999:0.01``,
+        ``visit_count`` (power 1) or ``visit_count:0.8``; numbers by :func:`number_label`."""
+        if self.kind == "constant":
+            return number_label(self.start)
+        if self.kind == "visit_count":
+            power = 1.0 if self.power is None else self.power
+            return "visit_count" if power == 1.0 else f"visit_count:{number_label(power)}"
+        numbers = ((self.start, self.end, self.episodes) if self.kind == "linear" else
+                   (self.start, self.decay, self.floor))
+        return ":".join([self.kind, *(number_label(x) for x in numbers)])
 
     # ----------------------------------------------------------------- checks
     def validate(self, name: str, low: float, high: float, low_open: bool = False) -> Schedule:
@@ -213,6 +251,98 @@ class Schedule:
         if self.kind == "exponential":
             return f"{self.start:g}·{self.decay:g}^k, floor {self.floor:g}"
         return "1/n" if self.power == 1.0 else f"1/n^{self.power:g}"
+
+
+def number_label(value) -> str:
+    """A number as a label writes it: an integral value without a fraction (``1.0`` → ``1``),
+    any other in its shortest round-trip form (Python's ``repr``: ``0.01``, ``1e-05``), so
+    that ``float(number_label(x)) == x``; booleans ``true`` and ``false``. No locale."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int | np.integer):
+        return str(int(value))
+    x = float(value)
+    if x.is_integer() and abs(x) < 1e16:
+        return str(int(x))
+    return repr(x)
+
+
+def has_share(spec) -> bool:
+    """Whether a schedule spec gives a linear schedule's episodes as a share (``"50%"``), so
+    that what it resolves to depends on the training length."""
+    if isinstance(spec, dict):
+        return isinstance(spec.get("episodes"), str)
+    return isinstance(spec, str) and "%" in spec
+
+
+def _show(value) -> str:
+    """A value as an error line quotes it, at most 60 characters (``validate.show``'s rule;
+    this base module imports nothing of the package)."""
+    text = repr(value) if not isinstance(value, dict | list) else json.dumps(value, default=str)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _number(text: str) -> float | None:
+    try:
+        return float(text)
+    except ValueError:
+        return None
+
+
+def _read_label(text: str, name: str) -> dict:
+    """A schedule's label (``kind:field:...``, or a number) as the mapping it stands for; the
+    fields as numbers, a linear schedule's episodes as an integer or a share text."""
+    parts = [p.strip() for p in text.strip().split(":")]
+    kind = parts[0].replace("-", "_")  # "visit-count"; a number keeps its "-" ("1e-05")
+    if len(parts) == 1 and kind not in FIELDS:
+        value = _number(parts[0])
+        if value is None:
+            raise ValueError(f"{name}: cannot read schedule {text!r}; {_EXAMPLES}")
+        return {"kind": "constant", "start": value}
+    if kind not in FIELDS:
+        raise ValueError(f"{name}: unknown schedule kind {kind!r}, expected one of "
+                         f"{', '.join(FIELDS)}")
+    fields = FIELDS[kind]
+    if len(parts) - 1 > len(fields):
+        raise ValueError(f"{name}: schedule {text!r} has too many numbers for {kind} "
+                         f"({', '.join(fields)})")
+    out: dict = {"kind": kind}
+    for key, part in zip(fields, parts[1:], strict=False):
+        if key == "episodes" and "%" in part:
+            out[key] = part  # a share, resolved (or refused) with the table's fields
+            continue
+        value = _number(part)
+        if value is None:
+            raise ValueError(f"{name}: cannot read schedule {text!r} ({key} {part!r} is not a "
+                             f"number); {_EXAMPLES}")
+        if key == "episodes" and value.is_integer():
+            out[key] = int(value)
+        else:
+            out[key] = value
+    return out
+
+
+def _episodes(value, name: str, episodes: int | None, shown) -> int:
+    """A linear schedule's ``episodes``: an integer, or a share of ``episodes`` (the run's
+    training length) such as ``"50%"``."""
+    if isinstance(value, str):
+        m = SHARE.match(value)
+        if not m:
+            raise ValueError(f"{name}: linear episodes must be an integer >= 1 or a share of the "
+                             f"training length such as '50%', got {value!r}")
+        share = float(m.group(1))
+        if not 0.0 < share <= 100.0:
+            raise ValueError(f"{name}: linear episodes share must be in (0%, 100%], got "
+                             f"{value!r}")
+        if episodes is None:
+            raise ValueError(f"{name}: {_show(shown)} gives its episodes as a share of the "
+                             f"training length ({value.strip()}), but no training length was "
+                             "given to read it against; give a number of episodes instead")
+        return max(1, round(episodes * share / 100.0))
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise ValueError(f"{name}: linear episodes must be an integer >= 1 or a share of the "
+                         f"training length such as '50%', got {_show(value)}")
+    return int(value)
 
 
 def _integer_powers(b: float, n: int) -> np.ndarray:

@@ -6,11 +6,10 @@ from __future__ import annotations
 
 import itertools
 import math
-import re
 
 from ..algorithms import ALGORITHMS, canonical
 from ..defaults import default_hyperparameters
-from ..schedules import Schedule
+from ..schedules import Schedule, has_share
 from ..step_limit import NO_LIMIT
 from ..validate import check_int, check_unit
 from .checker import (
@@ -34,7 +33,6 @@ HYPERPARAMETERS = ("gamma", "alpha", "epsilon", "q_init", "check_every", "first_
 #: of one algorithm, or of one (lake, algorithm), in place of the lake's).
 TABLE_KEYS = (*HYPERPARAMETERS, "episodes")
 MC_ONLY = ("first_visit", "learn_truncated")
-_PERCENT = re.compile(r"^\s*(\d+(?:\.\d*)?|\.\d+)\s*%\s*$")
 
 
 def hyperparameter_tables(hp, lakes, algorithms, chk: Checker):
@@ -142,9 +140,9 @@ def _resolve_value(key: str, value, episodes: int, algorithm: str):
     if key == "gamma":
         return check_unit("gamma", value)
     if key in ("alpha", "epsilon"):
-        # Every learner may take alpha = "visit_count" (1/n(s, a)), as train() does.
-        value = _percent_episodes(value, episodes, key)
-        sched = Schedule.coerce(value, key)
+        # Every learner may take alpha = "visit_count" (1/n(s, a)), as train() does; a share
+        # of the training length ("50%") is of this run's episodes.
+        sched = Schedule.coerce(value, key, episodes=episodes)
         sched.validate(key, 0.0, 1.0, low_open=(key == "alpha"))
         return sched.to_dict()
     if key == "q_init":
@@ -157,10 +155,6 @@ def _resolve_value(key: str, value, episodes: int, algorithm: str):
     if not isinstance(value, bool):  # MC booleans
         raise _Reported(key)
     return value
-
-
-def _has_share(value) -> bool:
-    return isinstance(value, dict) and isinstance(value.get("episodes"), str)
 
 
 def plan_grid(algorithm, lake, layers_global, layers_lake, chk: Checker) -> dict | None:
@@ -238,7 +232,7 @@ def _check_distinct(key, path, items, episodes_values, lake, algorithm, chk: Che
         return False
     if key not in ("alpha", "epsilon"):
         return True  # numbers and booleans: equal values have equal labels
-    share = any(_has_share(v) for v in items)  # then equality depends on the lake's episodes
+    share = any(has_share(v) for v in items)  # then equality depends on the lake's episodes
     for episodes in episodes_values if share else episodes_values[:1]:
         seen: dict[str, int] = {}
         for j, item in enumerate(items):
@@ -313,31 +307,3 @@ def _grid_points(plan: dict, algorithm: str) -> list[tuple[str, dict, dict, dict
         points.append((setting_id(point_labels), {key: values[key][pick[key]] for key in axes},
                        point_labels, hyper))
     return points
-
-
-def _percent_episodes(value, episodes: int, name: str):
-    """A linear schedule's ``episodes = "50%"`` as a share of the lake's episodes."""
-    if isinstance(value, dict) and isinstance(value.get("episodes"), str):
-        m = _PERCENT.match(value["episodes"])
-        if not m:
-            raise ValueError(f"{name}: linear episodes must be an integer >= 1 or a share of the "
-                             f"lake's episodes such as '50%', got {value['episodes']!r}")
-        share = float(m.group(1))
-        if not 0.0 < share <= 100.0:
-            raise ValueError(f"{name}: linear episodes share must be in (0%, 100%], got "
-                             f"{value['episodes']!r}")
-        return {**value, "episodes": max(1, round(episodes * share / 100.0))}
-    if isinstance(value, dict):
-        eps = value.get("episodes")
-        if eps is not None and (isinstance(eps, bool) or not isinstance(eps, int)):
-            raise ValueError(f"{name}: linear episodes must be an integer >= 1 or a share such as "
-                             f"'50%', got {eps!r}")
-        for k, v in value.items():
-            if k not in ("kind", "episodes") and (isinstance(v, bool) or
-                                                   not isinstance(v, int | float)):
-                raise ValueError(f"{name}: schedule field {k!r} must be a number, got {v!r}")
-        if "kind" in value and not isinstance(value["kind"], str):
-            raise ValueError(f"{name}: schedule kind must be a string, got {value['kind']!r}")
-    elif isinstance(value, list):
-        raise ValueError(f"{name}: expected a number or a schedule, got a list {value!r}")
-    return value
