@@ -1,0 +1,205 @@
+"""``frozenlab results DIR``: a study's results grouped by setting, each metric's mean over the
+group's runs (seeds) with its 95% bootstrap interval (:func:`frozenlab.metrics.bootstrap_ci`,
+the report's), as a terminal table, JSON or CSV.
+
+The rows are read by :func:`frozenlab.study.load_results`; :func:`group_rows` makes the table
+from them (one dict per group: the grouping columns, ``runs``, then per metric ``<metric>_mean``,
+``_low``, ``_high`` and ``_n``, the runs with a value)."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated
+
+import typer
+
+from ._app import CLIError, StudyDir, app
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+#: The default grouping: one group per setting, the seeds of each pooled.
+DEFAULT_BY = ("lake", "environment", "algorithm", "setting")
+#: The metrics, each (name, the summary column it averages, heading, format). ``share_correct``
+#: averages ``found_correct`` (the run's greedy policy became correct and stayed so to the end of
+#: training); ``episodes_to_correct`` and ``final_path_length`` average the runs that have one
+#: (``_n`` counts them), as the report's tables do.
+METRICS = (
+    ("ratio_reaching", "ratio_reaching", "reaching %", "share"),
+    ("ratio_falling", "ratio_falling", "falling %", "share"),
+    ("episodes_to_correct", "episodes_to_correct", "episodes to correct", "count"),
+    ("final_path_length", "final_path_length", "path length", "length"),
+    ("share_correct", "found_correct", "correct %", "share"),
+)
+_METRIC_COLUMNS = {m[0] for m in METRICS} | {m[1] for m in METRICS}
+
+
+def parse_by(text: str | None, columns) -> list[str]:
+    """``--by``: a comma list of distinct columns of the results, none of them a metric."""
+    if text is None:
+        return list(DEFAULT_BY)
+    names = [part.strip() for part in text.split(",")]
+    if not text.strip() or any(not n for n in names):
+        raise CLIError(f"--by {text!r}: expected column names joined with ',', e.g. "
+                       "lake,algorithm,setting", 2)
+    known = list(columns)
+    for n in names:
+        if n in _METRIC_COLUMNS:
+            raise CLIError(f"--by {text!r}: {n!r} is a metric (averaged in each group), not a "
+                           "column to group by", 2)
+        if n not in known:
+            choices = ", ".join(c for c in known if c not in _METRIC_COLUMNS)
+            raise CLIError(f"--by {text!r}: unknown column {n!r}; the results have {choices}", 2)
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise CLIError(f"--by {text!r}: column {twice[0]!r} given twice", 2)
+    return names
+
+
+def _plain(value):
+    """A grouping value as JSON holds it: Python scalars, lists for tuples, None for NaN."""
+    if hasattr(value, "item") and not isinstance(value, str | bytes):
+        value = value.item()
+    if isinstance(value, tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _numbers(series) -> list[float]:
+    return [math.nan if v is None or (isinstance(v, float) and math.isnan(v)) else float(v)
+            for v in series]
+
+
+def group_rows(df: pd.DataFrame, by) -> list[dict]:
+    """One row per group of ``df`` (the frame of :func:`frozenlab.study.load_results`) by the
+    columns ``by``, in the order the groups first appear (the study's grid order): the grouping
+    columns, ``runs``, then for each metric of :data:`METRICS` its mean, the 95% bootstrap
+    interval of the mean (:func:`frozenlab.metrics.bootstrap_ci`: low, high) and ``n``, the runs
+    with a value; None where no run has one."""
+    from ..metrics import bootstrap_ci
+
+    by = list(by)
+    missing = [source for _, source, _, _ in METRICS if source not in df.columns]
+    if missing:
+        raise CLIError(f"results: no column {missing[0]!r} (a study written by an older "
+                       "frozenlab?)")
+    rows = []
+    for key, group in df.groupby(by, sort=False, dropna=False):
+        keys = key if isinstance(key, tuple) else (key,)
+        row: dict = {col: _plain(k) for col, k in zip(by, keys, strict=True)}
+        row["runs"] = len(group)
+        for name, source, _, _ in METRICS:
+            values = _numbers(group[source])
+            mean, low, high = bootstrap_ci(values)
+            row.update({f"{name}_{part}": (None if math.isnan(x) else x)
+                        for part, x in (("mean", mean), ("low", low), ("high", high))})
+            row[f"{name}_n"] = sum(not math.isnan(v) for v in values)
+        rows.append(row)
+    return rows
+
+
+def _cell(row: dict, name: str, style: str) -> str:
+    """A metric's table cell: the mean, its interval, and the count of runs with a value when
+    some have none."""
+    mean, low, high, n = (row[f"{name}_{p}"] for p in ("mean", "low", "high", "n"))
+    if mean is None:
+        text = "never" if name == "episodes_to_correct" else "—"
+    elif style == "share":
+        text = f"{100 * mean:.1f} [{100 * low:.1f}, {100 * high:.1f}]"
+    elif style == "count":
+        text = f"{mean:.0f} [{low:.0f}, {high:.0f}]"
+    else:
+        text = f"{mean:.2f} [{low:.2f}, {high:.2f}]"
+    return text if n == row["runs"] else f"{text} ({n}/{row['runs']} runs)"
+
+
+def _csv(rows: list[dict]) -> str:
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=list(rows[0]), lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: json.dumps(v) if isinstance(v, list) else ("" if v is None else v)
+                         for k, v in row.items()})
+    return buffer.getvalue()
+
+
+@app.command()
+def results(
+    directory: StudyDir,
+    by: Annotated[str | None, typer.Option(
+        "--by", help="Columns to group by, joined with ',' (any column of "
+                     "frozenlab.study.load_results but the metrics, e.g. lake,algorithm or "
+                     "algorithm,epsilon.kind). [default: lake,environment,algorithm,setting]",
+        show_default=False)] = None,
+    json_out: Annotated[bool, typer.Option(
+        "--json", help="Print the rows as a JSON list: the grouping columns, runs, then each "
+                       "metric's _mean, _low, _high (95% bootstrap interval) and _n.")] = False,
+    csv_out: Annotated[bool, typer.Option(
+        "--csv", help="Print the same rows as CSV.")] = False,
+) -> int:
+    """A study's results as a table: per group of runs (by default, per setting: the seeds of a
+    lake, environment, algorithm and setting), the mean of the ratio of reaching, the ratio of
+    falling, the episodes to a correct policy, the final path length and the share of runs that
+    found a correct policy, each with its 95% bootstrap interval over the group's runs.
+
+    Episodes to a correct policy and the final path length average the runs that have one, with
+    their count when some have none. An unfinished study shows its finished runs."""
+    from ..study.load import load_results
+    from ..study.store import load_study
+    from ..study_dir import check_study_dir
+
+    if json_out and csv_out:
+        raise CLIError("--json, --csv: give one of them", 2)
+    try:
+        path = check_study_dir(Path(directory))
+        study = load_study(path)
+        df = load_results(path)
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    if not len(df):
+        raise CLIError(f"study directory {str(path)!r} holds no finished runs (run 'frozenlab "
+                       "run STUDY.toml --out DIR' first)")
+    columns = parse_by(by, df.columns)
+    rows = group_rows(df, columns)
+    if json_out:
+        typer.echo(json.dumps(rows))
+        return 0
+    if csv_out:
+        typer.echo(_csv(rows), nl=False)
+        return 0
+    from rich.console import Console
+    from rich.table import Table
+
+    total = len(study.get("runs", []))
+    # a grouping column of one value is said once, above the table
+    same = [c for c in columns if len({json.dumps(row[c]) for row in rows}) == 1]
+    shown = [c for c in columns if c not in same] or columns[-1:]
+    console = Console()
+    if not console.is_terminal:  # a file or a pipe has no width: one line per row
+        console = Console(width=1000)
+    console.print(f"[bold]{study.get('name')}[/bold] in {path}: {len(df):,} of {total:,} runs "
+                  f"finished, by {', '.join(columns)}"
+                  + "".join(f"; {c} {rows[0][c]}" for c in same if c not in shown),
+                  markup=True, highlight=False)
+    console.print("each metric: the mean over a group's runs [its 95% bootstrap interval]",
+                  markup=False, highlight=False)
+    table = Table(show_header=True, header_style="bold")
+    # folded where narrow, never cut ("…"): a label is pasted back as it is
+    for col in shown:
+        table.add_column(col, overflow="fold")
+    table.add_column("runs", justify="right")
+    for _, _, heading, _ in METRICS:
+        table.add_column(heading, justify="right", overflow="fold")
+    for row in rows:
+        table.add_row(*(str(row[c]) for c in shown), str(row["runs"]),
+                      *(_cell(row, name, style) for name, _, _, style in METRICS))
+    # rows that wrap (a narrow terminal) are told apart by lines between them
+    table.show_lines = console.measure(table).maximum > console.width
+    console.print(table)
+    return 0
