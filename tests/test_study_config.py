@@ -410,7 +410,7 @@ def test_the_manuals_example_study_is_what_it_says():
 # --------------------------------------------------------------------------- names and formats
 def test_setting_ids_read_back_into_their_labels():
     paths = [Path(str(builtin_study_path(n))) for n in BUILTIN_STUDIES]
-    paths.append(Path(__file__).parents[1] / "docs" / "examples" / "sweep.toml")
+    paths.append(Path(__file__).parents[1] / "src" / "frozenlab" / "examples" / "sweep.toml")
     seen = 0
     for path in paths:
         for entry in read_study(path).settings:

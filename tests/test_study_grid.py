@@ -702,7 +702,7 @@ def test_random_lake_names_must_not_clash():
 
 # --------------------------------------------------------------------------- the examples
 def test_example_sweep_file():
-    path = Path(__file__).parents[1] / "docs" / "examples" / "sweep.toml"
+    path = Path(__file__).parents[1] / "src" / "frozenlab" / "examples" / "sweep.toml"
     s = read_study(path)
     assert len(s.cells) == 480 and len(s.runs) == 2400  # the counts its comments give
     assert len({run_id(r) for r in s.runs}) == len(s.runs)

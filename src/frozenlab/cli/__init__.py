@@ -5,7 +5,7 @@ exit status, never a traceback (set ``FROZENLAB_DEBUG=1`` to see one)."""
 from __future__ import annotations
 
 # Importing a command module registers its commands on `app`.
-from . import bench, calibrate, evaluate, lake, report, results, study, train  # noqa: F401
+from . import bench, calibrate, evaluate, init, lake, report, results, study, train  # noqa: F401
 from ._app import app, main
 
 __all__ = ["app", "main"]

@@ -1,0 +1,114 @@
+"""``frozenlab init``: the shipped examples, written as they are, run by ``frozenlab run`` and
+read by ``load_results``; an existing file is refused unless ``--force``."""
+
+from __future__ import annotations
+
+import fnmatch
+import json
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from frozenlab.cli import main
+from frozenlab.study import load_results, read_study
+from helpers import one_line_error, snapshot
+
+ROOT = Path(__file__).parents[1]
+EXAMPLES = ROOT / "src" / "frozenlab" / "examples"
+
+
+@pytest.mark.slow  # a study of 16 runs: seconds, most of them loading the kernels
+def test_init_writes_a_study_that_runs_as_it_is(tmp_path, capsys):
+    path = tmp_path / "first.toml"
+    assert main(["init", str(path)]) == 0
+    assert "wrote" in capsys.readouterr().out
+    assert path.read_bytes() == (EXAMPLES / "starter.toml").read_bytes()
+    study = read_study(path)
+    assert study.name == "first"  # the file's stem: the example leaves name to it
+    # the counts the file's comments give
+    assert (len(study.cells), len(study.runs)) == (16, 80)
+    out = tmp_path / "results"
+    assert main(["run", str(path), "--out", str(out), "--workers", "1", "--seeds", "1",
+                 "--quiet"]) == 0
+    df = load_results(out)
+    assert len(df) == 16 and set(df["seed"]) == {0}
+    assert set(df["algorithm"]) == {"sarsa", "q_learning"}
+    assert set(df["environment"]) == {"original", "reshaped"}
+    assert sorted(set(df["setting"])) == sorted(
+        f"epsilon={eps},alpha={alpha}" for eps in ("0.1", "linear:1:0.01:50%")
+        for alpha in ("0.1", "0.5"))
+    # the share reads as half of the 2000 episodes of each run
+    linear = df[df["setting"].str.startswith("epsilon=linear")]
+    assert set(linear["epsilon.episodes"]) == {1000}
+    assert df["ratio_reaching"].between(0, 1).all()
+
+
+def test_an_existing_file_is_refused_unless_force(tmp_path, capsys):
+    path = tmp_path / "study.toml"
+    path.write_text("# mine\n")
+    before = snapshot(tmp_path)
+    assert main(["init", str(path)]) != 0
+    assert "exists" in one_line_error(capsys.readouterr().err)
+    assert snapshot(tmp_path) == before
+    assert main(["init", str(path), "--force", "--example", "sweep"]) == 0
+    assert path.read_bytes() == (EXAMPLES / "sweep.toml").read_bytes()
+
+
+def test_the_list_is_the_examples_folder(capsys):
+    files = sorted(p.stem for p in EXAMPLES.glob("*.toml"))
+    assert {"starter", "sweep"} <= set(files)
+    assert main(["init", "--list", "--json"]) == 0
+    listed = json.loads(capsys.readouterr().out)
+    assert [x["name"] for x in listed] == files
+    for x in listed:
+        path = EXAMPLES / f"{x['name']}.toml"
+        study = read_study(path)
+        assert (x["cells"], x["runs"]) == (len(study.cells), len(study.runs))
+        assert x["description"] == tomllib.loads(path.read_text())["description"]
+    assert main(["init", "--list"]) == 0
+    text = capsys.readouterr().out
+    assert all(name in text for name in files)
+
+
+def test_init_json_names_what_it_wrote(tmp_path, capsys):
+    path = tmp_path / "s.toml"
+    assert main(["init", str(path), "--example", "sweep", "--json"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert printed == {"file": str(path), "example": "sweep",
+                       "description": read_study(path).description, "cells": 480,
+                       "runs": 2400}
+
+
+def test_the_examples_are_package_data():
+    """pyproject.toml ships every example file with the package."""
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    patterns = config["tool"]["setuptools"]["package-data"]["frozenlab"]
+    for path in EXAMPLES.glob("*.toml"):
+        rel = str(path.relative_to(ROOT / "src" / "frozenlab"))
+        assert any(fnmatch.fnmatch(rel, p) for p in patterns), rel
+    assert (EXAMPLES / "__init__.py").is_file()  # a package: importlib.resources finds it
+
+
+def test_the_readme_shows_the_starter_study():
+    """The study the README shows in full is the example, its comments left out."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    marker = "<!-- starter study: tests/test_cli_init.py checks it is " \
+             "src/frozenlab/examples/starter.toml -->\n```toml\n"
+    block = text.split(marker, 1)[1].split("```", 1)[0]
+    assert tomllib.loads(block) == tomllib.loads((EXAMPLES / "starter.toml").read_text())
+
+
+@pytest.mark.parametrize("args,needle", [
+    ([], "FILE: missing"),
+    (["{tmp}"], "is a directory"),
+    (["{tmp}/no/such/s.toml"], "does not exist"),
+    (["{tmp}/s.toml", "--example", "nope"], "--example 'nope': expected one of"),
+    (["--list", "{tmp}/s.toml"], "--list: lists the examples and writes nothing"),
+])
+def test_bad_input_is_one_line(tmp_path, capsys, args, needle):
+    before = snapshot(tmp_path)
+    code = main(["init", *(a.format(tmp=tmp_path) for a in args)])
+    assert code != 0
+    assert needle in one_line_error(capsys.readouterr().err)
+    assert snapshot(tmp_path) == before
