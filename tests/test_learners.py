@@ -1,5 +1,5 @@
-"""The learners against values computed independently: by hand on tiny MDPs, by a plain-Python
-reference of each box (tests/reference.py), by value iteration, and by statistics."""
+"""The learners against values computed independently: by hand on tiny MDPs, by the plain-Python
+transcription of each box (frozenlab.plain), by value iteration, and by statistics."""
 
 from __future__ import annotations
 
@@ -9,8 +9,7 @@ import numpy as np
 import pytest
 
 import frozenlab
-import reference
-from frozenlab import TabularModel, train
+from frozenlab import TabularModel, plain, train
 from frozenlab.algorithms import ALGORITHMS, core
 from frozenlab.algorithms.arguments import Env, prepare
 from frozenlab.model import CONTINUE, GOAL
@@ -149,7 +148,13 @@ def test_mc_truncated_episode_is_learned_or_skipped():
     assert skipped.q[0, 0] == 0.0
 
 
-# ----------------------------------------------------------------------------- the reference
+# ----------------------------------------------------------------------------- the plain boxes
+def linear(start, end, n, episodes):
+    """A linear schedule's value in each episode, written from its definition (not
+    Schedule.values): start + (end - start)·k/n until episode n, then end."""
+    return [end if k >= n else start + (end - start) * (k / n) for k in range(episodes)]
+
+
 CASES = [
     ("4x4", "original", "all", 0.0, 300),
     ("4x4", "reshaped", "valid", 0.0, 300),
@@ -160,30 +165,34 @@ CASES = [
 
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
 @pytest.mark.parametrize("lake,rewards,actions,slip,episodes", CASES)
-def test_kernel_equals_reference_bit_for_bit(algorithm, lake, rewards, actions, slip, episodes):
+def test_kernel_equals_the_plain_box_bit_for_bit(algorithm, lake, rewards, actions, slip,
+                                                 episodes):
     model = TabularModel.from_lake(lake, rewards=rewards, actions=actions, slip=slip)
     eps, alpha = (0.9, 0.05, episodes // 2), (0.5, 0.1, episodes)
     res = train(algorithm, model, episodes=episodes, seed=7, gamma=0.95, q_init=0.0,
                 epsilon=Schedule.linear(*eps), alpha=Schedule.linear(*alpha), max_steps=100)
-    Q, outcomes, lengths, greedy = reference.run(
-        algorithm, model, episodes=episodes, seed=7, gamma=0.95, eps=eps, alpha=alpha,
-        max_steps=100)
-    np.testing.assert_array_equal(res.outcomes, outcomes)
-    np.testing.assert_array_equal(res.lengths, lengths)
-    np.testing.assert_array_equal(res.q, Q)  # bit for bit
+    box = plain.learn(algorithm, model, episodes=episodes, seed=7, gamma=0.95, q_init=0.0,
+                      epsilon=linear(*eps, episodes), alpha=linear(*alpha, episodes),
+                      max_steps=100)
+    np.testing.assert_array_equal(res.outcomes, box.outcomes)
+    np.testing.assert_array_equal(res.lengths, box.lengths)
+    np.testing.assert_array_equal(res.returns, box.returns)
+    np.testing.assert_array_equal(res.q, box.q)  # bit for bit
     if slip == 0:
-        np.testing.assert_array_equal(res.greedy_lengths, greedy)
+        np.testing.assert_array_equal(res.greedy_lengths, box.greedy_lengths)
+    else:
+        assert box.greedy_lengths is None
 
 
 def test_sarsa_bootstraps_from_the_action_it_executes():
     # Were SARSA to draw a fresh action for its next step instead of executing A', the random
-    # stream and so the whole run would differ from the box; the reference executes A'.
+    # stream and so the whole run would differ from the box; plain.sarsa executes A'.
     model = TabularModel.from_lake("4x4")
     res = train("sarsa", model, episodes=200, seed=3, gamma=0.9, epsilon=0.3, alpha=0.3,
                 q_init=0.0)
-    Q, *_ = reference.run("sarsa", model, episodes=200, seed=3, gamma=0.9, eps=(0.3, 0.3, 1),
-                          alpha=(0.3, 0.3, 1), max_steps=100)
-    np.testing.assert_array_equal(res.q, Q)
+    box = plain.sarsa(model, episodes=200, seed=3, gamma=0.9, epsilon=0.3, alpha=0.3,
+                      max_steps=100, q_init=0.0)
+    np.testing.assert_array_equal(res.q, box.q)
 
 
 # ----------------------------------------------------------------------------- statistics

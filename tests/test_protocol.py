@@ -13,8 +13,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import reference
-from frozenlab import FrozenLakeEnv, TabularModel, train
+from frozenlab import FrozenLakeEnv, TabularModel, plain, train
 from frozenlab.algorithms import ALGORITHMS
 from frozenlab.cli import main
 from frozenlab.model import CONTINUE, FAIL, GOAL
@@ -90,14 +89,17 @@ def test_a_wall_bumper_is_cut_at_the_cap_every_episode(algorithm):
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
 def test_the_cut_count_equals_the_reference_learner(algorithm):
     # No reward at the goal: once ε is small the learner wanders among equal values and bumps
-    # into walls, so some episodes end and others meet the cap. tests/reference.py (plain Python,
+    # into walls, so some episodes end and others meet the cap. frozenlab.plain (plain Python,
     # its own random stream) runs the same episodes with the cap as its step limit.
     model = TabularModel.from_lake("4x4", rewards=(0.0, -1.0, 0.0))
     eps, alpha, cap, n = (1.0, 0.0, 150), (0.5, 0.5, 1), 40, 300
     r = train(algorithm, model, episodes=n, seed=5, gamma=0.9, epsilon=Schedule.linear(*eps),
               alpha=Schedule.linear(*alpha), q_init=0.0, max_steps=None, step_cap=cap)
-    _, outcomes, lengths, _ = reference.run(algorithm, model, episodes=n, seed=5, gamma=0.9,
-                                            eps=eps, alpha=alpha, max_steps=cap)
+    epsilons = [eps[1] if k >= eps[2] else eps[0] + (eps[1] - eps[0]) * (k / eps[2])
+                for k in range(n)]
+    box = plain.learn(algorithm, model, episodes=n, seed=5, gamma=0.9, epsilon=epsilons,
+                      alpha=alpha[0], max_steps=cap, q_init=0.0)
+    outcomes, lengths = box.outcomes, box.lengths
     np.testing.assert_array_equal(r.outcomes, outcomes)
     cut = int(np.count_nonzero(outcomes == 0))
     assert 0 < cut < n and np.all(lengths[outcomes == 0] == cap)
