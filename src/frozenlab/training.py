@@ -95,8 +95,10 @@ def train(
             ``ratio_cut``; when none is cut, ratio of reaching + ratio of falling = 1. Monte Carlo
             keeps an episode in three arrays of ``step_cap`` entries (24 bytes a move: 2.4 MB
             for 10⁵).
-        rewards, actions, slip: the lake variant when ``env`` is a map (see
+        rewards: the lake's rewards when ``env`` is a map (see
             :meth:`TabularModel.from_lake`).
+        actions: the lake's actions when ``env`` is a map: ``"all"`` or ``"valid"``.
+        slip: the lake's slip probability when ``env`` is a map.
         q_init: initial value of every Q(s, a) of a non-terminal state (default: see
             :func:`frozenlab.defaults.train_defaults`, 1.0).
         first_visit: MC only; False gives every-visit MC.
