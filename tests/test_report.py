@@ -198,7 +198,8 @@ def test_tables_csv_and_markdown(built):
                                  "mean", "low", "high", "n", "of", "has_data", "report",
                                  "report_never", "report_trivial", "report_comparable",
                                  "report_within_ci", "report_within_runs", "value_counts",
-                                 "setting", "settings"]
+                                 "setting", "settings", "shown"]
+    assert csv["shown"].all()  # one setting per (lake, algorithm): the tables show them all
     merged = csv.merge(built.tables, on=["table", "environment", "metric"], suffixes=("", "_b"))
     assert len(merged) == len(built.tables)
     np.testing.assert_allclose(merged["mean"], merged["mean_b"], rtol=1e-9)
@@ -423,8 +424,9 @@ def test_report_md_links_resolve(built):
     for link in links:
         assert (built.out / link).is_file(), link
     assert "## Metrics" in text and "episodes to a correct policy" in text
-    for claim in built.claims:
-        assert f"### Claim {claim.number}: {claim.verdict}" in text
+    for claim in built.claims:  # a claim this study has no cells for is left out
+        assert (f"### Claim {claim.number}: {claim.verdict}" in text) == (
+            claim.verdict != NO_DATA)
 
 
 def test_report_html_is_self_contained(built):
@@ -435,8 +437,13 @@ def test_report_html_is_self_contained(built):
                for s in sources)
     assert not re.search(r'(src|href)="(?!data:|#)', text)  # nothing outside the page
     assert "imagesOk" in text
-    for claim in load_reference()["claims"]:
-        assert claim.replace("'", "&#x27;") in text
+    # the claims with data are in the page, those this study cannot check are left out
+    assert any(c.verdict == "no data" for c in built.claims)
+    for claim in built.claims:
+        shown = claim.text.replace("'", "&#x27;") in text
+        assert shown == (claim.verdict != "no data"), claim.number
+    unchecked = [str(c.number) for c in built.claims if c.verdict == "no data"]
+    assert ", ".join(unchecked) + " cannot be checked on this study" in text
     assert build_report.__doc__
 
 
@@ -595,6 +602,7 @@ def test_moving_ratio_and_band():
 # ---------------------------------------------------------------------------- the command
 STUDY = """
 name = "tiny-report"
+target = "report"
 seeds = 2
 algorithms = ["mc", "sarsa", "q_learning"]
 [[lakes]]

@@ -469,7 +469,8 @@ def test_best_settings_markdown_and_report_section():
     tables = build_tables(grid_results())
     md = render_markdown(title="t", intro=[], tables=tables, claims=[], figures=[], best=best)
     assert f"## {BEST_TITLE}\n" in md
-    assert md.index("## Tables") < md.index(f"## {BEST_TITLE}") < md.index("## The report's")
+    assert md.index("## Tables") < md.index(f"## {BEST_TITLE}") < md.index("## Figures")
+    assert "## The report's claims" not in md  # no claims given: no section
     assert "Each row pools the runs of several settings (up to 4)" in md
     html = render_html(title="t", intro=[], tables=tables, claims=[], figures=[], best=best)
     assert 'id="best-setting-per-lake--environment-and-algorithm"' in html

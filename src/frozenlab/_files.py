@@ -11,6 +11,7 @@ import os
 import secrets
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -67,7 +68,7 @@ def atomic_write_text(path, text: str) -> Path:
     return atomic_write_bytes(path, text.encode("utf-8"))
 
 
-def jsonable(value, rounding: Callable[[float], float] | None = None):
+def jsonable(value, rounding: Callable[[float], float | None] | None = None) -> Any:
     """``value`` with what JSON cannot hold made plain: NumPy scalars as Python numbers, tuples
     as lists, keys as strings, non-finite floats as None (JSON has no NaN). ``rounding``, if
     given, is applied to every finite float."""

@@ -221,7 +221,8 @@ def _write_study(path: Path, directory: Path, calibration, data: dict, seeds: in
         text = fitted_study_toml(study, choices, name=name,
                                  seeds=written_seeds, header=header, description=description,
                                  lakes=lakes or None, random_lakes=random_lakes,
-                                 random_of=random_of or None, traces=traces)
+                                 random_of=random_of or None, traces=traces,
+                                 target="report" if calibration.target.get("shipped") else None)
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     atomic_write_text(path, text)

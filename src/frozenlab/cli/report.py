@@ -18,15 +18,36 @@ def report(
     out: Annotated[Path | None, typer.Option(
         "--out", help="Where to write the report. [default: DIR/report]",
         show_default=False)] = None,
+    target: Annotated[str | None, typer.Option(
+        "--target", metavar="report|none|FILE",
+        help="What the tables compare with: report (the ME5406 report's Tables 1-6, and its "
+             "claims), none, or a target file (JSON, the schema of `frozenlab calibrate "
+             "--target`); the keywords win over files of that name. [default: the study's "
+             "`target`, else none]", show_default=False)] = None,
+    setting: Annotated[str | None, typer.Option(
+        "--setting", metavar="best|closest",
+        help="For a grid study, the setting of each lake and algorithm the tables show: "
+             "closest (to the target's tables) or best (the most seeds with a correct policy, "
+             "then the highest ratio of reaching, then the fewest episodes to a correct "
+             "policy). [default: closest with a target, best without]",
+        show_default=False)] = None,
     json_out: Annotated[bool, typer.Option(
         "--json", help="Print the paths, table summaries and claim verdicts as JSON.")] = False,
 ) -> int:
     """Build the report of a study: tables (Markdown, CSV), figures (PNG), GIFs, the report's
-    claims checked against the results, report.md and a self-contained report.html."""
+    claims checked against the results (when compared with the report), report.md and a
+    self-contained report.html. The report is written beside the old one and swapped in whole,
+    so an interrupted report leaves the previous one as it was."""
+    from ..calibration_target import TargetError
     from ..report import make_report
 
+    if setting is not None and setting not in ("best", "closest"):
+        raise CLIError(f"--setting: expected best or closest, got {setting!r}")
     try:  # a missing or unreadable directory is one line too (study_dir.check_study_dir)
-        built = make_report(directory, out, workers=None, recompute_workers=None)
+        built = make_report(directory, out, workers=None, recompute_workers=None,
+                            target="auto" if target is None else target, setting=setting)
+    except TargetError as exc:
+        raise CLIError(f"--target: {exc}") from None
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     if json_out:

@@ -12,6 +12,12 @@ checked one by one, as ``report.md`` and one self-contained ``report.html``.
     figures/values_<lake>_<environment>.png              V* and learned values, with arrows
     gifs/<algorithm>_<lake>_<environment>.gif            the final policy's path
 
+What the tables compare with is the study's ``target`` (``"report"``: the ME5406 report's
+Tables 1-6, numbered as the report numbers them, and its claims; ``"none"``: nothing), or
+``make_report(..., target=...)``; a grid study's tables show one setting per lake and
+algorithm, the closest to the target or the best (``setting=``), beside a table of every
+setting. The report is written into a folder beside ``out`` and swapped in whole.
+
 Every file is written atomically (a temporary file, then rename), on a thread of its own. The
 figures and GIFs are drawing jobs (plain data in, bytes out) run in this process or on the
 package's worker pool (``make_report(..., workers=N)``; ``frozenlab report`` uses every core),
@@ -31,7 +37,8 @@ from .build import (
     build_report,
     choose_settings,
     make_report,
+    study_target,
 )
 
-__all__ = ["build_report", "make_report", "choose_settings", "ReportBuild", "ResultsSource",
-           "StoreSource", "MemorySource"]
+__all__ = ["build_report", "make_report", "choose_settings", "study_target", "ReportBuild",
+           "ResultsSource", "StoreSource", "MemorySource"]

@@ -36,7 +36,8 @@ from ..metrics import bootstrap_ci
 from .columns import flags, ordered
 from .reference import ALGORITHMS, ENVIRONMENTS, LAKES
 
-__all__ = ["BEST_COLUMNS", "BEST_RULE", "is_grid", "best_settings", "best_settings_by_cell"]
+__all__ = ["BEST_COLUMNS", "BEST_RULE", "BEST_RULE_SHORT", "is_grid", "best_settings",
+           "best_settings_by_cell"]
 
 #: The columns of :func:`best_settings`: the (lake, environment, algorithm), its best
 #: ``setting``, how many ``settings`` were compared, the best setting's ``seeds``, and for
@@ -58,6 +59,11 @@ BEST_RULE = ("The best setting of each lake, environment and algorithm: the most
              "correct policy, then the highest mean ratio of reaching, then the fewest mean "
              "episodes to a correct policy, then the first in grid order. Means over its seeds "
              "with 95% bootstrap intervals.")
+
+#: The rule in one clause, for a sentence that names it.
+BEST_RULE_SHORT = ("the most seeds with a correct policy over its environments, then the "
+                   "highest mean ratio of reaching, then the fewest mean episodes to a correct "
+                   "policy, then the first in grid order")
 
 
 def is_grid(results: pd.DataFrame) -> bool:

@@ -22,6 +22,7 @@ from html import escape
 
 from .best import BEST_RULE
 from .claim_checks import NO_DATA, NOT_SUPPORTED, PARTLY, SUPPORTED, Claim
+from .every_setting import SORT_SCRIPT, every_setting_html, every_setting_markdown
 from .sections import Section, Table
 from .tables import (
     INSIDE_MARK,
@@ -36,6 +37,11 @@ __all__ = ["FigureEntry", "METRIC_NOTES", "BEST_TITLE", "render_markdown", "rend
 
 #: The heading of the best-setting section (a grid study's report).
 BEST_TITLE = "Best setting per lake, environment and algorithm"
+EVERY_TITLE = "Every setting"
+EVERY_TEXT = ("Each setting of the grid in each environment: the mean over its seeds with the "
+              "95% bootstrap interval, \"(k/n)\" where only k of its n seeds have a value; "
+              "\"(shown)\" marks the setting the tables above show. tables.csv holds the same, "
+              "one row per setting and metric.")
 
 #: The metric definitions (docs/design.md, "Metrics"; computed in frozenlab.metrics and
 #: TrainingResult.summary), as the report shows them.
@@ -113,21 +119,25 @@ def _md_section(section: Section) -> list[str]:
 def render_markdown(*, title: str, intro: list[str], tables, claims: list[Claim],
                     figures: list[FigureEntry], blocks: list[dict] | None = None,
                     best=None, sections: list[Section] | None = None,
-                    preamble: list[str] | None = None) -> str:
+                    preamble: list[str] | None = None, every=None) -> str:
     """``report.md``: the metrics, the tables (headed by how many of the report's numbers lie
     inside our intervals), the best settings (``best``, a DataFrame from
     :func:`~frozenlab.report.best.best_settings`, if given), the claims and links to the
     figures. ``blocks`` and ``preamble``: :func:`~frozenlab.report.tables.table_blocks` and
     :func:`~frozenlab.report.tables.tables_preamble` of ``tables``, if already made;
-    ``sections``: the measured sections, printed after the tables."""
+    ``sections``: the measured sections, printed after the tables; ``every``: a grid study's
+    table of every setting (:func:`~frozenlab.report.every_setting.every_setting`), if given.
+    The claims section is left out when ``claims`` is empty."""
     out = [f"# {title}", ""]
     out += [line for p in intro for line in (p, "")]
     out += ["## Metrics", ""]
     out += [f"- **{name}**: {text}" for name, text in METRIC_NOTES]
     out += ["", "## Tables", ""]
-    headline, *legend = tables_preamble(tables) if preamble is None else preamble
-    out += [f"**{headline}**", ""]
-    out += [line for text in legend for line in (text, "")]
+    preamble = tables_preamble(tables) if preamble is None else preamble
+    if preamble:
+        headline, *legend = preamble
+        out += [f"**{headline}**", ""]
+        out += [line for text in legend for line in (text, "")]
     for block in table_blocks(tables) if blocks is None else blocks:
         out += [f"### {block['title']}", ""]
         if block.get("note"):
@@ -139,12 +149,17 @@ def render_markdown(*, title: str, intro: list[str], tables, claims: list[Claim]
             out.append("")
     for section in sections or []:
         out += _md_section(section)
+    if every is not None:
+        out += [f"## {EVERY_TITLE}", "", EVERY_TEXT, ""]
+        out += every_setting_markdown(every)
+        out.append("")
     if best is not None:
         head, rows = best_rows(best)
         out += [f"## {BEST_TITLE}", "", BEST_RULE, "", _md_row(head), _md_row(["---"] * len(head))]
         out += [_md_row(r) for r in rows]
         out.append("")
-    out += ["## The report's claims", ""]
+    if claims:
+        out += ["## The report's claims", ""]
     for claim in claims:
         out += [f"### Claim {claim.number}: {claim.verdict}", "", f"> {claim.text}", ""]
         for statement, holds in claim.parts:
@@ -241,8 +256,9 @@ def _main_table(block: dict) -> str:
             cls = "" if c["within"] is None else \
                 (' class="inside"' if c["within"] else ' class="outside"')
             mark = f' <span class="mark">{escape(c["mark"])}</span>' if c["mark"] else ""
-            parts.append(f"<td{cls}>{_pieces(c['value'], c['seeds'])}{mark}"
-                         f'<span class="ref">report {escape(c["report"])}</span></td>')
+            ref = (f'<span class="ref">report {escape(c["report"])}</span>'
+                   if block.get("target", True) else "")
+            parts.append(f"<td{cls}>{_pieces(c['value'], c['seeds'])}{mark}{ref}</td>")
         parts.append("</tr>")
     parts.append("</tbody></table></div>")
     return "".join(parts)
@@ -309,9 +325,10 @@ def _html_section(section: Section) -> list[str]:
 def render_html(*, title: str, intro: list[str], tables, claims: list[Claim],
                 figures: list[FigureEntry], blocks: list[dict] | None = None,
                 best=None, sections: list[Section] | None = None,
-                preamble: list[str] | None = None) -> str:
+                preamble: list[str] | None = None, every=None) -> str:
     """``report.html``: the same content as :func:`render_markdown`, with every figure inline.
-    ``blocks``, ``best``, ``sections`` and ``preamble`` as for :func:`render_markdown`."""
+    ``blocks``, ``best``, ``sections``, ``preamble`` and ``every`` as for
+    :func:`render_markdown`; the table of every setting sorts by the column clicked."""
     measured = list(sections or [])
     figure_sections = list(dict.fromkeys(f.section for f in figures))
     out = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
@@ -321,9 +338,12 @@ def render_html(*, title: str, intro: list[str], tables, claims: list[Claim],
     out += [f"<p>{escape(p)}</p>" for p in intro]
     nav = ['<a href="#metrics">Metrics</a>', '<a href="#tables">Tables</a>']
     nav += [f'<a href="#{_slug(m.title)}">{escape(m.title.split(":")[0])}</a>' for m in measured]
+    if every is not None:
+        nav.append(f'<a href="#{_slug(EVERY_TITLE)}">Every setting</a>')
     if best is not None:
         nav.append(f'<a href="#{_slug(BEST_TITLE)}">Best settings</a>')
-    nav.append('<a href="#claims">Claims</a>')
+    if claims:
+        nav.append('<a href="#claims">Claims</a>')
     nav += [f'<a href="#{_slug(s)}">{escape(s)}</a>' for s in figure_sections]
     out.append(f"<nav>{''.join(nav)}</nav>")
 
@@ -332,8 +352,10 @@ def render_html(*, title: str, intro: list[str], tables, claims: list[Claim],
     out.append("</dl>")
 
     out.append('<h2 id="tables">Tables</h2>')
-    headline, *legend = tables_preamble(tables) if preamble is None else preamble
-    out.append(f'<p class="headline"><b>{escape(headline)}</b></p>')
+    preamble = tables_preamble(tables) if preamble is None else preamble
+    headline, *legend = preamble or [""]
+    if headline:
+        out.append(f'<p class="headline"><b>{escape(headline)}</b></p>')
     for text in legend:
         text = escape(text)
         for mark, cls in ((INSIDE_MARK, "inside"), (OUTSIDE_MARK, "outside")):
@@ -349,12 +371,17 @@ def render_html(*, title: str, intro: list[str], tables, claims: list[Claim],
     for section in measured:
         out += _html_section(section)
 
+    if every is not None:
+        out.append(f'<h2 id="{_slug(EVERY_TITLE)}">{escape(EVERY_TITLE)}</h2>')
+        out.append(f"<p>{escape(EVERY_TEXT)} Click a column's header to sort by it.</p>")
+        out.append(every_setting_html(every))
     if best is not None:
         out.append(f'<h2 id="{_slug(BEST_TITLE)}">{escape(BEST_TITLE)}</h2>')
         out.append(f"<p>{escape(BEST_RULE)}</p>")
         out.append(_best_table(best))
 
-    out.append('<h2 id="claims">The report\'s claims</h2>')
+    if claims:
+        out.append('<h2 id="claims">The report\'s claims</h2>')
     for claim in claims:
         colour = VERDICT_COLOURS.get(claim.verdict, "#666")
         out.append(f'<div class="claim" style="border-color:{colour}">')
@@ -378,5 +405,6 @@ def render_html(*, title: str, intro: list[str], tables, claims: list[Claim],
                        f"<figcaption>{caption}</figcaption></figure>")
         if gifs:
             out.append("</div>")
-    out.append(f"<script>{_SCRIPT}</script></body></html>")
+    out.append(f"<script>{_SCRIPT}{SORT_SCRIPT if every is not None else ''}</script>"
+               "</body></html>")
     return "\n".join(out) + "\n"

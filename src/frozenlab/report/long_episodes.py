@@ -288,7 +288,8 @@ def section(table: pd.DataFrame, bound: int = LONG_BOUND) -> Section | None:
             f"{_pct(COMPARABLE_REACHED)} of the long episodes would have reached the goal (at "
             f"most {_pct(worst['reached'])}: {algorithm_label(worst['algorithm'])}, "
             f"{worst['lake']} lake, {worst['environment']} environment); there falling + cut "
-            "overstates the report's falling by up to the cut share times that share, and in "
+            "overstates the falling the report's protocol would give by up to the cut share "
+            "times that share, and in "
             "the other cells a cut episode is one that does not reach.")
     return Section(SECTION, "long_episodes", [*text, Table("", head, rows)],
                    data=table.replace({math.nan: None}).to_dict("records"))

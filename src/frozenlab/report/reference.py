@@ -13,6 +13,8 @@ import json
 import math
 from importlib import resources
 
+from ..calibration_target import Target, read_target, shipped_target
+
 __all__ = [
     "ALGORITHMS",
     "LAKES",
@@ -23,6 +25,10 @@ __all__ = [
     "load_reference",
     "reference_cell",
     "claims",
+    "TARGET_KEYWORDS",
+    "resolve_target",
+    "is_shipped",
+    "target_row",
 ]
 
 #: The report's algorithms, lakes and environments, in its order.
@@ -80,3 +86,36 @@ def reference_cell(algorithm: str, lake: str, environment: str, *,
 def claims() -> list[str]:
     """The report's claims, in order (claim 1 is the first)."""
     return list(load_reference()["claims"])
+
+
+#: The keywords ``frozenlab report --target`` reads (they win over a file of the same name).
+TARGET_KEYWORDS = ("report", "none")
+
+
+def resolve_target(target) -> Target | None:
+    """What a report compares its tables with: ``"report"`` the report's Tables 1-6 (the
+    shipped target), ``"none"`` or None nothing, a :class:`~frozenlab.calibration_target.Target`
+    itself, any other string or path a target file (:func:`~frozenlab.calibration_target.
+    read_target`, with its one-line ``TargetError``)."""
+    if target is None or isinstance(target, Target):
+        return target
+    if isinstance(target, str) and target in TARGET_KEYWORDS:
+        return shipped_target() if target == "report" else None
+    return read_target(target)
+
+
+def is_shipped(target: Target | None) -> bool:
+    """Whether ``target`` is the report's own Tables 1-6 (whose claims and numbering apply)."""
+    return target is not None and bool(target.source.get("shipped"))
+
+
+def target_row(target: Target | None, algorithm: str, lake: str,
+               environment: str) -> dict[str, float] | None:
+    """The target's numbers for one row, keyed by the summary key each is compared with (as
+    :func:`reference_cell`), NaN where it says never; None where it has no such row."""
+    if target is None:
+        return None
+    row = target.tables.get(algorithm, {}).get(lake, {}).get(environment)
+    if row is None:
+        return None
+    return {k: math.nan if v is None else float(v) for k, v in row.items()}

@@ -17,9 +17,10 @@ import math
 import numpy as np
 import pandas as pd
 
+from ..calibration_target import Target
 from ..metrics import STABLE_LEVEL, STABLE_WINDOW, episodes_to_stable
 from .columns import ordered
-from .reference import ALGORITHMS, ENVIRONMENTS, LAKES, load_reference
+from .reference import ALGORITHMS, ENVIRONMENTS, LAKES, resolve_target, target_row
 from .sections import Section, Table
 from .style import algorithm_label
 
@@ -47,30 +48,33 @@ def run_outcomes(results: pd.DataFrame, source, directory) -> dict[str, np.ndarr
 
 
 def report_episode_number(algorithm: str, lake: str, environment: str,
-                          reference: dict | None = None) -> tuple[bool, float | None]:
-    """Whether the report has this row, and its episode number there (None: never)."""
-    ref = load_reference() if reference is None else reference
-    row = ref["tables"].get(algorithm, {}).get(lake, {}).get(environment)
+                          target: Target | str | None = "report"
+                          ) -> tuple[bool, float | None]:
+    """Whether the target (:func:`~frozenlab.report.reference.resolve_target`; the report's
+    tables by default) has this row, and its episode number there (None: never)."""
+    row = target_row(resolve_target(target), algorithm, lake, environment)
     if row is None:
         return False, None
-    value = row[list(ref["columns"]).index("episode_number")]
-    return True, None if value is None else float(value)
+    value = row["episodes_to_stable"]
+    return True, None if math.isnan(value) else value
 
 
 def sensitivity(results: pd.DataFrame, outcomes: dict[str, np.ndarray],
-                windows=WINDOWS, levels=LEVELS) -> pd.DataFrame:
+                windows=WINDOWS, levels=LEVELS,
+                target: Target | str | None = "report") -> pd.DataFrame:
     """One row per (lake, algorithm, environment, window, level) over the runs of ``results``
     whose ``outcomes`` are given: ``seeds`` (runs), ``median`` (of
     :func:`~frozenlab.metrics.episodes_to_stable` over the seeds that reach it; NaN if none
     does), ``never`` (seeds that do not), and the report's episode number (``report``: NaN where
-    the report has no such row or says never; ``report_never`` True where it says never).
+    the report has no such row or says never; ``report_never`` True where it says never;
+    ``target``: whose episode number, as for :func:`report_episode_number`, "none" for none).
     Empty when no run's outcomes are given."""
     columns = ["lake", "algorithm", "environment", "window", "level", "seeds", "median",
                "never", "report", "report_never"]
     rows = results[results["run_id"].isin(list(outcomes))]
     if rows.empty:
         return pd.DataFrame(columns=columns)
-    reference = load_reference()
+    target = resolve_target(target)
     out = []
     for lake in ordered(rows["lake"], LAKES):
         for algorithm in ordered(rows["algorithm"], ALGORITHMS):
@@ -79,7 +83,7 @@ def sensitivity(results: pd.DataFrame, outcomes: dict[str, np.ndarray],
                             & (rows["environment"] == env)]
                 if cell.empty:
                     continue
-                has, number = report_episode_number(algorithm, lake, env, reference)
+                has, number = report_episode_number(algorithm, lake, env, target)
                 traces = [outcomes[rid] for rid in cell["run_id"]]
                 for window in windows:
                     for level in levels:
@@ -106,7 +110,8 @@ def section(table: pd.DataFrame) -> Section | None:
     if table is None or table.empty:
         return None
     combos = list(dict.fromkeys(zip(table["window"], table["level"], strict=True)))
-    head = ["lake", "algorithm", "environment", "report"] + [
+    compared = bool(table["report_never"].any() or table["report"].notna().any())
+    head = ["lake", "algorithm", "environment"] + (["report"] if compared else []) + [
         f"W {w}, q {q:g}" + (" (default)" if (w, q) == (STABLE_WINDOW, STABLE_LEVEL) else "")
         for w, q in combos]
     rows = []
@@ -118,7 +123,7 @@ def section(table: pd.DataFrame) -> Section | None:
         first = next(iter(by.values()))
         report = ("never" if first["report_never"] else "—" if not math.isfinite(
             first["report"]) else f"{first['report']:,.0f}")
-        rows.append([lake, algorithm_label(algorithm), env, report] + [
+        rows.append([lake, algorithm_label(algorithm), env] + ([report] if compared else []) + [
             _cell(by[c]["median"], int(by[c]["never"]), int(by[c]["seeds"])) for c in combos])
     text = [
         "The report reads its episode number off training plots, where \"the number of falls "

@@ -23,6 +23,7 @@ import math
 import numpy as np
 import pandas as pd
 
+from ..calibration_target import Target
 from ..metrics import RUNS_SHARE, aggregate, bootstrap_ci, within_interval, within_runs
 from .calibration_file import keep, not_comparable
 from .columns import flags, is_missing, ordered
@@ -31,9 +32,10 @@ from .reference import (
     ENVIRONMENTS,
     LAKES,
     TABLE_COLUMNS,
-    load_reference,
-    reference_cell,
+    is_shipped,
+    resolve_target,
     table_number,
+    target_row,
 )
 
 __all__ = [
@@ -98,16 +100,18 @@ _NEW_MARKER = "stable_window"
 _CUT_COLUMNS = ("ratio_cut", "ratio_timeout")
 
 
-def table_keys(results: pd.DataFrame) -> list[tuple[int, str, str]]:
-    """``(number, algorithm, lake)`` of every table the results fill: the report's numbers 1-6
-    for its cells, then 7, 8, ... for other algorithms or lakes in the study."""
-    keys, extra = [], 7
+def table_keys(results: pd.DataFrame, report_numbers: bool = True
+               ) -> list[tuple[int, str, str]]:
+    """``(number, algorithm, lake)`` of every table the results fill, algorithm by algorithm
+    and lake by lake. ``report_numbers``: the report's numbers 1-6 for its cells, then 7, 8, ...
+    for other algorithms or lakes in the study; else 1, 2, ... in that order."""
+    keys, extra = [], 7 if report_numbers else 1
     lakes = ordered(results["lake"], LAKES)
     for algorithm in ordered(results["algorithm"], ALGORITHMS):
         for lake in lakes:
             if not ((results["algorithm"] == algorithm) & (results["lake"] == lake)).any():
                 continue
-            number = table_number(algorithm, lake)
+            number = table_number(algorithm, lake) if report_numbers else None
             if number is None:
                 number, extra = extra, extra + 1
             keys.append((number, algorithm, lake))
@@ -181,13 +185,6 @@ TABLE_COLUMNS_OUT = ("table", "algorithm", "lake", "environment", "metric", "lab
                      "report_within_runs", "value_counts", "setting", "settings")
 
 
-def _report_row(reference: dict, algorithm: str, lake: str, environment: str) -> bool:
-    """Whether the report (``reference``: :func:`~frozenlab.report.reference.load_reference`)
-    has a row for this (algorithm, lake, environment)."""
-    tables = reference["tables"]
-    return tables.get(algorithm, {}).get(lake, {}).get(environment) is not None
-
-
 def _settings(rows: pd.DataFrame) -> tuple[str | None, int]:
     """The setting label the runs share (None if they have several, or no ``setting``
     column) and how many distinct settings they pool (0 without a ``setting`` column)."""
@@ -252,7 +249,8 @@ def parse_value_counts(text) -> dict[float, int]:
         raise ValueError(f"value_counts: expected 'value:seeds;...', got {text!r}") from None
 
 
-def build_tables(results: pd.DataFrame, calibration: dict | None = None) -> pd.DataFrame:
+def build_tables(results: pd.DataFrame, calibration: dict | None = None, *,
+                 target: Target | str | None = "report") -> pd.DataFrame:
     """One row per (table, environment, metric), columns :data:`TABLE_COLUMNS_OUT`:
 
     - ``table, algorithm, lake, environment, metric, label``: which cell;
@@ -287,6 +285,13 @@ def build_tables(results: pd.DataFrame, calibration: dict | None = None) -> pd.D
       results have no ``setting`` column); ``settings``: how many settings they pool (0 without
       a ``setting`` column).
 
+    ``target``: what the report's numbers are (:func:`frozenlab.report.reference.resolve_target`:
+    ``"report"``, the default, the report's Tables 1-6, numbered as the report numbers them;
+    a target file or :class:`~frozenlab.calibration_target.Target`, its rows, the tables
+    numbered 1, 2, ...; ``"none"`` or None, no comparison: every ``report`` NaN and every mark
+    None). ``attrs["target"]`` keeps what the report prints of it (``shipped``, ``source``),
+    None without one.
+
     ``calibration``: the calibration's summary of the study these results are
     (:func:`frozenlab.report.calibration_file.load_calibration` for the built-in ``report``
     study), or None; it is checked, and what the tables use of it
@@ -299,11 +304,14 @@ def build_tables(results: pd.DataFrame, calibration: dict | None = None) -> pd.D
     if missing:
         raise ValueError(f"results: missing the column(s) {', '.join(missing)}")
     excluded = not_comparable(calibration)
-    reference = load_reference()
+    target = resolve_target(target)
+    shipped = is_shipped(target)
+    no_row: dict[str, float] = dict.fromkeys(
+        ("ratio_reaching", "ratio_falling", "episodes_to_stable", "final_path_length"), math.nan)
     rows = []
     cells = {key: group for key, group in
              results.groupby(["algorithm", "lake", "environment"], sort=False)}
-    for number, algorithm, lake in table_keys(results):
+    for number, algorithm, lake in table_keys(results, report_numbers=shipped):
         table_runs = results[(results["algorithm"] == algorithm) & (results["lake"] == lake)]
         cut = _cut_column(table_runs)
         falling = falling_compared([] if cut is None else _numbers(table_runs, cut))
@@ -312,8 +320,9 @@ def build_tables(results: pd.DataFrame, calibration: dict | None = None) -> pd.D
                     "final_path_length": "final_path_length"}
         labels = _labels(table_runs)
         for environment in ordered(table_runs["environment"], ENVIRONMENTS):
-            ref = reference_cell(algorithm, lake, environment, reference=reference)
-            in_report = _report_row(reference, algorithm, lake, environment)
+            found = target_row(target, algorithm, lake, environment)
+            in_report = found is not None
+            ref = no_row if found is None else found
             cell = cells.get((algorithm, lake, environment))
             if cell is None:  # keys that groupby spells otherwise (not strings, missing)
                 cell = table_runs[table_runs["environment"] == environment]
@@ -350,6 +359,8 @@ def build_tables(results: pd.DataFrame, calibration: dict | None = None) -> pd.D
         frame[column] = frame[column].astype(object)
     if calibration is not None:
         frame.attrs["calibration"] = keep(calibration)
+    frame.attrs["target"] = None if target is None else {
+        "shipped": shipped, "source": target.source.get("source") or target.where}
     return frame
 
 

@@ -50,6 +50,7 @@ __all__ = [
     "format_report",
     "table_blocks",
     "tables_preamble",
+    "target_of",
     "tables_markdown",
     "tables_csv",
     "table_summaries",
@@ -224,8 +225,21 @@ def _md_row(cells) -> str:
     return "| " + " | ".join(str(c) for c in cells) + " |"
 
 
-def _title(number: int, algorithm: str, lake: str, seeds: int) -> str:
-    where = "" if table_number(algorithm, lake) else " (not in the report)"
+def target_of(tables: pd.DataFrame) -> dict | None:
+    """What ``tables`` compare with (``attrs["target"]`` of :func:`build_tables`: ``shipped``,
+    ``source``), None for none; tables made before targets were the report's."""
+    return tables.attrs.get("target", {"shipped": True, "source": None})
+
+
+def _in_target(block: pd.DataFrame) -> bool:
+    """Whether the target has a number on some row of the table ``block``."""
+    report = pd.to_numeric(block["report"], errors="coerce")
+    never = [bool(v) for v in block["report_never"] if not is_missing(v)]
+    return bool(report.notna().any() or any(never))
+
+
+def _title(number: int, algorithm: str, lake: str, seeds: int, where: str = "") -> str:
+    """The table's title; ``where``: " (not in the report)" and the like, or ""."""
     return (f"Table {number}{where}: {LABELS.get(algorithm, algorithm)} on the {lake} lake "
             f"({seeds} seed{'s' if seeds != 1 else ''})")
 
@@ -255,8 +269,9 @@ def _falling_row(block: pd.DataFrame) -> str:
     return falling_compared(pd.to_numeric(cut, errors="coerce").to_numpy(dtype=float))
 
 
-def _cut_note(block: pd.DataFrame) -> str:
+def _cut_note(block: pd.DataFrame, compared: bool = True) -> str:
     """The line saying that the table's falling is falling + cut, and why ("" if nothing is
+    cut); ``compared``: whether the tables compare with a target (else only that episodes are
     cut)."""
     if _falling_row(block) != "ratio_falling_cut":
         return ""
@@ -264,6 +279,9 @@ def _cut_note(block: pd.DataFrame) -> str:
     shares = pd.to_numeric(cut["mean"], errors="coerce").fillna(0.0).to_numpy(dtype=float)
     worst = float(shares.max())
     where = str(cut["environment"].iloc[int(shares.argmax())])
+    if not compared:
+        return (f"Episodes are cut here (up to {100 * worst:.1f}% of a row's episodes, "
+                f"{ROW_LABELS.get(where, where)}): reaching + falling + cut = 1.")
     return (f"Episodes are cut here (up to {100 * worst:.1f}% of a row's episodes, "
             f"{ROW_LABELS.get(where, where)}): the report's episodes end only at the goal or "
             "in a hole (its reaching + falling = 1), ours at the goal, in a hole or at the cut "
@@ -325,6 +343,7 @@ def table_blocks(tables: pd.DataFrame, calibration: dict | None = None) -> list[
     n/c or ""). ``calibration``: as for :func:`build_tables` (default: the one kept with
     ``tables``), for the reason a table is not comparable."""
     calibration = _calibration(tables, calibration)
+    target = target_of(tables)
     blocks = []
     for key, block in tables.groupby(["table", "algorithm", "lake"], sort=True):
         number, algorithm, lake = cast("tuple[int, str, str]", key)
@@ -364,27 +383,33 @@ def table_blocks(tables: pd.DataFrame, calibration: dict | None = None) -> list[
                                                     for m in extra_metrics]) for env in envs]
         readings_cells = [(ROW_LABELS.get(env, env), [cell(records[(env, m)], env)
                                                        for m in READINGS]) for env in envs]
+        beside = target is not None  # the target's number beside ours
         main_head = [""]
         for c in cells[0][1]:
-            main_head += ([f"{c['label']} (ours)", "(report)"] if c["metric"] not in
+            main_head += ([f"{c['label']} (ours)", "(report)"] if beside and c["metric"] not in
                           READINGS[1:] else [c["label"]])
         main_rows = []
         for label, row_cells in cells:
             flat = [label]
             for c in row_cells:
                 flat.append(f"{c['ours']} {c['mark']}" if c["mark"] else c["ours"])
-                if c["metric"] not in READINGS[1:]:
+                if beside and c["metric"] not in READINGS[1:]:
                     flat.append(c["report"])
             main_rows.append(flat)
+        where = ""
+        if target is not None and not _in_target(block):
+            where = " (not in the report)" if target.get("shipped") else " (not in the target)"
         extra_head = [""] + [c["label"] for c in extra_cells[0][1]]
         extra_rows = [[label] + [c["ours"] for c in row_cells]
                       for label, row_cells in extra_cells]
         readings_head = [""] + [c["label"] for c in readings_cells[0][1]]
         readings_rows = [[label] + [c["ours"] for c in row_cells]
                          for label, row_cells in readings_cells]
-        notes = [_setting_note(block), _cut_note(block), _comparable_note(block, calibration)]
+        notes = [_setting_note(block), _cut_note(block, beside),
+                 _comparable_note(block, calibration)]
         blocks.append({"number": int(number), "algorithm": algorithm, "lake": lake,
-                       "title": _title(number, algorithm, lake, int(block["of"].max())),
+                       "title": _title(number, algorithm, lake, int(block["of"].max()), where),
+                       "target": beside,
                        "note": " ".join(n for n in notes if n),
                        "main": (main_head, main_rows),
                        "readings": (readings_head, readings_rows),
@@ -397,7 +422,10 @@ def tables_preamble(tables: pd.DataFrame, calibration: dict | None = None) -> li
     """The lines above the tables: :func:`headline`, then, with a calibration (``calibration``,
     default: the one :func:`build_tables` kept with ``tables``), the baseline and ceiling
     beside it (:func:`headline_context`), and, when the report has numbers here,
-    :func:`within_ci_legend` and the reading (:func:`frozenlab.report.reading.reading`)."""
+    :func:`within_ci_legend` and the reading (:func:`frozenlab.report.reading.reading`).
+    None (an empty list) for tables with no target."""
+    if target_of(tables) is None:  # nothing to compare with: no headline
+        return []
     calibration = _calibration(tables, calibration)
     lines = [headline(tables)]
     context = headline_context(calibration)
@@ -449,10 +477,10 @@ def table_summaries(tables: pd.DataFrame) -> list[str]:
                           & (block["metric"] == "ratio_reaching")].iloc[0]
             found = block[(block["environment"] == env)
                           & (block["metric"] == "found_correct")].iloc[0]
-            ref = format_report(reach)
+            ref = f"report {format_report(reach)}, " if target_of(tables) is not None else ""
             k = round(found["mean"] * found["of"]) if math.isfinite(found["mean"]) else 0
             parts.append(f"{env} {_num(reach['mean'], 'ratio_reaching')} "
-                         f"(report {ref}, correct {k}/{found['of']})")
+                         f"({ref}correct {k}/{found['of']})")
         lines.append(f"Table {number} {algorithm} {lake}: reaching " + "; ".join(parts))
     return lines
 

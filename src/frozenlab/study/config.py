@@ -28,18 +28,18 @@ from .lakes import (
     read_lakes,
     step_cap_value,
 )
-from .resolved import STUDY_FORMAT, TRACES, Study, train_kwargs
+from .resolved import STUDY_FORMAT, TARGETS, TRACES, Study, train_kwargs
 
 __all__ = ["Study", "StudyError", "read_study", "parse_study", "run_id", "train_kwargs",
            "canonical_json", "setting_label", "setting_id", "parse_setting_id", "HYPERPARAMETERS",
-           "AXES", "TRACES", "STUDY_FORMAT", "MAX_RUNS", "MAX_EPISODES", "NO_LIMIT"]
+           "AXES", "TRACES", "TARGETS", "STUDY_FORMAT", "MAX_RUNS", "MAX_EPISODES", "NO_LIMIT"]
 
 #: The most runs (cells × seeds) a study may have.
 MAX_RUNS = 1_000_000
 #: The most seeds of a study.
 MAX_SEEDS = 1_000_000
 TOP_KEYS = ("name", "description", "seeds", "algorithms", "episodes", "max_steps", "step_cap",
-            "traces", "lakes", "environments", "hyperparameters")
+            "traces", "target", "lakes", "environments", "hyperparameters")
 
 
 def read_study(path, seeds: int | None = None) -> Study:
@@ -97,6 +97,12 @@ def _resolve(data: dict, base: Path, default_name: str, chk: Checker, seeds_over
         chk.add("traces", f"expected 'binned' (learning curves) or 'full' (every episode), got "
                 f"{show(traces)}")
         traces = TRACES[0]
+    target = data.get("target", TARGETS[-1])
+    if not isinstance(target, str) or target not in TARGETS:
+        chk.add("target", f"expected 'report' (compare with the ME5406 report's Tables 1-6) or "
+                f"'none', got {show(target)}; a target file is given to `frozenlab report "
+                "--target FILE`")
+        target = TARGETS[-1]
 
     seeds = chk.seeds("seeds", data.get("seeds"), MAX_SEEDS) if "seeds" in data else ()
     if seeds_override is not None:
@@ -158,7 +164,7 @@ def _resolve(data: dict, base: Path, default_name: str, chk: Checker, seeds_over
     return {"name": name, "description": description, "seeds": tuple(seeds),
             "algorithms": tuple(algorithms), "lakes": tuple(out_lakes),
             "environments": tuple(e for e in environments if e), "cells": tuple(cells),
-            "settings": tuple(settings), "traces": traces}
+            "settings": tuple(settings), "traces": traces, "target": target}
 
 
 def _algorithms(value, chk: Checker) -> tuple[str, ...]:

@@ -69,7 +69,8 @@ def fitted_study_toml(study: dict, choices: Iterable[dict], *, name: str = "repo
                       description: str | None = None, seeds: int | list[int] = 20,
                       header: str = "",
                       traces: str = "full", lakes: Iterable[str] | None = None,
-                      random_lakes: int = 0, random_of: Iterable[str] | None = None) -> str:
+                      random_lakes: int = 0, random_of: Iterable[str] | None = None,
+                      target: str | None = None) -> str:
     """The TOML text of a study that runs, for each ``choices`` item (``lake``, ``algorithm``,
     ``setting``, and optionally ``distance``), that setting of the grid study ``study`` (its
     ``study.json`` dict, :meth:`frozenlab.study.config.Study.to_dict`), on all its
@@ -80,7 +81,9 @@ def fitted_study_toml(study: dict, choices: Iterable[dict], *, name: str = "repo
     0..N-1, skipping a seed whose map is the lake itself; named ``random<rows>x<cols>-<k>``, or
     ``random-<lake>-<k>`` when two lakes share a size) trained with that lake's settings: the
     same methods on other maps; ``random_of`` (names) gives random lakes only after those.
-    ``ValueError`` (one line) for a choice the study does not have."""
+    ``target``: the study's ``target`` key (``"report"``: its report compares it with the
+    ME5406 report), written when given. ``ValueError`` (one line) for a choice the study does
+    not have."""
     choices = list(choices)
     if not choices:
         raise ValueError("no chosen settings to write")
@@ -124,6 +127,8 @@ def fitted_study_toml(study: dict, choices: Iterable[dict], *, name: str = "repo
     out.append(f"description = {toml_value(description or study.get('description') or name)}")
     out.append(f"seeds = {toml_value(list(seeds) if not isinstance(seeds, int) else seeds)}")
     out.append(f"traces = {toml_value(traces)}")
+    if target is not None:
+        out.append(f"target = {toml_value(target)}")
     out.append(f"algorithms = {toml_value(algorithms)}")
     sizes = [(len(lake["map"]), len(lake["map"][0])) for lake in lakes]
     written: list[tuple[str, dict, object]] = []  # (name, the lake, its map value)

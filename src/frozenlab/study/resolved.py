@@ -10,10 +10,13 @@ from ..algorithms import canonical
 from ..maps import LakeMap
 from .ids import DEFAULT_SETTING, SETTING, digest, run_id, without_setting
 
-__all__ = ["Study", "train_kwargs", "TRACES", "STUDY_FORMAT"]
+__all__ = ["Study", "train_kwargs", "TRACES", "TARGETS", "STUDY_FORMAT"]
 
 #: What the store keeps of a run's per-episode trace; the first is the default.
 TRACES = ("binned", "full")
+#: What a study's report compares it with (the ``target`` key; the last is the default): the
+#: ME5406 report's Tables 1-6, or nothing. ``frozenlab report --target`` overrides it.
+TARGETS = ("report", "none")
 #: The format of ``study.json``: ``/2`` since runs are stored in batched Parquet files (``/1``
 #: kept one file per run; the store refuses such a directory).
 STUDY_FORMAT = "frozenlab.study/2"
@@ -59,6 +62,8 @@ class Study:
     cells: tuple[dict, ...]          # run configs without "seed", in grid order
     settings: tuple[dict, ...] = ()  # per (lake, algorithm): its axes and settings
     traces: str = TRACES[0]
+    #: ``TARGETS``' report or none; None in a ``study.json`` written before studies had one.
+    target: str | None = TARGETS[-1]
     source_text: str = field(default="", repr=False, compare=False)
     source_path: str | None = field(default=None, compare=False)
 
@@ -91,7 +96,7 @@ class Study:
         runs = self.runs
         return {"format": STUDY_FORMAT, "name": self.name,
                 "description": self.description, "fingerprint": self.fingerprint,
-                "traces": self.traces,
+                "traces": self.traces, "target": self.target,
                 "seeds": list(self.seeds), "algorithms": list(self.algorithms),
                 "lakes": [dict(x) for x in self.lakes],
                 "environments": [dict(x) for x in self.environments],
@@ -110,7 +115,7 @@ class Study:
             settings = _settings_from_cells(cells)
         return cls(data["name"], data.get("description", ""), tuple(data["seeds"]),
                    tuple(data["algorithms"]), tuple(data["lakes"]), tuple(data["environments"]),
-                   cells, tuple(settings), data.get("traces", TRACES[0]))
+                   cells, tuple(settings), data.get("traces", TRACES[0]), data.get("target"))
 
 
 def _settings_from_cells(cells) -> list[dict]:
