@@ -11,7 +11,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
@@ -23,7 +22,7 @@ if TYPE_CHECKING:
     import pandas as pd
 
 #: The default grouping: one group per setting, the seeds of each pooled.
-DEFAULT_BY = ("lake", "environment", "algorithm", "setting")
+DEFAULT_BY = ("lake", "environment", "algorithm", "setting")  # study.groups.BY_SETTING
 #: The metrics, each (name, the summary column it averages, heading, format). ``share_correct``
 #: averages ``found_correct`` (the run's greedy policy became correct and stayed so to the end of
 #: training); ``episodes_to_correct`` and ``final_path_length`` average the runs that have one
@@ -60,48 +59,14 @@ def parse_by(text: str | None, columns) -> list[str]:
     return names
 
 
-def _plain(value):
-    """A grouping value as JSON holds it: Python scalars, lists for tuples, None for NaN."""
-    if hasattr(value, "item") and not isinstance(value, str | bytes):
-        value = value.item()
-    if isinstance(value, tuple):
-        return [_plain(v) for v in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
-def _numbers(series) -> list[float]:
-    return [math.nan if v is None or (isinstance(v, float) and math.isnan(v)) else float(v)
-            for v in series]
-
-
 def group_rows(df: pd.DataFrame, by) -> list[dict]:
-    """One row per group of ``df`` (the frame of :func:`frozenlab.study.load_results`) by the
-    columns ``by``, in the order the groups first appear (the study's grid order): the grouping
-    columns, ``runs``, then for each metric of :data:`METRICS` its mean, the 95% bootstrap
-    interval of the mean (:func:`frozenlab.metrics.bootstrap_ci`: low, high) and ``n``, the runs
-    with a value; None where no run has one."""
-    from ..metrics import bootstrap_ci
+    """:func:`frozenlab.study.groups.group_rows` of ``df`` by ``by`` over :data:`METRICS`."""
+    from ..study.groups import group_rows as groups
 
-    by = list(by)
-    missing = [source for _, source, _, _ in METRICS if source not in df.columns]
-    if missing:
-        raise CLIError(f"results: no column {missing[0]!r} (a study written by an older "
-                       "frozenlab?)")
-    rows = []
-    for key, group in df.groupby(by, sort=False, dropna=False):
-        keys = key if isinstance(key, tuple) else (key,)
-        row: dict = {col: _plain(k) for col, k in zip(by, keys, strict=True)}
-        row["runs"] = len(group)
-        for name, source, _, _ in METRICS:
-            values = _numbers(group[source])
-            mean, low, high = bootstrap_ci(values)
-            row.update({f"{name}_{part}": (None if math.isnan(x) else x)
-                        for part, x in (("mean", mean), ("low", low), ("high", high))})
-            row[f"{name}_n"] = sum(not math.isnan(v) for v in values)
-        rows.append(row)
-    return rows
+    try:
+        return groups(df, by, [(name, source) for name, source, _, _ in METRICS])
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
 
 
 def _cell(row: dict, name: str, style: str) -> str:

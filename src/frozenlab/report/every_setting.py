@@ -14,14 +14,13 @@ from __future__ import annotations
 import math
 from html import escape
 
-import numpy as np
 import pandas as pd
 
 from ..algorithms import LABELS
-from ..metrics import bootstrap_ci
+from ..study.groups import BY_SETTING, group_rows
 from .columns import ordered
 from .reference import ALGORITHMS, ENVIRONMENTS, LAKES, ROW_LABELS
-from .table_data import METRIC_LABELS, RATIOS, TABLE_COLUMNS_OUT, cell_values, table_keys
+from .table_data import METRIC_LABELS, RATIOS, TABLE_COLUMNS_OUT, table_keys
 
 __all__ = ["SETTING_METRICS", "every_setting", "setting_rows", "every_setting_markdown",
            "every_setting_html", "SORT_SCRIPT"]
@@ -35,37 +34,30 @@ SETTING_METRICS = ("found_correct", "ratio_reaching", "ratio_falling", "ratio_ti
 
 def every_setting(results: pd.DataFrame, shown: dict[tuple[str, str], str] | None = None
                   ) -> pd.DataFrame:
-    """One row per (lake, environment, algorithm, setting) of ``results`` (in the report's
-    order of lakes, environments and algorithms, settings in grid order): ``runs``, ``shown``
-    (whether it is the setting ``shown[lake, algorithm]`` of the report's tables), and for each
-    of :data:`SETTING_METRICS` the results have, ``<metric>_mean``, ``_low``, ``_high`` (95%
-    bootstrap interval over the seeds with a value, :func:`frozenlab.metrics.bootstrap_ci`) and
-    ``_n`` (how many seeds have one). Empty without a ``setting`` column."""
+    """One row per (lake, environment, algorithm, setting) of ``results``
+    (:func:`frozenlab.study.groups.group_rows` grouped by setting, over the
+    :data:`SETTING_METRICS` the results have; lakes, environments and algorithms in the
+    report's order, settings in grid order): ``runs``, ``shown`` (whether it is the setting
+    ``shown[lake, algorithm]`` of the report's tables), and per metric ``<metric>_mean``,
+    ``_low``, ``_high`` (95% bootstrap interval over the seeds with a value; NaN for none) and
+    ``_n``. Empty without a ``setting`` column."""
     shown = shown or {}
-    metrics = [m for m in SETTING_METRICS if m in results.columns]
     if "setting" not in results.columns or results.empty:
-        return pd.DataFrame(columns=["lake", "environment", "algorithm", "setting", "runs",
-                                     "shown"])
-    labels = results["setting"].astype(str)
-    rows = []
-    for lake in ordered(results["lake"], LAKES):
-        for env in ordered(results["environment"], ENVIRONMENTS):
-            for algorithm in ordered(results["algorithm"], ALGORITHMS):
-                cell = results[(results["lake"] == lake) & (results["environment"] == env)
-                               & (results["algorithm"] == algorithm)]
-                for setting in dict.fromkeys(labels[cell.index]):
-                    runs = cell[labels[cell.index] == setting]
-                    row = {"lake": lake, "environment": env, "algorithm": algorithm,
-                           "setting": setting, "runs": len(runs),
-                           "shown": shown.get((lake, algorithm)) == setting}
-                    for metric in metrics:
-                        values, _ = cell_values(runs, algorithm, lake, env, metric)
-                        mean, low, high = bootstrap_ci(values)
-                        row.update({f"{metric}_mean": mean, f"{metric}_low": low,
-                                    f"{metric}_high": high,
-                                    f"{metric}_n": int(np.isfinite(values).sum())})
-                    rows.append(row)
-    return pd.DataFrame(rows)
+        return pd.DataFrame(columns=[*BY_SETTING, "runs", "shown"])
+    metrics = [(m, m) for m in SETTING_METRICS if m in results.columns]
+    rows = group_rows(results.assign(setting=results["setting"].astype(str)), BY_SETTING,
+                      metrics)
+    table = pd.DataFrame(rows).fillna(math.nan)
+    order = {"lake": LAKES, "environment": ENVIRONMENTS, "algorithm": ALGORITHMS}
+    for column, known in order.items():  # the report's order, then the study's
+        seen = ordered(table[column], known)
+        table[f"_{column}"] = [seen.index(v) for v in table[column]]
+    table = table.sort_values(["_lake", "_environment", "_algorithm"], kind="stable")
+    table = table.drop(columns=[f"_{c}" for c in order]).reset_index(drop=True)
+    table.insert(5, "shown", [shown.get((lk, alg)) == st for lk, alg, st in
+                              zip(table["lake"], table["algorithm"], table["setting"],
+                                  strict=True)])
+    return table
 
 
 def setting_rows(table: pd.DataFrame, results: pd.DataFrame, report_numbers: bool = True

@@ -34,8 +34,8 @@ by the first other varying axis in :data:`AXES` order), the colour the mean rati
 / seeds with a correct policy of seeds run); other axes held at their best as above (the sum is
 then over the panel's cells), stated in the panel's title. One file per (lake, environment),
 with a panel per algorithm, rather than one per (lake, environment, algorithm): on a big grid
-(``docs/examples/sweep.toml``: 21 lakes × 2 environments) that is 42 files instead of 86, and
-the algorithms are compared on one colour scale.
+(the example ``sweep``, ``frozenlab/examples/sweep.toml``: 21 lakes × 2 environments) that
+is 42 files instead of 86, and the algorithms are compared on one colour scale.
 
 :func:`plan` returns no job when no (lake, algorithm) has more than one setting, and no
 figure for a (lake, environment) where nothing varies. It makes no picture: the jobs carry plain

@@ -1,0 +1,50 @@
+"""A study's runs in groups: per group of the results table (:func:`frozenlab.study.load_results`,
+one row per run), each metric's mean over the group's runs with its 95% bootstrap interval
+(:func:`frozenlab.metrics.bootstrap_ci`, the report's). ``frozenlab results`` prints it, and the
+report's table of every setting (:mod:`frozenlab.report.every_setting`) is it, grouped by
+setting."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import pandas as pd
+
+from .._files import jsonable
+from ..metrics import bootstrap_ci
+
+__all__ = ["BY_SETTING", "group_rows"]
+
+#: One group per setting: the seeds of a lake, environment, algorithm and setting pooled.
+BY_SETTING = ("lake", "environment", "algorithm", "setting")
+
+
+def group_rows(df: pd.DataFrame, by: Sequence[str],
+               metrics: Sequence[tuple[str, str]]) -> list[dict]:
+    """One row per group of ``df`` by the columns ``by``, in the order the groups first appear
+    (the study's grid order): the grouping columns (as JSON holds them), ``runs``, then for
+    each ``(name, column)`` of ``metrics`` the mean of that column over the group's runs with a
+    value (``<name>_mean``), the 95% bootstrap interval of that mean (``_low``, ``_high``) and
+    how many runs have a value (``_n``); None where none has one. A run without a correct
+    policy has no episodes to correct and no final path length (NaN in ``load_results``), so
+    those average the runs that found one, as the report's tables do. ``ValueError`` for a
+    column ``df`` lacks."""
+    by = list(by)
+    missing = [c for c in [*by, *(source for _, source in metrics)] if c not in df.columns]
+    if missing:
+        raise ValueError(f"results: no column {missing[0]!r} (a study written by an older "
+                         "frozenlab?)")
+    rows = []
+    for key, group in df.groupby(by, sort=False, dropna=False):
+        keys = key if isinstance(key, tuple) else (key,)
+        row: dict = {col: jsonable(k) for col, k in zip(by, keys, strict=True)}
+        row["runs"] = len(group)
+        for name, source in metrics:
+            values = pd.to_numeric(group[source].astype(float), errors="coerce").to_numpy()
+            mean, low, high = bootstrap_ci(values)
+            row.update({f"{name}_{part}": (None if math.isnan(x) else x)
+                        for part, x in (("mean", mean), ("low", low), ("high", high))})
+            row[f"{name}_n"] = int((~pd.isna(values)).sum())
+        rows.append(row)
+    return rows
