@@ -1,8 +1,8 @@
-"""docs/tutorial.ipynb runs from top to bottom, in a temporary directory with matplotlib's Agg
-backend, and its key cells find what they say: the lake's shortest path, every learner's
-6-move path, value iteration's optimum (checked by hand: γ⁵ for a 6-move path), Q-learning's
-greedy policy at that optimum, the study's runs, the figures, the plain box's bits. It is
-committed without outputs, and its prose types no result."""
+"""docs/tutorial.ipynb runs from top to bottom, in a temporary directory with a notebook's
+matplotlib backend (inline), and its key cells find what they say: the lake's shortest path,
+every learner's 6-move path, value iteration's optimum (checked by hand: γ⁵ for a 6-move
+path), Q-learning's greedy policy at that optimum, the study's runs, the figures, the plain
+box's bits. It is committed without outputs, and its prose types no result."""
 
 from __future__ import annotations
 
@@ -32,7 +32,6 @@ print(json.dumps({
     "greedy_success": float(evaluation.success_start),
     "runs": len(results_table), "computed": report.computed,
     "alphas": sorted(results_table["alpha.start"].unique().tolist()),
-    "figures": len(plt.get_fignums()),
     "plain_same": bool(np.array_equal(slow.q, results["sarsa"].q)),
 }))
 """
@@ -63,7 +62,9 @@ def test_the_prose_types_no_result():
 
 @pytest.mark.slow
 def test_the_tutorial_runs_and_its_cells_find_the_optimum(tmp_path, monkeypatch):
-    monkeypatch.setenv("MPLBACKEND", "Agg")
+    # the backend a notebook has (a kernel under MPLBACKEND=Agg, as CI sets it, would warn at
+    # plt.show() that Agg cannot show)
+    monkeypatch.setenv("MPLBACKEND", "module://matplotlib_inline.backend_inline")
     monkeypatch.setenv("TMPDIR", str(tmp_path))  # the study's folder, from tempfile
     nb = nbformat.read(NOTEBOOK, as_version=4)
     nb.cells.append(nbformat.v4.new_code_cell(READ_BACK))
@@ -90,5 +91,7 @@ def test_the_tutorial_runs_and_its_cells_find_the_optimum(tmp_path, monkeypatch)
     assert got["runs"] == got["computed"] == 2 * 5 * 4
     assert got["alphas"] == [0.02, 0.05, 0.1, 0.2, 0.5]
     # the lakes, the walk, the learning curves, the optimum, the sensitivity plot
-    assert got["figures"] == 5
+    # the figures the cells showed (the inline backend shows each as a PNG, then closes it)
+    shown = [o for c in _code_cells(nb) for o in c.outputs if "image/png" in o.get("data", {})]
+    assert len(shown) == 5
     assert got["plain_same"]
