@@ -12,7 +12,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from frozenlab import train
+from frozenlab import TrainingResult, train
 from frozenlab.cli import main
 from frozenlab.schedules import Schedule, number_label
 from frozenlab.study import parse_study
@@ -136,16 +136,16 @@ def test_train_and_the_command_line_take_every_label(capsys, eps, alpha):
     _check_train_takes(capsys, eps, alpha)
 
 
-@pytest.mark.xfail(strict=True, raises=(ValueError, AssertionError), reason=(
-    "train() does not pass its episodes to Schedule.coerce (training.py: "
-    "Schedule.coerce(..., 'epsilon', episodes=episodes), the same for alpha), so a share of the "
-    "training length cannot be read there yet"))
 @pytest.mark.parametrize("how", ["train-table", "train-label", "cli"])
-def test_train_and_the_command_line_take_a_share_label(how, capsys):
+def test_train_and_the_command_line_take_a_share_label(how, capsys, tmp_path):
     table = {"kind": "linear", "start": 0.5, "end": 0.05, "episodes": "100%"}
     if how == "cli":
-        code = main(["train", "-n", "40", "--epsilon", "linear:1:0.01:50%", "--json"])
+        saved = tmp_path / "run.npz"
+        code = main(["train", "-n", "40", "--epsilon", "linear:1:0.01:50%", "--json",
+                     "--save", str(saved)])
         assert code == 0, capsys.readouterr().err
+        epsilon = TrainingResult.load(saved).config["epsilon"]
+        assert epsilon == {"kind": "linear", "start": 1.0, "end": 0.01, "episodes": 20}
         return
     result = train("sarsa", "4x4", episodes=40, alpha=table if how == "train-table" else
                    "linear:0.5:0.05:100%")

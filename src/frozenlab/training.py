@@ -196,9 +196,12 @@ def train(
     model, env_limit = resolve_model(env, rewards, actions, slip)
     defaults = train_defaults(algorithm, episodes)
     gamma = check_unit("gamma", defaults["gamma"] if gamma is None else gamma)
-    eps_s = Schedule.coerce(defaults["epsilon"] if epsilon is None else epsilon, "epsilon")
+    # a share of the training length ("50%") is read against this run's episodes
+    eps_s = Schedule.coerce(defaults["epsilon"] if epsilon is None else epsilon, "epsilon",
+                            episodes=episodes)
     eps_s.validate("epsilon", 0.0, 1.0)
-    alpha_s = Schedule.coerce(defaults["alpha"] if alpha is None else alpha, "alpha")
+    alpha_s = Schedule.coerce(defaults["alpha"] if alpha is None else alpha, "alpha",
+                              episodes=episodes)
     alpha_s.validate("alpha", 0.0, 1.0, low_open=True)
     # "default": the env's own protocol (a frozenlab env without a step limit: its cap), the
     # env's own limit, or the default limit
