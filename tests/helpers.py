@@ -41,6 +41,16 @@ def frozenlab_cmd(*args: str) -> list[str]:
     return [sys.executable, "-m", "frozenlab", *args]
 
 
+def default_sigint() -> None:
+    """``preexec_fn`` of a child a test sends SIGINT, as a terminal's Ctrl-C would: SIGINT at
+    its default action. A child inherits an ignored SIGINT (a background job of a shell without
+    job control, as a test run started with ``&`` is) and Python then installs no
+    KeyboardInterrupt for it, so without this the Ctrl-C tests would test nothing there."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def one_line_error(err: str) -> str:
     lines = err.splitlines()
     assert len(lines) == 1, err

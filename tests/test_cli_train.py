@@ -13,7 +13,7 @@ from frozenlab import train
 from frozenlab.cli import main
 from frozenlab.defaults import train_defaults
 from frozenlab.training import TrainingResult
-from helpers import assert_same_bits, one_line_error
+from helpers import assert_same_bits, default_sigint, one_line_error
 
 
 def test_train_json_matches_the_api(capsys):
@@ -269,7 +269,8 @@ def test_ctrl_c_stops_a_long_run_with_one_line_and_no_file(tmp_path):
 
     saved = tmp_path / "run.npz"
     proc = subprocess.Popen(frozenlab_cmd(*LONG, "--save", str(saved)), cwd=tmp_path,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            preexec_fn=default_sigint)
     try:
         first = _read_until(proc, proc.stderr, "\n")  # a progress line: the run is going
         sent = time.monotonic()
@@ -297,7 +298,7 @@ def test_quiet_shows_no_progress_and_ctrl_c_still_stops(tmp_path):
     from helpers import frozenlab_cmd
 
     proc = subprocess.Popen(frozenlab_cmd(*LONG, "-q"), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE)
+                            stderr=subprocess.PIPE, preexec_fn=default_sigint)
     try:
         time.sleep(6)  # long enough for progress lines, were there any
         assert proc.poll() is None
@@ -328,7 +329,8 @@ def test_a_terminal_gets_a_bar_for_a_long_run_and_none_for_a_short_one():
         leftover = b""
     assert leftover == b""  # nothing drawn for a 0.01 s run
     os.set_blocking(master, True)
-    proc = subprocess.Popen(frozenlab_cmd(*LONG), stdout=subprocess.PIPE, stderr=slave, env=env)
+    proc = subprocess.Popen(frozenlab_cmd(*LONG), stdout=subprocess.PIPE, stderr=slave, env=env,
+                            preexec_fn=default_sigint)
     os.close(slave)
     try:
         drawn = _read_until(proc, master, "elapsed")

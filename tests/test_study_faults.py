@@ -29,7 +29,14 @@ from frozenlab.cli import main
 from frozenlab.study.config import read_study, run_id
 from frozenlab.study.runner import run_study
 from frozenlab.study.store import CorruptRun, read_run_ids
-from helpers import assert_same_runs, frozenlab_cmd, one_line_error, snapshot, write_study
+from helpers import (
+    assert_same_runs,
+    default_sigint,
+    frozenlab_cmd,
+    one_line_error,
+    snapshot,
+    write_study,
+)
 
 CORPUS = Path(__file__).parent / "corpus" / "studies"
 FAULT_STUDY = """\
@@ -199,7 +206,8 @@ def test_sigkill_at_random_moments_then_resume(fault_study, reference, tmp_path,
 def test_ctrl_c_keeps_finished_runs_and_exits_130(fault_study, tmp_path, assert_same_as_reference):
     out = tmp_path / "out"
     cmd = frozenlab_cmd("run", str(fault_study), "--out", str(out), "--workers", "2", "--quiet")
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=default_sigint)
     deadline = time.monotonic() + 60
     while not _finished_files(out):
         assert time.monotonic() < deadline and proc.poll() is None
