@@ -23,7 +23,7 @@ import pandas as pd
 
 from ..algorithms import LABELS
 from .best import BEST_COLUMNS, BEST_RULE
-from .calibration_file import check_calibration, kept_calibration, not_comparable
+from .calibration_file import check_calibration, kept_calibration
 from .columns import is_missing, ordered
 from .reading import reading
 from .reference import ENVIRONMENTS, ROW_LABELS, table_number
@@ -34,9 +34,17 @@ from .table_data import (
     METRIC_LABELS,
     RATIOS,
     READINGS,
-    falling_compared,
     headline_counts,
     within_value,
+)
+from .table_notes import (
+    INSIDE_MARK,
+    NOT_COMPARABLE_MARK,
+    OUTSIDE_MARK,
+    comparable_note,
+    cut_note,
+    falling_row,
+    setting_note,
 )
 
 __all__ = [
@@ -58,10 +66,6 @@ __all__ = [
     "best_rows",
     "best_settings_markdown",
 ]
-
-#: The marks beside our number: the report's number within or outside the middle 95% of our
-#: single runs, or its cell not comparable with the report.
-INSIDE_MARK, OUTSIDE_MARK, NOT_COMPARABLE_MARK = "✓", "✗", "n/c"
 
 
 # ---------------------------------------------------------------------------- the headline
@@ -244,74 +248,6 @@ def _title(number: int, algorithm: str, lake: str, seeds: int, where: str = "") 
             f"({seeds} seed{'s' if seeds != 1 else ''})")
 
 
-def _setting_note(block: pd.DataFrame) -> str:
-    """The line under a table's title about its runs' setting: "Setting: LABEL" when they
-    share one other than ``default``; a warning when a row pools several; else ""."""
-    if "setting" not in block.columns:
-        return ""
-    labels = {None if is_missing(v) else str(v) for v in block["setting"]}
-    pooled = 0
-    if "settings" in block.columns:
-        pooled = int(pd.to_numeric(block["settings"], errors="coerce").fillna(0).max())
-    if len(labels) == 1 and None not in labels:
-        (label,) = labels
-        return "" if label == "default" else f"Setting: {label}"
-    if pooled > 1:
-        return (f"Each row pools the runs of several settings (up to {pooled}); the best "
-                "setting per lake, environment and algorithm is listed separately.")
-    return ""
-
-
-def _falling_row(block: pd.DataFrame) -> str:
-    """The falling row a table shows in the report's layout: :func:`falling_compared` of its
-    rows' mean cut shares (any cut: falling + cut)."""
-    cut = block.loc[block["metric"] == "ratio_timeout", "mean"]
-    return falling_compared(pd.to_numeric(cut, errors="coerce").to_numpy(dtype=float))
-
-
-def _cut_note(block: pd.DataFrame, compared: bool = True) -> str:
-    """The line saying that the table's falling is falling + cut, and why ("" if nothing is
-    cut); ``compared``: whether the tables compare with a target (else only that episodes are
-    cut)."""
-    if _falling_row(block) != "ratio_falling_cut":
-        return ""
-    cut = block[block["metric"] == "ratio_timeout"]
-    shares = pd.to_numeric(cut["mean"], errors="coerce").fillna(0.0).to_numpy(dtype=float)
-    worst = float(shares.max())
-    where = str(cut["environment"].iloc[int(shares.argmax())])
-    if not compared:
-        return (f"Episodes are cut here (up to {100 * worst:.1f}% of a row's episodes, "
-                f"{ROW_LABELS.get(where, where)}): reaching + falling + cut = 1.")
-    return (f"Episodes are cut here (up to {100 * worst:.1f}% of a row's episodes, "
-            f"{ROW_LABELS.get(where, where)}): the report's episodes end only at the goal or "
-            "in a hole (its reaching + falling = 1), ours at the goal, in a hole or at the cut "
-            "(reaching + falling + cut = 1), so its ratio of falling is compared with our "
-            "ratio of falling + cut.")
-
-
-def _comparable_note(block: pd.DataFrame, calibration: dict | None) -> str:
-    """The lines saying which of the table's report numbers cannot be compared, and why."""
-    targets = block[[within_value(v, "report_comparable") is not None
-                     for v in block["report_comparable"]]]
-    lost = targets[[within_value(v, "report_comparable") is False
-                    for v in targets["report_comparable"]]]
-    if lost.empty:
-        return ""
-    notes = []
-    no_data = lost[[within_value(v, "has_data") is False for v in lost["has_data"]]]
-    if not no_data.empty:
-        names = ", ".join(dict.fromkeys(str(v) for v in no_data["label"]))
-        notes.append(f"No data for {names}: these runs were made before it was defined "
-                     "(the cells count as not matched).")
-    if len(no_data) < len(lost):
-        key = (str(block["lake"].iloc[0]), str(block["algorithm"].iloc[0]))
-        why = not_comparable(calibration).get(key, "the calibration lists this lake and "
-                                                   "algorithm as not comparable")
-        notes.append(f"Not comparable with the report ({NOT_COMPARABLE_MARK}): {why}. Its "
-                     "numbers are shown, and count as not matched.")
-    return " ".join(notes)
-
-
 #: The printed tables of each of Tables 1-6, in order: the report's layout, the three
 #: readings of the episode number side by side, the columns the report lacked.
 PARTS = ("main", "readings", "extra")
@@ -352,7 +288,7 @@ def table_blocks(tables: pd.DataFrame, calibration: dict | None = None) -> list[
         records: dict[tuple[str, str], dict] = {}
         for record in block.to_dict("records"):
             records.setdefault((record["environment"], record["metric"]), record)
-        falling = _falling_row(block)
+        falling = falling_row(block)
         other = "ratio_falling" if falling == "ratio_falling_cut" else None
         # the other two readings of the episode number lead the extra columns, right under
         # the stable one: in the main table they would make it wider than a window
@@ -405,8 +341,8 @@ def table_blocks(tables: pd.DataFrame, calibration: dict | None = None) -> list[
         readings_head = [""] + [c["label"] for c in readings_cells[0][1]]
         readings_rows = [[label] + [c["ours"] for c in row_cells]
                          for label, row_cells in readings_cells]
-        notes = [_setting_note(block), _cut_note(block, beside),
-                 _comparable_note(block, calibration)]
+        notes = [setting_note(block), cut_note(block, beside),
+                 comparable_note(block, calibration)]
         blocks.append({"number": int(number), "algorithm": algorithm, "lake": lake,
                        "title": _title(number, algorithm, lake, int(block["of"].max()), where),
                        "target": beside,
