@@ -356,10 +356,12 @@ def test_builtin_report_study_runs_the_calibration_sweeps_fitted_settings():
 
 def test_builtin_calibration_sweep():
     s = read_study(builtin_study_path("calibration"))
-    assert s.name == "calibration" and len(s.seeds) == 4 and len(s.runs) == 7200
+    assert s.name == "calibration" and len(s.seeds) == 4 and len(s.runs) == 8352
     assert all(c["max_steps"] is None for c in s.cells)
     per = {(e["lake"], e["algorithm"]): e for e in s.settings}
-    assert len(per["4x4", "mc"]["settings"]) == 120 and len(per["10x10", "sarsa"]["settings"]) == 90
+    # ε 6 (5 for Monte Carlo on 10x10) x α 3 (Monte Carlo 4) x γ 3 x training length 2
+    assert len(per["4x4", "mc"]["settings"]) == 144 and len(per["10x10", "mc"]["settings"]) == 120
+    assert len(per["10x10", "sarsa"]["settings"]) == 108
     assert per["10x10", "mc"]["axes"] == ["episodes", "epsilon", "alpha", "gamma"]
 
 
@@ -409,7 +411,7 @@ def test_the_manuals_example_study_is_what_it_says():
 # --------------------------------------------------------------------------- names and formats
 def test_setting_ids_read_back_into_their_labels():
     paths = [Path(str(builtin_study_path(n))) for n in BUILTIN_STUDIES]
-    paths.append(Path(__file__).parents[1] / "docs" / "examples" / "sweep.toml")
+    paths.append(Path(__file__).parents[1] / "src" / "frozenlab" / "examples" / "sweep.toml")
     seen = 0
     for path in paths:
         for entry in read_study(path).settings:

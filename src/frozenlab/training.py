@@ -153,8 +153,10 @@ def train(
             ``ratio_cut``; when none is cut, ratio of reaching + ratio of falling = 1. Monte Carlo
             keeps an episode in three arrays of ``step_cap`` entries (24 bytes a move: 2.4 MB
             for 10⁵).
-        rewards, actions, slip: the lake variant when ``env`` is a map (see
+        rewards: the lake's rewards when ``env`` is a map (see
             :meth:`TabularModel.from_lake`).
+        actions: the lake's actions when ``env`` is a map: ``"all"`` or ``"valid"``.
+        slip: the lake's slip probability when ``env`` is a map.
         q_init: initial value of every Q(s, a) of a non-terminal state (default: see
             :func:`frozenlab.defaults.train_defaults`, 1.0).
         first_visit: MC only; False gives every-visit MC.
@@ -194,9 +196,12 @@ def train(
     model, env_limit = resolve_model(env, rewards, actions, slip)
     defaults = train_defaults(algorithm, episodes)
     gamma = check_unit("gamma", defaults["gamma"] if gamma is None else gamma)
-    eps_s = Schedule.coerce(defaults["epsilon"] if epsilon is None else epsilon, "epsilon")
+    # a share of the training length ("50%") is read against this run's episodes
+    eps_s = Schedule.coerce(defaults["epsilon"] if epsilon is None else epsilon, "epsilon",
+                            episodes=episodes)
     eps_s.validate("epsilon", 0.0, 1.0)
-    alpha_s = Schedule.coerce(defaults["alpha"] if alpha is None else alpha, "alpha")
+    alpha_s = Schedule.coerce(defaults["alpha"] if alpha is None else alpha, "alpha",
+                              episodes=episodes)
     alpha_s.validate("alpha", 0.0, 1.0, low_open=True)
     # "default": the env's own protocol (a frozenlab env without a step limit: its cap), the
     # env's own limit, or the default limit

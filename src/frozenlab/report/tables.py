@@ -23,7 +23,7 @@ import pandas as pd
 
 from ..algorithms import LABELS
 from .best import BEST_COLUMNS, BEST_RULE
-from .calibration_file import check_calibration, kept_calibration, not_comparable
+from .calibration_file import check_calibration, kept_calibration
 from .columns import is_missing, ordered
 from .reading import reading
 from .reference import ENVIRONMENTS, ROW_LABELS, table_number
@@ -34,9 +34,17 @@ from .table_data import (
     METRIC_LABELS,
     RATIOS,
     READINGS,
-    falling_compared,
     headline_counts,
     within_value,
+)
+from .table_notes import (
+    INSIDE_MARK,
+    NOT_COMPARABLE_MARK,
+    OUTSIDE_MARK,
+    comparable_note,
+    cut_note,
+    falling_row,
+    setting_note,
 )
 
 __all__ = [
@@ -50,6 +58,7 @@ __all__ = [
     "format_report",
     "table_blocks",
     "tables_preamble",
+    "target_of",
     "tables_markdown",
     "tables_csv",
     "table_summaries",
@@ -57,10 +66,6 @@ __all__ = [
     "best_rows",
     "best_settings_markdown",
 ]
-
-#: The marks beside our number: the report's number within or outside the middle 95% of our
-#: single runs, or its cell not comparable with the report.
-INSIDE_MARK, OUTSIDE_MARK, NOT_COMPARABLE_MARK = "✓", "✗", "n/c"
 
 
 # ---------------------------------------------------------------------------- the headline
@@ -224,74 +229,23 @@ def _md_row(cells) -> str:
     return "| " + " | ".join(str(c) for c in cells) + " |"
 
 
-def _title(number: int, algorithm: str, lake: str, seeds: int) -> str:
-    where = "" if table_number(algorithm, lake) else " (not in the report)"
+def target_of(tables: pd.DataFrame) -> dict | None:
+    """What ``tables`` compare with (``attrs["target"]`` of :func:`build_tables`: ``shipped``,
+    ``source``), None for none; tables made before targets were the report's."""
+    return tables.attrs.get("target", {"shipped": True, "source": None})
+
+
+def _in_target(block: pd.DataFrame) -> bool:
+    """Whether the target has a number on some row of the table ``block``."""
+    report = pd.to_numeric(block["report"], errors="coerce")
+    never = [bool(v) for v in block["report_never"] if not is_missing(v)]
+    return bool(report.notna().any() or any(never))
+
+
+def _title(number: int, algorithm: str, lake: str, seeds: int, where: str = "") -> str:
+    """The table's title; ``where``: " (not in the report)" and the like, or ""."""
     return (f"Table {number}{where}: {LABELS.get(algorithm, algorithm)} on the {lake} lake "
             f"({seeds} seed{'s' if seeds != 1 else ''})")
-
-
-def _setting_note(block: pd.DataFrame) -> str:
-    """The line under a table's title about its runs' setting: "Setting: LABEL" when they
-    share one other than ``default``; a warning when a row pools several; else ""."""
-    if "setting" not in block.columns:
-        return ""
-    labels = {None if is_missing(v) else str(v) for v in block["setting"]}
-    pooled = 0
-    if "settings" in block.columns:
-        pooled = int(pd.to_numeric(block["settings"], errors="coerce").fillna(0).max())
-    if len(labels) == 1 and None not in labels:
-        (label,) = labels
-        return "" if label == "default" else f"Setting: {label}"
-    if pooled > 1:
-        return (f"Each row pools the runs of several settings (up to {pooled}); the best "
-                "setting per lake, environment and algorithm is listed separately.")
-    return ""
-
-
-def _falling_row(block: pd.DataFrame) -> str:
-    """The falling row a table shows in the report's layout: :func:`falling_compared` of its
-    rows' mean cut shares (any cut: falling + cut)."""
-    cut = block.loc[block["metric"] == "ratio_timeout", "mean"]
-    return falling_compared(pd.to_numeric(cut, errors="coerce").to_numpy(dtype=float))
-
-
-def _cut_note(block: pd.DataFrame) -> str:
-    """The line saying that the table's falling is falling + cut, and why ("" if nothing is
-    cut)."""
-    if _falling_row(block) != "ratio_falling_cut":
-        return ""
-    cut = block[block["metric"] == "ratio_timeout"]
-    shares = pd.to_numeric(cut["mean"], errors="coerce").fillna(0.0).to_numpy(dtype=float)
-    worst = float(shares.max())
-    where = str(cut["environment"].iloc[int(shares.argmax())])
-    return (f"Episodes are cut here (up to {100 * worst:.1f}% of a row's episodes, "
-            f"{ROW_LABELS.get(where, where)}): the report's episodes end only at the goal or "
-            "in a hole (its reaching + falling = 1), ours at the goal, in a hole or at the cut "
-            "(reaching + falling + cut = 1), so its ratio of falling is compared with our "
-            "ratio of falling + cut.")
-
-
-def _comparable_note(block: pd.DataFrame, calibration: dict | None) -> str:
-    """The lines saying which of the table's report numbers cannot be compared, and why."""
-    targets = block[[within_value(v, "report_comparable") is not None
-                     for v in block["report_comparable"]]]
-    lost = targets[[within_value(v, "report_comparable") is False
-                    for v in targets["report_comparable"]]]
-    if lost.empty:
-        return ""
-    notes = []
-    no_data = lost[[within_value(v, "has_data") is False for v in lost["has_data"]]]
-    if not no_data.empty:
-        names = ", ".join(dict.fromkeys(str(v) for v in no_data["label"]))
-        notes.append(f"No data for {names}: these runs were made before it was defined "
-                     "(the cells count as not matched).")
-    if len(no_data) < len(lost):
-        key = (str(block["lake"].iloc[0]), str(block["algorithm"].iloc[0]))
-        why = not_comparable(calibration).get(key, "the calibration lists this lake and "
-                                                   "algorithm as not comparable")
-        notes.append(f"Not comparable with the report ({NOT_COMPARABLE_MARK}): {why}. Its "
-                     "numbers are shown, and count as not matched.")
-    return " ".join(notes)
 
 
 #: The printed tables of each of Tables 1-6, in order: the report's layout, the three
@@ -325,6 +279,7 @@ def table_blocks(tables: pd.DataFrame, calibration: dict | None = None) -> list[
     n/c or ""). ``calibration``: as for :func:`build_tables` (default: the one kept with
     ``tables``), for the reason a table is not comparable."""
     calibration = _calibration(tables, calibration)
+    target = target_of(tables)
     blocks = []
     for key, block in tables.groupby(["table", "algorithm", "lake"], sort=True):
         number, algorithm, lake = cast("tuple[int, str, str]", key)
@@ -333,7 +288,7 @@ def table_blocks(tables: pd.DataFrame, calibration: dict | None = None) -> list[
         records: dict[tuple[str, str], dict] = {}
         for record in block.to_dict("records"):
             records.setdefault((record["environment"], record["metric"]), record)
-        falling = _falling_row(block)
+        falling = falling_row(block)
         other = "ratio_falling" if falling == "ratio_falling_cut" else None
         # the other two readings of the episode number lead the extra columns, right under
         # the stable one: in the main table they would make it wider than a window
@@ -364,27 +319,33 @@ def table_blocks(tables: pd.DataFrame, calibration: dict | None = None) -> list[
                                                     for m in extra_metrics]) for env in envs]
         readings_cells = [(ROW_LABELS.get(env, env), [cell(records[(env, m)], env)
                                                        for m in READINGS]) for env in envs]
+        beside = target is not None  # the target's number beside ours
         main_head = [""]
         for c in cells[0][1]:
-            main_head += ([f"{c['label']} (ours)", "(report)"] if c["metric"] not in
+            main_head += ([f"{c['label']} (ours)", "(report)"] if beside and c["metric"] not in
                           READINGS[1:] else [c["label"]])
         main_rows = []
         for label, row_cells in cells:
             flat = [label]
             for c in row_cells:
                 flat.append(f"{c['ours']} {c['mark']}" if c["mark"] else c["ours"])
-                if c["metric"] not in READINGS[1:]:
+                if beside and c["metric"] not in READINGS[1:]:
                     flat.append(c["report"])
             main_rows.append(flat)
+        where = ""
+        if target is not None and not _in_target(block):
+            where = " (not in the report)" if target.get("shipped") else " (not in the target)"
         extra_head = [""] + [c["label"] for c in extra_cells[0][1]]
         extra_rows = [[label] + [c["ours"] for c in row_cells]
                       for label, row_cells in extra_cells]
         readings_head = [""] + [c["label"] for c in readings_cells[0][1]]
         readings_rows = [[label] + [c["ours"] for c in row_cells]
                          for label, row_cells in readings_cells]
-        notes = [_setting_note(block), _cut_note(block), _comparable_note(block, calibration)]
+        notes = [setting_note(block), cut_note(block, beside),
+                 comparable_note(block, calibration)]
         blocks.append({"number": int(number), "algorithm": algorithm, "lake": lake,
-                       "title": _title(number, algorithm, lake, int(block["of"].max())),
+                       "title": _title(number, algorithm, lake, int(block["of"].max()), where),
+                       "target": beside,
                        "note": " ".join(n for n in notes if n),
                        "main": (main_head, main_rows),
                        "readings": (readings_head, readings_rows),
@@ -397,7 +358,10 @@ def tables_preamble(tables: pd.DataFrame, calibration: dict | None = None) -> li
     """The lines above the tables: :func:`headline`, then, with a calibration (``calibration``,
     default: the one :func:`build_tables` kept with ``tables``), the baseline and ceiling
     beside it (:func:`headline_context`), and, when the report has numbers here,
-    :func:`within_ci_legend` and the reading (:func:`frozenlab.report.reading.reading`)."""
+    :func:`within_ci_legend` and the reading (:func:`frozenlab.report.reading.reading`).
+    None (an empty list) for tables with no target."""
+    if target_of(tables) is None:  # nothing to compare with: no headline
+        return []
     calibration = _calibration(tables, calibration)
     lines = [headline(tables)]
     context = headline_context(calibration)
@@ -410,12 +374,15 @@ def tables_preamble(tables: pd.DataFrame, calibration: dict | None = None) -> li
 
 
 def tables_markdown(tables: pd.DataFrame, level: int = 3, *,
-                    blocks: list[dict] | None = None, calibration: dict | None = None) -> str:
+                    blocks: list[dict] | None = None, calibration: dict | None = None,
+                    preamble: list[str] | None = None) -> str:
     """The headline, its context and the legend (:func:`tables_preamble`), then each table
     twice: the report's layout (ours, marked, beside the report's number), then the extra
-    columns. ``blocks``: :func:`table_blocks` of ``tables``, if already made;
-    ``calibration``: as for :func:`tables_preamble`."""
-    out = [line for text in tables_preamble(tables, calibration) for line in (text, "")]
+    columns. ``blocks`` and ``preamble``: :func:`table_blocks` and :func:`tables_preamble` of
+    ``tables``, if already made; ``calibration``: as for :func:`tables_preamble`."""
+    if preamble is None:
+        preamble = tables_preamble(tables, calibration)
+    out = [line for text in preamble for line in (text, "")]
     for block in table_blocks(tables, calibration) if blocks is None else blocks:
         out.append(f"{'#' * level} {block['title']}\n")
         if block.get("note"):
@@ -446,10 +413,10 @@ def table_summaries(tables: pd.DataFrame) -> list[str]:
                           & (block["metric"] == "ratio_reaching")].iloc[0]
             found = block[(block["environment"] == env)
                           & (block["metric"] == "found_correct")].iloc[0]
-            ref = format_report(reach)
+            ref = f"report {format_report(reach)}, " if target_of(tables) is not None else ""
             k = round(found["mean"] * found["of"]) if math.isfinite(found["mean"]) else 0
             parts.append(f"{env} {_num(reach['mean'], 'ratio_reaching')} "
-                         f"(report {ref}, correct {k}/{found['of']})")
+                         f"({ref}correct {k}/{found['of']})")
         lines.append(f"Table {number} {algorithm} {lake}: reaching " + "; ".join(parts))
     return lines
 
