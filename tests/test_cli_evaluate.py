@@ -196,3 +196,32 @@ def test_a_policy_into_a_hole_or_a_wall(tiny, capsys, tmp_path):
     assert got["success_probability"] == 0.0 and got["value_start"] is None
     assert got["expected_steps"] is None
     assert _evaluate(capsys, "--policy", tiny, "--map", wall)["value_start"] == 0.0
+
+
+def test_an_optimal_policy_is_100_percent_of_the_optimum(tmp_path, capsys):
+    """Issue 19 (found 7): the exact solve of an optimal policy and the optimum's iteration
+    from 0 differ in about the 12th digit, which printed 100.00000000286694. On Gymnasium's 8x8
+    lake with slip 0.2 the policy greedy on the optimum's success probabilities reaches the
+    goal surely; `frozenlab evaluate` and `train()`'s summary both say 100 for it."""
+    from dataclasses import replace
+
+    from frozenlab.model import CONTINUE, GOAL, TabularModel
+    from frozenlab.planning import evaluate_policy, optimal_success_probability
+    from frozenlab.training import train
+
+    model = TabularModel.from_lake("8x8", slip=0.2)
+    best, x = optimal_success_probability(model)
+    ahead = (model.outcome == GOAL) + (model.outcome == CONTINUE) * x[model.next_state]
+    q = np.where(model.valid, (model.prob * ahead).sum(axis=2), -np.inf)
+    policy = model.greedy_policy(q)
+    raw = 100.0 * evaluate_policy(model, policy, 0.99).success_start / best
+    assert raw != 100.0 and abs(raw - 100.0) < 1e-6  # the case: the two solves differ
+
+    run = train("q_learning", "8x8", episodes=1, slip=0.2, seed=0)
+    result = replace(run, q=np.where(np.isfinite(q), q, 0.0))
+    assert np.array_equal(result.greedy_policy(), policy)
+    assert result.summary()["pct_of_optimum"] == 100.0
+    path = result.save(tmp_path / "optimal.npz")
+    assert _evaluate(capsys, "--policy", path)["pct_of_optimum"] == 100.0
+    assert main(["evaluate", "--policy", str(path)]) == 0
+    assert "100%" in capsys.readouterr().out

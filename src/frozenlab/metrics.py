@@ -200,6 +200,18 @@ def share_correct_late(ok: np.ndarray) -> float | None:
     return float(ok[ok.size // 2:].mean())
 
 
+#: Decimals a percentage of the optimum keeps: the policy's own solve and the optimum's differ
+#: in about the 12th digit when the policy is optimal, and 100.00000000286694 is meant as 100.
+PERCENT_DECIMALS = 9
+
+
+def percent_of(value: float, best: float) -> float | None:
+    """``value`` as a percentage of ``best`` (the success probability or the value of a policy
+    against the optimum's), rounded to :data:`PERCENT_DECIMALS` decimals; None unless ``best``
+    is positive."""
+    return round(100.0 * value / best, PERCENT_DECIMALS) if best > 0 else None
+
+
 def _resampled_means(x: np.ndarray, n_boot: int, rng) -> np.ndarray:
     """Means of ``n_boot`` resamples (with replacement) of the rows of ``x``: shape
     ``(n_boot,) + x.shape[1:]``. ``rng``: a generator, or a seed for a new one (an integer

@@ -393,14 +393,11 @@ class TrainingResult:
         out["found_optimal"] = out["episodes_to_optimal"] is not None
         out["success_probability"] = evaluation.success_start
         out["optimal_success_probability"] = opt_success
-        # rounded to 9 decimals: two exact solves of one policy differ in the 12th digit
-        out["pct_of_optimum"] = (round(100.0 * evaluation.success_start / opt_success, 9)
-                                 if opt_success > 0 else None)
+        out["pct_of_optimum"] = metrics.percent_of(evaluation.success_start, opt_success)
         out["value_start"] = evaluation.value_start
         out["optimal_value_start"] = float(self.model.start @ solution.v)
-        out["pct_of_optimal_value"] = (
-            round(100.0 * evaluation.value_start / out["optimal_value_start"], 9)
-            if out["optimal_value_start"] > 0 else None)
+        out["pct_of_optimal_value"] = metrics.percent_of(evaluation.value_start,
+                                                         out["optimal_value_start"])
         out["mean_return"] = float(self.returns.mean(dtype=np.float64))
         out["mean_length"] = float(self.lengths.mean(dtype=np.float64))
         out["elapsed_seconds"] = float(self.elapsed)

@@ -32,6 +32,7 @@ def evaluate_saved(result, map_spec: str | None = None, slip: float | None = Non
     ``result`` on its lake changed by the given options (each left out keeps the result's own:
     its map, slip, rewards, action set and γ). Raises :class:`CLIError` naming the option."""
     from ..maps import LakeMap
+    from ..metrics import percent_of
     from ..model import TabularModel, resolve_rewards
     from ..planning import evaluate_policy, optimal_success_probability, value_iteration
     from ..validate import check_unit
@@ -86,7 +87,7 @@ def evaluate_saved(result, map_spec: str | None = None, slip: float | None = Non
         "policy": [int(a) for a in policy],
         "success_probability": success,
         "optimal_success_probability": best_success,
-        "pct_of_optimum": (100.0 * success / best_success) if best_success > 0 else None,
+        "pct_of_optimum": percent_of(success, best_success),
         "value_start": _number(evaluation.value_start),
         "optimal_value_start": _number(best_value),
         "expected_steps": _number(evaluation.expected_steps_start),
