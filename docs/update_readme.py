@@ -202,8 +202,23 @@ def bench_table(bench: dict) -> str:
     p = bench["platform"]
     rows.append("")
     rows.append(f"{bench['episodes']:,} episodes a run, medians of {bench['repeats']}; "
-                f"{p['processor']}, Python {p['python']}, numba {p['numba']}.")
+                f"{p['processor']}, Python {p['python']}, numba {p['numba']}."
+                + _baseline_spread(bench["maps"].get("10x10")))
     return "\n".join(rows)
+
+
+def _baseline_spread(lake: dict | None) -> str:
+    """The sentence on how far the 10x10 Python loop moved over the repeats, and Q-learning's
+    ratio with it ("" for a bench file without the range)."""
+    if lake is None or "steps_per_second_range" not in lake["baseline"]:
+        return ""
+    low, high = lake["baseline"]["steps_per_second_range"]
+    text = f" On 10x10 the Python loop ran at {low / 1e6:.3f}–{high / 1e6:.3f} M steps/s"
+    q = lake["learners"].get("q_learning")
+    if q is not None:
+        text += (f" from one repeat to the next (Q-learning: {q['steps_per_second'] / high:,.0f}"
+                 f"–{q['steps_per_second'] / low:,.0f}×)")
+    return text + "."
 
 
 def update(text: str, out: Path, docs_study: Path) -> str:

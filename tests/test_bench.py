@@ -19,6 +19,8 @@ def test_run_benchmark_small():
     assert r["maps"]["4x4"]["slip"] == 0.0
     for entry in r["maps"].values():
         assert entry["baseline"]["steps_per_second"] > 0
+        low, high = entry["baseline"]["steps_per_second_range"]
+        assert low == high == entry["baseline"]["steps_per_second"]  # one repeat
         assert entry["baseline"]["steps"] >= 50
         assert set(entry["learners"]) == set(ALGORITHMS)
         for row in entry["learners"].values():
@@ -30,10 +32,13 @@ def test_run_benchmark_small():
 
 def test_run_benchmark_json_and_subset():
     buf = io.StringIO()
-    r = run_benchmark(episodes=10, repeats=1, algorithms=["q-learning"], json=True,
+    r = run_benchmark(episodes=10, repeats=3, algorithms=["q-learning"], json=True,
                       maps=("4x4",), baseline_steps=20, output=buf)
     assert json.loads(buf.getvalue()) == json.loads(json.dumps(r))
     assert list(r["maps"]["4x4"]["learners"]) == ["q_learning"]
+    base = r["maps"]["4x4"]["baseline"]
+    low, high = base["steps_per_second_range"]
+    assert low <= base["steps_per_second"] <= high  # the median of the three repeats
 
 
 def test_lakes_are_named_with_their_slip():

@@ -147,7 +147,8 @@ def run_benchmark(episodes: int = 20_000, repeats: int = 5, algorithms=None, jso
         quiet: print nothing.
 
     Returns ``{"episodes", "repeats", "baseline_steps", "platform", "maps": {lake: {"map",
-    "slip", "baseline": {...}, "learners": {algorithm: {"steps_per_second",
+    "slip", "baseline": {"steps_per_second", "steps_per_second_range" (the slowest and the
+    fastest repeat), "steps", "label"}, "learners": {algorithm: {"steps_per_second",
     "steps_per_second_wall", "steps", "ratio", "label"}}}}}`` (``lake`` as given, e.g.
     ``"8x8 slip 0.2"``), speeds in environment steps per second.
     """
@@ -173,6 +174,8 @@ def run_benchmark(episodes: int = 20_000, repeats: int = 5, algorithms=None, jso
         base_sps = statistics.median(b[0] for b in base)
         entry = {"map": map_name, "slip": slip,
                  "baseline": {"steps_per_second": base_sps,
+                              "steps_per_second_range": [min(b[0] for b in base),
+                                                         max(b[0] for b in base)],
                               "steps": int(statistics.median(b[1] for b in base)),
                               "label": "Gymnasium FrozenLake-v1 + numpy Q-learning (Python loop)"
                               + (f", slip {slip:g}" if slip else "")},
