@@ -99,6 +99,16 @@ def test_the_readme_shows_the_starter_study():
     assert tomllib.loads(block) == tomllib.loads((EXAMPLES / "starter.toml").read_text())
 
 
+def test_the_readme_and_run_help_point_to_the_manual(capsys):
+    """Issue 19 (found 2): the README never said where the study format is; it links the
+    manual and the tutorial (files that exist), and `frozenlab run --help` names the manual."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    for link in ("docs/studies.md", "docs/tutorial.ipynb"):
+        assert f"]({link})" in text and (ROOT / link).is_file()
+    assert main(["run", "--help"]) == 0
+    assert "docs/studies.md" in " ".join(capsys.readouterr().out.split())
+
+
 @pytest.mark.parametrize("args,needle", [
     ([], "FILE: missing"),
     (["{tmp}"], "is a directory"),

@@ -118,13 +118,17 @@ def test_report_command_target_and_setting(study, tmp_path, capsys, monkeypatch)
 
 
 def test_an_interrupted_report_leaves_the_old_one(study, tmp_path, monkeypatch):
-    out = tmp_path / "r"
-    make_report(study, out, workers=1)
-    before = snapshot(out)
-
     def broken(**_):
         raise KeyboardInterrupt
 
+    out = tmp_path / "r"
+    with monkeypatch.context() as patch:  # a first report, interrupted: no folder at all
+        patch.setattr(build_mod, "render_html", broken)
+        with pytest.raises(KeyboardInterrupt):
+            make_report(study, out, workers=1)
+        assert list(tmp_path.iterdir()) == []  # no empty figures/ or gifs/, no staging
+    make_report(study, out, workers=1)
+    before = snapshot(out)
     monkeypatch.setattr(build_mod, "render_html", broken)
     with pytest.raises(KeyboardInterrupt):
         make_report(study, out, workers=1, target="report")
@@ -160,3 +164,12 @@ def test_an_old_directory_takes_the_target_of_its_builtin_study(tmp_path):
     old["name"] = "renamed"
     (tmp_path / "study.json").write_text(json.dumps(old))
     assert study_target(tmp_path) == "none"
+
+
+def test_report_help_offers_the_target_and_the_setting(capsys):
+    """Issue 19 (found 1): `frozenlab report --help` offered only --out and --json."""
+    assert main(["report", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    for option in ("--target", "--setting", "--out", "--json"):
+        assert option in text
+    assert "best" in text and "closest" in text and "none" in text
