@@ -156,3 +156,22 @@ def test_bad_directories_are_one_line(tmp_path, capsys):
         assert main(["results", str(path)]) != 0
         assert needle in one_line_error(capsys.readouterr().err)
     assert snapshot(tmp_path) == before
+
+
+def test_groups_keep_their_first_appearance_order_and_a_missing_key():
+    """``group_rows`` on a frame made by hand: groups in the order they first appear, a group
+    whose key is missing (NaN) kept as one group, each group's values in the frame's order
+    (the bootstrap depends on it), and no rows for an empty frame."""
+    from frozenlab.study.groups import group_rows
+
+    nan = math.nan
+    df = pd.DataFrame({"k": ["b", "a", None, "b", None, "a", "b"],
+                       "x": [1.0, 2.0, 3.0, 4.0, nan, 6.0, 10.0]})
+    rows = group_rows(df, ["k"], [("x", "x")])
+    assert [r["k"] for r in rows] == ["b", "a", None]
+    assert [r["runs"] for r in rows] == [3, 2, 2] and [r["x_n"] for r in rows] == [3, 2, 1]
+    for row, values in zip(rows, ([1.0, 4.0, 10.0], [2.0, 6.0], [3.0, nan]), strict=True):
+        mean, low, high = bootstrap_ci(values)
+        assert (row["x_mean"], row["x_low"], row["x_high"]) == (mean, low, high)
+    assert rows[0]["x_mean"] == 5.0 and rows[2]["x_low"] == rows[2]["x_high"] == 3.0
+    assert group_rows(df.iloc[:0], ["k"], [("x", "x")]) == []

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import numpy as np
 import pandas as pd
 
 from .._files import jsonable
@@ -35,16 +36,22 @@ def group_rows(df: pd.DataFrame, by: Sequence[str],
     if missing:
         raise ValueError(f"results: no column {missing[0]!r} (a study written by an older "
                          "frozenlab?)")
+    # the groups' rows, in the order the groups first appear, each in the table's order
+    codes = df.groupby(by, sort=False, dropna=False).ngroup().to_numpy()
+    members = np.argsort(codes, kind="stable")
+    groups = np.split(members, np.flatnonzero(np.diff(codes[members])) + 1) if len(df) else []
+    keys = [df[col].to_numpy() for col in by]
+    columns = {source: pd.to_numeric(df[source].astype(float), errors="coerce").to_numpy()
+               for _, source in metrics}
     rows = []
-    for key, group in df.groupby(by, sort=False, dropna=False):
-        keys = key if isinstance(key, tuple) else (key,)
-        row: dict = {col: jsonable(k) for col, k in zip(by, keys, strict=True)}
+    for group in groups:
+        row: dict = {col: jsonable(k[group[0]]) for col, k in zip(by, keys, strict=True)}
         row["runs"] = len(group)
         for name, source in metrics:
-            values = pd.to_numeric(group[source].astype(float), errors="coerce").to_numpy()
+            values = columns[source][group]
             mean, low, high = bootstrap_ci(values)
             row.update({f"{name}_{part}": (None if math.isnan(x) else x)
                         for part, x in (("mean", mean), ("low", low), ("high", high))})
-            row[f"{name}_n"] = int((~pd.isna(values)).sum())
+            row[f"{name}_n"] = int((~np.isnan(values)).sum())
         rows.append(row)
     return rows
