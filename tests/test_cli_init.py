@@ -88,6 +88,47 @@ def test_the_examples_are_package_data():
         rel = str(path.relative_to(ROOT / "src" / "frozenlab"))
         assert any(fnmatch.fnmatch(rel, p) for p in patterns), rel
     assert (EXAMPLES / "__init__.py").is_file()  # a package: importlib.resources finds it
+    assert any(fnmatch.fnmatch("examples/studies.md", p) for p in patterns)
+
+
+def test_the_manual_is_docs_studies_md(capsys):
+    """`frozenlab init --manual` prints the manual of the format, which is docs/studies.md
+    itself (the package's ``examples/studies.md`` is a link to it: one text)."""
+    from frozenlab.examples import manual_text
+
+    docs = (ROOT / "docs" / "studies.md").read_text(encoding="utf-8")
+    assert manual_text() == docs
+    assert main(["init", "--manual"]) == 0
+    assert capsys.readouterr().out == docs
+
+
+@pytest.mark.slow  # builds the wheel: about ten seconds
+def test_the_wheel_ships_the_examples_and_the_manual(tmp_path):
+    """Issue 19 (found 2): `pip install` shipped neither the examples nor the manual. The
+    wheel built from the source tree holds every example and the manual's text (not a link)."""
+    import shutil
+    import subprocess
+    import sys
+    import zipfile
+
+    tree = tmp_path / "tree"
+    for name in ("pyproject.toml", "README.md", "LICENSE"):
+        (tree / name).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(ROOT / name, tree / name)
+    (tree / "docs").mkdir()
+    shutil.copy(ROOT / "docs" / "studies.md", tree / "docs" / "studies.md")
+    shutil.copytree(ROOT / "src", tree / "src", symlinks=True,
+                    ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
+    done = subprocess.run([sys.executable, "-m", "pip", "wheel", str(tree), "--no-deps",
+                           "--no-build-isolation", "-q", "-w", str(tmp_path / "wheel")],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    (wheel,) = (tmp_path / "wheel").glob("frozenlab-*.whl")
+    with zipfile.ZipFile(wheel) as z:
+        assert z.read("frozenlab/examples/studies.md") == \
+            (ROOT / "docs" / "studies.md").read_bytes()
+        for path in EXAMPLES.glob("*.toml"):
+            assert z.read(f"frozenlab/examples/{path.name}") == path.read_bytes()
 
 
 def test_the_readme_shows_the_starter_study():
@@ -115,6 +156,7 @@ def test_the_readme_and_run_help_point_to_the_manual(capsys):
     (["{tmp}/no/such/s.toml"], "does not exist"),
     (["{tmp}/s.toml", "--example", "nope"], "--example 'nope': expected one of"),
     (["--list", "{tmp}/s.toml"], "--list: lists the examples and writes nothing"),
+    (["--manual", "{tmp}/s.toml"], "--manual: prints the manual and writes nothing"),
 ])
 def test_bad_input_is_one_line(tmp_path, capsys, args, needle):
     before = snapshot(tmp_path)

@@ -53,6 +53,10 @@ def init(
     list_examples: Annotated[bool, typer.Option(
         "--list", help="List the shipped examples (name, runs, description); write nothing.")]
         = False,
+    manual: Annotated[bool, typer.Option(
+        "--manual", help="Print the manual of the study file format (every key; "
+                         "docs/studies.md, shipped with the package); write nothing.")]
+        = False,
     json_out: Annotated[bool, typer.Option(
         "--json", help="Print what was written (or, with --list, the examples) as JSON.")]
         = False,
@@ -62,11 +66,17 @@ def init(
 
     The default example, starter, is SARSA and Q-learning on the 4x4 lake over two step sizes
     and two exploration schedules, in two environments, 5 seeds: 80 runs, seconds. The file
-    format is documented in docs/studies.md."""
+    format is documented in docs/studies.md, which --manual prints."""
     from .._files import atomic_write_text
     from ..examples import DEFAULT_EXAMPLE, example_names, example_text
 
     names = example_names()
+    if manual:
+        if file is not None or example is not None or force or list_examples or json_out:
+            raise CLIError("--manual: prints the manual and writes nothing; leave out FILE, "
+                           "--example, --force, --list and --json", 2)
+        _print_manual()
+        return 0
     if list_examples:
         if file is not None or example is not None or force:
             raise CLIError("--list: lists the examples and writes nothing; leave out FILE, "
@@ -103,5 +113,21 @@ def init(
     results = f"{target.with_suffix('')}-results"
     typer.echo(f"run it:  frozenlab run {target} --out {results}")
     typer.echo(f"then:    frozenlab results {results}")
-    typer.echo("the format: docs/studies.md")
+    typer.echo("the format: frozenlab init --manual (docs/studies.md)")
     return 0
+
+
+def _print_manual() -> None:
+    """The manual on standard output: drawn by Rich on a terminal, else as its Markdown."""
+    import sys
+
+    from ..examples import manual_text
+
+    text = manual_text()
+    if sys.stdout.isatty():
+        from rich.console import Console
+        from rich.markdown import Markdown
+
+        Console().print(Markdown(text))
+    else:
+        typer.echo(text, nl=False)

@@ -82,8 +82,9 @@ def _execute(study_path, out: Path, workers, backend, address, seeds, quiet, jso
 @app.command()
 def run(
     study: Annotated[Path, typer.Argument(
-        help="The study file (TOML; its format: docs/studies.md, and 'frozenlab init FILE' "
-             "writes an example), or the name of a built-in study: report, common, "
+        help="The study file (TOML; its format: docs/studies.md, which 'frozenlab init "
+             "--manual' prints, and 'frozenlab init FILE' writes an example), or the name of "
+             "a built-in study: report, common, "
              "calibration, lakes.", show_default=False)],
     out: Annotated[Path, typer.Option("--out", help="The results directory (created; rerun the "
                                       "same command to resume).", show_default=False)],

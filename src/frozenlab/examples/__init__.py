@@ -8,14 +8,17 @@ example is a starting point: its file is meant to be written out and changed.
 - ``sweep``: MC, SARSA and Q-learning on the 10x10 lake and 20 random 10x10 lakes over ε, α, γ
   and the training length (2400 runs).
 
-The file format is documented in ``docs/studies.md``."""
+The file format is documented in ``docs/studies.md``, shipped here as ``studies.md`` (a link
+to it in the source tree, so there is one text): :func:`manual_text`, ``frozenlab init
+--manual``."""
 
 from __future__ import annotations
 
 import tomllib
 from importlib import resources
 
-__all__ = ["DEFAULT_EXAMPLE", "example_names", "example_text", "example_description"]
+__all__ = ["DEFAULT_EXAMPLE", "example_names", "example_text", "example_description",
+           "manual_text"]
 
 #: The example ``frozenlab init`` writes without ``--example``.
 DEFAULT_EXAMPLE = "starter"
@@ -40,3 +43,9 @@ def example_text(name: str) -> str:
 def example_description(name: str) -> str:
     """The example's ``description`` key (what ``frozenlab init --list`` prints beside it)."""
     return str(tomllib.loads(example_text(name)).get("description", ""))
+
+
+def manual_text() -> str:
+    """The manual of the study file format, ``docs/studies.md`` (Markdown), as the package
+    ships it, so that an installed frozenlab has it without the repository."""
+    return resources.files(__name__).joinpath("studies.md").read_text(encoding="utf-8")
