@@ -71,6 +71,24 @@ def test_version_is_the_installed_one(capsys):
     assert "annotations" not in dir(frozenlab)  # no __future__ name among the package's
 
 
+def test_help_lists_every_command_in_order_with_its_whole_summary(capsys):
+    """`frozenlab --help` lists the commands one run first, studies next, then the report's
+    tools (``COMMAND_ORDER``, which names every command), each with a summary Click does not
+    cut off."""
+    from typer.main import get_command
+
+    from frozenlab.cli._app import COMMAND_ORDER, app
+
+    group = get_command(app)
+    assert sorted(group.commands) == sorted(COMMAND_ORDER)  # type: ignore[attr-defined]
+    assert main(["--help"]) == 0
+    lines = capsys.readouterr().out.split("Commands:\n", 1)[1].splitlines()
+    listed = [line.split()[0] for line in lines if line.startswith("  ") and
+              not line.startswith("   ")]
+    assert listed == list(COMMAND_ORDER)
+    assert "..." not in "\n".join(lines)
+
+
 def test_rewards_as_text_are_read_once_for_train_and_the_command_line():
     from frozenlab.model import resolve_rewards
 

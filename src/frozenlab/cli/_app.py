@@ -8,9 +8,26 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+from typer.core import TyperGroup
+
+#: The commands in the order ``frozenlab --help`` lists them: one run, then studies, then the
+#: tools behind the built-in report.
+COMMAND_ORDER = ("train", "show", "play", "evaluate", "init", "run", "results", "report",
+                 "reproduce", "calibrate", "bench")
+
+
+class _Commands(TyperGroup):
+    """The command group, listing its commands in :data:`COMMAND_ORDER` (any other after)."""
+
+    def list_commands(self, ctx) -> list[str]:
+        names = super().list_commands(ctx)
+        return sorted(names, key=lambda n: (COMMAND_ORDER.index(n) if n in COMMAND_ORDER
+                                            else len(COMMAND_ORDER)))
+
 
 app = typer.Typer(
     name="frozenlab",
+    cls=_Commands,
     help="Tabular reinforcement learning on the Frozen Lake: learners, studies, reports.",
     add_completion=False,
     no_args_is_help=True,

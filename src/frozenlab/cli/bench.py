@@ -10,7 +10,7 @@ import typer
 from ._app import CLIError, app
 
 
-@app.command()
+@app.command(short_help="Steps per second of each learner beside a Gymnasium loop.")
 def bench(
     episodes: Annotated[
         int, typer.Option("--episodes", help="Training episodes per learner run.")

@@ -13,7 +13,7 @@ import typer
 from ._app import CLIError, StudyDir, app
 
 
-@app.command()
+@app.command(short_help="Choose each lake and algorithm's setting for a target.")
 def calibrate(
     directory: StudyDir,
     target: Annotated[Path | None, typer.Option(

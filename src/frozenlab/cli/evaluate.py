@@ -94,7 +94,7 @@ def evaluate_saved(result, map_spec: str | None = None, slip: float | None = Non
     }
 
 
-@app.command()
+@app.command(short_help="A saved policy's exact success and value on a lake.")
 def evaluate(
     policy: Annotated[Path, typer.Option(
         "--policy", help="A result saved by 'frozenlab train --save FILE.npz': its final "

@@ -41,7 +41,7 @@ def _target(file: Path, force: bool) -> Path:
     return file
 
 
-@app.command()
+@app.command(short_help="Write an example study to start from (--manual: the format).")
 def init(
     file: Annotated[Path | None, typer.Argument(
         metavar="FILE", help="The study file to write, e.g. study.toml.",

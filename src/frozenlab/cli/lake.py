@@ -74,7 +74,7 @@ def _rewards_text(rewards: tuple[float, float, float]) -> str:
     return f"rewards: goal {goal:+g}, hole {hole:+g}, step {step:+g}"
 
 
-@app.command()
+@app.command(short_help="Print a lake; draw it, a saved policy's path, a GIF.")
 def show(
     map: MapOpt = None,  # noqa: A002
     rewards: RewardsOpt = "original",
@@ -227,7 +227,7 @@ class PlaySession:
         return True
 
 
-@app.command()
+@app.command(short_help="Move the robot in a window with the arrow keys.")
 def play(
     map: MapOpt = None,  # noqa: A002
     slip: Annotated[float, typer.Option("--slip", help="Probability of sliding sideways.")] = 0.0,

@@ -12,7 +12,7 @@ import typer
 from ._app import CLIError, StudyDir, app
 
 
-@app.command()
+@app.command(short_help="Build a study's report: tables, figures, GIFs, claims.")
 def report(
     directory: StudyDir,
     out: Annotated[Path | None, typer.Option(

@@ -94,7 +94,7 @@ def _csv(rows: list[dict]) -> str:
     return buffer.getvalue()
 
 
-@app.command()
+@app.command(short_help="A study's results per setting: means and 95% intervals.")
 def results(
     directory: StudyDir,
     by: Annotated[str | None, typer.Option(

@@ -79,7 +79,7 @@ def _execute(study_path, out: Path, workers, backend, address, seeds, quiet, jso
     return report
 
 
-@app.command()
+@app.command(short_help="Run a study into a results directory (resumable).")
 def run(
     study: Annotated[Path, typer.Argument(
         help="The study file (TOML; its format: docs/studies.md, which 'frozenlab init "
@@ -113,7 +113,7 @@ def run(
     return 0
 
 
-@app.command()
+@app.command(short_help="Rerun the report's study and build its report.")
 def reproduce(
     out: Annotated[Path | None, typer.Option(
         "--out", help="The results directory. [default: frozenlab-report, or frozenlab-STUDY "

@@ -119,7 +119,7 @@ def no_goal_hint(algorithm: str, episodes: int, cells: int, own_settings: bool) 
             f"built-in lake of this size")
 
 
-@app.command()
+@app.command(short_help="Train one learner on one lake and print its summary.")
 def train(
     algorithm: str = typer.Option("q-learning", "--algorithm", "-a",
                                   help="mc | sarsa | q-learning | expected-sarsa | double-q"),
