@@ -4,6 +4,7 @@
                                            [--algorithms sarsa,q_learning] [--json FILE]
                                            [--first-seed 0] [--lengths 3000,20000]
     python benchmarks/defaults_evidence.py --mc-probe [--seeds 3]
+    python benchmarks/defaults_evidence.py --slippery [--seeds 10] [--workers 2]
 
 Each candidate is a rule that gives γ, ε, α and the initial value of Q from the number of
 training episodes N. Every candidate trains every learner on both built-in lakes (4x4 for 3000
@@ -147,6 +148,56 @@ def mc_probe(seeds: int, lengths=(20_000, 100_000)) -> str:
     return "\n".join(lines)
 
 
+#: The slippery lakes of ``--slippery``, as (map, slip, episodes): Gymnasium's slipperiness
+#: (``is_slippery``: the intended move a third of the time, so slip 2/3) and a lighter 0.2, on
+#: 4x4 and Gymnasium's 8x8, at ``frozenlab train``'s default length and at a longer one.
+SLIPPERY = [("4x4", 0.2, 3000), ("4x4", 0.2, 20_000), ("4x4", 2 / 3, 3000),
+            ("8x8", 0.2, 20_000), ("8x8", 0.2, 100_000), ("8x8", 2 / 3, 20_000)]
+ALL = ["mc", *TD]
+
+
+def one_slippery_run(job: tuple) -> tuple:
+    """``(job, pct_of_optimal_value, share of cut episodes)`` of one run of the chosen
+    defaults, ``job = (algorithm, map, slip, episodes, seed)``."""
+    from frozenlab import train
+    from frozenlab.defaults import train_defaults
+
+    algorithm, lake, slip, episodes, seed = job
+    summary = train(algorithm, lake, episodes=episodes, seed=seed, slip=slip,
+                    **train_defaults(algorithm, episodes)).summary()
+    return job, float(summary["pct_of_optimal_value"]), summary["episodes_cut"] / episodes
+
+
+def slippery(seeds: int, workers: int) -> str:
+    """The chosen defaults on the :data:`SLIPPERY` lakes, every learner, seeds 0 … n-1: per
+    (lake, slip, episodes) and learner, the value of the start under the final greedy policy
+    as a percentage of the optimal value (γ 0.99, the original reward: what the learners
+    maximise; median over the seeds, and the lowest), and the seeds at 90% or more, as a
+    Markdown table."""
+    import statistics
+
+    jobs = [(a, lake, slip, n, s) for lake, slip, n in SLIPPERY for a in ALL
+            for s in range(seeds)]
+    if workers > 1:
+        with ProcessPoolExecutor(workers) as pool:
+            results = list(pool.map(one_slippery_run, jobs, chunksize=4))
+    else:
+        results = [one_slippery_run(j) for j in jobs]
+    pct: dict = {}
+    for (a, lake, slip, n, _s), p, _cut in results:
+        pct.setdefault((lake, slip, n), {}).setdefault(a, []).append(p)
+    head = ["lake", "slip", "episodes", *ALL]
+    lines = ["| " + " | ".join(head) + " |", "| --- | ---: | ---: |" + " ---: |" * len(ALL)]
+    for lake, slip, n in SLIPPERY:
+        cells = []
+        for a in ALL:
+            v = pct[(lake, slip, n)][a]
+            cells.append(f"{statistics.median(v):.1f} ({min(v):.1f}; "
+                         f"{sum(x >= 90 for x in v)}/{len(v)})")
+        lines.append(f"| {lake} | {slip:.3g} | {n:,} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=(__doc__ or "").split("\n")[0])
     p.add_argument("--seeds", type=int, default=10)
@@ -159,7 +210,15 @@ def main(argv=None) -> int:
     p.add_argument("--json", default=None, help="also write the per-seed results here")
     p.add_argument("--mc-probe", action="store_true",
                    help="instead: Monte Carlo on 10x10 over 36 settings (see mc_probe)")
+    p.add_argument("--slippery", action="store_true",
+                   help="instead: the chosen defaults on slippery lakes (see slippery)")
     args = p.parse_args(argv)
+    if args.slippery:
+        t0 = time.perf_counter()
+        print(slippery(args.seeds, args.workers))
+        print(f"\n{len(SLIPPERY) * len(ALL) * args.seeds} runs, "
+              f"{time.perf_counter() - t0:.0f} s", file=sys.stderr)
+        return 0
     if args.mc_probe:
         print(mc_probe(args.seeds))
         return 0

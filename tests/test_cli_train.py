@@ -146,6 +146,39 @@ def test_the_note_without_own_settings_points_to_the_shown_length(capsys):
     assert "every seed of the evidence at 20,000 episodes" in err
 
 
+@pytest.mark.parametrize("algorithm,note", [("sarsa", True), ("q_learning", False)])
+def test_a_slippery_lake_notes_a_policy_far_from_the_optimal_value(algorithm, note, capsys):
+    """On Gymnasium's 8x8 lake with slip 0.2 the defaults leave SARSA with a policy worth
+    nothing and Q-learning near the optimum (docs/defaults.md): the note says how far SARSA's
+    is, with this run's own numbers, the value computed again by exact policy evaluation; none
+    for Q-learning."""
+    from frozenlab.model import TabularModel
+    from frozenlab.planning import evaluate_policy, value_iteration
+
+    args = ["train", "-a", algorithm, "-m", "8x8", "--slip", "0.2", "--json"]
+    assert main(args) == 0
+    out = capsys.readouterr()
+    summary = json.loads(out.out)  # stdout: the JSON only
+    direct = train(algorithm, "8x8", episodes=20_000, seed=0, slip=0.2,
+                   **train_defaults(algorithm, 20_000))
+    model = TabularModel.from_lake("8x8", slip=0.2)
+    value = evaluate_policy(model, direct.greedy_policy(), 0.99).value_start
+    best = float(model.start @ value_iteration(model, 0.99).v)
+    assert summary["pct_of_optimal_value"] == pytest.approx(100 * value / best, abs=1e-6)
+    if not note:
+        assert summary["pct_of_optimal_value"] >= 90 and out.err == ""
+        return
+    assert summary["pct_of_optimal_value"] < 90
+    (line,) = out.err.splitlines()
+    assert line.startswith("frozenlab: note: the final greedy policy's value from the start "
+                           f"is {summary['pct_of_optimal_value']:.3g}% of the optimal value "
+                           "(γ 0.99; it reaches the goal with probability "
+                           f"{summary['success_probability']:.3g}, the best policy with 1) "
+                           "after 20,000 episodes")
+    assert line.endswith("Q-learning comes nearest the optimum with them (-a q-learning; "
+                         "docs/defaults.md)")
+
+
 def test_monte_carlo_on_10x10_says_what_the_evidence_found(capsys):
     assert main(["train", "-a", "mc", "-m", "10x10", "-n", "200", "--json"]) == 0
     out = capsys.readouterr()

@@ -100,6 +100,33 @@ SUMMARY_ROWS = [
 ]
 
 
+#: On a slippery lake, ``frozenlab train`` writes a note when the final greedy policy's value
+#: from the start is below this percentage of the optimal value.
+SLIPPERY_NOTE_BELOW = 90.0
+
+
+def slippery_hint(algorithm: str, episodes: int, summary: dict, gamma: float) -> str | None:
+    """The one line ``frozenlab train`` writes on stderr after a run on a slippery lake whose
+    final greedy policy is worth less than :data:`SLIPPERY_NOTE_BELOW` percent of the optimal
+    value (what the learners maximise), or None: how far it is, and what the evidence of
+    docs/defaults.md suggests (the defaults were chosen on deterministic lakes; on Gymnasium's
+    8x8 lake with slip 0.2 the on-policy learners end with a policy worth nothing, Q-learning
+    near the optimum)."""
+    pct = summary["pct_of_optimal_value"]
+    if pct is None or pct >= SLIPPERY_NOTE_BELOW:
+        return None
+    head = (f"frozenlab: note: the final greedy policy's value from the start is {pct:.3g}% "
+            f"of the optimal value (γ {gamma:g}; it reaches the goal with probability "
+            f"{summary['success_probability']:.3g}, the best policy with "
+            f"{summary['optimal_success_probability']:.3g}) after {episodes:,} episodes; the "
+            f"defaults were chosen on deterministic lakes")
+    if algorithm == "q_learning":
+        return (f"{head}: on a slippery one, another --alpha, --epsilon or --episodes may do "
+                f"better (docs/defaults.md)")
+    return (f"{head}: on slippery ones Q-learning comes nearest the optimum with them "
+            f"(-a q-learning; docs/defaults.md)")
+
+
 def no_goal_hint(algorithm: str, episodes: int, cells: int, own_settings: bool) -> str:
     """The one line ``frozenlab train`` writes on stderr when the final greedy policy does not
     reach the goal: what happened, and what to try (docs/defaults.md has the evidence)."""
@@ -162,9 +189,10 @@ def train(
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress on stderr"),
 ):
     """Train one learner on one lake and print its summary (the report's metrics and more).
-    When the final greedy policy does not reach the goal, a one-line note on stderr says so
-    and what to try. A run of more than a second shows its progress on stderr (a bar on a
-    terminal, else a line at each tenth or every 30 s); Ctrl-C stops it (status 130)."""
+    When the final greedy policy does not reach the goal (on a slippery lake: when it is worth
+    less than 90% of the optimal value), a one-line note on stderr says so and what to try.
+    A run of more than a second shows its progress on stderr (a bar on a terminal, else a line
+    at each tenth or every 30 s); Ctrl-C stops it (status 130)."""
     from ..algorithms import canonical
     from ..defaults import default_episodes, train_defaults
     from ..training import train as run_training
@@ -201,7 +229,13 @@ def train(
         from ..curves import write_curves
 
         write_curves(result, curves)
-    if not summary["success_probability"]:
+    if not result.model.is_deterministic:
+        hint = slippery_hint(algo, episodes, summary, result.config["gamma"])
+        if hint is None and not summary["success_probability"]:
+            hint = no_goal_hint(algo, episodes, result.model.n_states, own_settings)
+        if hint is not None:
+            typer.echo(hint, err=True)
+    elif not summary["success_probability"]:
         typer.echo(no_goal_hint(algo, episodes, result.model.n_states, own_settings), err=True)
     if as_json:
         if saved is not None:
