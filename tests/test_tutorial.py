@@ -12,6 +12,7 @@ from pathlib import Path
 
 import nbclient
 import nbformat
+import numpy as np
 import pytest
 
 import frozenlab
@@ -33,6 +34,11 @@ print(json.dumps({
     "runs": len(results_table), "computed": report.computed,
     "alphas": sorted(results_table["alpha.start"].unique().tolist()),
     "plain_same": bool(np.array_equal(slow.q, results["sarsa"].q)),
+    "slip": SLIP,
+    "slippery": {n: {"policy": r.greedy_policy().tolist(),
+                     "pct": r.summary()["pct_of_optimal_value"],
+                     "success": r.summary()["success_probability"]}
+                 for n, r in slippery.items()},
 }))
 """
 
@@ -90,8 +96,23 @@ def test_the_tutorial_runs_and_its_cells_find_the_optimum(tmp_path, monkeypatch)
     # 2 algorithms x 5 step sizes x 4 seeds, all computed now
     assert got["runs"] == got["computed"] == 2 * 5 * 4
     assert got["alphas"] == [0.02, 0.05, 0.1, 0.2, 0.5]
-    # the lakes, the walk, the learning curves, the optimum, the sensitivity plot
+    # the lakes, the walk, the learning curves, the optimum, the sensitivity plot, the
+    # slippery lake's success curves
     # the figures the cells showed (the inline backend shows each as a PNG, then closes it)
     shown = [o for c in _code_cells(nb) for o in c.outputs if "image/png" in o.get("data", {})]
-    assert len(shown) == 5
+    assert len(shown) == 6
     assert got["plain_same"]
+    # the slippery lake: the cell's numbers are the exact evaluation of each final policy, and
+    # the prose after it holds: SARSA's policy moves into the wall at the start and is worth
+    # (almost) nothing, Q-learning's is near the optimum
+    model = frozenlab.TabularModel.from_lake("8x8", slip=got["slip"])
+    best = float(model.start @ frozenlab.value_iteration(model, 0.99).v)
+    for name, run in got["slippery"].items():
+        evaluation = frozenlab.evaluate_policy(model, np.array(run["policy"]), 0.99)
+        assert run["pct"] == pytest.approx(100 * evaluation.value_start / best, abs=1e-6), name
+        assert run["success"] == pytest.approx(evaluation.success_start, abs=1e-9), name
+    start = model.start_state
+    action = got["slippery"]["sarsa"]["policy"][start]
+    ice = frozenlab.TabularModel.from_lake("8x8")  # the move intended, without the slip
+    assert ice.next_state[start, action, 0] == start  # into the wall
+    assert got["slippery"]["sarsa"]["pct"] < 1 and got["slippery"]["q_learning"]["pct"] > 90
