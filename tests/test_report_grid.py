@@ -166,7 +166,7 @@ def test_the_best_setting_without_a_target(tmp_path):
     assert "The report's claims" not in md and "(report)" not in md
     assert "informative report numbers" not in md and "the best one (the most seeds" in md
     assert "# frozenlab report: the study 'study'" in md
-    with pytest.raises(ValueError, match="^setting 'closest': there is no target"):
+    with pytest.raises(ValueError, match="^--setting closest: there is no target"):
         make_report(out, tmp_path / "c", workers=1, setting="closest")
     # the same study compared with the report on request: its tables carry the report's numbers
     against = make_report(out, tmp_path / "t", workers=1, target="report", setting="best")

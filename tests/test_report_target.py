@@ -110,7 +110,7 @@ def test_report_command_target_and_setting(study, tmp_path, capsys, monkeypatch)
                         (["--target", "missing.json"], "--target: target file 'missing.json' "
                                                       "does not exist"),
                         (["--target", "none", "--setting", "closest"],
-                         "setting 'closest': there is no target")):
+                         "--setting closest: there is no target")):
         before = snapshot(out)
         assert main(["report", str(study), "--out", str(out), *args]) != 0
         assert words in one_line_error(capsys.readouterr().err)
@@ -139,15 +139,64 @@ def test_an_interrupted_report_leaves_the_old_one(study, tmp_path, monkeypatch):
 def test_a_report_replaces_a_report_folder_only(study, tmp_path):
     out = tmp_path / "r"
     make_report(study, out, workers=1)
-    (out / "stale.txt").write_text("from an older report")
+    (out / "figures" / "stale.png").write_bytes(b"a figure an older report drew")
     make_report(study, out, workers=1)
-    assert not (out / "stale.txt").exists() and (out / "report.html").is_file()
+    assert not (out / "figures" / "stale.png").exists() and (out / "report.html").is_file()
     mine = tmp_path / "notes"
     mine.mkdir()
     (mine / "thesis.tex").write_text("mine")
     with pytest.raises(ValueError, match=r"^--out '.*notes': exists and is not a report folder"):
         make_report(study, mine, workers=1)
     assert os.listdir(mine) == ["thesis.tex"]
+
+
+def test_a_report_folder_holding_a_users_files_is_refused_and_kept(study, tmp_path,
+                                                                   monkeypatch):
+    """A folder with a report.md and files a report does not write (a thesis, data, notes
+    added to an old report) would lose them when the report replaces it whole: refused in
+    one line, every byte kept. So is the current folder, which cannot be swapped."""
+    paper = tmp_path / "paper"
+    (paper / "data").mkdir(parents=True)
+    (paper / "report.md").write_text("mine")
+    (paper / "thesis.tex").write_text("mine")
+    (paper / "data" / "x.csv").write_text("1")
+    before = snapshot(paper)
+    with pytest.raises(ValueError, match=r"^--out '.*paper': holds data, thesis.tex, which a "
+                                         r"report does not write; the report replaces its "
+                                         r"folder whole"):
+        make_report(study, paper, workers=1)
+    assert snapshot(paper) == before
+    out = tmp_path / "r"
+    make_report(study, out, workers=1)
+    (out / "notes.md").write_text("my notes")
+    with pytest.raises(ValueError, match=r"holds notes.md, which a report does not write"):
+        make_report(study, out, workers=1)
+    assert (out / "notes.md").read_text() == "my notes"
+    (out / "notes.md").unlink()
+    monkeypatch.chdir(out)
+    with pytest.raises(ValueError, match=r"^--out '\.': is the current folder or holds it"):
+        make_report(study, ".", workers=1)
+    assert (out / "report.md").is_file()
+
+
+def test_the_report_folder_has_the_users_permissions_and_one_writer(study, tmp_path):
+    """The folder is made as mkdir makes one (umask 022: 755, not a temporary folder's 700),
+    and a second report of the same folder while one is written is refused in one line; no
+    lock file is left beside the report."""
+    from filelock import FileLock
+
+    old = os.umask(0o022)
+    try:
+        make_report(study, tmp_path / "r", workers=1)
+    finally:
+        os.umask(old)
+    assert (tmp_path / "r").stat().st_mode & 0o777 == 0o755
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]
+    busy = FileLock(str(tmp_path / ".r.lock"), timeout=0)  # another report is writing it
+    with busy, pytest.raises(ValueError, match=r"^--out '.*r': another frozenlab report is "
+                                               r"writing it; wait for it to end$"):
+        make_report(study, tmp_path / "r", workers=1)
+    assert (tmp_path / "r" / "report.html").is_file()
 
 
 def test_an_old_directory_takes_the_target_of_its_builtin_study(tmp_path):

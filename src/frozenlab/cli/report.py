@@ -37,7 +37,8 @@ def report(
     """Build the report of a study: tables (Markdown, CSV), figures (PNG), GIFs, the report's
     claims checked against the results (when compared with the report), report.md and a
     self-contained report.html. The report is written beside the old one and swapped in whole,
-    so an interrupted report leaves the previous one as it was."""
+    so an interrupted report leaves the previous one as it was; an --out holding files a
+    report does not write is refused, so none is lost."""
     from ..calibration_target import TargetError
     from ..report import make_report
 

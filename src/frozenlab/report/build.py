@@ -8,7 +8,8 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import tempfile
+import uuid
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -124,19 +125,20 @@ def make_report(dir, out=None, *, source: ResultsSource | None = None,
     goal = resolve_target(target_value)
     how = setting or ("closest" if goal is not None else "best")
     if how == "closest" and goal is None:
-        raise ValueError("setting 'closest': there is no target to be closest to (the study "
+        raise ValueError("--setting closest: there is no target to be closest to (the study "
                          "has none, or --target none); give --target report or a target "
                          "file, or --setting best")
     final = Path(dir) / "report" if out is None else Path(out)
-    staging = _staging(final)
-    try:
-        with Drawer(workers, dpi=dpi) as drawer, _Writer() as writer:
-            built = _build(dir, staging, final, everything, source, goal, how, drawer,
-                           writer, recompute_workers)
-        _swap_in(staging, final)
-    finally:
-        if staging.exists():
-            shutil.rmtree(staging, ignore_errors=True)
+    with _writing(final):
+        staging = _staging(final)
+        try:
+            with Drawer(workers, dpi=dpi) as drawer, _Writer() as writer:
+                built = _build(dir, staging, final, everything, source, goal, how, drawer,
+                               writer, recompute_workers)
+            _swap_in(staging, final)
+        finally:
+            if staging.exists():
+                shutil.rmtree(staging, ignore_errors=True)
     return built
 
 
@@ -221,26 +223,68 @@ def _build(dir, out: Path, final: Path, everything: pd.DataFrame, source: Result
                        claims=claims, summaries=table_summaries(tables), sections=sections)
 
 
-#: The files that make a folder a report folder, one :func:`make_report` may replace.
+#: What a report writes at the top of its folder. A folder holding one of the first two and
+#: nothing but these is a report folder, one :func:`make_report` may replace whole.
 _REPORT_FILES = ("report.html", "report.md")
+_REPORT_ENTRIES = frozenset({*_REPORT_FILES, "tables.md", "tables.csv", "claims.json",
+                             "measurements.json", "figures", "gifs"})
+
+
+@contextmanager
+def _writing(final: Path):
+    """Held while a report is written to ``final``: a lock beside it (``.<name>.lock``), so
+    that a second report of the same folder is refused in one line rather than removing the
+    first one's work (``ValueError``). The lock file is removed when the report is done, so
+    nothing is left beside the report; a report that starts in that instant may then miss the
+    lock, which leaves the two as they were without it."""
+    from filelock import FileLock, Timeout
+
+    path = final.parent / f".{final.name}.lock"
+    try:
+        final.parent.mkdir(parents=True, exist_ok=True)
+        lock = FileLock(str(path), timeout=0)
+        lock.acquire()
+    except Timeout:
+        raise ValueError(f"--out {str(final)!r}: another frozenlab report is writing it; "
+                         "wait for it to end") from None
+    except OSError as exc:
+        raise ValueError(f"--out {str(final)!r}: cannot write there "
+                         f"({exc.strerror or exc.__class__.__name__})") from None
+    try:
+        yield
+    finally:
+        path.unlink(missing_ok=True)
+        lock.release()
 
 
 def _staging(final: Path) -> Path:
-    """A new empty folder beside ``final`` to write the report into; ``ValueError`` (one
-    line) when ``final`` exists and is neither empty nor a report folder (its files would be
-    lost), or when its parent cannot be written."""
+    """A new empty folder beside ``final`` to write the report into (made as ``mkdir`` makes
+    one, so with the user's permissions). ``ValueError`` (one line) when ``final`` is not a
+    folder, holds anything a report does not write (it would be lost when the new report
+    replaces the folder), is or holds the current folder, or its parent cannot be written."""
     if final.exists():
         if not final.is_dir():
             raise ValueError(f"--out {str(final)!r}: exists and is not a folder")
-        if any(final.iterdir()) and not any((final / f).is_file() for f in _REPORT_FILES):
+        here = Path.cwd().resolve()
+        if here == final.resolve() or final.resolve() in here.parents:
+            raise ValueError(f"--out {str(final)!r}: is the current folder or holds it; the "
+                             "report replaces its folder whole, so give a folder inside it")
+        entries = sorted(p.name for p in final.iterdir())
+        if entries and not any((final / f).is_file() for f in _REPORT_FILES):
             raise ValueError(f"--out {str(final)!r}: exists and is not a report folder (no "
                              "report.html or report.md); give a new or empty folder")
+        foreign = [name for name in entries if name not in _REPORT_ENTRIES]
+        if foreign:
+            shown = ", ".join(foreign[:5]) + (", …" if len(foreign) > 5 else "")
+            raise ValueError(f"--out {str(final)!r}: holds {shown}, which a report does not "
+                             "write; the report replaces its folder whole, so move them or "
+                             "give another folder")
     for old in final.parent.glob(f".{final.name}.*.partial"):  # left by an interrupted one
         shutil.rmtree(old, ignore_errors=True)
     try:
-        final.parent.mkdir(parents=True, exist_ok=True)
-        return Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".partial",
-                                     dir=final.parent))
+        staging = final.parent / f".{final.name}.{uuid.uuid4().hex[:12]}.partial"
+        staging.mkdir()
+        return staging
     except OSError as exc:
         raise ValueError(f"--out {str(final)!r}: cannot write there "
                          f"({exc.strerror or exc.__class__.__name__})") from None
