@@ -24,6 +24,53 @@ def test_a_worker_ignores_ctrl_c_and_runs_its_initializer():
         assert pool.submit(_signal_handler).result() == str(signal.SIG_IGN)
 
 
+def _sigint_blocked() -> bool:
+    return signal.SIGINT in signal.pthread_sigmask(signal.SIG_BLOCK, set())
+
+
+def test_a_worker_has_sigint_ignored_not_blocked():
+    with process_pool(1) as pool:
+        assert pool.submit(_sigint_blocked).result() is False
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_the_fork_server_cannot_be_interrupted_while_it_imports(tmp_path):
+    """A Ctrl-C while the fork server imports its preload (matplotlib for the report, about a
+    second) ended it with a traceback on the terminal: the server starts with SIGINT blocked,
+    seen here in /proc while it is still importing a module that takes a second, before it
+    ignores SIGINT itself. The parent's own SIGINT mask is as it was."""
+    (tmp_path / "slow_import.py").write_text("import time\ntime.sleep(1.5)\n")
+    script = tmp_path / "parent.py"
+    script.write_text(textwrap.dedent("""
+        import os, signal
+        from frozenlab._pool import process_pool
+
+        if __name__ == "__main__":
+            pool = process_pool(1, preload=["slow_import"])
+            me = os.getpid()
+            kids = []
+            for task in os.listdir(f"/proc/{me}/task"):
+                with open(f"/proc/{me}/task/{task}/children") as fh:
+                    kids += fh.read().split()
+            for pid in kids:
+                with open(f"/proc/{pid}/cmdline") as fh:
+                    if "multiprocessing.forkserver" not in fh.read():
+                        continue
+                with open(f"/proc/{pid}/status") as fh:
+                    status = dict(line.split(":", 1) for line in fh if ":" in line)
+                print(int(status["SigBlk"], 16) & 2, int(status["SigIgn"], 16) & 2)
+            print(signal.SIGINT in signal.pthread_sigmask(signal.SIG_BLOCK, set()))
+            pool.shutdown()
+    """))
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path),
+                                                        os.environ.get("PYTHONPATH", "")])}
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          timeout=120, env=env, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    # the server: SIGINT blocked (2), not yet ignored (0: still importing); the parent: unblocked
+    assert done.stdout.split("\n") == ["2 0", "False", ""]
+
+
 @pytest.mark.parametrize("workers", [0, -1, 1.5, True])
 def test_bad_worker_counts_are_refused(workers):
     with pytest.raises(ValueError, match="workers: expected an integer >= 1"):

@@ -12,11 +12,11 @@ report draws its figures on it. What every worker does first (:func:`_start_work
   parent was killed (``kill -9``) does not go on computing, nor wait forever for work that will
   never come.
 
-The fork server is started once per process, with the modules of the first pool's
-``preload`` imported in it; later pools fork from the same server (their ``preload`` is then
-imported by each worker on first use). Like every multiprocessing start method but fork, a
-worker imports the caller's ``__main__`` again, so a script that makes a pool needs the usual
-``if __name__ == "__main__":`` guard.
+The fork server is started once per process, with SIGINT blocked (:func:`_start_fork_server`)
+and the modules of the first pool's ``preload`` imported in it; later pools fork from the same
+server (their ``preload`` is then imported by each worker on first use). Like every
+multiprocessing start method but fork, a worker imports the caller's ``__main__`` again, so a
+script that makes a pool needs the usual ``if __name__ == "__main__":`` guard.
 """
 
 from __future__ import annotations
@@ -40,14 +40,35 @@ def process_pool(workers: int, *, preload: Iterable[str] = (),
     if "forkserver" in multiprocessing.get_all_start_methods():
         context = multiprocessing.get_context("forkserver")
         context.set_forkserver_preload(list(preload))
+        _start_fork_server()
     else:  # Windows, macOS builds without it
         context = multiprocessing.get_context("spawn")
     return ProcessPoolExecutor(max_workers=workers, mp_context=context,
                                initializer=_start_worker, initargs=(initializer,))
 
 
+def _start_fork_server() -> None:
+    """Start multiprocessing's fork server now (if it is not running), with SIGINT blocked in
+    the thread that starts it, so that the server and the workers it forks begin with SIGINT
+    blocked. The server ignores SIGINT itself only once it has imported its ``preload``
+    (matplotlib, about a second): a Ctrl-C in that second would otherwise end it with a
+    traceback on the terminal beside frozenlab's one line. A SIGINT meant for this process is
+    still delivered, to another thread or here once the mask is restored."""
+    from multiprocessing import forkserver, resource_tracker
+
+    # The resource tracker first: starting it unblocks SIGINT (it blocks and then unblocks
+    # the signals it ignores), which would undo the mask below.
+    resource_tracker.ensure_running()
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        forkserver.ensure_running()
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+
+
 def _start_worker(initializer: Callable[[], object] | None) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # blocked by the fork server's
     parent = multiprocessing.parent_process()
     if parent is not None:
         threading.Thread(target=_end_with, args=(parent,), daemon=True,

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import threading
 from concurrent.futures import Future
+from concurrent.futures.process import BrokenProcessPool
 
 from .._pool import process_pool
 from .grid_plots import heatmap_figure, sensitivity_figure
@@ -76,8 +77,11 @@ class Drawer:
 
     def _start(self) -> None:
         assert self._pool is not None
-        for _ in range(self.workers):
-            self._pool.submit(int)
+        try:
+            for _ in range(self.workers):
+                self._pool.submit(int)
+        except (BrokenProcessPool, EOFError, OSError, RuntimeError):
+            pass  # the pool broke or was shut down (a Ctrl-C): the caller's next submit says so
 
     def submit(self, kind: str, args: dict) -> Future:
         """Start a job; its future holds ``render_job(kind, args, dpi)``."""
