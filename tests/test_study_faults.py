@@ -212,19 +212,69 @@ def test_ctrl_c_keeps_finished_runs_and_exits_130(fault_study, tmp_path, assert_
     while not _finished_files(out):
         assert time.monotonic() < deadline and proc.poll() is None
         time.sleep(0.01)
+    at_signal = _finished_files(out)
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=60)
     if proc.returncode == 0:
         pytest.skip("the study finished before Ctrl-C arrived")
     assert proc.returncode == 130, stderr
-    line = one_line_error(stderr)
+    # the batches the worker had started are waited for and kept, said in one notice
+    waited = stderr.startswith("frozenlab run: stopping: waiting for the ")
+    line = one_line_error(stderr.split("\n", 1)[1] if waited else stderr)
     assert re.search(r"interrupted: \d+ of 36 runs finished and kept", line), line
     kept = _finished_files(out)
-    assert 0 < kept < N_FAULT_RUNS
+    assert 0 < kept < N_FAULT_RUNS and kept >= at_signal
+    if waited:
+        assert kept > at_signal and f"{kept} of 36 runs finished and kept" in line
     again = subprocess.run(cmd + ["--json"], capture_output=True, text=True, timeout=120)
     assert again.returncode == 0, again.stderr
     assert json.loads(again.stdout)["skipped"] == kept
     assert_same_as_reference(out)
+
+
+LONG_STUDY = """
+name = "long"
+seeds = 2
+algorithms = ["mc"]
+[[lakes]]
+map = "10x10"
+episodes = 1000000
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("twice", [False, True])
+def test_ctrl_c_waits_for_the_workers_batches_and_a_second_drops_them(tmp_path, twice):
+    """Two Monte Carlo runs of seconds each, one on a worker and one in the runner's own
+    process: a Ctrl-C to the process group (as a terminal sends it) says it waits for the
+    batch the worker started and keeps it; a second Ctrl-C ends the worker at once and drops
+    it. Either way one error line, status 130, and a rerun resumes."""
+    path = write_study(tmp_path, LONG_STUDY)
+    out = tmp_path / "out"
+    cmd = frozenlab_cmd("run", str(path), "--out", str(out), "--workers", "2", "--quiet")
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True, preexec_fn=default_sigint)
+    time.sleep(3)  # the kernels loaded, the first runs under way
+    os.killpg(proc.pid, signal.SIGINT)
+    if twice:
+        time.sleep(0.5)
+        os.killpg(proc.pid, signal.SIGINT)
+        started = time.monotonic()
+    stdout, stderr = proc.communicate(timeout=300)
+    assert proc.returncode == 130, stderr
+    notice, error = stderr.splitlines()
+    assert notice.startswith("frozenlab run: stopping: waiting for the ") and \
+        notice.endswith("of runs the workers have started, to keep them (Ctrl-C again to drop "
+                        "them)")
+    kept = _finished_files(out)
+    assert f"interrupted: {kept} of 2 runs finished and kept" in one_line_error(error)
+    if twice:
+        assert time.monotonic() - started < 10  # not the seconds a run takes
+    else:
+        assert kept >= 1  # the worker's batch, finished during the wait
+    again = subprocess.run(cmd + ["--json"], capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr
+    assert json.loads(again.stdout)["skipped"] == kept
 
 
 # --------------------------------------------------------------------------- two runners

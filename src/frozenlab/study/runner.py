@@ -37,7 +37,7 @@ import sys
 import time
 from collections import deque
 from collections.abc import Callable
-from concurrent.futures import FIRST_COMPLETED, wait
+from concurrent.futures import FIRST_COMPLETED, as_completed, wait
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -240,7 +240,8 @@ def run_study(study: Study, out, *, workers: int | None = None, backend: str = "
                     for batch in batches:
                         _here(store, batch, traces, models, bar, report)
                 else:
-                    _run_local(store, batches, workers, traces, models, bar, report)
+                    _run_local(store, batches, workers, traces, models, bar, report,
+                               notice)
         except KeyboardInterrupt:
             report.interrupted = True
             report.seconds = time.perf_counter() - t0
@@ -265,19 +266,20 @@ def _here(store: ResultsStore, batch: list[dict], traces: str, models: ModelCach
 
 
 def _run_local(store: ResultsStore, batches: list[list[dict]], workers: int, traces: str,
-               models: ModelCache, bar: Progress, report: RunReport) -> None:
+               models: ModelCache, bar: Progress, report: RunReport,
+               notice: Callable[[str], None]) -> None:
     """The batches on ``workers - 1`` processes of the pool and this one: each worker kept one
     batch ahead, this process taking the shortest batches left; every batch file written
-    here. Leaving by an exception (Ctrl-C, a failed task) cancels the batches not started and
-    waits for the running ones, whose records are dropped."""
+    here. Leaving by an exception cancels the batches not started; after a Ctrl-C the running
+    ones are waited for and their runs kept (:func:`_keep_running`)."""
     procs = min(workers - 1, len(batches) - 1)
     pool = process_pool(procs, preload=PRELOAD)
+    pending: set = set()
     try:
         for _ in range(procs):  # start them now, while this process warms up
             pool.submit(os.getpid)
         warm_up((c for batch in batches for c in batch), models)
         queue = deque(batches)
-        pending: set = set()
         while queue or pending:
             while queue and len(pending) < 2 * procs:
                 pending.add(pool.submit(compute_batch, queue.popleft(), traces))
@@ -289,8 +291,32 @@ def _run_local(store: ResultsStore, batches: list[list[dict]], workers: int, tra
             for future in ready:
                 pending.discard(future)
                 _done(report, bar, store, future.result())
+    except KeyboardInterrupt:
+        _keep_running(pending, store, bar, report, notice)
+        raise
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _keep_running(pending: set, store: ResultsStore, bar: Progress, report: RunReport,
+                  notice: Callable[[str], None]) -> None:
+    """After a Ctrl-C: cancel the batches not started, and wait for those the workers have
+    (they ignore Ctrl-C) to keep their runs, saying so in one notice; a second Ctrl-C ends
+    the workers (:func:`multiprocessing.active_children`, the pool's) and drops their runs."""
+    import multiprocessing
+
+    running = [f for f in pending if not f.cancel()]  # cancel() fails once a batch has started
+    left = sum(not f.done() for f in running)
+    if left:
+        notice(f"frozenlab run: stopping: waiting for the {left} batch{'es' if left > 1 else ''}"
+               f" of runs the workers have started, to keep them (Ctrl-C again to drop them)")
+    try:
+        for future in as_completed(running):
+            if future.exception() is None:
+                _done(report, bar, store, future.result())
+    except KeyboardInterrupt:
+        for child in multiprocessing.active_children():
+            child.terminate()
 
 
 def _check_reachable(address: str, timeout: float = 5.0) -> None:
