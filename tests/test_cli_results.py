@@ -175,3 +175,22 @@ def test_groups_keep_their_first_appearance_order_and_a_missing_key():
         assert (row["x_mean"], row["x_low"], row["x_high"]) == (mean, low, high)
     assert rows[0]["x_mean"] == 5.0 and rows[2]["x_low"] == rows[2]["x_high"] == 3.0
     assert group_rows(df.iloc[:0], ["k"], [("x", "x")]) == []
+
+
+def test_a_path_length_counts_only_where_the_policy_is_correct():
+    """On a slippery lake a policy that falls also has a finite expected length: as in the
+    report's tables (``metrics.CONDITIONAL``), the final path length and the episodes to a
+    correct policy average only the runs whose policy is correct (review of issue 19: the
+    table of every setting said 6.292e+05 where the main table said never)."""
+    from frozenlab.study.groups import group_rows
+
+    df = pd.DataFrame({"k": ["a"] * 3, "found_correct": [True, False, None],
+                       "final_path_length": [10.0, 629_200.0, 50.0],
+                       "episodes_to_correct": [100.0, math.nan, math.nan],
+                       "ratio_reaching": [0.5, 0.0, 0.1]})
+    (row,) = group_rows(df, ["k"], [("path", "final_path_length"),
+                                    ("episodes", "episodes_to_correct"),
+                                    ("reaching", "ratio_reaching")])
+    assert (row["path_mean"], row["path_n"]) == (10.0, 1)
+    assert (row["episodes_mean"], row["episodes_n"]) == (100.0, 1)
+    assert row["reaching_n"] == 3 and row["reaching_mean"] == pytest.approx(0.2)

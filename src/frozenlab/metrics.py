@@ -200,6 +200,15 @@ def share_correct_late(ok: np.ndarray) -> float | None:
     return float(ok[ok.size // 2:].mean())
 
 
+#: The metrics a run may lack, each with the summary flag that gates it (None: no gate, a
+#: missing value is the run's own "never"). Episodes to correct, the final path length and
+#: episodes to optimal are kept only for the runs whose final greedy policy is correct
+#: (optimal): on a slippery lake a policy that falls has a finite expected length too. The
+#: report's tables and ``frozenlab results`` both read them so.
+CONDITIONAL = {"episodes_to_correct": "found_correct", "final_path_length": "found_correct",
+               "episodes_to_optimal": "found_optimal", "first_success": None,
+               "episodes_to_stable": None, "first_correct": None}
+
 #: Decimals a percentage of the optimum keeps: the policy's own solve and the optimum's differ
 #: in about the 12th digit when the policy is optimal, and 100.00000000286694 is meant as 100.
 PERCENT_DECIMALS = 9

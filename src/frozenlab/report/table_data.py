@@ -23,6 +23,7 @@ import math
 import numpy as np
 import pandas as pd
 
+from .. import metrics
 from ..calibration_target import Target
 from ..metrics import RUNS_SHARE, aggregate, bootstrap_ci, within_interval, within_runs
 from .calibration_file import keep, not_comparable
@@ -86,12 +87,9 @@ METRIC_LABELS = {
 #: Metrics shown as percentages.
 RATIOS = {"ratio_reaching", "ratio_falling", "ratio_falling_cut", "ratio_timeout",
           "ratio_reaching_late", "success_probability", "found_correct", "correct_late"}
-#: Metrics a seed may lack (a never): the table shows how many seeds have one ("k/n seeds").
-#: Episodes to correct, final path length and episodes to optimal are kept only for the seeds
-#: whose final greedy policy is correct (optimal); the others are the run's own.
-CONDITIONAL = {"episodes_to_correct": "found_correct", "final_path_length": "found_correct",
-               "episodes_to_optimal": "found_optimal", "first_success": None,
-               "episodes_to_stable": None, "first_correct": None}
+#: Metrics a seed may lack (a never): the table shows how many seeds have one ("k/n seeds");
+#: each is kept only for the runs its gate says (:data:`frozenlab.metrics.CONDITIONAL`).
+CONDITIONAL = metrics.CONDITIONAL
 #: Summary keys added together (issue 18): a run whose summary has ``stable_window`` has them
 #: all; a run made before has none, and its cell shows "no data" for them, not "never".
 _NEW_KEYS = {"first_correct", "episodes_to_stable", "ratio_reaching_late"}

@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 
 from .._files import jsonable
-from ..metrics import bootstrap_ci
+from ..metrics import CONDITIONAL, bootstrap_ci
 
 __all__ = ["BY_SETTING", "group_rows"]
 
@@ -41,8 +41,7 @@ def group_rows(df: pd.DataFrame, by: Sequence[str],
     members = np.argsort(codes, kind="stable")
     groups = np.split(members, np.flatnonzero(np.diff(codes[members])) + 1) if len(df) else []
     keys = [df[col].to_numpy() for col in by]
-    columns = {source: pd.to_numeric(df[source].astype(float), errors="coerce").to_numpy()
-               for _, source in metrics}
+    columns = {source: _gated(df, source) for _, source in metrics}
     rows = []
     for group in groups:
         row: dict = {col: jsonable(k[group[0]]) for col, k in zip(by, keys, strict=True)}
@@ -55,3 +54,15 @@ def group_rows(df: pd.DataFrame, by: Sequence[str],
             row[f"{name}_n"] = int((~np.isnan(values)).sum())
         rows.append(row)
     return rows
+
+
+def _gated(df: pd.DataFrame, source: str) -> np.ndarray:
+    """The column ``source`` as floats, NaN where its gate (:data:`frozenlab.metrics.
+    CONDITIONAL`) is not set: the final path length of a run whose policy is not correct is
+    not averaged, as in the report's tables."""
+    values = pd.to_numeric(df[source].astype(float), errors="coerce").to_numpy()
+    gate = CONDITIONAL.get(source)
+    if gate is not None and gate in df.columns:
+        keep = df[gate].astype("boolean").fillna(False).to_numpy(dtype=bool)
+        values = np.where(keep, values, np.nan)
+    return values
