@@ -52,6 +52,9 @@ def test_train_table_and_save(tmp_path, capsys):
     (["--slip", "1.5"], "slip: expected a probability"),
     (["--save", "/nonexistent-dir/run.npz"], "does not exist"),
     (["--episodes", "many"], "Invalid value for '--episodes'"),
+    # options that would do nothing (review of issue 19)
+    (["--check-every", "5"], "--check-every 5: for a slippery lake (--slip P > 0)"),
+    (["-a", "q-learning", "--every-visit"], "--every-visit: for Monte Carlo only (-a mc)"),
 ])
 def test_bad_input_one_line(args, needle, capsys, tmp_path):
     code = main(["train", "-n", "5", *args])
@@ -188,6 +191,16 @@ def test_monte_carlo_on_10x10_says_what_the_evidence_found(capsys):
 
 
 # --------------------------------------------------------------------------- slippery lakes
+def test_a_lake_outside_the_evidence_gets_no_claim_of_it(capsys):
+    """The deterministic note speaks of the evidence only on the lakes it has (4x4, 10x10):
+    on Gymnasium's 8x8 it says to train longer and what the evidence covers (review of issue
+    19: it claimed every seed of the evidence for a lake of this size)."""
+    assert main(["train", "-a", "sarsa", "-m", "8x8", "-n", "20", "--json"]) == 0
+    (line,) = capsys.readouterr().err.splitlines()
+    assert line.endswith("after 20 episodes; train longer (--episodes 40); the defaults' "
+                         "evidence covers the 4x4 and 10x10 lakes (docs/defaults.md)")
+
+
 def test_check_every_reaches_train(capsys):
     args = ["train", "-a", "expected-sarsa", "-m", "4x4", "--slip", "0.2", "-n", "300",
             "--seed", "2", "--json"]

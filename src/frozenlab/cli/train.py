@@ -134,6 +134,9 @@ def no_goal_hint(algorithm: str, episodes: int, cells: int, own_settings: bool) 
 
     head = f"frozenlab: note: the final greedy policy does not reach the goal after " \
            f"{episodes:,} episodes"
+    if cells not in (16, 100):  # the evidence has the built-in 4x4 and 10x10 lakes only
+        return (f"{head}; train longer (--episodes {2 * episodes:,}); the defaults' evidence "
+                f"covers the 4x4 and 10x10 lakes (docs/defaults.md)")
     if algorithm == "mc" and cells > 16:
         return f"{head}; {MC_10X10_NOTE}: try a TD learner (-a q-learning)"
     shown = EPISODES_4X4 if cells <= 16 else EPISODES_10X10
@@ -207,6 +210,12 @@ def train(
         _output_path("--curves", curves, ".png")
     if check_every is not None and check_every < 1:
         raise CLIError(f"--check-every {check_every}: expected an integer >= 1")
+    if check_every is not None and not slip:
+        raise CLIError(f"--check-every {check_every}: for a slippery lake (--slip P > 0); on "
+                       "this one the greedy policy is checked after every episode, exactly")
+    if not first_visit and canonical(algorithm) != "mc":
+        raise CLIError("--every-visit: for Monte Carlo only (-a mc); the other learners have "
+                       "no visits to count")
     if episodes is None:
         episodes = default_episodes(map)
     own_settings = any(v is not None for v in (gamma, alpha, epsilon, q_init))
