@@ -72,6 +72,9 @@ def test_version_is_the_installed_one(capsys):
     assert capsys.readouterr().out == f"frozenlab {version('frozenlab')}\n"
     assert frozenlab.__version__ == version("frozenlab")
     assert "annotations" not in dir(frozenlab)  # no __future__ name among the package's
+    import frozenlab.plain
+
+    assert "annotations" not in dir(frozenlab.plain)  # nor among the students' module's
 
 
 def test_help_lists_every_command_in_order_with_its_whole_summary(capsys):

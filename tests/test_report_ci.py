@@ -376,15 +376,15 @@ def test_setting_named_under_the_title():
         return [b["note"] for b in table_blocks(build_tables(pd.DataFrame(results)))]
 
     assert notes(runs(reach=[0.5, 0.6], setting="alpha=0.1,gamma=0.9")) == \
-        ["Setting: alpha=0.1,gamma=0.9"]
+        ["Setting: alpha=0.1,gamma=0.9."]
     assert notes(runs(reach=[0.5, 0.6], setting="default")) == [""]
     assert notes(runs(reach=[0.5, 0.6])) == [""]  # no setting column
     pooled = notes(runs(reach=[0.5], setting="a") + runs(reach=[0.6], setting="b", start=1))
     assert pooled[0].startswith("Each row pools the runs of several settings (up to 2)")
     tables = build_tables(pd.DataFrame(runs(reach=[0.5, 0.6], setting="alpha=0.1")))
-    assert "### Table 3: SARSA on the 4x4 lake (2 seeds)\n\nSetting: alpha=0.1\n" in \
+    assert "### Table 3: SARSA on the 4x4 lake (2 seeds)\n\nSetting: alpha=0.1.\n" in \
         tables_markdown(tables)
-    assert '<p class="note">Setting: alpha=0.1</p>' in render_html(
+    assert '<p class="note">Setting: alpha=0.1.</p>' in render_html(
         title="t", intro=[], tables=tables, claims=[], figures=[])
 
 

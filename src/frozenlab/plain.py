@@ -32,8 +32,6 @@ Every learner takes the same keyword arguments and returns a :class:`Run`:
   every state that is not terminal (Q(terminal, ·) = 0).
 """
 
-from __future__ import annotations
-
 from collections.abc import Sequence
 from typing import NamedTuple
 

@@ -30,7 +30,7 @@ def setting_note(block: pd.DataFrame) -> str:
         pooled = int(pd.to_numeric(block["settings"], errors="coerce").fillna(0).max())
     if len(labels) == 1 and None not in labels:
         (label,) = labels
-        return "" if label == "default" else f"Setting: {label}"
+        return "" if label == "default" else f"Setting: {label}."
     if pooled > 1:
         return (f"Each row pools the runs of several settings (up to {pooled}); the best "
                 "setting per lake, environment and algorithm is listed separately.")
