@@ -125,6 +125,28 @@ def test_show_policy_draws_the_greedy_path(run_file, tmp_path, capsys):
         assert g.n_frames == len(states)
 
 
+def test_show_policy_on_a_slippery_lake_gives_the_exact_success(tmp_path, capsys):
+    """On a slippery lake the drawn path is that of the intended moves, which may loop where
+    the slips carry the robot on (review of issue 19: "does not reach the goal" for a policy
+    that reaches it with probability 0.9992): show says so and prints the exact success
+    probability, the one the run's summary has."""
+    training = pytest.importorskip("frozenlab.training")
+    result = training.train("sarsa", "8x8", episodes=4000, seed=3, slip=0.2)
+    path = result.save(tmp_path / "s8.npz")
+    assert main(["show", "--policy", str(path), "--out", str(tmp_path / "s8.png"),
+                 "--json"]) == 0
+    facts = json.loads(capsys.readouterr().out)
+    summary = result.summary()
+    assert facts["slip"] == 0.2 and facts["greedy_path"]["intended_moves_only"] is True
+    assert facts["success_probability"] == pytest.approx(summary["success_probability"],
+                                                         abs=1e-12)
+    assert main(["show", "--policy", str(path), "--out", str(tmp_path / "s8.png")]) == 0
+    out = capsys.readouterr().out
+    assert "greedy path of the intended moves (the lake slips with probability 0.2)" in out
+    assert (f"the policy reaches the goal with probability "
+            f"{summary['success_probability']:.4g} (exact, with the slips)") in out
+
+
 def test_show_policy_json_and_map_mismatch(run_file, tmp_path, capsys):
     path, _ = run_file
     out = tmp_path / "p.png"

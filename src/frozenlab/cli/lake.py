@@ -139,6 +139,13 @@ def show(
         else:
             facts["greedy_path"] = {"moves": None, "reaches_goal": False,
                                     "ends": "hole" if model.terminal[end] else "loop"}
+        if not model.is_deterministic:  # the path is the intended moves; say what they give
+            from ..planning import evaluate_policy
+
+            evaluation = evaluate_policy(model, greedy, result.config["gamma"])
+            facts["greedy_path"]["intended_moves_only"] = True
+            facts["slip"] = model.slip
+            facts["success_probability"] = evaluation.success_start
         facts["path_states"] = path
 
     if out is not None:
@@ -162,10 +169,15 @@ def show(
     typer.echo(_rewards_text(scheme))
     if "greedy_path" in facts:
         gp = facts["greedy_path"]
+        head = "greedy path" if "slip" not in facts else \
+            f"greedy path of the intended moves (the lake slips with probability {facts['slip']:g})"
         if gp["reaches_goal"]:
-            typer.echo(f"greedy path: {gp['moves']} moves to the goal")
+            typer.echo(f"{head}: {gp['moves']} moves to the goal")
         else:
-            typer.echo(f"greedy path: does not reach the goal (ends in a {gp['ends']})")
+            typer.echo(f"{head}: does not reach the goal (ends in a {gp['ends']})")
+        if "slip" in facts:
+            typer.echo(f"the policy reaches the goal with probability "
+                       f"{facts['success_probability']:.4g} (exact, with the slips)")
     for key in ("out", "gif"):
         if key in facts:
             typer.echo(f"wrote {facts[key]}")
