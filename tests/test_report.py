@@ -442,8 +442,11 @@ def test_report_html_is_self_contained(built):
     for claim in built.claims:
         shown = claim.text.replace("'", "&#x27;") in text
         assert shown == (claim.verdict != "no data"), claim.number
-    unchecked = [str(c.number) for c in built.claims if c.verdict == "no data"]
-    assert ", ".join(unchecked) + " cannot be checked on this study" in text
+    unchecked = [c for c in built.claims if c.verdict == "no data"]
+    assert ", ".join(str(c.number) for c in unchecked) + " cannot be checked on this study" \
+        in text
+    for claim in unchecked:  # with the claim's own reason (review of issue 19)
+        assert f"claim {claim.number} needs: {claim.parts[0][0]}" in text.replace("&#x27;", "'")
     assert build_report.__doc__
 
 
@@ -632,7 +635,12 @@ def test_report_command_on_a_stored_study(study_dir, capsys):
     printed = capsys.readouterr().out
     for n in (1, 3, 5):
         assert f"Table {n} " in printed
-    assert "report.html" in printed and "claim 5: no data" in printed
+    assert "report.html" in printed and "claim 5: no data" not in printed
+    checked = [line for line in printed.splitlines() if line.startswith("claim ")]
+    assert checked and all(not line.endswith("no data") for line in checked)
+    assert any(line.startswith("claims ") and line.endswith(": not checked on this study "
+                                                            "(report.md says what each needs)")
+               for line in printed.splitlines()), printed
     out = study_dir / "report"
     for name in ("report.html", "report.md", "tables.md", "tables.csv", "claims.json"):
         assert (out / name).is_file()

@@ -41,6 +41,7 @@ def report(
     report does not write is refused, so none is lost."""
     from ..calibration_target import TargetError
     from ..report import make_report
+    from ..report.claim_checks import NO_DATA
 
     if setting is not None and setting not in ("best", "closest"):
         raise CLIError(f"--setting: expected best or closest, got {setting!r}")
@@ -68,6 +69,11 @@ def report(
                f"{len(built.gifs)} GIF in {built.out / 'gifs'}")
     for line in built.summaries:
         typer.echo(line)
+    unchecked = [str(c.number) for c in built.claims if c.verdict == NO_DATA]
     for claim in built.claims:
-        typer.echo(f"claim {claim.number}: {claim.verdict}")
+        if claim.verdict != NO_DATA:
+            typer.echo(f"claim {claim.number}: {claim.verdict}")
+    if unchecked:
+        typer.echo(f"claim{'s' if len(unchecked) > 1 else ''} {', '.join(unchecked)}: not "
+                   "checked on this study (report.md says what each needs)")
     return 0

@@ -208,7 +208,7 @@ def _build(dir, out: Path, final: Path, everything: pd.DataFrame, source: Result
 
     # the report
     shown = [c for c in claims if c.verdict != NO_DATA]
-    unchecked = [c.number for c in claims if c.verdict == NO_DATA]
+    unchecked = [c for c in claims if c.verdict == NO_DATA]
     intro = _intro(dir, results, everything, chosen, goal, how, builtin, unchecked)
     parts = {"title": _title(dir, builtin), "intro": intro, "tables": tables,
              "claims": shown, "figures": entries, "blocks": blocks, "preamble": preamble,
@@ -340,7 +340,7 @@ def _title(dir, builtin: bool) -> str:
 
 
 def _intro(dir, results, everything, chosen, goal: Target | None, how: str, builtin: bool,
-           unchecked: list[int]) -> list[str]:
+           unchecked: list[Claim]) -> list[str]:
     """The paragraphs under the title: what ran, what the tables show and compare with."""
     algorithms = ordered(results["algorithm"], ALGORITHMS)
     lakes = ordered(results["lake"], LAKES)
@@ -379,10 +379,12 @@ def _intro(dir, results, everything, chosen, goal: Target | None, how: str, buil
             "the table of every setting, the best settings and the sensitivity figures use "
             "them all."))
     if unchecked:
+        needs = "; ".join(f"claim {c.number} needs: {c.parts[0][0]}" if c.parts else
+                          f"claim {c.number}: no data" for c in unchecked)
         intro.append("The report's claim" + ("s " if len(unchecked) > 1 else " ")
-                     + ", ".join(map(str, unchecked)) + " cannot be checked on this study "
-                     "(it lacks their cells) and " + ("are" if len(unchecked) > 1 else "is")
-                     + " left out.")
+                     + ", ".join(str(c.number) for c in unchecked) + " cannot be checked on "
+                     "this study and " + ("are" if len(unchecked) > 1 else "is")
+                     + f" left out ({needs}).")
     return intro
 
 
