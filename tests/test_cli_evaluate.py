@@ -225,3 +225,34 @@ def test_an_optimal_policy_is_100_percent_of_the_optimum(tmp_path, capsys):
     assert _evaluate(capsys, "--policy", path)["pct_of_optimum"] == 100.0
     assert main(["evaluate", "--policy", str(path)]) == 0
     assert "100%" in capsys.readouterr().out
+
+
+def test_a_variant_that_does_not_offer_the_trained_action(tmp_path, capsys):
+    """With --actions valid a state may not offer the trained greedy action (a move off the
+    grid): the policy there is the best offered action by the saved Q table, as the variant's
+    own greedy rule picks it, evaluated exactly, and a note says in how many states (review of
+    issue 19: the wall moves became self-loops and the success silently 0)."""
+    from frozenlab.model import TabularModel
+    from frozenlab.planning import evaluate_policy
+    from frozenlab.training import train
+
+    run = train("sarsa", "8x8", episodes=4000, seed=3, slip=0.2)
+    path = run.save(tmp_path / "s8.npz")
+    valid = TabularModel.from_lake("8x8", slip=0.2, actions="valid")
+    expected = valid.greedy_policy(run.q)
+    changed = int((expected != run.greedy_policy()).sum())
+    assert changed > 0  # the case: the trained policy moves into the edge somewhere
+    assert all(valid.valid[s, a] for s, a in enumerate(expected) if not valid.terminal[s])
+    assert main(["evaluate", "--policy", str(path), "--actions", "valid", "--json"]) == 0
+    out = capsys.readouterr()
+    got = json.loads(out.out)
+    assert got["policy"] == expected.tolist()
+    assert got["states_not_offering_the_trained_action"] == changed
+    assert got["success_probability"] == pytest.approx(
+        evaluate_policy(valid, expected, 0.99).success_start, abs=1e-12)
+    assert out.err == (f"frozenlab: note: in {changed} states this lake does not offer the "
+                       "policy's trained action (a move off the grid); there it takes the best "
+                       "offered action by its Q table\n")
+    assert main(["evaluate", "--policy", str(path), "--json"]) == 0  # its own lake: no note
+    own = capsys.readouterr()
+    assert own.err == "" and json.loads(own.out)["states_not_offering_the_trained_action"] == 0

@@ -29,8 +29,9 @@ def evaluate_saved(result, map_spec: str | None = None, slip: float | None = Non
                    rewards: str | None = None, actions: str | None = None,
                    gamma: float | None = None) -> dict:
     """What ``frozenlab evaluate`` prints, as a dict: the greedy policy of the training
-    ``result`` on its lake changed by the given options (each left out keeps the result's own:
-    its map, slip, rewards, action set and γ). Raises :class:`CLIError` naming the option."""
+    ``result`` (over the actions the variant offers) on its lake changed by the given options
+    (each left out keeps the result's own: its map, slip, rewards, action set and γ). Raises
+    :class:`CLIError` naming the option."""
     from ..maps import LakeMap
     from ..metrics import percent_of
     from ..model import TabularModel, resolve_rewards
@@ -72,7 +73,10 @@ def evaluate_saved(result, map_spec: str | None = None, slip: float | None = Non
         lake, rewards=scheme if scheme is not None else "original",
         actions=own.actions if actions is None else actions,
         slip=own.slip if slip is None else slip)
-    policy = result.greedy_policy()
+    # greedy over the actions this variant offers (with --actions valid a state may not offer
+    # the trained greedy action; the best offered one by Q is taken there)
+    policy = model.greedy_policy(result.q)
+    changed = int((policy != result.greedy_policy()).sum())
     evaluation = evaluate_policy(model, policy, g)
     best_success = optimal_success_probability(model)[0]
     best_value = float(model.start @ value_iteration(model, g).v)
@@ -85,6 +89,7 @@ def evaluate_saved(result, map_spec: str | None = None, slip: float | None = Non
         "map": list(lake.rows), "rewards": list(model.rewards or ()), "actions": model.actions,
         "slip": model.slip, "gamma": g,
         "policy": [int(a) for a in policy],
+        "states_not_offering_the_trained_action": changed,
         "success_probability": success,
         "optimal_success_probability": best_success,
         "pct_of_optimum": percent_of(success, best_success),
@@ -123,6 +128,10 @@ def evaluate(
 
     result = _load_policy(policy)
     facts = evaluate_saved(result, map, slip, rewards, actions, gamma)
+    if facts["states_not_offering_the_trained_action"]:
+        typer.echo(f"frozenlab: note: in {facts['states_not_offering_the_trained_action']} "
+                   "states this lake does not offer the policy's trained action (a move off "
+                   "the grid); there it takes the best offered action by its Q table", err=True)
     if json_out:
         typer.echo(json.dumps({"file": str(policy), **facts}))
         return 0
