@@ -63,6 +63,12 @@ def test_a_study_of_ones_own_compares_with_nothing(study, tmp_path):
     assert "### Table 1: SARSA on the 4x4 lake" in md and "### Table 2: Q-learning" in md
     assert "(report)" not in md and "not in the report" not in md
     assert "informative report numbers" not in md and "## The report's claims" not in md
+    # nor does it read as the ME5406 report (review of issue 19)
+    for words in ("Figure 11", "Compared with the report's episode number",
+                  "The report's number is one run", "under the report's protocol",
+                  "the report's own reading"):
+        assert words not in md, words
+    assert "One run per cell" in md
     assert not built.claims and json.loads(built.claims_json.read_text()) == []
     assert built.tables["report"].isna().all()
     assert built.tables["report_within_runs"].isna().all()
@@ -93,7 +99,9 @@ def test_the_report_as_target_and_a_target_file(study, tmp_path):
     assert got.loc["ratio_reaching", "report"] == 0.25
     assert bool(got.loc["episodes_to_stable", "report_never"])
     assert t[t["environment"] == "valid"]["report"].isna().all()  # the file has no valid row
-    assert "my published table" in mine.markdown.read_text()
+    text = mine.markdown.read_text()
+    assert "my published table" in text and "beside the target's number" in text
+    assert "the report's single-run number" not in text
 
 
 def test_report_command_target_and_setting(study, tmp_path, capsys, monkeypatch):

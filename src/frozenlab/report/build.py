@@ -202,8 +202,10 @@ def _build(dir, out: Path, final: Path, everything: pd.DataFrame, source: Result
         data = fig.job.result()[fig.index]
         writer.write(out / fig.path, data)
         (written_gifs if fig.mime == "image/gif" else written_figures).append(final / fig.path)
-        entries.append(FigureEntry(fig.section, fig.title, fig.path, data, fig.mime,
-                                   fig.caption))
+        section: str = fig.section
+        if not is_shipped(goal):
+            section = OWN_SECTIONS.get(section, section)
+        entries.append(FigureEntry(section, fig.title, fig.path, data, fig.mime, fig.caption))
     drawer.close()
 
     # the report
@@ -222,6 +224,10 @@ def _build(dir, out: Path, final: Path, everything: pd.DataFrame, source: Result
                        figures=written_figures, gifs=written_gifs, tables=tables,
                        claims=claims, summaries=table_summaries(tables), sections=sections)
 
+
+#: The figure sections named after the ME5406 report's figures, as a report that is not
+#: compared with it names them.
+OWN_SECTIONS: dict[str, str] = {"Figure 11 (one run per cell)": "One run per cell"}
 
 #: What a report writes at the top of its folder. A folder holding one of the first two and
 #: nothing but these is a report folder, one :func:`make_report` may replace whole.
@@ -361,8 +367,9 @@ def _intro(dir, results, everything, chosen, goal: Target | None, how: str, buil
                      "report --target report` or `--target FILE` compares them).")
     else:
         source = goal.source.get("source") or goal.where
+        beside = "the report's single-run number" if is_shipped(goal) else "the target's number"
         intro.append("Each table cell shows our mean over seeds with its 95% bootstrap "
-                     f"interval, beside the report's single-run number ({source}).")
+                     f"interval, beside {beside} ({source}).")
     if chosen:
         n_settings = everything.groupby(["lake", "algorithm"])["setting"].nunique()
         span = (f"{n_settings.min()}" if n_settings.min() == n_settings.max()

@@ -33,7 +33,8 @@ from .tables import (
     tables_preamble,
 )
 
-__all__ = ["FigureEntry", "METRIC_NOTES", "BEST_TITLE", "render_markdown", "render_html"]
+__all__ = ["FigureEntry", "METRIC_NOTES", "metric_notes", "BEST_TITLE", "render_markdown",
+           "render_html"]
 
 #: The heading of the best-setting section (a grid study's report).
 BEST_TITLE = "Best setting per lake, environment and algorithm"
@@ -43,42 +44,60 @@ EVERY_TEXT = ("Each setting of the grid in each environment: the mean over its s
               "\"(shown)\" marks the setting the tables above show. tables.csv holds the same, "
               "one row per setting and metric.")
 
-#: The metric definitions (docs/design.md, "Metrics"; computed in frozenlab.metrics and
-#: TrainingResult.summary), as the report shows them.
-METRIC_NOTES = (
-    ("ratio of reaching / falling / cut episodes",
-     "share of training episodes that ended at the goal, in a hole, or cut by the step limit "
-     "(under the report's protocol, no step limit, by the safety cap)."),
-    ("first success", "the first training episode that reached the goal."),
-    ("episode number (episodes to stable reaching)",
-     "the report's own reading of its training plots: the smallest episode count e ≥ W from "
-     "which the share of the last W episodes that reached the goal stays at least q to the end "
-     "(W and q under each table). Compared with the report's episode number."),
-    ("first correct greedy policy",
-     "the first episode after which the greedy policy reaches the goal, whatever came later."),
-    ("correct to the end (episodes to a correct policy)",
-     "the smallest episode count after which the greedy policy reaches the goal after every "
-     "later episode, to the end of training (on a slippery lake: its exact success probability "
-     "stays within 0.01 of the optimum). Averaged over the seeds that found one; “k/n seeds” "
-     "says how many did."),
-    ("greedy correct, last half",
-     "the share of the last half of training's episodes after which the greedy policy was "
-     "correct: 100% for a policy that settled before halfway, less for one that still flips, "
-     "whose episode number alone would look like a late success."),
-    ("episodes to optimal policy",
-     "likewise, with the greedy path as short as the shortest path (slippery lake: success "
-     "probability at the optimum)."),
-    ("episode length (final path length)",
-     "steps the final greedy policy takes to the goal; averaged over the seeds whose final "
-     "policy is correct."),
-    ("final success probability",
-     "exact probability that the final greedy policy reaches the goal from the start, computed "
-     "from the model (value iteration and policy evaluation), not sampled."),
-    ("seeds with a correct policy", "share of seeds whose greedy policy was correct at the end."),
-    ("intervals", "[low, high] is the 95% percentile-bootstrap interval of the mean over seeds "
-     "(10,000 resamples, seeded). The report's number is one run with unstated "
-     "hyperparameters."),
-)
+def metric_notes(compared: bool = True) -> tuple[tuple[str, str], ...]:
+    """The metric definitions (docs/design.md, "Metrics"; computed in frozenlab.metrics and
+    TrainingResult.summary), as the report shows them; ``compared``: whether its tables stand
+    beside a target's numbers (else the sentences about the ME5406 report are left out)."""
+    protocol = ("under the report's protocol, no step limit, by the safety cap" if compared
+                else "with no step limit, by the safety cap")
+    reading = "the report's own reading of its training plots" if compared else \
+        "a reading of the training curve"
+    return (
+        ("ratio of reaching / falling / cut episodes",
+         "share of training episodes that ended at the goal, in a hole, or cut by the step "
+         f"limit ({protocol})."),
+        ("first success", "the first training episode that reached the goal."),
+        ("episode number (episodes to stable reaching)",
+         f"{reading}: the smallest episode count e ≥ W from which the share of the last W "
+         "episodes that reached the goal stays at least q to the end (W and q under each "
+         "table)." + (" Compared with the report's episode number." if compared else "")),
+        ("first correct greedy policy",
+         "the first episode after which the greedy policy reaches the goal, whatever came "
+         "later."),
+        ("correct to the end (episodes to a correct policy)",
+         "the smallest episode count after which the greedy policy reaches the goal after every "
+         "later episode, to the end of training (on a slippery lake: its exact success "
+         "probability stays within 0.01 of the optimum). Averaged over the seeds that found "
+         "one; “k/n seeds” says how many did."),
+        ("greedy correct, last half",
+         "the share of the last half of training's episodes after which the greedy policy was "
+         "correct: 100% for a policy that settled before halfway, less for one that still "
+         "flips, whose episode number alone would look like a late success."),
+        ("episodes to optimal policy",
+         "likewise, with the greedy path as short as the shortest path (slippery lake: success "
+         "probability at the optimum)."),
+        ("episode length (final path length)",
+         "steps the final greedy policy takes to the goal; averaged over the seeds whose final "
+         "policy is correct."),
+        ("final success probability",
+         "exact probability that the final greedy policy reaches the goal from the start, "
+         "computed from the model (value iteration and policy evaluation), not sampled."),
+        ("seeds with a correct policy",
+         "share of seeds whose greedy policy was correct at the end."),
+        ("intervals", "[low, high] is the 95% percentile-bootstrap interval of the mean over "
+         "seeds (10,000 resamples, seeded)." + (" The report's number is one run with unstated "
+                                                "hyperparameters." if compared else "")),
+    )
+
+
+#: The metric definitions of a report compared with the ME5406 report (:func:`metric_notes`).
+METRIC_NOTES = metric_notes(True)
+
+
+def _compared(tables) -> bool:
+    """Whether the tables stand beside a target's numbers."""
+    return "report" in tables.columns and bool(tables["report"].notna().any())
+
 
 VERDICT_COLOURS = {SUPPORTED: "#1b7f3b", PARTLY: "#b36b00", NOT_SUPPORTED: "#b3261e",
                    NO_DATA: "#666666"}
@@ -131,7 +150,7 @@ def render_markdown(*, title: str, intro: list[str], tables, claims: list[Claim]
     out = [f"# {title}", ""]
     out += [line for p in intro for line in (p, "")]
     out += ["## Metrics", ""]
-    out += [f"- **{name}**: {text}" for name, text in METRIC_NOTES]
+    out += [f"- **{name}**: {text}" for name, text in metric_notes(_compared(tables))]
     out += ["", "## Tables", ""]
     preamble = tables_preamble(tables) if preamble is None else preamble
     if preamble:
@@ -348,7 +367,8 @@ def render_html(*, title: str, intro: list[str], tables, claims: list[Claim],
     out.append(f"<nav>{''.join(nav)}</nav>")
 
     out.append('<h2 id="metrics">Metrics</h2><dl>')
-    out += [f"<dt>{escape(name)}</dt><dd>{escape(text)}</dd>" for name, text in METRIC_NOTES]
+    out += [f"<dt>{escape(name)}</dt><dd>{escape(text)}</dd>"
+            for name, text in metric_notes(_compared(tables))]
     out.append("</dl>")
 
     out.append('<h2 id="tables">Tables</h2>')

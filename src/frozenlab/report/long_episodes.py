@@ -264,10 +264,11 @@ def section(table: pd.DataFrame, bound: int = LONG_BOUND) -> Section | None:
              _pct(r["fell"]), _pct(r["going"])] for r in records]
     reached = pd.to_numeric(table["reached"], errors="coerce")
     text = [
-        "The report's protocol ends an episode only at the goal or in a hole; our runs cut an "
-        "episode at a cap and count it apart (falling, cut). For the cells where training cut "
-        "episodes, each run's final Q table is followed with ε fixed at the last value of its "
-        "schedule (ties broken at random, as in training), exactly (the Markov chain of that "
+        "With no step limit (the ME5406 report's protocol) an episode ends only at the goal or "
+        "in a hole; these runs cut an episode at a cap and count it apart (falling, cut). For "
+        "the cells where training cut episodes, each run's final Q table is followed with ε "
+        "fixed at the last value of its schedule (ties broken at random, as in training), "
+        "exactly (the Markov chain of that "
         f"policy, not samples), with a hard bound of {bound:,} moves: the share of its episodes "
         "longer than the run's cap, and among those the shares that reach the goal, fall, or "
         "are still going at the bound (pooled over the runs' long episodes; falling and cut "

@@ -81,8 +81,11 @@ def _readings_sentences(tables: pd.DataFrame, targets: list[dict]) -> list[str]:
     lost = sum(_flag(r, "report_comparable") is False for r in numbers)
     inside = sum(_flag(r, "report_comparable") is not False
                  and _flag(r, "report_within_runs") is True for r in numbers)
-    text = (f"The report's {len(numbers)} episode numbers, read off its training plots, are "
-            f"compared with {label}: {inside} of {len(numbers)} lie within our single runs")
+    shipped = (tables.attrs.get("target") or {"shipped": True}).get("shipped", True)
+    whose = "The report's" if shipped else "The target's"
+    read = ", read off its training plots," if shipped else ""
+    text = (f"{whose} {len(numbers)} episode numbers{read} are compared with {label}: "
+            f"{inside} of {len(numbers)} lie within our single runs")
     out = [text + (f", {lost} are not comparable." if lost else ".")]
     means: dict[tuple, dict[str, float]] = {}
     for r in tables[tables["metric"].isin(READINGS)].to_dict("records"):
