@@ -4,6 +4,7 @@ the numba option their speed depends on."""
 from __future__ import annotations
 
 import dataclasses
+import re
 
 import numpy as np
 import pytest
@@ -75,15 +76,41 @@ def _kernel_ir(algorithm: str, **options) -> str:
     return ir
 
 
+def _variable_memsets(ir: str) -> int:
+    """The memsets of a size known only at run time in ``ir`` (those of a fixed size are
+    numba's own small structs)."""
+    return sum(1 for line in ir.splitlines() if "call void @llvm.memset" in line
+               and not re.search(r"i64 \d+, i1", line))
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("algorithm", ["mc", "sarsa", "q_learning", "double_q"])
-def test_kernels_compile_without_reference_counting(algorithm):
+def test_kernels_compile_without_reference_counting_or_memset(algorithm):
     """``_nrt=False`` (a private numba option, see ``jit.KERNEL``) keeps numba's reference
     counting out of the kernels, which made them about 4x faster. If a numba upgrade stops
     honouring it, this fails instead of the kernels silently slowing down. (Q-learning and
-    Expected SARSA share one kernel.)"""
+    Expected SARSA share one kernel.)
+
+    The same compilation (the exact check on a slippery lake is in every kernel's code): the
+    check clears its band and counts without a loop of plain stores, which LLVM turns into a
+    memset whose ``rep stosb`` (glibc, from 2 kB) slowed the learning after each check by more
+    than the check cost (benchmarks/README.md), so the IR holds no memset of run-time size."""
     ir = _kernel_ir(algorithm)
     assert "NRT_incref" not in ir and "NRT_decref" not in ir
+    assert _variable_memsets(ir) == 0
+
+
+@pytest.mark.slow
+def test_the_memset_check_can_fail():
+    """A loop of plain stores compiles to a memset of run-time size, which the check finds."""
+    @njit(error_model="numpy", _nrt=False)
+    def clear(a):
+        for i in range(a.shape[0]):
+            a[i] = 0.0
+
+    clear(np.ones(5))
+    (ir,) = clear.inspect_llvm().values()
+    assert _variable_memsets(ir) == 1
 
 
 @pytest.mark.slow
