@@ -26,6 +26,7 @@ import pandas as pd
 from .. import metrics
 from ..calibration_target import Target
 from ..metrics import RUNS_SHARE, aggregate, bootstrap_ci, within_interval, within_runs
+from ..study.groups import gated_values
 from .calibration_file import keep, not_comparable
 from .columns import flags, is_missing, ordered
 from .reference import (
@@ -159,11 +160,7 @@ def _values(rows: pd.DataFrame, metric: str) -> tuple[np.ndarray, int]:
         cut = _cut_column(rows)
         assert cut is not None  # _has_data
         return _numbers(rows, "ratio_falling") + _numbers(rows, cut), n
-    values = _numbers(rows, metric)
-    gate = CONDITIONAL.get(metric)
-    if gate is not None and gate in rows.columns:
-        values = np.where(flags(rows[gate]), values, math.nan)
-    return values, n
+    return gated_values(rows, metric), n
 
 
 def falling_compared(cut_shares) -> str:

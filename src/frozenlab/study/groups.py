@@ -15,7 +15,7 @@ import pandas as pd
 from .._files import jsonable
 from ..metrics import CONDITIONAL, bootstrap_ci
 
-__all__ = ["BY_SETTING", "group_rows"]
+__all__ = ["BY_SETTING", "group_rows", "gated_values"]
 
 #: One group per setting: the seeds of a lake, environment, algorithm and setting pooled.
 BY_SETTING = ("lake", "environment", "algorithm", "setting")
@@ -41,7 +41,7 @@ def group_rows(df: pd.DataFrame, by: Sequence[str],
     members = np.argsort(codes, kind="stable")
     groups = np.split(members, np.flatnonzero(np.diff(codes[members])) + 1) if len(df) else []
     keys = [df[col].to_numpy() for col in by]
-    columns = {source: _gated(df, source) for _, source in metrics}
+    columns = {source: gated_values(df, source) for _, source in metrics}
     rows = []
     for group in groups:
         row: dict = {col: jsonable(k[group[0]]) for col, k in zip(by, keys, strict=True)}
@@ -56,13 +56,15 @@ def group_rows(df: pd.DataFrame, by: Sequence[str],
     return rows
 
 
-def _gated(df: pd.DataFrame, source: str) -> np.ndarray:
-    """The column ``source`` as floats, NaN where its gate (:data:`frozenlab.metrics.
-    CONDITIONAL`) is not set: the final path length of a run whose policy is not correct is
-    not averaged, as in the report's tables."""
-    values = pd.to_numeric(df[source].astype(float), errors="coerce").to_numpy()
-    gate = CONDITIONAL.get(source)
+def gated_values(df: pd.DataFrame, metric: str) -> np.ndarray:
+    """The column ``metric`` as floats (NaN where not a number), and NaN where its gate
+    (:data:`frozenlab.metrics.CONDITIONAL`) is not set (a missing flag is not set): the final
+    path length of a run whose policy is not correct is not averaged. The report's table cells
+    and :func:`group_rows` read the gated metrics through it."""
+    values = pd.to_numeric(df[metric], errors="coerce").to_numpy(dtype=float)
+    gate = CONDITIONAL.get(metric)
     if gate is not None and gate in df.columns:
-        keep = df[gate].astype("boolean").fillna(False).to_numpy(dtype=bool)
+        flag = df[gate]
+        keep = flag.notna().to_numpy() & flag.fillna(False).astype(bool).to_numpy()
         values = np.where(keep, values, np.nan)
     return values
