@@ -9,6 +9,7 @@ remains, and every refusal is one line on stderr with nothing written."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -17,10 +18,13 @@ import re
 import shutil
 import signal
 import subprocess
+import sys
+import textwrap
 import time
 from pathlib import Path
 
 import filelock
+import psutil
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
@@ -242,30 +246,52 @@ episodes = 1000000
 """
 
 
+def _busy_worker(proc: subprocess.Popen, cpu_seconds: float = 0.5,
+                 timeout: float = 240) -> None:
+    """Wait until one of ``proc``'s pool workers has computed for ``cpu_seconds``: the workers
+    are the fork server's children (forked from it, they have its command line), and a worker
+    that has used that much processor time is in a batch of runs, not starting."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        assert proc.poll() is None, proc.communicate()[1]
+        with contextlib.suppress(psutil.Error):
+            for child in psutil.Process(proc.pid).children():
+                if "multiprocessing.forkserver" not in " ".join(child.cmdline()):
+                    continue
+                for worker in child.children():
+                    times = worker.cpu_times()
+                    if times.user + times.system >= cpu_seconds:
+                        return
+        time.sleep(0.05)
+    raise AssertionError(f"no worker computed for {cpu_seconds} s within {timeout} s")
+
+
 @pytest.mark.slow
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the fork server's workers")
 @pytest.mark.parametrize("twice", [False, True])
 def test_ctrl_c_waits_for_the_workers_batches_and_a_second_drops_them(tmp_path, twice):
-    """Two Monte Carlo runs of seconds each, one on a worker and one in the runner's own
-    process: a Ctrl-C to the process group (as a terminal sends it) says it waits for the
-    batch the worker started and keeps it; a second Ctrl-C ends the worker at once and drops
-    it. Either way one error line, status 130, and a rerun resumes."""
+    """Two Monte Carlo runs of seconds each, in two batches the pool's one worker holds (the
+    runner keeps two a worker ahead): a Ctrl-C to the process group (as a terminal sends it),
+    once the worker computes, says it waits for the batches the worker started and keeps them;
+    a second Ctrl-C, sent once that notice is out, ends the worker at once and drops them.
+    Either way one error line after the notice, status 130, and a rerun resumes."""
     path = write_study(tmp_path, LONG_STUDY)
     out = tmp_path / "out"
     cmd = frozenlab_cmd("run", str(path), "--out", str(out), "--workers", "2", "--quiet")
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True, preexec_fn=default_sigint)
-    time.sleep(3)  # the kernels loaded, the first runs under way
+    _busy_worker(proc)
     os.killpg(proc.pid, signal.SIGINT)
-    if twice:
-        time.sleep(0.5)
-        os.killpg(proc.pid, signal.SIGINT)
-        started = time.monotonic()
-    stdout, stderr = proc.communicate(timeout=300)
-    assert proc.returncode == 130, stderr
-    notice, error = stderr.splitlines()
+    assert proc.stderr is not None
+    notice = proc.stderr.readline()
     assert notice.startswith("frozenlab run: stopping: waiting for the ") and \
         notice.endswith("of runs the workers have started, to keep them (Ctrl-C again to drop "
-                        "them)")
+                        "them)\n"), notice + proc.communicate()[1]
+    if twice:
+        os.killpg(proc.pid, signal.SIGINT)
+        started = time.monotonic()
+    stdout, error = proc.communicate(timeout=300)
+    assert proc.returncode == 130, error
     kept = _finished_files(out)
     assert f"interrupted: {kept} of 2 runs finished and kept" in one_line_error(error)
     if twice:
@@ -275,6 +301,62 @@ def test_ctrl_c_waits_for_the_workers_batches_and_a_second_drops_them(tmp_path, 
     again = subprocess.run(cmd + ["--json"], capture_output=True, text=True, timeout=300)
     assert again.returncode == 0, again.stderr
     assert json.loads(again.stdout)["skipped"] == kept
+
+
+def _forking(proc: subprocess.Popen, timeout: float = 60) -> None:
+    """Wait until ``proc`` has asked its fork server for a worker (the server, still
+    importing its preload, forks none yet): a child of ``proc`` whose command line is the
+    fork server's."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        assert proc.poll() is None, proc.communicate()[1]
+        with contextlib.suppress(psutil.Error):
+            if any("multiprocessing.forkserver" in " ".join(child.cmdline())
+                   for child in psutil.Process(proc.pid).children()):
+                return
+        time.sleep(0.01)
+    raise AssertionError(f"no fork server within {timeout} s")
+
+
+SLOW_PRELOAD = "import time\ntime.sleep(2)\n"
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the fork server")
+@pytest.mark.parametrize("twice", [False, True])
+def test_ctrl_c_while_the_workers_start_prints_one_line(tmp_path, twice):
+    """Ctrl-C while the fork server still imports what the workers need (held here at two
+    seconds by a module of the preload), once or twice: one line, status 130, and no
+    traceback from a worker left to start after the runner had gone (it found the pool's
+    semaphores unlinked: seen with a second Ctrl-C half a second after the first)."""
+    (tmp_path / "slow_preload.py").write_text(SLOW_PRELOAD)
+    script = tmp_path / "run.py"
+    script.write_text(textwrap.dedent(f"""
+        import sys
+        import frozenlab.study.compute as compute
+        from frozenlab.cli import main
+
+        if __name__ == "__main__":
+            compute.PRELOAD = (*compute.PRELOAD, "slow_preload")
+            import frozenlab.study.runner as runner
+            runner.PRELOAD = compute.PRELOAD
+            sys.exit(main(["run", {str(write_study(tmp_path, FAULT_STUDY))!r}, "--out",
+                           {str(tmp_path / "out")!r}, "--workers", "2", "--quiet"]))
+    """))
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path),
+                                                        os.environ.get("PYTHONPATH", "")])}
+    proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=default_sigint, env=env, cwd=tmp_path)
+    _forking(proc)
+    time.sleep(0.3)  # the fork server importing, the runner waiting for its worker
+    os.killpg(proc.pid, signal.SIGINT)
+    if twice:
+        time.sleep(0.5)
+        os.killpg(proc.pid, signal.SIGINT)
+    _, error = proc.communicate(timeout=120)
+    assert proc.returncode == 130, error
+    assert re.search(r"interrupted: \d+ of 36 runs finished and kept", one_line_error(error))
 
 
 # --------------------------------------------------------------------------- two runners

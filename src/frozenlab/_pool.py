@@ -12,6 +12,14 @@ report draws its figures on it. What every worker does first (:func:`_start_work
   parent was killed (``kill -9``) does not go on computing, nor wait forever for work that will
   never come.
 
+The pool (:class:`WorkerPool`) starts all its workers at once, from a thread of its own, so
+that the caller goes on (reading runs, loading kernels) while the fork server forks them, and
+so that no Ctrl-C lands in the middle of starting one: Python raises KeyboardInterrupt in the
+main thread only, and a worker whose start was cut there would start after its parent had
+gone, find the pool's semaphores unlinked and print a traceback. Every submit from another
+thread, and the shutdown, first wait for that thread; :meth:`WorkerPool.terminate` ends the
+workers at once.
+
 The fork server is started once per process, with SIGINT blocked (:func:`_start_fork_server`)
 and the modules of the first pool's ``preload`` imported in it; later pools fork from the same
 server (their ``preload`` is then imported by each worker on first use). Like every
@@ -25,15 +33,16 @@ import multiprocessing
 import signal
 import threading
 from collections.abc import Callable, Iterable
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 
-__all__ = ["process_pool"]
+__all__ = ["process_pool", "WorkerPool"]
 
 
 def process_pool(workers: int, *, preload: Iterable[str] = (),
-                 initializer: Callable[[], object] | None = None) -> ProcessPoolExecutor:
-    """A pool of ``workers`` processes; ``preload`` names modules the fork server imports
-    before it forks the first worker, ``initializer`` runs in each worker after
+                 initializer: Callable[[], object] | None = None) -> WorkerPool:
+    """A pool of ``workers`` processes, being started; ``preload`` names modules the fork
+    server imports before it forks the first worker, ``initializer`` runs in each worker after
     :func:`_start_worker`'s set-up."""
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers: expected an integer >= 1, got {workers!r}")
@@ -43,8 +52,51 @@ def process_pool(workers: int, *, preload: Iterable[str] = (),
         _start_fork_server()
     else:  # Windows, macOS builds without it
         context = multiprocessing.get_context("spawn")
-    return ProcessPoolExecutor(max_workers=workers, mp_context=context,
-                               initializer=_start_worker, initargs=(initializer,))
+    return WorkerPool(workers, context, initializer)
+
+
+class WorkerPool(ProcessPoolExecutor):
+    """A :class:`~concurrent.futures.ProcessPoolExecutor` that starts its ``workers``
+    processes at once, from a thread (see the module's docstring)."""
+
+    def __init__(self, workers: int, context, initializer: Callable[[], object] | None):
+        self._children_before = set(multiprocessing.active_children())
+        super().__init__(max_workers=workers, mp_context=context,
+                         initializer=_start_worker, initargs=(initializer,))
+        self._starting = threading.Thread(target=self._start, args=(workers,), daemon=True,
+                                          name="frozenlab-pool-start")
+        self._starting.start()
+
+    def _start(self, workers: int) -> None:
+        try:
+            for _ in range(workers):  # each submit starts a worker while none is idle
+                super().submit(int)
+        except (BrokenProcessPool, RuntimeError, OSError, EOFError):
+            pass  # the pool broke or was shut down: the caller's next submit says so
+
+    def submit(self, fn, /, *args, **kwargs) -> Future:
+        if threading.current_thread() is not self._starting:
+            self._starting.join()
+        return super().submit(fn, *args, **kwargs)
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        self._starting.join()
+        super().shutdown(wait=wait, cancel_futures=cancel_futures)
+
+    def terminate(self) -> None:
+        """End the workers now (``Process.terminate``: what they compute is dropped) and
+        wait for the pool to see them gone. A Ctrl-C in the main thread is ignored for that
+        moment, which is short: nothing waits for a worker's work."""
+        main = threading.current_thread() is threading.main_thread()
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+        try:
+            self._starting.join()
+            for child in set(multiprocessing.active_children()) - self._children_before:
+                child.terminate()
+            super().shutdown(wait=True, cancel_futures=True)
+        finally:
+            if main:
+                signal.signal(signal.SIGINT, previous)
 
 
 def _start_fork_server() -> None:

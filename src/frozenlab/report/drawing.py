@@ -5,9 +5,7 @@ strings) into PNG or GIF bytes, so a job gives the same bytes in whichever proce
 
 from __future__ import annotations
 
-import threading
 from concurrent.futures import Future
-from concurrent.futures.process import BrokenProcessPool
 
 from .._pool import process_pool
 from .grid_plots import heatmap_figure, sensitivity_figure
@@ -67,21 +65,10 @@ class Drawer:
             raise ValueError(f"workers: expected an integer >= 1, got {workers!r}")
         self.dpi = dpi
         self.workers = workers
+        # the pool starts its workers from a thread of its own: the first one waits (about a
+        # second) for the fork server to import what a job needs, and the caller reads its
+        # runs meanwhile
         self._pool = process_pool(workers, preload=PRELOAD) if workers > 1 else None
-        if self._pool is not None:
-            # Start the workers now, from a thread: the first submit waits (about a second)
-            # for the fork server to import what a job needs, and the caller reads its runs
-            # meanwhile instead of waiting.
-            self._started = threading.Thread(target=self._start, name="frozenlab-drawer-start")
-            self._started.start()
-
-    def _start(self) -> None:
-        assert self._pool is not None
-        try:
-            for _ in range(self.workers):
-                self._pool.submit(int)
-        except (BrokenProcessPool, EOFError, OSError, RuntimeError):
-            pass  # the pool broke or was shut down (a Ctrl-C): the caller's next submit says so
 
     def submit(self, kind: str, args: dict) -> Future:
         """Start a job; its future holds ``render_job(kind, args, dpi)``."""
@@ -98,7 +85,6 @@ class Drawer:
         """Wait for the running jobs and end the workers; ``cancel``: the jobs not started
         are dropped."""
         if self._pool is not None:
-            self._started.join()
             self._pool.shutdown(wait=True, cancel_futures=cancel)
 
     def __enter__(self) -> Drawer:

@@ -11,7 +11,6 @@ environment share one model and the ground truth their summaries need.
 
 from __future__ import annotations
 
-import os
 from collections import OrderedDict
 from collections.abc import Generator, Iterable
 
@@ -121,9 +120,7 @@ def compute_results(configs: list[dict], workers: int = 1
     procs = min(workers, len(configs))
     pool = process_pool(procs, preload=PRELOAD)
     try:
-        for _ in range(procs):  # start them now, while this process warms up
-            pool.submit(os.getpid)
-        warm_up(configs)
+        warm_up(configs)  # while the pool starts its workers
         futures = [pool.submit(compute_result, config) for config in configs]
         for future in futures:
             yield future.result()

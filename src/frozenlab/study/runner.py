@@ -15,11 +15,11 @@ write each batch's file from this process (:mod:`.compute` says what a run is).
   started with ``workers`` CPUs and stopped afterwards); tasks return their records and the
   driver writes them, so workers need no shared file system (but need frozenlab installed).
 
-Stopping: Ctrl-C (or an error in a task) cancels the batches not started and waits for those
-the workers are computing (at most one each; their records are dropped), then
-:class:`StudyInterrupted` says how many runs are kept. A ``kill -9`` of this process stops
-every write at once (a file it was writing stays a ``.tmp``, swept up on resume): the workers
-write nothing, and end when they see their parent gone.
+Stopping: an error in a task cancels the batches not started; Ctrl-C does too, and waits for
+those the workers are computing and keeps their runs (a second Ctrl-C ends the workers and
+drops them), then :class:`StudyInterrupted` says how many runs are kept. A ``kill -9`` of
+this process stops every write at once (a file it was writing stays a ``.tmp``, swept up
+on resume): the workers write nothing, and end when they see their parent gone.
 
 Resuming is the normal path: every run found in a batch file that passes its checksums is
 skipped; a damaged file is reported, deleted and its runs recomputed.
@@ -30,7 +30,6 @@ from __future__ import annotations
 import contextlib
 import logging
 import math
-import os
 import re
 import socket
 import sys
@@ -41,7 +40,7 @@ from concurrent.futures import FIRST_COMPLETED, as_completed, wait
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from .._pool import process_pool
+from .._pool import WorkerPool, process_pool
 from .._system import available_cores
 from ..progress import MODES, Progress
 from ..step_limit import DEFAULT_STEP_CAP
@@ -271,13 +270,11 @@ def _run_local(store: ResultsStore, batches: list[list[dict]], workers: int, tra
     """The batches on ``workers - 1`` processes of the pool and this one: each worker kept one
     batch ahead, this process taking the shortest batches left; every batch file written
     here. Leaving by an exception cancels the batches not started; after a Ctrl-C the running
-    ones are waited for and their runs kept (:func:`_keep_running`)."""
+    ones are waited for and their runs kept (:func:`_stop`)."""
     procs = min(workers - 1, len(batches) - 1)
     pool = process_pool(procs, preload=PRELOAD)
     pending: set = set()
     try:
-        for _ in range(procs):  # start them now, while this process warms up
-            pool.submit(os.getpid)
         warm_up((c for batch in batches for c in batch), models)
         queue = deque(batches)
         while queue or pending:
@@ -292,31 +289,31 @@ def _run_local(store: ResultsStore, batches: list[list[dict]], workers: int, tra
                 pending.discard(future)
                 _done(report, bar, store, future.result())
     except KeyboardInterrupt:
-        _keep_running(pending, store, bar, report, notice)
+        _stop(pool, pending, store, bar, report, notice)
         raise
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _keep_running(pending: set, store: ResultsStore, bar: Progress, report: RunReport,
-                  notice: Callable[[str], None]) -> None:
+def _stop(pool: WorkerPool, pending: set, store: ResultsStore, bar: Progress, report: RunReport,
+          notice: Callable[[str], None]) -> None:
     """After a Ctrl-C: cancel the batches not started, and wait for those the workers have
-    (they ignore Ctrl-C) to keep their runs, saying so in one notice; a second Ctrl-C ends
-    the workers (:func:`multiprocessing.active_children`, the pool's) and drops their runs."""
-    import multiprocessing
-
+    (they ignore Ctrl-C) to keep their runs, saying so in one notice; then let the pool end
+    (a worker still starting starts and ends). A second Ctrl-C at any point of this ends the
+    workers at once (:meth:`~frozenlab._pool.WorkerPool.terminate`) and drops their runs."""
     running = [f for f in pending if not f.cancel()]  # cancel() fails once a batch has started
     left = sum(not f.done() for f in running)
-    if left:
-        notice(f"frozenlab run: stopping: waiting for the {left} batch{'es' if left > 1 else ''}"
-               f" of runs the workers have started, to keep them (Ctrl-C again to drop them)")
     try:
+        if left:
+            notice(f"frozenlab run: stopping: waiting for the {left} "
+                   f"batch{'es' if left > 1 else ''} of runs the workers have started, to keep "
+                   f"them (Ctrl-C again to drop them)")
         for future in as_completed(running):
             if future.exception() is None:
                 _done(report, bar, store, future.result())
+        pool.shutdown(wait=True, cancel_futures=True)
     except KeyboardInterrupt:
-        for child in multiprocessing.active_children():
-            child.terminate()
+        pool.terminate()
 
 
 def _check_reachable(address: str, timeout: float = 5.0) -> None:
