@@ -9,6 +9,7 @@ import subprocess
 import sys
 import textwrap
 import time
+from concurrent.futures import CancelledError
 
 import pytest
 
@@ -119,3 +120,39 @@ def test_a_worker_ends_when_its_parent_is_killed(tmp_path):
         parent.wait(30)
         if worker > 0 and _alive(worker):
             os.kill(worker, signal.SIGKILL)
+
+
+def test_the_workers_are_started_when_the_pool_is_made():
+    """Every worker starts from the pool's own thread, before any job of the caller's runs (so
+    that no Ctrl-C of the main thread cuts a start short): after the first job both workers
+    are there, and the jobs ran on them."""
+    import multiprocessing
+
+    before = set(multiprocessing.active_children())
+    with process_pool(2) as pool:
+        pids = {pool.submit(os.getpid).result()}
+        pids |= {pool.submit(os.getpid).result() for _ in range(8)}
+        workers = set(multiprocessing.active_children()) - before
+        assert len(workers) == 2 and pids <= {w.pid for w in workers}
+
+
+def _sleep(seconds: float) -> None:
+    time.sleep(seconds)
+
+
+def test_terminate_ends_the_workers_at_once_and_the_jobs_fail():
+    import multiprocessing
+    from concurrent.futures.process import BrokenProcessPool
+
+    before = set(multiprocessing.active_children())
+    pool = process_pool(2)
+    jobs = [pool.submit(_sleep, 60) for _ in range(3)]
+    time.sleep(0.5)  # two of them running
+    started = time.monotonic()
+    pool.terminate()
+    assert time.monotonic() - started < 10  # not the minute a job takes
+    assert set(multiprocessing.active_children()) - before == set()
+    for job in jobs:
+        with pytest.raises((BrokenProcessPool, CancelledError)):
+            job.result(timeout=10)
+    assert signal.getsignal(signal.SIGINT) is not signal.SIG_IGN  # Ctrl-C as it was
