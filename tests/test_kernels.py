@@ -185,18 +185,20 @@ def test_the_digest_covers_the_sources_the_kernels_compile_in():
 
 @pytest.mark.slow
 def test_a_kernel_compiles_into_the_kernels_cache_directory(tmp_path):
-    """Under a user's NUMBA_CACHE_DIR, a kernel is cached in the kernels' directory inside it."""
+    """Under a user's NUMBA_CACHE_DIR, the kernels' compiled functions are cached in the
+    kernels' directory inside it. Shown with the smallest of them, the schedules' formula (in
+    seconds, where a learner's kernel compiles in about twenty): every one is decorated in
+    ``frozenlab.algorithms`` after ``jit`` has set the directory."""
     import os
     import subprocess
     import sys
 
-    code = ("from frozenlab.algorithms import jit\n"
-            "from frozenlab import train\n"
-            "train('sarsa', '4x4', episodes=2, seed=0)\n"
+    code = ("from frozenlab.algorithms import jit, core\n"
+            "core.schedule_value(0, 1.0, 0.0, 0.0, 0)\n"
             "print(jit.CACHE_DIR)\n")
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                          check=True).stdout
     cache = type(tmp_path)(out.strip().splitlines()[-1])
     assert cache == tmp_path / (jit.CACHE_PREFIX + jit.sources_digest(jit.kernel_sources()))
-    assert list(cache.rglob("sarsa.sarsa_kernel-*.nbi")) and list(cache.rglob("*.nbc"))
+    assert list(cache.rglob("schedules.schedule_value-*.nbi")) and list(cache.rglob("*.nbc"))
