@@ -71,6 +71,15 @@ def test_the_list_is_the_examples_folder(capsys):
     assert all(name in text for name in files)
 
 
+def test_the_manual_names_every_shipped_example():
+    """Issue 19 (found 2): docs/examples/sweep.toml was linked from nowhere. The manual the
+    README links names each example the package ships, with the command that writes it."""
+    manual = " ".join((ROOT / "docs" / "studies.md").read_text(encoding="utf-8").split())
+    assert "`frozenlab init FILE --example NAME`" in manual
+    for path in EXAMPLES.glob("*.toml"):
+        assert f"`{path.stem}`" in manual, path.stem
+
+
 def test_init_json_names_what_it_wrote(tmp_path, capsys):
     path = tmp_path / "s.toml"
     assert main(["init", str(path), "--example", "sweep", "--json"]) == 0

@@ -138,13 +138,20 @@ STUDY = """
 def test_frozenlab_run_writes_lines_into_a_pipe_and_none_with_quiet(tmp_path):
     """8 runs of Monte Carlo on 10x10, 300,000 episodes each, on one worker: about a second a
     run on an idle core, one run a batch, so a line at each of several eighths after the first
-    2 s."""
+    2 s; the first arrives while the study still runs (issue 19, found 6: nothing came before
+    the end)."""
     path = write_study(tmp_path, textwrap.dedent(STUDY))
     env = {**os.environ, "COLUMNS": "100"}
-    done = subprocess.run(frozenlab_cmd("run", str(path), "--out", str(tmp_path / "a"),
-                                        "--workers", "1"),
-                          capture_output=True, text=True, timeout=600, env=env)
+    proc = subprocess.Popen(frozenlab_cmd("run", str(path), "--out", str(tmp_path / "a"),
+                                          "--workers", "1"),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    assert proc.stderr is not None
+    first = proc.stderr.readline()
+    running = proc.poll() is None
+    stdout, rest = proc.communicate(timeout=600)
+    done = subprocess.CompletedProcess(proc.args, proc.returncode, stdout, first + rest)
     assert done.returncode == 0, done.stderr
+    assert running and LINE.match(first.rstrip("\n")), first
     lines = done.stderr.splitlines()
     assert lines, "no progress line"
     parsed = [LINE.match(line) for line in lines]

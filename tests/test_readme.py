@@ -44,3 +44,78 @@ def test_the_train_and_show_commands_run_as_shown_in_a_folder_of_ones_own(tmp_pa
     shown = dict(re.findall(r"^\| ([^|]+?) \| ([^|]+?) \|$", block, re.MULTILINE))
     assert shown["ratio of reaching"] == f"{summary['ratio_reaching']:.4f}"
     assert shown["episodes to correct policy"] == f"{summary['episodes_to_correct']:,}"
+
+
+def test_the_valid_actions_environment_takes_the_original_reward():
+    """The README says the valid-actions environment keeps the original reward: so do the
+    report's study and the common environments of a study file."""
+    import tomllib
+
+    import frozenlab.study as study
+
+    text = " ".join(README.read_text(encoding="utf-8").split())
+    assert "valid actions only (the original reward, the robot offered only the moves" in text
+    for name in ("report.toml", "common.toml"):
+        with open(Path(study.__file__).parent / name, "rb") as fh:
+            valid = tomllib.load(fh)["environments"]["valid"]
+        assert (valid["rewards"], valid["actions"]) == ("original", "valid"), name
+
+
+def _schedule_values(text: str) -> tuple[list[str], list[str]]:
+    """The values the README offers for ``--epsilon`` and ``--alpha`` both, and for α only."""
+    import re
+
+    flat = " ".join(text.split())
+    both, alpha_only = re.search(r"`--epsilon` and `--alpha` \(([^;]*); for α also ([^)]*)\)",
+                                 flat).groups()
+    return re.findall(r"`([^`]+)`", both), re.findall(r"`([^`]+)`", alpha_only)
+
+
+def test_the_schedules_the_readme_offers_are_the_ones_train_takes(capsys):
+    """Issue 19 (found 7): the README offered `visit_count` for --epsilon, which is for α only.
+    Each value it offers for both runs as either; the α-only ones run as α and are refused
+    for ε in one line."""
+    from frozenlab.cli import main
+
+    both, alpha_only = _schedule_values(README.read_text(encoding="utf-8"))
+    assert both and alpha_only == ["visit_count"]
+    run = ["train", "-a", "q-learning", "-m", "4x4", "-n", "20", "--json"]
+    for value in both:
+        for option in ("--epsilon", "--alpha"):
+            assert main([*run, option, value]) == 0, (option, value, capsys.readouterr().err)
+    for value in alpha_only:
+        assert main([*run, "--alpha", value]) == 0, capsys.readouterr().err
+        capsys.readouterr()
+        assert main([*run, "--epsilon", value]) == 1
+        (line,) = capsys.readouterr().err.splitlines()
+        assert line == f"frozenlab: error: epsilon: a {value} schedule is for alpha only"
+
+
+def test_the_speed_table_holds_both_lakes_as_the_generator_writes_them():
+    """Issue 19 (found 3): the README's speed figures were all for deterministic lakes. Its
+    bench-table block has the generator's two tables (docs/update_readme.py: 10x10, and 8x8
+    with slip 0.2), each with every learner and the Gymnasium loop, and each ratio is the
+    row's speed over the loop's, to the rounding of the printed numbers."""
+    import re
+
+    from frozenlab.algorithms import ALGORITHMS, LABELS
+
+    text = README.read_text(encoding="utf-8")
+    block = text.split("<!-- BEGIN bench-table -->", 1)[1].split("<!-- END bench-table -->")[0]
+    tables = [t for t in block.strip().split("\n\n") if t.startswith("| learner")]
+    heads = [t.splitlines()[0] for t in tables]
+    assert heads == ["| learner (10x10, trace on) | M steps/s | × Gymnasium loop |",
+                     "| learner (8x8, slip 0.2, trace and exact greedy check on) | M steps/s | "
+                     "× Gymnasium loop |"]
+    for table in tables:
+        rows = [re.fullmatch(r"\| (.+) \| ([\d.]+) \| ([\d,]+)× \|", line)
+                for line in table.splitlines()[2:]]
+        assert all(rows), table
+        labels = [r.group(1) for r in rows]
+        assert labels[:-1] == [LABELS[a] for a in ALGORITHMS]
+        assert labels[-1].startswith("Gymnasium FrozenLake-v1 + numpy Q-learning (Python loop)")
+        base = float(rows[-1].group(2))
+        for r in rows[:-1]:
+            speed, ratio = float(r.group(2)), float(r.group(3).replace(",", ""))
+            low, high = (speed - 0.05) / (base + 0.0005), (speed + 0.05) / (base - 0.0005)
+            assert low - 0.5 <= ratio <= high + 0.5, r.group(0)
