@@ -16,8 +16,8 @@ The pool (:class:`WorkerPool`) starts all its workers at once, from a thread of 
 that the caller goes on (reading runs, loading kernels) while the fork server forks them, and
 so that no Ctrl-C lands in the middle of starting one: Python raises KeyboardInterrupt in the
 main thread only, and a worker whose start was cut there would start after its parent had
-gone, find the pool's semaphores unlinked and print a traceback. Every submit from another
-thread, and the shutdown, first wait for that thread; :meth:`WorkerPool.terminate` ends the
+gone, find the pool's semaphores unlinked and print a traceback. The caller's submits, and
+the shutdown, first wait for that thread; :meth:`WorkerPool.terminate` ends the
 workers at once.
 
 The fork server is started once per process, with SIGINT blocked (:func:`_start_fork_server`)
@@ -75,8 +75,7 @@ class WorkerPool(ProcessPoolExecutor):
             pass  # the pool broke or was shut down: the caller's next submit says so
 
     def submit(self, fn, /, *args, **kwargs) -> Future:
-        if threading.current_thread() is not self._starting:
-            self._starting.join()
+        self._starting.join()  # which submits through the base class
         return super().submit(fn, *args, **kwargs)
 
     def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
