@@ -69,6 +69,10 @@ def test_a_study_of_ones_own_compares_with_nothing(study, tmp_path):
                   "the report's own reading"):
         assert words not in md, words
     assert "One run per cell" in md
+    # the long episodes (its runs cut some, at 100 moves) speak of runs without a step limit
+    long = md.split("## Long episodes", 1)[1].split("\n## ", 1)[0]
+    assert "With no step limit an episode ends only at the goal or in a hole" in long
+    assert "report" not in long and "ME5406" not in long
     assert not built.claims and json.loads(built.claims_json.read_text()) == []
     assert built.tables["report"].isna().all()
     assert built.tables["report_within_runs"].isna().all()

@@ -413,8 +413,10 @@ def measured_sections(results: pd.DataFrame, source: ResultsSource, dir,
     for the built-in ``report`` study only (:func:`.fitting.is_builtin_report`), the fitting's
     checks from the shipped calibration file (:mod:`.fitting`; ``calibration``, None when it is
     absent or the study is another). ``target``: whose episode numbers the sensitivity shows
-    (as for :func:`~frozenlab.report.stable.sensitivity`)."""
-    found = [long_episodes_section(measure_long_episodes(results, source, dir)),
+    (as for :func:`~frozenlab.report.stable.sensitivity`); the long episodes' text names the
+    ME5406 report's protocol only beside the report's own tables."""
+    report = target == "report" or (isinstance(target, Target) and is_shipped(target))
+    found = [long_episodes_section(measure_long_episodes(results, source, dir), report=report),
              stable_section(sensitivity(results, run_outcomes(results, source, dir),
                                         target=target))]
     if calibration is not None:

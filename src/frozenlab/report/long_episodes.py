@@ -251,8 +251,11 @@ def _pct(x) -> str:
     return "n/a" if _missing(x) else f"{100 * float(x):.3g}%"
 
 
-def section(table: pd.DataFrame, bound: int = LONG_BOUND) -> Section | None:
-    """The report's section of :func:`measure`'s table; None when no episode was cut."""
+def section(table: pd.DataFrame, bound: int = LONG_BOUND, *,
+            report: bool = True) -> Section | None:
+    """The report's section of :func:`measure`'s table; None when no episode was cut.
+    ``report``: the tables stand beside the ME5406 report's, whose protocol (no step limit)
+    the text then names as the report's; else it speaks of runs without a step limit."""
     if table is None or table.empty:
         return None
     head = ["lake", "algorithm", "environment", "runs", "cap", "falling", "cut", "falling + cut",
@@ -263,13 +266,14 @@ def section(table: pd.DataFrame, bound: int = LONG_BOUND) -> Section | None:
              _pct(r["ratio_falling"] + r["ratio_cut"]), _pct(r["long"]), _pct(r["reached"]),
              _pct(r["fell"]), _pct(r["going"])] for r in records]
     reached = pd.to_numeric(table["reached"], errors="coerce")
+    unlimited = "the report's protocol" if report else "runs without a step limit"
     text = [
-        "With no step limit (the ME5406 report's protocol) an episode ends only at the goal or "
-        "in a hole; these runs cut an episode at a cap and count it apart (falling, cut). For "
-        "the cells where training cut episodes, each run's final Q table is followed with ε "
-        "fixed at the last value of its schedule (ties broken at random, as in training), "
-        "exactly (the Markov chain of that "
-        f"policy, not samples), with a hard bound of {bound:,} moves: the share of its episodes "
+        "With no step limit" + (" (the ME5406 report's protocol)" if report else "")
+        + " an episode ends only at the goal or in a hole; these runs cut an episode at a "
+        "cap and count it apart (falling, cut). For the cells where training cut episodes, "
+        "each run's final Q table is followed with ε fixed at the last value of its schedule "
+        "(ties broken at random, as in training), exactly (the Markov chain of that policy, "
+        f"not samples), with a hard bound of {bound:,} moves: the share of its episodes "
         "longer than the run's cap, and among those the shares that reach the goal, fall, or "
         "are still going at the bound (pooled over the runs' long episodes; falling and cut "
         "are the training shares, means over seeds)."]
@@ -279,8 +283,10 @@ def section(table: pd.DataFrame, bound: int = LONG_BOUND) -> Section | None:
     elif reached.max() <= COMPARABLE_REACHED:
         text.append(
             f"At most {_pct(reached.max())} of any cell's long episodes would have reached the "
-            "goal: a cut episode is one that does not reach, so the report's ratio of falling "
-            "(its reaching + falling = 1) compares with our falling + cut.")
+            "goal: a cut episode is one that does not reach, so "
+            + ("the report's ratio of falling (its reaching + falling = 1)" if report else
+               f"the ratio of falling of {unlimited} (where reaching + falling = 1)")
+            + " compares with our falling + cut.")
     else:
         worst = records[int(np.nanargmax(reached.to_numpy(dtype=float)))]
         many = int((reached > COMPARABLE_REACHED).sum())
@@ -289,7 +295,7 @@ def section(table: pd.DataFrame, bound: int = LONG_BOUND) -> Section | None:
             f"{_pct(COMPARABLE_REACHED)} of the long episodes would have reached the goal (at "
             f"most {_pct(worst['reached'])}: {algorithm_label(worst['algorithm'])}, "
             f"{worst['lake']} lake, {worst['environment']} environment); there falling + cut "
-            "overstates the falling the report's protocol would give by up to the cut share "
+            f"overstates the falling {unlimited} would give by up to the cut share "
             "times that share, and in "
             "the other cells a cut episode is one that does not reach.")
     return Section(SECTION, "long_episodes", [*text, Table("", head, rows)],
