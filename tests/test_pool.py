@@ -14,6 +14,7 @@ from concurrent.futures import CancelledError
 import pytest
 
 from frozenlab._pool import process_pool
+from helpers import default_sigint
 
 
 def _signal_handler() -> str:
@@ -66,7 +67,7 @@ def test_the_fork_server_cannot_be_interrupted_while_it_imports(tmp_path):
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path),
                                                         os.environ.get("PYTHONPATH", "")])}
     done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
-                          timeout=120, env=env, cwd=tmp_path)
+                          timeout=120, env=env, cwd=tmp_path, preexec_fn=default_sigint)
     assert done.returncode == 0, done.stderr
     # the server: SIGINT blocked (2), not yet ignored (0: still importing); the parent: unblocked
     assert done.stdout.split("\n") == ["2 0", "False", ""]
@@ -145,6 +146,7 @@ def test_terminate_ends_the_workers_at_once_and_the_jobs_fail():
     from concurrent.futures.process import BrokenProcessPool
 
     before = set(multiprocessing.active_children())
+    handler = signal.getsignal(signal.SIGINT)
     pool = process_pool(2)
     jobs = [pool.submit(_sleep, 60) for _ in range(3)]
     time.sleep(0.5)  # two of them running
@@ -155,4 +157,4 @@ def test_terminate_ends_the_workers_at_once_and_the_jobs_fail():
     for job in jobs:
         with pytest.raises((BrokenProcessPool, CancelledError)):
             job.result(timeout=10)
-    assert signal.getsignal(signal.SIGINT) is not signal.SIG_IGN  # Ctrl-C as it was
+    assert signal.getsignal(signal.SIGINT) is handler  # Ctrl-C as it was
