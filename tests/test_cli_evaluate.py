@@ -151,7 +151,7 @@ def test_the_policys_own_lake_gives_its_training_summary(four, capsys):
 
 
 @pytest.mark.parametrize("args,needle", [
-    (["--map", "8x8"], "--map '8x8': the lake is 8x8, but the policy is for a 4x4 lake"),
+    (["--map", "8x8"], "--map '8x8': the lake is 8x8, but the policy's lake is 4x4"),
     (["--map", "10x10"], "the lake is 10x10"),
     (["--map", "{tmp}/missing.txt"], "--map"),
     (["--slip", "1.5"], "--slip 1.5: expected a probability in [0, 1]"),

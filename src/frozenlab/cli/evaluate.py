@@ -51,8 +51,8 @@ def evaluate_saved(result, map_spec: str | None = None, slip: float | None = Non
             raise CLIError(f"--map {map_spec!r}: {exc}") from None
         if lake.shape != lake0.shape:
             (r, c), (r0, c0) = lake.shape, lake0.shape
-            raise CLIError(f"--map {map_spec!r}: the lake is {r}x{c}, but the policy is for "
-                           f"a {r0}x{c0} lake; give a map of that shape")
+            raise CLIError(f"--map {map_spec!r}: the lake is {r}x{c}, but the policy's lake is "
+                           f"{r0}x{c0}; give a map of that shape")
     scheme = own.rewards if rewards is None else None
     if rewards is not None:
         try:
