@@ -415,8 +415,9 @@ def measured_sections(results: pd.DataFrame, source: ResultsSource, dir,
     absent or the study is another). ``target``: whose episode numbers the sensitivity shows
     (as for :func:`~frozenlab.report.stable.sensitivity`); the long episodes' text names the
     ME5406 report's protocol only beside the report's own tables."""
-    report = target == "report" or (isinstance(target, Target) and is_shipped(target))
-    found = [long_episodes_section(measure_long_episodes(results, source, dir), report=report),
+    target = resolve_target(target)
+    found = [long_episodes_section(measure_long_episodes(results, source, dir),
+                                   report=is_shipped(target)),
              stable_section(sensitivity(results, run_outcomes(results, source, dir),
                                         target=target))]
     if calibration is not None:
