@@ -246,19 +246,23 @@ episodes = 1000000
 """
 
 
+def _fork_servers(proc: subprocess.Popen) -> list[psutil.Process]:
+    """``proc``'s children whose command line is the fork server's (its pool workers are
+    the server's children)."""
+    return [child for child in psutil.Process(proc.pid).children()
+            if "multiprocessing.forkserver" in " ".join(child.cmdline())]
+
+
 def _busy_worker(proc: subprocess.Popen, cpu_seconds: float = 0.5,
                  timeout: float = 240) -> None:
-    """Wait until one of ``proc``'s pool workers has computed for ``cpu_seconds``: the workers
-    are the fork server's children (forked from it, they have its command line), and a worker
+    """Wait until one of ``proc``'s pool workers has computed for ``cpu_seconds``: a worker
     that has used that much processor time is in a batch of runs, not starting."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         assert proc.poll() is None, proc.communicate()[1]
         with contextlib.suppress(psutil.Error):
-            for child in psutil.Process(proc.pid).children():
-                if "multiprocessing.forkserver" not in " ".join(child.cmdline()):
-                    continue
-                for worker in child.children():
+            for server in _fork_servers(proc):
+                for worker in server.children():
                     times = worker.cpu_times()
                     if times.user + times.system >= cpu_seconds:
                         return
@@ -305,14 +309,12 @@ def test_ctrl_c_waits_for_the_workers_batches_and_a_second_drops_them(tmp_path, 
 
 def _forking(proc: subprocess.Popen, timeout: float = 60) -> None:
     """Wait until ``proc`` has asked its fork server for a worker (the server, still
-    importing its preload, forks none yet): a child of ``proc`` whose command line is the
-    fork server's."""
+    importing its preload, forks none yet): ``proc`` has a fork server."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         assert proc.poll() is None, proc.communicate()[1]
         with contextlib.suppress(psutil.Error):
-            if any("multiprocessing.forkserver" in " ".join(child.cmdline())
-                   for child in psutil.Process(proc.pid).children()):
+            if _fork_servers(proc):
                 return
         time.sleep(0.01)
     raise AssertionError(f"no fork server within {timeout} s")
