@@ -236,6 +236,37 @@ def test_ctrl_c_keeps_finished_runs_and_exits_130(fault_study, tmp_path, assert_
     assert_same_as_reference(out)
 
 
+def test_a_ctrl_c_while_a_batch_is_written_comes_after_it_is_counted():
+    """The runner writes a batch's file and counts its runs as one step: a Ctrl-C in the
+    middle (here sent by the write itself) is raised once both are done, so the message's
+    "N runs kept" is what is on disk (it said 6 with 9 on disk when the Ctrl-C fell between
+    the write and the count)."""
+    from frozenlab.progress import Progress
+    from frozenlab.study import runner
+
+    class Store:
+        def __init__(self):
+            self.written: list[list[dict]] = []
+
+        def write(self, records):
+            signal.raise_signal(signal.SIGINT)  # Python runs the handler here, at once
+            self.written.append(records)
+
+    report = runner.RunReport(out="out", study="s", backend="local", workers=1, runs=3,
+                              skipped=0, computed=0, recomputed=0, steps=0, seconds=0.0)
+    records = [{"summary": {"steps": 5}}, {"summary": {"steps": 7}}]
+    store = Store()
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)  # Ctrl-C raises
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            runner._done(report, Progress("run", 3, "runs", mode="off"), store, records)
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    finally:
+        signal.signal(signal.SIGINT, before)
+    assert store.written == [records]
+    assert (report.computed, report.steps, report.batches) == (2, 12, 1)
+
+
 LONG_STUDY = """
 name = "long"
 seeds = 2

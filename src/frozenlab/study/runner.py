@@ -31,8 +31,10 @@ import contextlib
 import logging
 import math
 import re
+import signal
 import socket
 import sys
+import threading
 import time
 from collections import deque
 from collections.abc import Callable
@@ -252,11 +254,33 @@ def run_study(study: Study, out, *, workers: int | None = None, backend: str = "
 
 
 def _done(report: RunReport, bar: Progress, store: ResultsStore, records: list[dict]) -> None:
-    store.write(records)
-    report.computed += len(records)
-    report.steps += _steps(records)
-    report.batches += 1
+    """Write a batch's file and count its runs, as one step for Ctrl-C
+    (:func:`_ctrl_c_after`): the runs the interruption's message says are kept are the ones
+    on disk."""
+    with _ctrl_c_after():
+        store.write(records)
+        report.computed += len(records)
+        report.steps += _steps(records)
+        report.batches += 1
     bar.advance(len(records))
+
+
+@contextlib.contextmanager
+def _ctrl_c_after():
+    """Hold a Ctrl-C that arrives in the block until the block is done, then raise it (the
+    handler that was there runs); in the main thread, the only one Python's signal handlers run
+    in (elsewhere the block runs as it is)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, _frame: held.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if held and callable(previous):
+        previous(signal.SIGINT, None)
 
 
 def _here(store: ResultsStore, batch: list[dict], traces: str, models: ModelCache,
