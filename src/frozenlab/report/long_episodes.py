@@ -34,6 +34,7 @@ import math
 import numpy as np
 import pandas as pd
 
+from .._ctrl_c import kept
 from ..model import CONTINUE, FAIL, GOAL, TabularModel
 from ..schedules import Schedule
 from .columns import ordered
@@ -112,10 +113,11 @@ def long_episode_shares(model: TabularModel, q, epsilon: float, cap: int,
 
     m = _chain(model, behaviour_policy(model, q, epsilon))
     S = m.shape[0] - 2  # the states that are not terminal, then goal and hole
-    powers = squarings(m, int(max(cap, bound - cap, 1)))
     start = np.zeros(S + 2)
     start[:S] = model.start[~np.asarray(model.terminal, bool)]
-    at_cap = advance(start, powers, int(cap))
+    with kept():  # a Ctrl-C while numba compiles the two is not lost
+        powers = squarings(m, int(max(cap, bound - cap, 1)))
+        at_cap = advance(start, powers, int(cap))
     long = float(at_cap[:S].sum())
     out = {"long": long, "reached": math.nan, "fell": math.nan, "going": math.nan}
     if long > 0:
@@ -123,7 +125,7 @@ def long_episode_shares(model: TabularModel, q, epsilon: float, cap: int,
         # difference of two nearly equal numbers, however few the long episodes are)
         later = np.zeros(S + 2)
         later[:S] = at_cap[:S] / long
-        at_bound = advance(later, powers, int(bound - cap))
+        at_bound = advance(later, powers, int(bound - cap))  # compiled above
         reached, fell = float(at_bound[S]), float(at_bound[S + 1])
         going = float(at_bound[:S].sum())
         total = reached + fell + going  # 1, up to rounding

@@ -31,10 +31,8 @@ import contextlib
 import logging
 import math
 import re
-import signal
 import socket
 import sys
-import threading
 import time
 from collections import deque
 from collections.abc import Callable
@@ -42,6 +40,7 @@ from concurrent.futures import FIRST_COMPLETED, as_completed, wait
 from dataclasses import asdict, dataclass
 from typing import Any
 
+from .._ctrl_c import held
 from .._pool import WorkerPool, process_pool
 from .._system import available_cores
 from ..progress import MODES, Progress
@@ -255,32 +254,14 @@ def run_study(study: Study, out, *, workers: int | None = None, backend: str = "
 
 def _done(report: RunReport, bar: Progress, store: ResultsStore, records: list[dict]) -> None:
     """Write a batch's file and count its runs, as one step for Ctrl-C
-    (:func:`_ctrl_c_after`): the runs the interruption's message says are kept are the ones
-    on disk."""
-    with _ctrl_c_after():
+    (:func:`frozenlab._ctrl_c.held`): the runs the interruption's message says are kept are the
+    ones on disk."""
+    with held():
         store.write(records)
         report.computed += len(records)
         report.steps += _steps(records)
         report.batches += 1
     bar.advance(len(records))
-
-
-@contextlib.contextmanager
-def _ctrl_c_after():
-    """Hold a Ctrl-C that arrives in the block until the block is done, then raise it (the
-    handler that was there runs); in the main thread, the only one Python's signal handlers run
-    in (elsewhere the block runs as it is)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    held: list[int] = []
-    previous = signal.signal(signal.SIGINT, lambda signum, _frame: held.append(signum))
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-    if held and callable(previous):
-        previous(signal.SIGINT, None)
 
 
 def _here(store: ResultsStore, batch: list[dict], traces: str, models: ModelCache,
