@@ -44,8 +44,8 @@ def ctrl_c_raises():
     signal.signal(signal.SIGINT, before)
 
 
-def test_a_callback_swallows_a_ctrl_c(ctrl_c_raises, capsys):
-    """The premise: without the block the Ctrl-C is gone, and ctypes says so on stderr."""
+def test_a_callback_swallows_a_ctrl_c(ctrl_c_raises):
+    """The premise: without the block the Ctrl-C is gone, and ctypes reports it as unraisable."""
     hook = sys.unraisablehook
     seen = []
     sys.unraisablehook = seen.append
@@ -60,10 +60,9 @@ def test_kept_raises_a_swallowed_ctrl_c_as_the_block_ends_and_prints_nothing(ctr
                                                                               capsys):
     after = []
     hook = sys.unraisablehook
-    with pytest.raises(KeyboardInterrupt):
-        with _ctrl_c.kept():
-            _ctrl_c_in_a_callback()
-            after.append("the block went on")  # as the compile does
+    with pytest.raises(KeyboardInterrupt), _ctrl_c.kept():
+        _ctrl_c_in_a_callback()
+        after.append("the block went on")  # as the compile does
     assert after == ["the block went on"]
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
     assert sys.unraisablehook is hook
@@ -72,10 +71,9 @@ def test_kept_raises_a_swallowed_ctrl_c_as_the_block_ends_and_prints_nothing(ctr
 
 def test_kept_lets_an_ordinary_ctrl_c_propagate_from_where_it_arrived(ctrl_c_raises):
     after = []
-    with pytest.raises(KeyboardInterrupt):
-        with _ctrl_c.kept():
-            signal.raise_signal(signal.SIGINT)
-            after.append("the block went on")
+    with pytest.raises(KeyboardInterrupt), _ctrl_c.kept():
+        signal.raise_signal(signal.SIGINT)
+        after.append("the block went on")
     assert after == []
     with _ctrl_c.kept():  # and without a Ctrl-C, nothing
         after.append("done")
@@ -107,10 +105,9 @@ def test_kept_and_held_leave_an_ignored_ctrl_c_ignored():
 
 def test_held_hands_a_ctrl_c_to_the_handler_once_the_block_is_done(ctrl_c_raises):
     after = []
-    with pytest.raises(KeyboardInterrupt):
-        with _ctrl_c.held():
-            signal.raise_signal(signal.SIGINT)
-            after.append("the block went on")
+    with pytest.raises(KeyboardInterrupt), _ctrl_c.held():
+        signal.raise_signal(signal.SIGINT)
+        after.append("the block went on")
     assert after == ["the block went on"]
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
