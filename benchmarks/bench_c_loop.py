@@ -127,6 +127,7 @@ def main(argv=None) -> int:
     c_med = statistics.median(speeds["c"])
     print(f"10x10, {args.episodes:,} episodes, {args.repeats} repeats (seeds 0-"
           f"{args.repeats - 1}); the C loop's results equal the Q-learning kernel's bit for bit")
+    print()
     print("| learner | M steps/s | × the C loop | lowest – highest |")
     print("| --- | ---: | ---: | ---: |")
     print(f"| C loop (Q-learning, {Path(cc).name} -O3 -march=native) | {c_med / 1e6:.1f} | 1 | |")

@@ -47,6 +47,10 @@ frozenlab train --algorithm q-learning --map 10x10 --episodes 20000 --seed 1 \
   --gif q-learning-10x10.gif >/dev/null)
 cp "$out/q-learning-10x10-path.png" "$out/q-learning-10x10.gif" docs/
 frozenlab bench --json > "$out/bench.json"
+python benchmarks/bench_sweep.py --workers 2 --json | tee "$out/sweep_2.json"
+python benchmarks/bench_sweep.py --workers 1 --json | tee "$out/sweep_1.json"
+python benchmarks/bench_c_loop.py | tee "$out/c_loop.md"
+python benchmarks/bench_compile.py | tee "$out/compile.txt"
 python benchmarks/bench_scale.py --sizes 50 100 200 300 | tee "$out/scale.txt"
 python docs/update_readme.py "$out"
 echo "study results in $out/study (report: $report/report.html)"

@@ -3,18 +3,20 @@
 Each block sits between ``<!-- BEGIN name -->`` and ``<!-- END name -->`` in README.md and is
 replaced whole; nothing in it is written by hand. Every number comes from a command's ``--json``
 output (``frozenlab train``, ``frozenlab reproduce``, ``frozenlab bench``) or from a file the
-report wrote (``tables.md``, ``claims.json``); the scale table is the text
-``benchmarks/bench_scale.py`` prints, pasted as it is.
+report wrote (``tables.md``, ``claims.json``); the C-loop, compile and scale tables are the text
+``benchmarks/bench_c_loop.py``, ``bench_compile.py`` and ``bench_scale.py`` print, pasted as it
+is, and the sweep table is ``bench_sweep.py --json`` on 2 workers and on 1.
 
     python docs/update_readme.py OUT [--readme PATH]   # OUT: the folder regenerate.sh wrote
 
-Inputs in OUT: ``train.json``, ``reproduce.json``, ``reproduce_wall.json`` (``{"seconds": N}``,
-the wall time of the whole ``frozenlab reproduce``), ``bench.json``, ``scale.txt``,
-``calibrate.json`` (``frozenlab calibrate OUT/calibration --json``) and the calibration sweep's
-results ``calibration/`` (for the best settings); and in ``docs/study/`` (next to this
-script): ``tables.md``, ``claims.json`` (the fitted reproduction), ``claims_calibration.json``
-(the sweep's report: the claims across settings) and ``claims_lakes.json`` (the lakes study's:
-the claims across random lakes).
+Inputs in OUT: ``train.json``, ``reproduce.json``, ``reproduce_wall.json`` (``{"seconds": N}``, the
+wall time of the whole ``frozenlab reproduce``), ``bench.json``, ``c_loop.md``, ``compile.txt``,
+``scale.txt``, ``sweep_2.json``, ``sweep_1.json`` and the calibration sweep's results
+``calibration/`` (for the best settings). The fitted settings come from
+``src/frozenlab/data/calibration.json``, and from ``docs/study/`` (next to this script) come
+``tables.md``, ``claims.json`` (the fitted reproduction), ``claims_calibration.json`` (the sweep's
+report: the claims across settings) and ``claims_lakes.json`` (the lakes study's: the claims across
+random lakes).
 """
 
 from __future__ import annotations
@@ -68,6 +70,25 @@ def timing_sentence(run: dict, wall: dict) -> str:
             f"{run['seconds']:.1f} s of wall time with {run['workers']} worker processes "
             f"({run['steps_per_second'] / 1e6:.1f} M steps/s; `frozenlab reproduce`, kernels "
             f"already compiled), plus about {report} s for the report.")
+
+
+def sweep_table(sweeps: list[dict]) -> str:
+    """``benchmarks/bench_sweep.py --json`` of each worker count, as a table with a sentence on
+    the kernel and the store."""
+    first = sweeps[0]
+    rows = [f"| {first['runs']} runs, 4x4 | wall time | runs/s | effective M steps/s "
+            "| × one kernel |", "| --- | ---: | ---: | ---: | ---: |"]
+    for sweep in sweeps:
+        who = f"{sweep['workers']} workers" if sweep["workers"] > 1 else "1 process"
+        rows.append(f"| {who} | {sweep['seconds']:.2f} s | {sweep['runs_per_second']:,.0f} | "
+                    f"{sweep['steps_per_second'] / 1e6:.1f} | {sweep['ratio']:.2f}× |")
+    kernels = [sweep["kernel_steps_per_second"] / 1e6 for sweep in sweeps]
+    overhead = sweeps[-1]["per_run_overhead_ms"]
+    rows += ["", f"One kernel ran at {min(kernels):.1f}–{max(kernels):.1f} M steps/s; one "
+             f"process spends {overhead:.2f} ms a run beside its kernel. The store holds "
+             f"{first['files']} files ({first['bytes'] / 1e6:.1f} MB) for the "
+             f"{first['runs']} runs."]
+    return "\n".join(rows)
 
 
 def report_layout_tables(tables_md: str) -> str:
@@ -238,6 +259,11 @@ def update(text: str, out: Path, docs_study: Path) -> str:
         read_json(docs_study / "claims.json"), read_json(docs_study / "claims_calibration.json"),
         read_json(docs_study / "claims_lakes.json")))
     text = replace_block(text, "bench-table", bench_table(read_json(out / "bench.json")))
+    text = replace_block(text, "sweep-table", sweep_table(
+        [read_json(out / "sweep_2.json"), read_json(out / "sweep_1.json")]))
+    text = replace_block(text, "c-loop-table", (out / "c_loop.md").read_text())
+    compile_times = (out / "compile.txt").read_text().rstrip()
+    text = replace_block(text, "compile-table", "```\n" + compile_times + "\n```")
     scale = (out / "scale.txt").read_text().rstrip()
     return replace_block(text, "scale-table", "```\n" + scale + "\n```")
 

@@ -119,3 +119,31 @@ def test_the_speed_table_holds_both_lakes_as_the_generator_writes_them():
             speed, ratio = float(r.group(2)), float(r.group(3).replace(",", ""))
             low, high = (speed - 0.05) / (base + 0.0005), (speed + 0.05) / (base - 0.0005)
             assert low - 0.5 <= ratio <= high + 0.5, r.group(0)
+
+
+def _block(name: str) -> str:
+    text = README.read_text(encoding="utf-8")
+    return text.split(f"<!-- BEGIN {name} -->\n", 1)[1].split(f"<!-- END {name} -->")[0]
+
+
+def test_the_c_loop_and_compile_tables_are_the_benchmarks_output():
+    """The README's figures against C and for compiling were written by hand outside any
+    generated block (and the compile times had gone stale: 13 s for all five learners, where
+    this machine took 32–41 s). Both are now the benchmarks' printed tables
+    (docs/update_readme.py), with a row for every learner."""
+    import re
+
+    from frozenlab.algorithms import ALGORITHMS, LABELS
+
+    c_loop = _block("c-loop-table")
+    assert re.match(r"10x10, [\d,]+ episodes, \d+ repeats \(seeds 0-\d+\); the C loop's results "
+                    r"equal the Q-learning kernel's bit for bit\n\n", c_loop), c_loop
+    rows = {m.group(1): m.groups()[1:] for m in re.finditer(
+        r"^\| ([^|]+?) \| ([\d.]+) \| ([\d.]+) \| ([\d.]+ – [\d.]+)? ?\|$", c_loop, re.M)}
+    assert [label for label in rows if not label.startswith("C loop")] == \
+        [LABELS[a] for a in ALGORITHMS], c_loop
+    compile_times = _block("compile-table")
+    labels = [m.group(1).strip() for m in re.finditer(
+        r"^(\D+?) +[\d.]+s +[\d.]+s$", compile_times, re.M)]
+    assert labels == [*(LABELS[a] for a in ALGORITHMS), "the three of frozenlab reproduce",
+                      "all five"], compile_times
