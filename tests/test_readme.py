@@ -147,3 +147,20 @@ def test_the_c_loop_and_compile_tables_are_the_benchmarks_output():
         r"^(\D+?) +[\d.]+s +[\d.]+s$", compile_times, re.M)]
     assert labels == [*(LABELS[a] for a in ALGORITHMS), "the three of frozenlab reproduce",
                       "all five"], compile_times
+
+
+def test_the_sweep_table_is_the_benchmarks_output():
+    """The sweep's throughput, typed by hand before, is docs/update_readme.py's table of
+    bench_sweep.py on 2 workers and on 1: each row's runs/s is its runs over its wall time, to
+    the rounding of the printed numbers."""
+    import re
+
+    block = _block("sweep-table")
+    (runs,) = re.findall(r"^\| (\d+) runs, 4x4 \|", block, re.M)
+    rows = re.findall(r"^\| (2 workers|1 process) \| ([\d.]+) s \| ([\d,]+) \| [\d.]+ \| "
+                      r"[\d.]+× \|$", block, re.M)
+    assert [who for who, *_ in rows] == ["2 workers", "1 process"], block
+    for _, seconds, per_second in rows:
+        assert abs(int(runs) / float(seconds) - int(per_second.replace(",", ""))) <= \
+            int(runs) / float(seconds) ** 2 * 0.005 + 0.5
+    assert re.search(r"One kernel ran at [\d.]+–[\d.]+ M steps/s", block), block
