@@ -49,6 +49,7 @@ cp "$out/q-learning-10x10-path.png" "$out/q-learning-10x10.gif" docs/
 frozenlab bench --json > "$out/bench.json"
 python benchmarks/bench_sweep.py --workers 2 --json | tee "$out/sweep_2.json"
 python benchmarks/bench_sweep.py --workers 1 --json | tee "$out/sweep_1.json"
+python benchmarks/bench_store.py | tee "$out/store.md"
 python benchmarks/bench_c_loop.py | tee "$out/c_loop.md"
 python benchmarks/bench_compile.py | tee "$out/compile.txt"
 python benchmarks/bench_scale.py --sizes 50 100 200 300 | tee "$out/scale.txt"

@@ -3,16 +3,17 @@
 Each block sits between ``<!-- BEGIN name -->`` and ``<!-- END name -->`` in README.md and is
 replaced whole; nothing in it is written by hand. Every number comes from a command's ``--json``
 output (``frozenlab train``, ``frozenlab reproduce``, ``frozenlab bench``) or from a file the
-report wrote (``tables.md``, ``claims.json``); the C-loop, compile and scale tables are the text
-``benchmarks/bench_c_loop.py``, ``bench_compile.py`` and ``bench_scale.py`` print, pasted as it
-is, and the sweep table is ``bench_sweep.py --json`` on 2 workers and on 1.
+report wrote (``tables.md``, ``claims.json``); the store, C-loop, compile and scale tables are the
+text ``benchmarks/bench_store.py``, ``bench_c_loop.py``, ``bench_compile.py`` and
+``bench_scale.py`` print, pasted as it is, and the sweep table is ``bench_sweep.py --json`` on 2
+workers and on 1.
 
     python docs/update_readme.py OUT [--readme PATH]   # OUT: the folder regenerate.sh wrote
 
 Inputs in OUT: ``train.json``, ``reproduce.json``, ``reproduce_wall.json`` (``{"seconds": N}``, the
-wall time of the whole ``frozenlab reproduce``), ``bench.json``, ``c_loop.md``, ``compile.txt``,
-``scale.txt``, ``sweep_2.json``, ``sweep_1.json`` and the calibration sweep's results
-``calibration/`` (for the best settings). The fitted settings come from
+wall time of the whole ``frozenlab reproduce``), ``bench.json``, ``store.md``, ``c_loop.md``,
+``compile.txt``, ``scale.txt``, ``sweep_2.json``, ``sweep_1.json`` and the calibration sweep's
+results ``calibration/`` (for the best settings). The fitted settings come from
 ``src/frozenlab/data/calibration.json``, and from ``docs/study/`` (next to this script) come
 ``tables.md``, ``claims.json`` (the fitted reproduction), ``claims_calibration.json`` (the sweep's
 report: the claims across settings) and ``claims_lakes.json`` (the lakes study's: the claims across
@@ -261,6 +262,7 @@ def update(text: str, out: Path, docs_study: Path) -> str:
     text = replace_block(text, "bench-table", bench_table(read_json(out / "bench.json")))
     text = replace_block(text, "sweep-table", sweep_table(
         [read_json(out / "sweep_2.json"), read_json(out / "sweep_1.json")]))
+    text = replace_block(text, "store-table", (out / "store.md").read_text())
     text = replace_block(text, "c-loop-table", (out / "c_loop.md").read_text())
     compile_times = (out / "compile.txt").read_text().rstrip()
     text = replace_block(text, "compile-table", "```\n" + compile_times + "\n```")

@@ -164,3 +164,17 @@ def test_the_sweep_table_is_the_benchmarks_output():
         assert abs(int(runs) / float(seconds) - int(per_second.replace(",", ""))) <= \
             int(runs) / float(seconds) ** 2 * 0.005 + 0.5
     assert re.search(r"One kernel ran at [\d.]+–[\d.]+ M steps/s", block), block
+
+
+def test_the_store_table_is_the_benchmarks_output():
+    """The README's bytes per run, typed by hand before (3.5 kB a binned run of the `common`
+    study, where the store now takes 2.6 kB), is bench_store.py's table: both studies, both
+    ways, full traces costing more than binned runs."""
+    import re
+
+    block = _block("store-table")
+    rows = re.findall(r"^\| (the sweep below|the `common` study) \(([\d,]+) runs: [^)]+\) \| "
+                      r"([\d.]+) kB \| ([\d.]+) kB \|$", block, re.M)
+    assert [name for name, *_ in rows] == ["the sweep below", "the `common` study"], block
+    assert all(float(binned) < float(full) for *_, binned, full in rows), block
+    assert re.search(r"A sweep of 100,000 binned runs is [\d,]+–[\d,]+ MB", block), block
