@@ -166,3 +166,47 @@ def test_the_reports_chain_powers_raise_a_swallowed_ctrl_c(ctrl_c_raises, monkey
     model = TabularModel.from_lake(["SFG", "FFF"])
     with pytest.raises(KeyboardInterrupt):
         long_episodes.long_episode_shares(model, np.zeros((6, 4)), 0.0, cap=7, bound=100)
+
+
+# --------------------------------------------------------------------------- waits
+def test_wait_raises_a_ctrl_c_only_once_concurrent_futures_has_returned(ctrl_c_raises,
+                                                                        monkeypatch):
+    """A KeyboardInterrupt raised inside concurrent.futures can leave one of its locks held
+    (seen: the runner hung on a second Ctrl-C, its pool's manager thread waiting for a future's
+    lock for ever). _ctrl_c.wait holds a Ctrl-C that arrives inside the library's wait and
+    raises it once that wait has returned."""
+    from concurrent import futures
+
+    real = futures.wait
+    returned = []
+
+    def wait(*args, **kwargs):
+        signal.raise_signal(signal.SIGINT)  # as if it arrived while the library held a lock
+        out = real(*args, **kwargs)
+        returned.append(True)
+        return out
+
+    monkeypatch.setattr(_ctrl_c.futures, "wait", wait)
+    future: futures.Future = futures.Future()
+    with pytest.raises(KeyboardInterrupt):
+        _ctrl_c.wait([future])
+    assert returned == [True]
+
+
+def test_wait_and_result_of_wait_in_steps_and_give_what_the_futures_give(ctrl_c_raises):
+    import threading
+    from concurrent import futures
+
+    first, second = futures.Future(), futures.Future()
+    timer = threading.Timer(3 * _ctrl_c.POLL, first.set_result, args=["done"])
+    timer.start()
+    done, not_done = _ctrl_c.wait([first, second])  # longer than a step: it goes on waiting
+    assert (done, not_done) == ({first}, {second})
+    assert _ctrl_c.wait([second], timeout=0) == (set(), {second})
+    assert _ctrl_c.result_of(first) == "done"
+    second.set_exception(ZeroDivisionError())
+    with pytest.raises(ZeroDivisionError):
+        _ctrl_c.result_of(second)
+    with pytest.raises(ValueError, match="return_when: expected FIRST_COMPLETED or "
+                                         "ALL_COMPLETED, got 'FIRST_EXCEPTION'"):
+        _ctrl_c.wait([first], return_when=futures.FIRST_EXCEPTION)

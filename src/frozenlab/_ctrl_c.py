@@ -11,6 +11,13 @@ runs. Two things can go wrong with that, and each has its block here:
   end. The block notes every Ctrl-C and raises, as it ends, one that was swallowed.
 - :func:`held`: a few statements that must happen together (a batch file written and its runs
   counted) get a Ctrl-C after they are done, not between them.
+- :func:`wait` and :func:`result_of`: :mod:`concurrent.futures` is not safe against a
+  KeyboardInterrupt (the signal module's documentation says so of most of the standard
+  library): one raised between a lock's acquire and the ``with`` that would release it leaves
+  the lock held, and the pool's manager thread then waits for it for ever (seen: a second
+  Ctrl-C sent as the runner began to wait for its workers hung the runner). These two wait in
+  steps of :data:`POLL` seconds, each with Ctrl-C held, so the KeyboardInterrupt is raised
+  between two steps, outside :mod:`concurrent.futures`.
 
 Both act in the main thread under a SIGINT handler that raises (Python's default one, or
 another callable); elsewhere (a worker that ignores SIGINT, another thread) the block runs as
@@ -23,9 +30,15 @@ import contextlib
 import signal
 import sys
 import threading
-from collections.abc import Iterator
+import time
+from collections.abc import Iterable, Iterator
+from concurrent import futures
+from concurrent.futures import ALL_COMPLETED, FIRST_COMPLETED, Future
 
-__all__ = ["kept", "held"]
+__all__ = ["kept", "held", "wait", "result_of", "POLL"]
+
+#: How often :func:`wait` looks for a Ctrl-C, in seconds.
+POLL = 0.1
 
 
 def _handler():
@@ -84,3 +97,29 @@ def held() -> Iterator[None]:
         signal.signal(signal.SIGINT, previous)
     if signals:
         previous(signal.SIGINT, None)
+
+
+def wait(fs: Iterable[Future], timeout: float | None = None,
+         return_when: str = FIRST_COMPLETED) -> tuple[set[Future], set[Future]]:
+    """:func:`concurrent.futures.wait` (``FIRST_COMPLETED`` or ``ALL_COMPLETED``), in steps of
+    :data:`POLL` seconds each taken with Ctrl-C :func:`held`: a Ctrl-C raises
+    ``KeyboardInterrupt`` here, within a step of arriving."""
+    if return_when not in (FIRST_COMPLETED, ALL_COMPLETED):
+        raise ValueError(f"return_when: expected {FIRST_COMPLETED} or {ALL_COMPLETED}, "
+                         f"got {return_when!r}")
+    fs = set(fs)
+    deadline = None if timeout is None else time.monotonic() + timeout
+    while True:
+        step = POLL if deadline is None else min(POLL, max(0.0, deadline - time.monotonic()))
+        with held():
+            done, not_done = futures.wait(fs, step, return_when)
+        if not not_done or (done and return_when == FIRST_COMPLETED) or (
+                deadline is not None and time.monotonic() >= deadline):
+            return done, not_done
+
+
+def result_of(future: Future):
+    """``future.result()``, waited for by :func:`wait`."""
+    wait([future], return_when=ALL_COMPLETED)
+    with held():
+        return future.result()

@@ -17,8 +17,10 @@ that the caller goes on (reading runs, loading kernels) while the fork server fo
 so that no Ctrl-C lands in the middle of starting one: Python raises KeyboardInterrupt in the
 main thread only, and a worker whose start was cut there would start after its parent had
 gone, find the pool's semaphores unlinked and print a traceback. The caller's submits, and
-the shutdown, first wait for that thread; :meth:`WorkerPool.terminate` ends the
-workers at once.
+the shutdown, first wait for that thread, and run with a Ctrl-C held until they are done
+(:func:`frozenlab._ctrl_c.held`: a KeyboardInterrupt raised inside :mod:`concurrent.futures`
+can leave one of its locks held; waits go through :func:`frozenlab._ctrl_c.wait` for the same
+reason). :meth:`WorkerPool.terminate` ends the workers at once.
 
 The fork server is started once per process, with SIGINT blocked (:func:`_start_fork_server`)
 and the modules of the first pool's ``preload`` imported in it; later pools fork from the same
@@ -35,6 +37,8 @@ import threading
 from collections.abc import Callable, Iterable
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
+
+from ._ctrl_c import held
 
 __all__ = ["process_pool", "WorkerPool"]
 
@@ -76,11 +80,15 @@ class WorkerPool(ProcessPoolExecutor):
 
     def submit(self, fn, /, *args, **kwargs) -> Future:
         self._starting.join()  # which submits through the base class
-        return super().submit(fn, *args, **kwargs)
+        with held():
+            return super().submit(fn, *args, **kwargs)
 
     def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        """The base class's shutdown, with a Ctrl-C held until it is done: with ``wait``, the
+        jobs running (and the workers still starting) finish first."""
         self._starting.join()
-        super().shutdown(wait=wait, cancel_futures=cancel_futures)
+        with held():
+            super().shutdown(wait=wait, cancel_futures=cancel_futures)
 
     def terminate(self) -> None:
         """End the workers now (``Process.terminate``: what they compute is dropped) and

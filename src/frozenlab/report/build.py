@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .._ctrl_c import result_of
 from .._files import atomic_write_bytes, jsonable
 from .._system import available_cores
 from ..calibrate import TargetError, calibrate
@@ -199,7 +200,7 @@ def _build(dir, out: Path, final: Path, everything: pd.DataFrame, source: Result
     gif_at = next((i for i, f in enumerate(figures) if f.mime == "image/gif"), len(figures))
     for fig in figures[:gif_at] + grid_figures + figures[gif_at:]:
         assert fig.job is not None, fig.path  # every planned figure has its job
-        data = fig.job.result()[fig.index]
+        data = result_of(fig.job)[fig.index]
         writer.write(out / fig.path, data)
         (written_gifs if fig.mime == "image/gif" else written_figures).append(final / fig.path)
         section: str = fig.section

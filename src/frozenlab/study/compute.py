@@ -16,6 +16,7 @@ from collections.abc import Generator, Iterable
 
 import numpy as np
 
+from .._ctrl_c import result_of
 from .._pool import process_pool
 from ..model import TabularModel
 from ..planning import GroundTruth
@@ -123,7 +124,7 @@ def compute_results(configs: list[dict], workers: int = 1
         warm_up(configs)  # while the pool starts its workers
         futures = [pool.submit(compute_result, config) for config in configs]
         for future in futures:
-            yield future.result()
+            yield result_of(future)
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
 

@@ -36,11 +36,10 @@ import sys
 import time
 from collections import deque
 from collections.abc import Callable
-from concurrent.futures import FIRST_COMPLETED, as_completed, wait
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from .._ctrl_c import held
+from .._ctrl_c import held, result_of, wait
 from .._pool import WorkerPool, process_pool
 from .._system import available_cores
 from ..progress import MODES, Progress
@@ -287,12 +286,12 @@ def _run_local(store: ResultsStore, batches: list[list[dict]], workers: int, tra
                 pending.add(pool.submit(compute_batch, queue.popleft(), traces))
             if queue:
                 _here(store, queue.pop(), traces, models, bar, report)
-                ready = {f for f in pending if f.done()}
+                ready, _ = wait(pending, timeout=0)
             else:
-                ready, _ = wait(pending, return_when=FIRST_COMPLETED)
+                ready, _ = wait(pending)
             for future in ready:
                 pending.discard(future)
-                _done(report, bar, store, future.result())
+                _done(report, bar, store, result_of(future))
     except KeyboardInterrupt:
         _stop(pool, pending, store, bar, report, notice)
         raise
@@ -305,17 +304,24 @@ def _stop(pool: WorkerPool, pending: set, store: ResultsStore, bar: Progress, re
     """After a Ctrl-C: cancel the batches not started, and wait for those the workers have
     (they ignore Ctrl-C) to keep their runs, saying so in one notice; then let the pool end
     (a worker still starting starts and ends). A second Ctrl-C at any point of this ends the
-    workers at once (:meth:`~frozenlab._pool.WorkerPool.terminate`) and drops their runs."""
-    running = [f for f in pending if not f.cancel()]  # cancel() fails once a batch has started
-    left = sum(not f.done() for f in running)
+    workers at once (:meth:`~frozenlab._pool.WorkerPool.terminate`) and drops their runs.
+    Every call into :mod:`concurrent.futures` here holds a Ctrl-C until it returns
+    (:mod:`frozenlab._ctrl_c`)."""
     try:
+        with held():  # cancel() fails once a batch has started
+            running = {f for f in pending if not f.cancel()}
+            left = sum(not f.done() for f in running)
         if left:
             notice(f"frozenlab run: stopping: waiting for the {left} "
                    f"batch{'es' if left > 1 else ''} of runs the workers have started, to keep "
                    f"them (Ctrl-C again to drop them)")
-        for future in as_completed(running):
-            if future.exception() is None:
-                _done(report, bar, store, future.result())
+        while running:
+            done, running = wait(running)
+            for future in done:
+                with held():
+                    records = None if future.exception() is not None else future.result()
+                if records is not None:
+                    _done(report, bar, store, records)
         pool.shutdown(wait=True, cancel_futures=True)
     except KeyboardInterrupt:
         pool.terminate()
