@@ -1,7 +1,7 @@
 """Ctrl-C in this process, neither lost nor arriving half-way through a step that must be whole.
 
 Python's SIGINT handler raises ``KeyboardInterrupt`` in the main thread, at the next bytecode it
-runs. Two things can go wrong with that, and each has its block here:
+runs. Three things can go wrong with that, and each has its remedy here:
 
 - :func:`kept`: when that bytecode is in a Python function that C code calls back through
   ctypes, ctypes prints the exception as "Exception ignored on calling ctypes callback
@@ -19,9 +19,9 @@ runs. Two things can go wrong with that, and each has its block here:
   steps of :data:`POLL` seconds, each with Ctrl-C held, so the KeyboardInterrupt is raised
   between two steps, outside :mod:`concurrent.futures`.
 
-Both act in the main thread under a SIGINT handler that raises (Python's default one, or
-another callable); elsewhere (a worker that ignores SIGINT, another thread) the block runs as
-it is.
+All act in the main thread under a SIGINT handler that raises (Python's default one, or
+another callable); elsewhere (a worker that ignores SIGINT, another thread) the code runs as it
+is.
 """
 
 from __future__ import annotations

@@ -306,7 +306,7 @@ def _stop(pool: WorkerPool, pending: set, store: ResultsStore, bar: Progress, re
     (a worker still starting starts and ends). A second Ctrl-C at any point of this ends the
     workers at once (:meth:`~frozenlab._pool.WorkerPool.terminate`) and drops their runs.
     Every call into :mod:`concurrent.futures` here holds a Ctrl-C until it returns
-    (:mod:`frozenlab._ctrl_c`)."""
+    (:mod:`frozenlab._ctrl_c`), the pool's shutdown among them."""
     try:
         with held():  # cancel() fails once a batch has started
             running = {f for f in pending if not f.cancel()}
