@@ -1,11 +1,13 @@
-"""A Ctrl-C that C code swallows is not lost (:mod:`frozenlab._ctrl_c`).
+"""A Ctrl-C is neither lost in C code nor raised inside concurrent.futures
+(:mod:`frozenlab._ctrl_c`).
 
 Python runs its SIGINT handler at the next bytecode; inside a Python function that C code calls
 through ctypes, the KeyboardInterrupt it raises is printed as "Exception ignored on calling
 ctypes callback function" and dropped. llvmlite calls such a function while numba compiles a
 kernel into its cache: a Ctrl-C then let a study run to its end with status 0 (seen in CI,
-with a cold cache). Here a ctypes callback that sends the Ctrl-C itself stands in for the
-compile, so each test is deterministic.
+with a cold cache). The package runs those calls under ``held``, whose handler raises nothing.
+Here a ctypes callback that sends the Ctrl-C itself stands in for the compile, so each test is
+deterministic.
 """
 
 from __future__ import annotations
@@ -56,46 +58,29 @@ def test_a_callback_swallows_a_ctrl_c(ctrl_c_raises):
     assert [type(u.exc_value) for u in seen] == [KeyboardInterrupt]
 
 
-def test_kept_raises_a_swallowed_ctrl_c_as_the_block_ends_and_prints_nothing(ctrl_c_raises,
-                                                                              capsys):
+def test_held_raises_a_ctrl_c_sent_in_a_callback_as_the_block_ends_and_prints_nothing(
+        ctrl_c_raises, capsys):
+    """Under held the handler raises nothing, so nothing is there for ctypes to drop."""
     after = []
     hook = sys.unraisablehook
-    with pytest.raises(KeyboardInterrupt), _ctrl_c.kept():
-        _ctrl_c_in_a_callback()
-        after.append("the block went on")  # as the compile does
+    seen = []
+    sys.unraisablehook = seen.append
+    try:
+        with pytest.raises(KeyboardInterrupt), _ctrl_c.held():
+            _ctrl_c_in_a_callback()
+            after.append("the block went on")  # as the compile does
+    finally:
+        sys.unraisablehook = hook
     assert after == ["the block went on"]
+    assert seen == []
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
-    assert sys.unraisablehook is hook
     assert "KeyboardInterrupt" not in capsys.readouterr().err
 
 
-def test_kept_lets_an_ordinary_ctrl_c_propagate_from_where_it_arrived(ctrl_c_raises):
-    after = []
-    with pytest.raises(KeyboardInterrupt), _ctrl_c.kept():
-        signal.raise_signal(signal.SIGINT)
-        after.append("the block went on")
-    assert after == []
-    with _ctrl_c.kept():  # and without a Ctrl-C, nothing
-        after.append("done")
-    assert after == ["done"]
-
-
-def test_kept_reports_other_unraisable_exceptions(ctrl_c_raises):
-    seen = []
-    hook = sys.unraisablehook
-    sys.unraisablehook = seen.append
-    try:
-        with _ctrl_c.kept():
-            _CALLBACK(lambda: 1 / 0)()
-    finally:
-        sys.unraisablehook = hook
-    assert [type(u.exc_value) for u in seen] == [ZeroDivisionError]
-
-
-def test_kept_and_held_leave_an_ignored_ctrl_c_ignored():
+def test_held_leaves_an_ignored_ctrl_c_ignored():
     before = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
-        with _ctrl_c.kept(), _ctrl_c.held():
+        with _ctrl_c.held():
             signal.raise_signal(signal.SIGINT)
             _ctrl_c_in_a_callback()
         assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN

@@ -1,25 +1,19 @@
-"""Ctrl-C in this process, neither lost nor arriving half-way through a step that must be whole.
+"""Ctrl-C in this process, raised only where it is safe: the signal module's advice, a handler
+that does not raise, here one that holds the Ctrl-C until a block is done (:func:`held`).
 
-Python's SIGINT handler raises ``KeyboardInterrupt`` in the main thread, at the next bytecode it
-runs. Three things can go wrong with that, and each has its remedy here:
+Python's own SIGINT handler raises ``KeyboardInterrupt`` in the main thread at the next bytecode
+it runs, which goes wrong in three places of the package, each run under :func:`held`:
 
-- :func:`kept`: when that bytecode is in a Python function that C code calls back through
-  ctypes, ctypes prints the exception as "Exception ignored on calling ctypes callback
-  function" and the C code goes on: the Ctrl-C is lost. llvmlite calls such a function each
-  time numba compiles a function into its on-disk cache, so a Ctrl-C during a compile (seconds
-  of LLVM's C code, with a callback at the end) was lost often enough to let a study run to its
-  end. The block notes every Ctrl-C and raises, as it ends, one that was swallowed.
-- :func:`held`: a few statements that must happen together (a batch file written and its runs
-  counted) get a Ctrl-C after they are done, not between them.
-- :func:`wait` and :func:`result_of`: :mod:`concurrent.futures` is not safe against a
-  KeyboardInterrupt (the signal module's documentation says so of most of the standard
-  library): one raised between a lock's acquire and the ``with`` that would release it leaves
-  the lock held, and the pool's manager thread then waits for it for ever (seen: a second
-  Ctrl-C sent as the runner began to wait for its workers hung the runner). These two wait in
-  steps of :data:`POLL` seconds, each with Ctrl-C held, so the KeyboardInterrupt is raised
-  between two steps, outside :mod:`concurrent.futures`.
+- a numba compile (``train()``'s first kernel call, the report's chain powers): llvmlite calls
+  Python from C as numba caches what it compiled, and an exception raised in that call is
+  printed by ctypes and dropped, so a Ctrl-C was lost (seen: a study that ran to its end);
+- :mod:`concurrent.futures`: one raised between a lock's acquire and the ``with`` that would
+  release it leaves the lock held, and the pool's manager thread then waits for it for ever
+  (seen: a second Ctrl-C hung the runner). :func:`wait` and :func:`result_of` wait in steps of
+  :data:`POLL` seconds, each held, so the Ctrl-C comes between steps;
+- a few statements that must happen together (a batch file written and its runs counted).
 
-All act in the main thread under a SIGINT handler that raises (Python's default one, or
+This acts in the main thread under a SIGINT handler that raises (Python's default one, or
 another callable); elsewhere (a worker that ignores SIGINT, another thread) the code runs as it
 is.
 """
@@ -28,14 +22,13 @@ from __future__ import annotations
 
 import contextlib
 import signal
-import sys
 import threading
 import time
 from collections.abc import Iterable, Iterator
 from concurrent import futures
 from concurrent.futures import ALL_COMPLETED, FIRST_COMPLETED, Future
 
-__all__ = ["kept", "held", "wait", "result_of", "POLL"]
+__all__ = ["held", "wait", "result_of", "POLL"]
 
 #: How often :func:`wait` looks for a Ctrl-C, in seconds.
 POLL = 0.1
@@ -47,38 +40,6 @@ def _handler():
         return None
     handler = signal.getsignal(signal.SIGINT)
     return handler if callable(handler) else None
-
-
-@contextlib.contextmanager
-def kept() -> Iterator[None]:
-    """Run the block with a Ctrl-C that C code swallows raised again as the block ends (and
-    ctypes's report of it left out): a Ctrl-C that was not swallowed propagates as it always
-    does, from where it arrived."""
-    previous = _handler()
-    if previous is None:
-        yield
-        return
-    noted: list[int] = []
-
-    def note(signum, frame):
-        noted.append(signum)
-        previous(signum, frame)
-
-    report = sys.unraisablehook
-
-    def quiet(unraisable) -> None:
-        if not (noted and isinstance(unraisable.exc_value, KeyboardInterrupt)):
-            report(unraisable)
-
-    signal.signal(signal.SIGINT, note)
-    sys.unraisablehook = quiet
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-        sys.unraisablehook = report
-    if noted:  # the block ended normally after a Ctrl-C: something swallowed it
-        raise KeyboardInterrupt
 
 
 @contextlib.contextmanager

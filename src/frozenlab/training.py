@@ -7,8 +7,8 @@ work and fills the trace; :class:`TrainingResult` reads it.
 The kernel runs in calls of about :attr:`Chunking.seconds` each (:data:`CHUNKING`), each going on
 where the last stopped, with the same bits as one call: between calls ``train()`` reports
 progress (its ``progress`` callback) and Python sees a Ctrl-C, which propagates as an ordinary
-``KeyboardInterrupt`` (one that arrives while numba compiles the kernel too:
-:func:`frozenlab._ctrl_c.kept`).
+``KeyboardInterrupt`` (one that arrives while numba compiles the kernel, once the compile is
+done: :func:`frozenlab._ctrl_c.held`).
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from . import metrics
-from ._ctrl_c import kept
+from ._ctrl_c import held
 from ._files import atomic_write
 from .algorithms import LABELS, canonical
 from .algorithms.arguments import prepare
@@ -239,8 +239,8 @@ def train(
     from .algorithms.kernels import run
 
     # A call with zero episodes loads (or compiles) the kernel for these argument types, so the
-    # timed calls below measure learning only; a Ctrl-C while numba compiles is not lost.
-    with kept():
+    # timed calls below measure learning only; a Ctrl-C while numba compiles comes after it.
+    with held():
         run(algorithm, kernel_env, params._replace(episodes=0), Q, st, books, work)
     elapsed = _run_chunks(run, algorithm, kernel_env, params, Q, st, books, work, progress)
     if algorithm == "double_q":

@@ -34,7 +34,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from .._ctrl_c import kept
+from .._ctrl_c import held
 from ..model import CONTINUE, FAIL, GOAL, TabularModel
 from ..schedules import Schedule
 from .columns import ordered
@@ -115,7 +115,7 @@ def long_episode_shares(model: TabularModel, q, epsilon: float, cap: int,
     S = m.shape[0] - 2  # the states that are not terminal, then goal and hole
     start = np.zeros(S + 2)
     start[:S] = model.start[~np.asarray(model.terminal, bool)]
-    with kept():  # a Ctrl-C while numba compiles the two is not lost
+    with held():  # a Ctrl-C while numba compiles the two comes after it
         powers = squarings(m, int(max(cap, bound - cap, 1)))
         at_cap = advance(start, powers, int(cap))
     long = float(at_cap[:S].sum())
