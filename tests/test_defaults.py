@@ -1,19 +1,26 @@
-"""The defaults of train(): the rule as documented, the default training length per lake, and
-that they find a correct policy in most seeds on both built-in lakes, in the three
-environments, for every TD learner (docs/defaults.md has the sweep they were chosen from)."""
+"""The defaults: one table that a study file, train(), frozenlab train and the plain boxes all
+read (the same run from each, bit for bit), the rule as documented, the rule before it that old
+study files pin, the default training length per lake, and that they find a correct policy in
+most seeds on both built-in lakes, in the three environments, for every TD learner
+(docs/defaults.md has the sweep they were chosen from)."""
 
 from __future__ import annotations
 
-import inspect
+import json
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
-from frozenlab import LakeMap, train
-from frozenlab.defaults import default_episodes, default_hyperparameters, train_defaults
+from frozenlab import LakeMap, plain, train
+from frozenlab.cli import main
+from frozenlab.defaults import DEFAULTS, RULES, default_episodes, train_defaults
 from frozenlab.maps import MapError
 from frozenlab.schedules import Schedule
+from frozenlab.study import BUILTIN_STUDIES, builtin_study_path
+from frozenlab.study.config import parse_study, read_study, run_id, train_kwargs
+from helpers import assert_same_bits
 
 TD = ["sarsa", "q_learning", "expected_sarsa", "double_q"]
 ENVIRONMENTS = {"original": ("original", "all"), "reshaped": ("reshaped", "all"),
@@ -64,12 +71,81 @@ def test_bad_input_is_named(algorithm, episodes, needle):
         train_defaults(algorithm, episodes)
 
 
-def test_the_rule_of_study_files_is_the_old_one_unchanged():
-    """Study files that leave γ, ε or α out keep the rule their run ids were made of."""
-    for n in (1, 7, 3000):
-        assert default_hyperparameters("mc", n) == {
+def test_rule_1_is_the_rule_before_unchanged():
+    """Study files with ``defaults = 1`` keep the rule their run ids were made of."""
+    for n in (1, 7, 3000, 50_000):
+        assert train_defaults("mc", n, rule=1) == {
             "gamma": 0.99, "epsilon": Schedule.linear(1.0, 0.01, max(1, n // 2)),
-            "alpha": Schedule.linear(0.5, 0.05, n)}
+            "alpha": Schedule.linear(0.5, 0.05, n), "q_init": 0.0}
+    with pytest.raises(ValueError, match="defaults: expected one of 1, 2 .* got 3"):
+        train_defaults("mc", 10, rule=3)
+
+
+# A study file that writes two values and leaves the rest out (the issue's example).
+TWO_VALUES = """
+seeds = [0, 5]
+algorithms = ["sarsa", "mc", "double_q"]
+[[lakes]]
+map = "4x4"
+episodes = 300
+{protocol}
+[environments]
+original = {{}}
+slippery = {{ slip = 0.2 }}
+[hyperparameters.default]
+alpha = 0.1
+epsilon = "linear:1:0.01:50%"
+"""
+
+
+@pytest.mark.parametrize("protocol", ["", 'max_steps = "none"'], ids=["limit", "no-limit"])
+def test_a_study_run_is_the_train_call_given_what_the_file_wrote(protocol):
+    """Every entry point fills what is left out from the one table: the study's stored run,
+    train() given only the file's two values (and the lake, environment, seed and protocol),
+    and the plain box, agree bit for bit (Q, outcomes, lengths, returns)."""
+    study = parse_study(TWO_VALUES.format(protocol=protocol))
+    assert study.defaults == 2
+    limit = {"max_steps": None} if protocol else {}
+    for config in study.runs:
+        stored = train(**train_kwargs(config))  # what the runner computes for this run
+        given = train(config["algorithm"], "4x4", episodes=300, seed=config["seed"],
+                      alpha=0.1, epsilon="linear:1:0.01:50%", slip=config["slip"], **limit)
+        assert stored.config == given.config
+        assert_same_bits(stored, given)
+        if config["algorithm"] == "sarsa" and config["slip"] == 0.0 and not protocol:
+            box = plain.sarsa("4x4", episodes=300, seed=config["seed"], alpha=0.1,
+                              epsilon="linear:1:0.01:50%")
+            assert np.array_equal(box.q, stored.q)
+            assert np.array_equal(box.outcomes, stored.outcomes)
+
+
+def test_frozenlab_train_is_the_stored_run(capsys):
+    study = parse_study(TWO_VALUES.format(protocol=""))
+    config = next(c for c in study.runs if c["algorithm"] == "sarsa" and c["slip"] == 0.2
+                  and c["seed"] == 5)
+    stored = train(**train_kwargs(config)).summary()
+    assert main(["train", "-a", "sarsa", "-n", "300", "--seed", "5", "--slip", "0.2",
+                 "--alpha", "0.1", "--epsilon", "linear:1:0.01:50%", "--json"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    for key in ("ratio_reaching", "ratio_falling", "success_probability", "greedy_checks",
+                "episodes_to_correct", "steps"):
+        assert printed.get(key) == stored.get(key), key
+
+
+@pytest.mark.parametrize("name", BUILTIN_STUDIES)
+def test_every_builtin_study_gives_every_key(name):
+    """No built-in study leaves a value to the defaults: it resolves to the same runs under
+    either rule, so no change of the defaults can change its run ids."""
+    text = Path(builtin_study_path(name)).read_text(encoding="utf-8")
+    ids = [[run_id(r) for r in parse_study(text, defaults=rule).runs] for rule in RULES]
+    assert ids[0] == ids[1] and len(ids[0]) > 0
+
+
+def test_the_defaults_table_names_every_hyperparameter_a_study_may_leave_out():
+    from frozenlab.study.grid import HYPERPARAMETERS
+
+    assert set(HYPERPARAMETERS) | {"max_steps"} == set(DEFAULTS)
+    assert read_study(builtin_study_path("common")).defaults == 2
 
 
 def test_default_episodes_per_lake(tmp_path):
@@ -127,14 +203,33 @@ def test_the_old_rule_failed_where_the_new_one_works():
     assert _successes("sarsa", "10x10", "original", seeds=range(3)) == 3
 
 
-_READS_Q_INIT = inspect.signature(train).parameters["q_init"].default is None
-
-
-@pytest.mark.xfail(not _READS_Q_INIT, strict=True,
-                   reason="train() reads train_defaults() once its q_init defaults to None")
 def test_train_without_hyperparameters_uses_the_defaults():
-    plain = train("double_q", "4x4", episodes=200, seed=4)
+    plain_run = train("double_q", "4x4", episodes=200, seed=4)
     explicit = train("double_q", "4x4", episodes=200, seed=4,
                      **train_defaults("double_q", 200))
-    assert plain.config == explicit.config
-    assert plain.q.tobytes() == explicit.q.tobytes()
+    assert plain_run.config == explicit.config
+    assert plain_run.q.tobytes() == explicit.q.tobytes()
+
+
+def test_an_old_study_file_into_its_old_directory_resumes_if_pinned_else_is_refused(tmp_path):
+    """A directory written under rule 1 by a file that leaves values out: the same file (no
+    ``defaults`` key: today's rule) is refused in one line that names what changed and the
+    ways out, and nothing in the directory changes; the file pinned with ``defaults = 1``
+    resumes it (no run recomputed, a new seed added)."""
+    from frozenlab.study.runner import run_study
+    from frozenlab.study.store import StoreError
+
+    old_file = "seeds = 1\nalgorithms = ['sarsa']\n[[lakes]]\nmap = '4x4'\nepisodes = 30\n"
+    out = tmp_path / "old"
+    run_study(parse_study("defaults = 1\n" + old_file), out, workers=1, progress=False)
+    before = {p.name: p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    with pytest.raises(StoreError) as info:
+        run_study(parse_study(old_file), out, workers=1, progress=False)
+    message = str(info.value)
+    assert "\n" not in message
+    assert "rule 1 of the defaults" in message and "add `defaults = 1`" in message
+    assert "another --out" in message and "alpha" in message
+    assert {p.name: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
+    report = run_study(parse_study("defaults = 1\nseeds = 2\n" + old_file.replace(
+        "seeds = 1\n", "")), out, workers=1, progress=False)
+    assert report.computed == 1 and report.skipped == 1

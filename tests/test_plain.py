@@ -97,7 +97,7 @@ def test_plain_needs_no_numba():
      "epsilon: expected a number or 3 numbers (one per episode), got 2 numbers"),
     ({"episodes": 2, "epsilon": 1.5}, "epsilon: expected a number in [0, 1], got 1.5"),
     ({"episodes": 2, "alpha": 0.0}, "alpha: expected a number in (0, 1]"),
-    ({"episodes": 2, "alpha": "often"}, "alpha: expected a number in [0, 1], got 'often'"),
+    ({"episodes": 2, "alpha": "often"}, "alpha: cannot read schedule 'often'; expected e.g. '0.1'"),
     ({"episodes": 2, "seed": -1}, "seed: expected an integer >= 0, got -1"),
     ({"episodes": 2, "max_steps": 0}, "max_steps: expected an integer >= 1, got 0"),
     ({"episodes": 2, "gamma": 2}, "gamma: expected a number in [0, 1], got 2"),

@@ -33,6 +33,7 @@ STUDY = """\
     valid = { actions = "valid" }
     [hyperparameters.default]
     alpha = ["0.1", "0.5"]
+    q_init = 0.0                  # not optimistic: some episodes are cut at 100 moves
 """
 
 

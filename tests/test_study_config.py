@@ -171,12 +171,13 @@ def test_train_kwargs_are_accepted_by_train():
 
 # --------------------------------------------------------------------------- run ids
 def test_run_id_is_stable_and_sensitive():
-    s = study(TINY)
+    s = study("defaults = 1\n" + TINY)  # the rule GOLDEN_RUN_ID was made with
     config = s.runs[0]
     rid = run_id(config)
     assert len(rid) == 16 and int(rid, 16) >= 0
     assert run_id(dict(reversed(list(config.items())))) == rid  # key order does not matter
-    assert run_id(study(TINY.replace('name = "tiny"', 'name = "tiny"  # same')).runs[0]) == rid
+    same = TINY.replace('name = "tiny"', 'name = "tiny"  # same')
+    assert run_id(study("defaults = 1\n" + same).runs[0]) == rid
     for key, value in (("seed", 7), ("gamma", 0.5), ("episodes", 201), ("environment", "x")):
         assert run_id({**config, key: value}) != rid
     # golden value: the id is part of the store's layout, so it must not drift silently

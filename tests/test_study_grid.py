@@ -16,6 +16,7 @@ from pathlib import Path
 
 import pytest
 
+from frozenlab.defaults import Q_INIT
 from frozenlab.maps import LakeMap
 from frozenlab.study import builtin_study_path
 from frozenlab.study.config import (
@@ -639,7 +640,7 @@ def test_random_lakes_names_maps_and_hyperparameters():
         assert mc["max_steps"] == sarsa["max_steps"] == 120 and mc["episodes"] == 50
         assert mc["gamma"] == 0.8 and sarsa["gamma"] == 0.99        # [hyperparameters.<base>]
         assert sarsa["alpha"] == {"kind": "constant", "start": 0.3}  # the item's own table
-        assert mc["q_init"] == sarsa["q_init"] == (0.5 if seed == 2 else 0.0)  # one lake only
+        assert mc["q_init"] == sarsa["q_init"] == (0.5 if seed == 2 else Q_INIT)  # one lake only
         assert mc["map"] == maps[lake]
     wide = [c for c in s.cells if c["lake"].startswith("wide-")]
     assert len(wide) == 2 * 2 * 2 * 2  # lakes × algorithms × episodes × gamma

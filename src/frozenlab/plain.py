@@ -25,11 +25,18 @@ Every learner takes the same keyword arguments and returns a :class:`Run`:
   ``actions``, ``slip``: the lake's variant when ``env`` is a map
   (:meth:`frozenlab.TabularModel.from_lake`);
 - ``episodes`` (>= 1), ``seed`` (an int >= 0), ``gamma`` (γ in [0, 1]);
-- ``epsilon``: ε in [0, 1], a number or one per episode (a run's ``epsilons``);
-- ``alpha``: α in (0, 1], a number, one per episode (a run's ``alphas``), or ``"visit_count"``
-  for 1/n(s, a), n counting the updates of (s, a);
+- ``epsilon``: ε in [0, 1], a number, one per episode (a run's ``epsilons``) or a schedule
+  (a :class:`~frozenlab.schedules.Schedule`, its string or its table);
+- ``alpha``: α in (0, 1], a number, one per episode (a run's ``alphas``), a schedule, or
+  ``"visit_count"`` for 1/n(s, a), n counting the updates of (s, a);
 - ``max_steps``: the moves after which an episode is cut; ``q_init``: Q(s, a) at the start in
   every state that is not terminal (Q(terminal, ·) = 0).
+
+What is not given comes from the one table of defaults, :data:`frozenlab.defaults.DEFAULTS`,
+as in :func:`frozenlab.train`: γ 0.99, ε linear 1 → 0.01 over half of training (at most 10,000
+episodes), α 0.05, a step limit of max(100, 2 × states) and Q starting at 1.0. The book's boxes
+start at 0 ("arbitrarily"; pass ``q_init=0``), and its Monte Carlo box averages the returns
+(``alpha="visit_count"``).
 """
 
 from collections.abc import Sequence
@@ -38,7 +45,9 @@ from typing import NamedTuple
 import numpy as np
 
 from .algorithms import canonical
+from .defaults import default_value
 from .model import CONTINUE, FAIL, GOAL, TabularModel, resolve_model
+from .schedules import Schedule
 from .validate import check_finite, check_int, check_unit
 
 __all__ = ["Random", "Lake", "Run", "monte_carlo", "sarsa", "q_learning", "expected_sarsa",
@@ -185,17 +194,27 @@ class _Setup:
         self.model = resolve_model(env, rewards, actions, slip)[0]
         self.episodes = check_int("episodes", episodes, 1)
         self.lake = Lake(self.model, Random(check_int("seed", seed, 0)))
-        self.gamma = check_unit("gamma", gamma)
-        self.max_steps = check_int("max_steps", max_steps, 1)
-        self.epsilons = self._rates("epsilon", epsilon, check_unit)
-        self.visit_count = isinstance(alpha, str) and alpha == "visit_count"
+
+        def given(key, value):  # what is not given: the one table of defaults
+            return (default_value(key, self.episodes, self.model.n_states)
+                    if value is None else value)
+
+        self.gamma = check_unit("gamma", given("gamma", gamma))
+        self.max_steps = check_int("max_steps", given("max_steps", max_steps), 1)
+        self.epsilons = self._rates("epsilon", given("epsilon", epsilon), check_unit)
+        alpha = given("alpha", alpha)
+        self.visit_count = _is_visit_count(alpha)
         self.alphas = [] if self.visit_count else self._rates("alpha", alpha, _check_alpha)
         self.visits = np.zeros((tables, *self.model.valid.shape), dtype=np.int64)
-        self.q_init = check_finite("q_init", q_init)
+        self.q_init = check_finite("q_init", given("q_init", q_init))
         self.trace: list[tuple[int, int, float, int]] = []
         self.total = 0.0
 
     def _rates(self, name, value, check) -> list[float]:
+        if isinstance(value, Schedule | dict) or (isinstance(value, str) and
+                                                   _number(value) is None):
+            # a schedule, or its string or table form: its value at each episode
+            value = Schedule.coerce(value, name, episodes=self.episodes).values(self.episodes)
         if isinstance(value, Sequence | np.ndarray) and not isinstance(value, str):
             if len(value) != self.episodes:
                 raise ValueError(f"{name}: expected a number or {self.episodes} numbers (one "
@@ -239,16 +258,34 @@ class _Setup:
                                    if self.model.is_deterministic else None))
 
 
+def _number(text: str) -> float | None:
+    try:
+        return float(text)
+    except ValueError:
+        return None
+
+
+def _is_visit_count(alpha) -> bool:
+    """Whether ``alpha`` is 1/n(s, a): ``"visit_count"`` or its schedule of power 1."""
+    if isinstance(alpha, str | dict) and not (isinstance(alpha, str) and _number(alpha)):
+        alpha = Schedule.coerce(alpha, "alpha")
+    if isinstance(alpha, Schedule) and alpha.kind == "visit_count":
+        if alpha.power not in (None, 1.0):
+            raise ValueError(f"alpha: the plain learners take 1/n, not {alpha}")
+        return True
+    return False
+
+
 def _check_alpha(name: str, value) -> float:
     if check_unit(name, value) == 0.0:  # α = 0 learns nothing
         raise ValueError(f"{name}: expected a number in (0, 1] or \"visit_count\", got 0.0")
     return float(value)
 
 
-def monte_carlo(env="4x4", *, episodes: int, seed: int = 0, gamma: float = 0.99,
-                epsilon=0.1, alpha="visit_count", max_steps: int = 100, q_init: float = 0.0,
-                first_visit: bool = True, rewards="original", actions: str = "all",
-                slip: float = 0.0) -> Run:
+def monte_carlo(env="4x4", *, episodes: int, seed: int = 0, gamma: float | None = None,
+                epsilon=None, alpha=None, max_steps: int | None = None,
+                q_init: float | None = None, first_visit: bool = True, rewards="original",
+                actions: str = "all", slip: float = 0.0) -> Run:
     """On-policy first-visit MC control (for ε-soft policies), Sutton & Barto, section 5.4.
 
     ```text
@@ -297,9 +334,9 @@ def monte_carlo(env="4x4", *, episodes: int, seed: int = 0, gamma: float = 0.99,
     return run.result(Q)
 
 
-def sarsa(env="4x4", *, episodes: int, seed: int = 0, gamma: float = 0.99, epsilon=0.1,
-          alpha=0.1, max_steps: int = 100, q_init: float = 0.0, rewards="original",
-          actions: str = "all", slip: float = 0.0) -> Run:
+def sarsa(env="4x4", *, episodes: int, seed: int = 0, gamma: float | None = None,
+          epsilon=None, alpha=None, max_steps: int | None = None, q_init: float | None = None,
+          rewards="original", actions: str = "all", slip: float = 0.0) -> Run:
     """Sarsa (on-policy TD control) for estimating Q ≈ q*, Sutton & Barto, section 6.4.
 
     ```text
@@ -341,9 +378,10 @@ def sarsa(env="4x4", *, episodes: int, seed: int = 0, gamma: float = 0.99, epsil
     return run.result(Q)
 
 
-def q_learning(env="4x4", *, episodes: int, seed: int = 0, gamma: float = 0.99, epsilon=0.1,
-               alpha=0.1, max_steps: int = 100, q_init: float = 0.0, rewards="original",
-               actions: str = "all", slip: float = 0.0) -> Run:
+def q_learning(env="4x4", *, episodes: int, seed: int = 0, gamma: float | None = None,
+               epsilon=None, alpha=None, max_steps: int | None = None,
+               q_init: float | None = None, rewards="original", actions: str = "all",
+               slip: float = 0.0) -> Run:
     """Q-learning (off-policy TD control) for estimating π ≈ π*, Sutton & Barto, section 6.5.
 
     ```text
@@ -363,9 +401,10 @@ def q_learning(env="4x4", *, episodes: int, seed: int = 0, gamma: float = 0.99, 
                        rewards, actions, slip)
 
 
-def expected_sarsa(env="4x4", *, episodes: int, seed: int = 0, gamma: float = 0.99,
-                   epsilon=0.1, alpha=0.1, max_steps: int = 100, q_init: float = 0.0,
-                   rewards="original", actions: str = "all", slip: float = 0.0) -> Run:
+def expected_sarsa(env="4x4", *, episodes: int, seed: int = 0, gamma: float | None = None,
+                   epsilon=None, alpha=None, max_steps: int | None = None,
+                   q_init: float | None = None, rewards="original", actions: str = "all",
+                   slip: float = 0.0) -> Run:
     """Expected Sarsa, Sutton & Barto, section 6.6: Q-learning's box with the update (6.9),
 
     ```text
@@ -409,9 +448,10 @@ def _td_control(expected, env, episodes, seed, gamma, epsilon, alpha, max_steps,
     return run.result(Q)
 
 
-def double_q(env="4x4", *, episodes: int, seed: int = 0, gamma: float = 0.99, epsilon=0.1,
-             alpha=0.1, max_steps: int = 100, q_init: float = 0.0, rewards="original",
-             actions: str = "all", slip: float = 0.0) -> Run:
+def double_q(env="4x4", *, episodes: int, seed: int = 0, gamma: float | None = None,
+             epsilon=None, alpha=None, max_steps: int | None = None,
+             q_init: float | None = None, rewards="original", actions: str = "all",
+             slip: float = 0.0) -> Run:
     """Double Q-learning, for estimating Q1 ≈ Q2 ≈ q*, Sutton & Barto, section 6.7.
 
     ```text

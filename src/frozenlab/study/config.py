@@ -14,6 +14,7 @@ import tomllib
 from pathlib import Path
 
 from ..algorithms import ALGORITHMS, canonical
+from ..defaults import RULE, RULES
 from ..step_limit import NO_LIMIT
 from ..validate import show
 from .checker import Checker, StudyError, key_path, kind_phrase
@@ -39,7 +40,7 @@ MAX_RUNS = 1_000_000
 #: The most seeds of a study.
 MAX_SEEDS = 1_000_000
 TOP_KEYS = ("name", "description", "seeds", "algorithms", "episodes", "max_steps", "step_cap",
-            "traces", "target", "lakes", "environments", "hyperparameters")
+            "traces", "target", "defaults", "lakes", "environments", "hyperparameters")
 
 
 def read_study(path, seeds: int | None = None) -> Study:
@@ -66,20 +67,23 @@ def read_study(path, seeds: int | None = None) -> Study:
 
 def parse_study(text: str, *, base: str | Path = ".", default_name: str = "study",
                 source: str = "file", seeds: int | None = None,
-                source_path: str | None = None) -> Study:
-    """Validate the TOML ``text`` of a study; map files are read relative to ``base``."""
+                source_path: str | None = None, defaults: int | None = None) -> Study:
+    """Validate the TOML ``text`` of a study; map files are read relative to ``base``.
+    ``defaults`` (a rule of :data:`frozenlab.defaults.RULES`) replaces the file's ``defaults``
+    key: what the file would resolve to under that rule."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise StudyError(source, [f"malformed TOML: {exc}"]) from None
     chk = Checker()
-    study = _resolve(data, Path(base), default_name, chk, seeds)
+    study = _resolve(data, Path(base), default_name, chk, seeds, defaults)
     if chk.errors:
         raise StudyError(source, chk.errors)
     return Study(**study, source_text=text, source_path=source_path)
 
 
-def _resolve(data: dict, base: Path, default_name: str, chk: Checker, seeds_override):
+def _resolve(data: dict, base: Path, default_name: str, chk: Checker, seeds_override,
+             rule_override=None):
     chk.unknown("", data, TOP_KEYS)
     for key in ("seeds", "algorithms", "lakes"):
         if key not in data:
@@ -110,6 +114,12 @@ def _resolve(data: dict, base: Path, default_name: str, chk: Checker, seeds_over
         seeds = tuple(range(n)) if n else seeds
 
     algorithms = _algorithms(data.get("algorithms"), chk) if "algorithms" in data else ()
+    rule = data.get("defaults", RULE) if rule_override is None else rule_override
+    if isinstance(rule, bool) or rule not in RULES:
+        chk.add("defaults", f"expected {' or '.join(map(str, RULES))} (the rule that fills what "
+                f"the file leaves out; {RULE}, today's, if not given; 1: the rule before, α "
+                f"linear 0.5 → 0.05 and Q from 0), got {show(rule)}")
+        rule = RULE
 
     top: dict[str, tuple[list[int] | None, bool]] = {}
     for key in ("episodes", "max_steps"):
@@ -137,11 +147,11 @@ def _resolve(data: dict, base: Path, default_name: str, chk: Checker, seeds_over
         for algorithm in algorithms or ("mc",):
             plan_grid(algorithm, {"lakemap": None, "episodes": [1], "max_steps": [1],
                                   "episodes_grid": False, "max_steps_grid": False,
-                                  "path": "lakes[0]", "name": ""}, layers_global, {}, chk)
+                                  "path": "lakes[0]", "name": ""}, layers_global, {}, chk, rule)
     # With no valid algorithm (already an error) check the tables as Monte Carlo's, which
     # accepts every key, so their mistakes are reported too.
     plans = {(li, algorithm): plan_grid(algorithm, lake, layers_global, layers_lake.get(li, {}),
-                                        chk)
+                                        chk, rule)
              for li, lake in enumerate(lakes) for algorithm in algorithms or ("mc",)}
 
     # Count the runs from the axis lengths before building anything.
@@ -164,7 +174,7 @@ def _resolve(data: dict, base: Path, default_name: str, chk: Checker, seeds_over
     return {"name": name, "description": description, "seeds": tuple(seeds),
             "algorithms": tuple(algorithms), "lakes": tuple(out_lakes),
             "environments": tuple(e for e in environments if e), "cells": tuple(cells),
-            "settings": tuple(settings), "traces": traces, "target": target}
+            "settings": tuple(settings), "traces": traces, "target": target, "defaults": rule}
 
 
 def _algorithms(value, chk: Checker) -> tuple[str, ...]:

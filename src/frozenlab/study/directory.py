@@ -14,7 +14,7 @@ from pathlib import Path
 
 from .._files import atomic_write_text
 from .batches import FORMAT, RUNS, batch_files, fsync_dir, read_batch, read_run_ids, write_batch
-from .config import STUDY_FORMAT, TRACES, Study, canonical_json
+from .config import STUDY_FORMAT, TRACES, Study, canonical_json, parse_study
 from .ids import setting_label
 from .records import CorruptRun, StoreError, run_config
 
@@ -71,6 +71,12 @@ class ResultsStore:
                              f"is {self.study.name!r}); use another --out or remove it")
         new = {canonical_json(run_config(c)) for c in self.study.cells}
         missing = [c for c in cells if canonical_json(run_config(c)) not in new]
+        if missing and self._made_by_rule_1(missing):
+            raise StoreError(
+                f"{where} holds runs made with rule 1 of the defaults, which changed where this "
+                f"study file leaves values out ({_describe(missing[0], list(self.study.cells))})"
+                "; add `defaults = 1` to the study file to resume it, or use another --out for "
+                "today's defaults (docs/defaults.md)")
         if missing:
             raise StoreError(
                 f"{where} holds results of a different study ({name!r}: {len(missing)} of its "
@@ -79,6 +85,20 @@ class ResultsStore:
                 "directory grows by new grid values and seeds only; use another --out or "
                 "remove it")
         return old
+
+    def _made_by_rule_1(self, missing: list[dict]) -> bool:
+        """Whether the stored cells this study lacks are its own under rule 1 of the defaults:
+        a file written before rule 2 that leaves values out, run into its old directory."""
+        study = self.study
+        if study.defaults == 1 or not study.source_text:
+            return False
+        base = Path(study.source_path).parent if study.source_path else Path(".")
+        try:
+            before = parse_study(study.source_text, base=base, defaults=1)
+        except ValueError:
+            return False
+        old = {canonical_json(run_config(c)) for c in before.cells}
+        return all(canonical_json(run_config(c)) in old for c in missing)
 
     def open(self) -> ResultsStore:
         from filelock import FileLock, Timeout

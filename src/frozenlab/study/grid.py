@@ -8,7 +8,7 @@ import itertools
 import math
 
 from ..algorithms import ALGORITHMS, canonical
-from ..defaults import default_hyperparameters
+from ..defaults import RULE, default_value
 from ..schedules import Schedule, has_share
 from ..step_limit import NO_LIMIT
 from ..validate import check_int, check_unit
@@ -129,14 +129,12 @@ class _Reported(ValueError):
 _DEFAULT = object()  # a hyperparameter the file leaves to train()'s default
 
 
-def _resolve_value(key: str, value, episodes: int, algorithm: str):
+def _resolve_value(key: str, value, episodes: int, algorithm: str, rule: int = RULE):
     """One hyperparameter value as the run config holds it, checked as train() checks it;
-    ``_DEFAULT`` is train()'s default for ``episodes``. Raises ValueError."""
+    ``_DEFAULT`` is the default of ``frozenlab.defaults.DEFAULTS`` for ``episodes`` under the
+    study's ``rule``. Raises ValueError."""
     if value is _DEFAULT:
-        if key in ("gamma", "alpha", "epsilon"):
-            value = default_hyperparameters(algorithm, episodes)[key]
-        else:
-            value = {"q_init": 0.0, "check_every": None}.get(key, True)
+        value = default_value(key, episodes, rule=rule)
     if key == "gamma":
         return check_unit("gamma", value)
     if key in ("alpha", "epsilon"):
@@ -157,12 +155,14 @@ def _resolve_value(key: str, value, episodes: int, algorithm: str):
     return value
 
 
-def plan_grid(algorithm, lake, layers_global, layers_lake, chk: Checker) -> dict | None:
+def plan_grid(algorithm, lake, layers_global, layers_lake, chk: Checker,
+              rule: int = RULE) -> dict | None:
     """The grid of (lake, algorithm), checked, without building it: ``values`` maps each key
     (episodes, max_steps, then the hyperparameters) to its list of values as written (one
-    unless it is an axis; ``_DEFAULT`` for train()'s default) and ``axes`` lists the axes in
-    setting-id order. Each value is checked as train() checks it, errors reported at the key
-    path it came from (``<key>[i]`` inside an array). None if anything is wrong."""
+    unless it is an axis; ``_DEFAULT`` for a value left to the defaults of ``rule``), ``axes``
+    lists the axes in setting-id order and ``rule`` is the study's rule of defaults. Each value
+    is checked as train() checks it, errors reported at the key path it came from
+    (``<key>[i]`` inside an array). None if anything is wrong."""
     merged: dict[str, tuple[str | None, object]] = {
         key: (None, _DEFAULT) for key in ("gamma", "alpha", "epsilon", "q_init", "check_every")}
     if algorithm == "mc":
@@ -205,7 +205,7 @@ def plan_grid(algorithm, lake, layers_global, layers_lake, chk: Checker) -> dict
         good = True
         for j, item in enumerate(items):
             try:
-                _resolve_value(key, item, episodes_values[0], algorithm)
+                _resolve_value(key, item, episodes_values[0], algorithm, rule)
             except _Reported:
                 good = False
             except ValueError as exc:
@@ -221,7 +221,7 @@ def plan_grid(algorithm, lake, layers_global, layers_lake, chk: Checker) -> dict
         values[key] = items
     if not ok or lake["lakemap"] is None or lake["max_steps"] is None:
         return None
-    return {"values": values, "axes": [key for key in AXES if key in axes]}
+    return {"values": values, "axes": [key for key in AXES if key in axes], "rule": rule}
 
 
 def _check_distinct(key, path, items, episodes_values, lake, algorithm, chk: Checker) -> bool:
@@ -301,7 +301,8 @@ def _grid_points(plan: dict, algorithm: str) -> list[tuple[str, dict, dict, dict
             j = pick.get(key, 0)
             memo = (key, j, episodes if key in ("alpha", "epsilon") else 0)
             if memo not in resolved:
-                resolved[memo] = _resolve_value(key, items[j], episodes, algorithm)
+                resolved[memo] = _resolve_value(key, items[j], episodes, algorithm,
+                                                plan["rule"])
             hyper[key] = resolved[memo]
         point_labels = {key: labels[key][pick[key]] for key in axes}
         points.append((setting_id(point_labels), {key: values[key][pick[key]] for key in axes},

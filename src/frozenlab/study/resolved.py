@@ -7,6 +7,7 @@ import dataclasses
 from dataclasses import dataclass, field
 
 from ..algorithms import canonical
+from ..defaults import RULE
 from ..maps import LakeMap
 from .ids import DEFAULT_SETTING, SETTING, digest, run_id, without_setting
 
@@ -64,6 +65,9 @@ class Study:
     traces: str = TRACES[0]
     #: ``TARGETS``' report or none; None in a ``study.json`` written before studies had one.
     target: str | None = TARGETS[-1]
+    #: The rule of :data:`frozenlab.defaults.DEFAULTS` that filled what the file left out (its
+    #: ``defaults`` key); in no run config, as the values it filled are.
+    defaults: int = field(default=RULE, compare=False)
     source_text: str = field(default="", repr=False, compare=False)
     source_path: str | None = field(default=None, compare=False)
 
