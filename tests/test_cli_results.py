@@ -122,13 +122,15 @@ def test_csv_and_table_agree_with_json(study_dir, capsys):
     cells = [[c.strip() for c in line.split("│")[1:-1]] for line in table.splitlines()
              if line.startswith("│")]
     assert len(cells) == len(rows)
-    for row, line in zip(rows, cells, strict=True):
-        assert line[:4] == [row["environment"], row["algorithm"], row["setting"],
+    for i, (row, line) in enumerate(zip(rows, cells, strict=True), 1):
+        # the row's number leads, for its train line under the table
+        assert line[:5] == [str(i), row["environment"], row["algorithm"], row["setting"],
                             str(row["runs"])]
         mean, low, high = (100 * row[f"ratio_reaching_{p}"] for p in ("mean", "low", "high"))
-        assert line[4] == f"{mean:.1f} [{low:.1f}, {high:.1f}]"
+        assert line[5] == f"{mean:.1f} [{low:.1f}, {high:.1f}]"
         n, runs = row["episodes_to_correct_n"], row["runs"]
-        assert line[6].endswith(f"({n}/{runs} runs)") == (n < runs)
+        assert line[7].endswith(f"({n}/{runs} runs)") == (n < runs)
+        assert f"\n{i:>{len(str(len(rows)))}}  {row['train']}\n" in table
 
 
 @pytest.mark.parametrize("args,needle", [

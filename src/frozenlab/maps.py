@@ -114,7 +114,8 @@ class LakeMap:
 
     @classmethod
     def resolve(cls, spec: str | Sequence[str] | LakeMap) -> LakeMap:
-        """A map from a built-in name, a file path, rows, or a :class:`LakeMap`."""
+        """A map from a built-in name, a file path, rows, a :class:`LakeMap`, or its
+        :attr:`spelling` (rows joined by ``/``, ``"SFF/FHF/FFG"``)."""
         if isinstance(spec, LakeMap):
             return spec
         if isinstance(spec, str) and "\n" not in spec:
@@ -122,9 +123,11 @@ class LakeMap:
                 return cls.builtin(spec)
             if os.path.exists(spec):
                 return cls.load(spec)
+            if "/" in spec and set(spec.upper()) <= set(TILES + "/"):
+                return cls.parse(spec.split("/"))
             raise MapError(
-                f"map {spec!r}: not a built-in map ({', '.join(BUILTIN_NAMES)}) "
-                "nor an existing file"
+                f"map {spec!r}: not a built-in map ({', '.join(BUILTIN_NAMES)}), an "
+                "existing file nor rows joined by '/' (e.g. SFF/FHF/FFG)"
             )
         return cls.parse(spec)
 
@@ -173,6 +176,15 @@ class LakeMap:
         )
 
     # ----------------------------------------------------------------- properties
+    @property
+    def spelling(self) -> str:
+        """The map as one word that :meth:`resolve` (and ``frozenlab train --map``) reads back:
+        its built-in name if it is a built-in map, else its rows joined by ``/``."""
+        for name in BUILTIN_NAMES:
+            if self == LakeMap.builtin(name):
+                return name
+        return "/".join(self.rows)
+
     @property
     def rows(self) -> tuple[str, ...]:
         return self._rows

@@ -4,7 +4,9 @@ the report's), as a terminal table, JSON or CSV.
 
 The rows are read by :func:`frozenlab.study.load_results`; :func:`group_rows` makes the table
 from them (one dict per group: the grouping columns, ``runs``, then per metric ``<metric>_mean``,
-``_low``, ``_high`` and ``_n``, the runs with a value)."""
+``_low``, ``_high`` and ``_n``, the runs with a value). Grouped by setting (the default), each
+row also has ``train``, the ``frozenlab train`` line that computes its run of its first seed
+(:func:`add_train_lines`)."""
 
 from __future__ import annotations
 
@@ -84,6 +86,24 @@ def _cell(row: dict, name: str, style: str) -> str:
     return text if n == row["runs"] else f"{text} ({n}/{row['runs']} runs)"
 
 
+def add_train_lines(rows: list[dict], cells, df: pd.DataFrame) -> bool:
+    """Give each row that is one setting (grouped by lake, environment, algorithm and setting)
+    its ``train`` key: the ``frozenlab train`` line of its run of the lowest finished seed
+    (:func:`frozenlab.study.resolved.train_line`). False, and no key, for another grouping."""
+    from ..study.resolved import train_line
+
+    if not rows or not all(k in rows[0] for k in DEFAULT_BY):
+        return False
+    by_cell = {tuple(c[k] for k in DEFAULT_BY): c for c in cells}
+    first = df.groupby(list(DEFAULT_BY))["seed"].min().to_dict()
+    for row in rows:
+        key = tuple(row[k] for k in DEFAULT_BY)
+        cell = by_cell.get(key)
+        row["train"] = (train_line({**cell, "seed": int(first[key])})
+                        if cell is not None and key in first else None)
+    return True
+
+
 def _csv(rows: list[dict]) -> str:
     buffer = io.StringIO()
     writer = csv.DictWriter(buffer, fieldnames=list(rows[0]), lineterminator="\n")
@@ -132,6 +152,7 @@ def results(
                        "run STUDY.toml --out DIR' first)")
     columns = parse_by(by, df.columns)
     rows = group_rows(df, columns)
+    lines = add_train_lines(rows, study.get("cells", []), df)
     if json_out:
         typer.echo(json.dumps(rows))
         return 0
@@ -155,16 +176,26 @@ def results(
     console.print("each metric: the mean over a group's runs [its 95% bootstrap interval]",
                   markup=False, highlight=False)
     table = Table(show_header=True, header_style="bold")
+    if lines:
+        table.add_column("#", justify="right")
     # folded where narrow, never cut ("…"): a label is pasted back as it is
     for col in shown:
         table.add_column(col, overflow="fold")
     table.add_column("runs", justify="right")
     for _, _, heading, _ in METRICS:
         table.add_column(heading, justify="right", overflow="fold")
-    for row in rows:
-        table.add_row(*(str(row[c]) for c in shown), str(row["runs"]),
+    for i, row in enumerate(rows, 1):
+        table.add_row(*([str(i)] if lines else []), *(str(row[c]) for c in shown),
+                      str(row["runs"]),
                       *(_cell(row, name, style) for name, _, _, style in METRICS))
     # rows that wrap (a narrow terminal) are told apart by lines between them
     table.show_lines = console.measure(table).maximum > console.width
     console.print(table)
+    if lines:
+        console.print("each row's run of its first seed, as one command (--seed for another):",
+                      markup=False, highlight=False)
+        for i, row in enumerate(rows, 1):
+            if row["train"] is not None:
+                console.print(f"{i:>{len(str(len(rows)))}}  {row['train']}", markup=False,
+                              highlight=False, soft_wrap=True)
     return 0

@@ -153,7 +153,8 @@ def no_goal_hint(algorithm: str, episodes: int, cells: int, own_settings: bool) 
 def train(
     algorithm: str = typer.Option("q-learning", "--algorithm", "-a",
                                   help="mc | sarsa | q-learning | expected-sarsa | double-q"),
-    map: str = typer.Option("4x4", "--map", "-m", help="4x4, 8x8, 10x10 or a map file"),
+    map: str = typer.Option("4x4", "--map", "-m",
+                            help="4x4, 8x8, 10x10, a map file, or rows joined by / (SFF/FHF/FFG)"),
     rewards: str = typer.Option("original", help="original | reshaped | GOAL,HOLE,STEP"),
     actions: str = typer.Option("all", help="all | valid"),
     slip: float = typer.Option(0.0, help="probability of sliding sideways (0 = deterministic)"),
@@ -177,6 +178,9 @@ def train(
         None, help="with --max-steps none: cut an episode after this many moves (default "
                    "100000); cut episodes are counted (ratio_cut)"),
     first_visit: bool = typer.Option(True, "--first-visit/--every-visit", help="MC only"),
+    learn_truncated: bool = typer.Option(
+        True, "--learn-truncated/--skip-truncated",
+        help="MC only: learn from episodes cut by the step limit or the cap, or skip them"),
     check_every: int = typer.Option(
         None, "--check-every", show_default=False,
         help="slippery lakes: compute the greedy policy's exact success probability at "
@@ -216,6 +220,9 @@ def train(
     if not first_visit and canonical(algorithm) != "mc":
         raise CLIError("--every-visit: for Monte Carlo only (-a mc); the other learners have "
                        "no visits to count")
+    if not learn_truncated and canonical(algorithm) != "mc":
+        raise CLIError("--skip-truncated: for Monte Carlo only (-a mc); the TD learners "
+                       "bootstrap from a cut episode's last state")
     if episodes is None:
         episodes = default_episodes(map)
     own_settings = any(v is not None for v in (gamma, alpha, epsilon, q_init))
@@ -231,7 +238,8 @@ def train(
             epsilon=defaults["epsilon"] if epsilon is None else epsilon,
             q_init=defaults["q_init"] if q_init is None else q_init, max_steps=limit,
             step_cap=cap, rewards=_rewards_arg(rewards), actions=actions, slip=slip,
-            first_visit=first_visit, check_every=check_every, progress=progress)
+            first_visit=first_visit, learn_truncated=learn_truncated,
+            check_every=check_every, progress=progress)
     summary = result.summary()
     saved = result.save(save) if save is not None else None
     if curves is not None:

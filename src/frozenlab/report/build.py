@@ -37,6 +37,7 @@ from .long_episodes import measure as measure_long_episodes
 from .long_episodes import section as long_episodes_section
 from .plan import plan_figures, sensitivity_figures
 from .reference import ALGORITHMS, LAKES, TARGET_KEYWORDS, is_shipped, resolve_target
+from .reproduce import attach_train_lines
 from .runs import RunReader
 from .sections import Section
 from .source import MemorySource, ResultsSource, StoreSource, open_source
@@ -171,6 +172,7 @@ def _build(dir, out: Path, final: Path, everything: pd.DataFrame, source: Result
                    and is_shipped(goal) else None)
     tables = build_tables(results, calibration=calibration, target=goal)
     blocks, preamble = table_blocks(tables), tables_preamble(tables)
+    attach_train_lines(blocks, results, source, dir)
     every = every_setting(everything, chosen) if chosen else None
     csv = tables.assign(shown=True)
     if every is not None:

@@ -23,6 +23,7 @@ from html import escape
 from .best import BEST_RULE
 from .claim_checks import NO_DATA, NOT_SUPPORTED, PARTLY, SUPPORTED, Claim
 from .every_setting import SORT_SCRIPT, every_setting_html, every_setting_markdown
+from .reproduce import train_lines_html, train_lines_markdown
 from .sections import Section, Table
 from .tables import (
     INSIDE_MARK,
@@ -166,6 +167,7 @@ def render_markdown(*, title: str, intro: list[str], tables, claims: list[Claim]
             out += [_md_row(head), _md_row(["---"] * len(head))]
             out += [_md_row(r) for r in rows]
             out.append("")
+        out += train_lines_markdown(block)
     for section in sections or []:
         out += _md_section(section)
     if every is not None:
@@ -218,6 +220,7 @@ td.text, th.text { text-align: left; }
 td.setting { text-align: left; overflow-wrap: break-word; max-width: 24rem; }
 table.measured td { overflow-wrap: anywhere; max-width: 16rem; }
 .headline { font-size: 1.05rem; }
+pre.train { font-size: .78rem; background: #f5f5f7; padding: .5rem; overflow-x: auto; }
 .legend { font-size: .85rem; color: #555; }
 .legend .inside { color: #1b7f3b; font-weight: bold; }
 .legend .outside { color: #b3261e; font-weight: bold; }
@@ -388,6 +391,7 @@ def render_html(*, title: str, intro: list[str], tables, claims: list[Claim],
         out.append(_main_table(block))
         out.append(_extra_table(block, "readings_cells"))
         out.append(_extra_table(block))
+        out.append(train_lines_html(block))
     for section in measured:
         out += _html_section(section)
 

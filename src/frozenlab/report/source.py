@@ -1,8 +1,9 @@
 """Where the report reads its results from: a small protocol over a study directory.
 
-The report needs four things from a study: the table of finished runs (one row per run: ``run_id``,
+The report needs five things from a study: the table of finished runs (one row per run: ``run_id``,
 ``lake``, ``environment``, ``algorithm``, ``seed``, the hyperparameters and every key of
-``TrainingResult.summary()``), each run's per-episode trace, its final Q table and its model.
+``TrainingResult.summary()``), each run's per-episode trace, its final Q table, its model and
+its config (for the ``frozenlab train`` line that reproduces it).
 :class:`StoreSource` reads them from a results store written by ``frozenlab run``;
 :class:`MemorySource` holds :class:`~frozenlab.TrainingResult` objects in memory (for notebooks and
 tests).
@@ -47,9 +48,11 @@ TRACE_COLUMNS = ("episode", "outcome", "length", "return", "greedy_length", "gre
 
 @runtime_checkable
 class ResultsSource(Protocol):
-    """The four reads the report makes (the contract of ``frozenlab.study.store``)."""
+    """The five reads the report makes (the contract of ``frozenlab.study.store``)."""
 
     def load_results(self, directory) -> pd.DataFrame: ...
+
+    def run_config(self, directory, run_id) -> dict: ...
 
     def load_trace(self, directory, run_id) -> pd.DataFrame: ...
 
@@ -94,6 +97,10 @@ class StoreSource:
 
     def run_model(self, directory, run_id) -> TabularModel:
         return store.run_model(directory, run_id, reader=self.reader)
+
+    def run_config(self, directory, run_id) -> dict:
+        """The run's stored config (``frozenlab.study.store.stored_config``)."""
+        return store.stored_config(directory, run_id, reader=self.reader)
 
 
 def trace_frame(result) -> pd.DataFrame:
@@ -183,6 +190,10 @@ class MemorySource:
 
     def run_model(self, directory, run_id) -> TabularModel:
         return self._run(run_id).model
+
+    def run_config(self, directory, run_id) -> dict:
+        """The run's :attr:`~frozenlab.TrainingResult.config`, ``train()``'s."""
+        return dict(self._run(run_id).config)
 
 
 def open_source(directory, source: ResultsSource | None = None

@@ -27,6 +27,7 @@ from .calibration_file import check_calibration, kept_calibration
 from .columns import is_missing, ordered
 from .reading import reading
 from .reference import ENVIRONMENTS, ROW_LABELS, table_number
+from .reproduce import train_lines_markdown
 from .table_data import (
     CONDITIONAL,
     EXTRA_METRICS,
@@ -393,6 +394,7 @@ def tables_markdown(tables: pd.DataFrame, level: int = 3, *,
             out.append(_md_row(["---"] * len(head)))
             out.extend(_md_row(r) for r in rows)
             out.append("")
+        out.extend(train_lines_markdown(block))
     return "\n".join(out)
 
 

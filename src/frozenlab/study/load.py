@@ -26,7 +26,8 @@ from .reader import StoreReader
 from .records import ARRAY_COLUMNS, ARRAY_DTYPES, COLUMNS, CorruptRun, StoreError, stored_trace
 
 __all__ = ["load_results", "load_run", "load_q", "load_curves", "curves_frame", "has_trace",
-           "load_trace", "trace_frame", "load_arrays", "array_request", "run_model", "IDENTITY"]
+           "load_trace", "trace_frame", "load_arrays", "array_request", "run_model",
+           "stored_config", "IDENTITY"]
 
 
 def load_run(out, rid: str, reader: StoreReader | None = None) -> dict:
@@ -193,6 +194,11 @@ def _stored_config(out, rid: str, reader: StoreReader) -> dict:
     except (CorruptRun, FileNotFoundError, ValueError, OSError) as exc:
         raise StoreError(f"run {rid!r}: its batch file {path.name} is damaged or gone "
                          f"({exc.__class__.__name__}); rerun the study to recompute it") from None
+
+
+def stored_config(out, rid: str, reader: StoreReader | None = None) -> dict:
+    """A run's stored config (with its seed and labels), as its study resolved it."""
+    return _stored_config(out, rid, reader or StoreReader())
 
 
 def run_model(out, rid: str, reader: StoreReader | None = None) -> TabularModel:

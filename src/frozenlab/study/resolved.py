@@ -9,9 +9,11 @@ from dataclasses import dataclass, field
 from ..algorithms import canonical
 from ..defaults import RULE
 from ..maps import LakeMap
+from ..model import REWARD_SCHEMES
+from ..schedules import Schedule, number_label
 from .ids import DEFAULT_SETTING, SETTING, digest, run_id, without_setting
 
-__all__ = ["Study", "train_kwargs", "TRACES", "TARGETS", "STUDY_FORMAT"]
+__all__ = ["Study", "train_kwargs", "train_line", "TRACES", "TARGETS", "STUDY_FORMAT"]
 
 #: What the store keeps of a run's per-episode trace; the first is the default.
 TRACES = ("binned", "full")
@@ -35,6 +37,39 @@ def train_kwargs(config: dict) -> dict:
     kw["alpha"] = dict(kw["alpha"])
     kw["epsilon"] = dict(kw["epsilon"])
     return kw
+
+
+def train_line(config: dict) -> str:
+    """The one ``frozenlab train`` command line that computes the run of ``config`` bit for
+    bit: a resolved run config with its seed (a study's, or a :class:`~frozenlab.TrainingResult`'s
+    ``config``). Every value is written out, none left to a default, so the line gives the
+    same run whatever the defaults become; the map is its :attr:`~frozenlab.LakeMap.spelling`
+    (a built-in name, or its rows joined by ``/``)."""
+    rewards = config["rewards"]
+    if not isinstance(rewards, str):
+        triple = tuple(float(v) for v in rewards)
+        named = [k for k, v in REWARD_SCHEMES.items() if tuple(map(float, v)) == triple]
+        rewards = named[0] if named else ",".join(number_label(v) for v in triple)
+    words = ["frozenlab", "train", "-a", config["algorithm"].replace("_", "-"),
+             f"--map={LakeMap.parse(config['map']).spelling}",
+             f"--episodes={config['episodes']}", f"--seed={config['seed']}",
+             f"--rewards={rewards}", f"--actions={config['actions']}"]
+    if config["slip"]:
+        words.append(f"--slip={number_label(config['slip'])}")
+    words += [f"--gamma={number_label(config['gamma'])}",
+              f"--alpha={Schedule.coerce(config['alpha'], 'alpha').label()}",
+              f"--epsilon={Schedule.coerce(config['epsilon'], 'epsilon').label()}",
+              f"--q-init={number_label(config['q_init'])}"]
+    if config["max_steps"] is None:
+        words += ["--max-steps=none", f"--step-cap={config['step_cap']}"]
+    else:
+        words.append(f"--max-steps={config['max_steps']}")
+    if config["algorithm"] == "mc":
+        words.append("--first-visit" if config["first_visit"] else "--every-visit")
+        words.append("--learn-truncated" if config["learn_truncated"] else "--skip-truncated")
+    if config["slip"] and config["check_every"] is not None:
+        words.append(f"--check-every={config['check_every']}")
+    return " ".join(words)
 
 
 @dataclass(frozen=True)

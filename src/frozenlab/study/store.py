@@ -61,6 +61,7 @@ from .load import (
     load_run,
     load_trace,
     run_model,
+    stored_config,
 )
 from .reader import StoreReader
 from .records import (
@@ -79,7 +80,8 @@ from .records import (
 )
 
 __all__ = ["load_results", "load_trace", "load_q", "load_curves", "load_arrays", "array_request",
-           "load_study", "load_run", "run_model", "has_trace", "curves_frame", "recompute_run",
+           "load_study", "load_run", "run_model", "stored_config", "has_trace", "curves_frame",
+           "recompute_run",
            "recompute_traces", "ResultsStore", "StoreReader", "StoreError", "CorruptRun",
            "make_record", "write_batch", "read_batch", "read_run_ids", "bin_curves", "bin_width",
            "run_config", "COLUMNS", "CURVE_COLUMNS", "CURVE_ARRAYS", "TRACE_ARRAYS",
