@@ -34,9 +34,14 @@ __all__ = [
     "episodes_until_always",
     "first_episode",
     "episodes_to_stable",
+    "episodes_to_plateau",
+    "plateau_share",
+    "falls_change_point",
     "share_reaching_late",
     "STABLE_WINDOW",
     "STABLE_LEVEL",
+    "PLATEAU_WINDOW",
+    "PLATEAU_LEVEL",
     "LATE_SHARE",
     "share_correct_late",
     "paired_difference",
@@ -69,13 +74,23 @@ OPTIMAL_TOLERANCE = 1e-6
 ROUNDING = 1e-12
 #: The middle share of our single runs that :func:`within_runs` asks a number to lie in.
 RUNS_SHARE = 0.95
-#: The behavioural reading of the report's "episode number" (:func:`episodes_to_stable`): the
-#: window of episodes over which the share of reaching is taken, and the share it must keep.
-#: 100 episodes is the smoothing of a training plot read by eye (a window of 100 has a binomial
-#: standard error of at most 5 points); 0.8 lies below the plateau of every report row that
-#: reaches (72-94%) yet well above a policy that still explores (docs/design.md, "Metrics").
+#: The old behavioural reading of the report's "episode number" (:func:`episodes_to_stable`, a
+#: last passage): the window of episodes over which the share of reaching is taken, and the
+#: fixed share it must keep to the end of training. Kept so that stored studies stay right;
+#: the report now reads :func:`episodes_to_plateau` (docs/design.md, "Metrics").
 STABLE_WINDOW = 100
 STABLE_LEVEL = 0.8
+#: The report's "episode number" as the onset of a plateau (:func:`episodes_to_plateau`): the
+#: window W of the moving share of reaching (the smoothing of a training plot read by eye; a
+#: window of 100 has a binomial standard error of at most 5 points), the share q' of the run's
+#: plateau it must reach (90%: the rise time's usual upper mark), and the last episodes the
+#: plateau is taken over: max(10% of training, 500), at most all of it.
+PLATEAU_WINDOW = 100
+PLATEAU_LEVEL = 0.9
+PLATEAU_SHARE = 0.1
+PLATEAU_MIN_EPISODES = 500
+#: Below this plateau a run reads "never": it has learned nothing to reach a plateau of.
+PLATEAU_FLOOR = 0.05
 #: The share of the last episodes of training that :func:`share_reaching_late` reads.
 LATE_SHARE = 0.1
 
@@ -178,6 +193,63 @@ def episodes_to_stable(outcomes: np.ndarray, window: int = STABLE_WINDOW,
     return window + int(short[-1]) + 1
 
 
+def plateau_share(outcomes: np.ndarray) -> float | None:
+    """A run's plateau: the share of reaching over its last max(10% of training, 500) episodes
+    (:data:`PLATEAU_SHARE`, :data:`PLATEAU_MIN_EPISODES`; all of them when training is shorter);
+    None with no episodes."""
+    return _plateau(np.asarray(outcomes).ravel() == GOAL)
+
+
+def _plateau(reached: np.ndarray) -> float | None:
+    if reached.size == 0:
+        return None
+    k = min(reached.size, max(PLATEAU_MIN_EPISODES, math.ceil(PLATEAU_SHARE * reached.size)))
+    return float(np.mean(reached[-k:]))
+
+
+def episodes_to_plateau(outcomes: np.ndarray, window: int = PLATEAU_WINDOW,
+                        level: float = PLATEAU_LEVEL) -> int | None:
+    """The report's "episode number" as the onset of a plateau ("the number of falls
+    stabilizes at about 1500"): the first episode count ``e >= window`` (1-based) at which the
+    share of reaching over episodes ``e - window + 1 .. e`` reaches ``level`` × the run's
+    plateau (:func:`plateau_share`). None (never) when the plateau is below
+    :data:`PLATEAU_FLOOR` (a run that learns nothing) or training has fewer than ``window``
+    episodes. Unlike :func:`episodes_to_stable`, a first passage: training longer does not move
+    it unless it moves the plateau. Raises ``ValueError`` for a window < 1 or a level outside
+    (0, 1]."""
+    if isinstance(window, bool) or not isinstance(window, int | np.integer) or window < 1:
+        raise ValueError(f"window: expected a whole number of episodes >= 1, got {window!r}")
+    if not 0.0 < float(level) <= 1.0:
+        raise ValueError(f"level: expected a share above 0, at most 1, got {level!r}")
+    reached = np.asarray(outcomes).ravel() == GOAL
+    n, window = reached.size, int(window)
+    plateau = _plateau(reached)
+    if n < window or plateau is None or plateau < PLATEAU_FLOOR:
+        return None
+    counts = np.concatenate(([0], np.cumsum(reached, dtype=np.int64)))
+    in_window = counts[window:] - counts[:-window]          # windows ending at episodes W..n
+    need = float(level) * plateau * window - ROUNDING * window
+    hits = np.flatnonzero(in_window >= need)
+    return window + int(hits[0]) if hits.size else None
+
+
+def falls_change_point(outcomes: np.ndarray) -> int | None:
+    """The single change point of the cumulative-falls curve: the episode k (1-based) where the
+    curve lies farthest above its chord from (0, 0) to (n, falls), the kink a reader sees when
+    falls become rare; the maximum-likelihood change point of a shift in the falling rate
+    (CUSUM). None with no falls, or when the curve never rises above its chord (no fall rate
+    that drops)."""
+    fell = np.asarray(outcomes).ravel() == FAIL
+    n = fell.size
+    if n == 0 or not fell.any():
+        return None
+    cum = np.cumsum(fell, dtype=np.float64)
+    k = np.arange(1, n + 1, dtype=np.float64)
+    gap = cum - k * (cum[-1] / n)
+    best = int(np.argmax(gap))
+    return best + 1 if gap[best] > 0 else None
+
+
 def share_reaching_late(outcomes: np.ndarray, share: float = LATE_SHARE) -> float | None:
     """The share of reaching over the last ``share`` of training's episodes (at least one
     episode; None with none): what the behaviour policy does once ε has decayed, beside the
@@ -207,7 +279,8 @@ def share_correct_late(ok: np.ndarray) -> float | None:
 #: report's tables and ``frozenlab results`` both read them so.
 CONDITIONAL = {"episodes_to_correct": "found_correct", "final_path_length": "found_correct",
                "episodes_to_optimal": "found_optimal", "first_success": None,
-               "episodes_to_stable": None, "first_correct": None}
+               "episodes_to_stable": None, "episodes_to_plateau": None,
+               "falls_change_point": None, "first_correct": None}
 
 #: Decimals a percentage of the optimum keeps: the policy's own solve and the optimum's differ
 #: in about the 12th digit when the policy is optimal, and 100.00000000286694 is meant as 100.

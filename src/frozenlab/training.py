@@ -381,6 +381,11 @@ class TrainingResult:
         out["episodes_to_stable"] = metrics.episodes_to_stable(self.outcomes)
         out["stable_window"] = metrics.STABLE_WINDOW
         out["stable_level"] = metrics.STABLE_LEVEL
+        out["episodes_to_plateau"] = metrics.episodes_to_plateau(self.outcomes)
+        out["plateau"] = metrics.plateau_share(self.outcomes)
+        out["plateau_window"] = metrics.PLATEAU_WINDOW
+        out["plateau_level"] = metrics.PLATEAU_LEVEL
+        out["falls_change_point"] = metrics.falls_change_point(self.outcomes)
         out["ratio_reaching_late"] = metrics.share_reaching_late(self.outcomes)
         out["correct_late"] = metrics.share_correct_late(ok)
         out["episodes_to_optimal"] = metrics.episodes_until_always(metrics.greedy_optimal(
