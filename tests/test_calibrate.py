@@ -68,7 +68,7 @@ def own_row(seeds: pd.DataFrame) -> list:
     row: list = []
     falling = seeds["ratio_falling"].to_numpy(float) + seeds["ratio_cut"].to_numpy(float)
     for x in (seeds["ratio_reaching"].to_numpy(float), falling,
-              seeds["episodes_to_stable"].to_numpy(float),
+              seeds["episodes_to_plateau"].to_numpy(float),
               seeds["final_path_length"].to_numpy(float)):
         med = float(np.median(np.where(np.isnan(x), np.inf, x)))
         row.append(None if math.isinf(med) else med)
@@ -85,12 +85,12 @@ def own_target(results: pd.DataFrame, setting: str) -> dict:
 
 def by_hand_score(results: pd.DataFrame, target: Target, alg: str, setting: str) -> float:
     """A setting's score computed from the results with metrics.runs_score, one number at a
-    time: reaching, episode number (episodes_to_stable) and episode length per environment."""
+    time: reaching, episode number (episodes_to_plateau) and episode length per environment."""
     total = 0.0
     rows = results[(results["algorithm"] == alg) & (results["setting"] == setting)]
     for env, goal in target.tables[alg]["4x4"].items():
         seeds = rows[rows["environment"] == env]
-        for key in ("ratio_reaching", "episodes_to_stable", "final_path_length"):
+        for key in ("ratio_reaching", "episodes_to_plateau", "final_path_length"):
             total += runs_score(goal[key], seeds[key].to_numpy(float))
     return total
 
@@ -107,7 +107,7 @@ def test_the_grid_has_three_settings_per_algorithm(results):
     assert set(results["environment"]) == set(ENVIRONMENTS)
     for alg in ALGORITHMS:
         assert results[results["algorithm"] == alg]["setting"].nunique() == 3
-    for key in ("ratio_reaching", "ratio_falling", "ratio_cut", "episodes_to_stable",
+    for key in ("ratio_reaching", "ratio_falling", "ratio_cut", "episodes_to_plateau",
                 "final_path_length", "found_correct"):
         assert key in results.columns
 
@@ -157,7 +157,7 @@ def test_the_default_target_is_the_reports_tables(grid, capsys):
     assert "of 36 target numbers within the middle 95% of the chosen settings' single runs" \
         in out
     assert shipped_target().tables["mc"]["4x4"]["original"] == {
-        "ratio_reaching": 0.856, "ratio_falling": 0.144, "episodes_to_stable": 1500.0,
+        "ratio_reaching": 0.856, "ratio_falling": 0.144, "episodes_to_plateau": 1500.0,
         "final_path_length": 6.0}
 
 
@@ -198,7 +198,7 @@ def frame(rows: list[dict]) -> pd.DataFrame:
 def run_row(env, setting, seed, reach, episodes, length=6.0, alg="sarsa", lake="4x4", cut=0.0):
     return {"lake": lake, "environment": env, "algorithm": alg, "setting": setting,
             "seed": seed, "ratio_reaching": reach, "ratio_falling": 1 - reach - cut,
-            "ratio_cut": cut, "episodes_to_stable": episodes, "final_path_length": length,
+            "ratio_cut": cut, "episodes_to_plateau": episodes, "final_path_length": length,
             "shortest_path_length": 6}
 
 

@@ -25,7 +25,7 @@ def rows(setting: str, reach, episodes, envs=ENVS, seeds=8):
             e = episodes[env][k] if isinstance(episodes, dict) else episodes[k]
             out.append({"lake": "4x4", "environment": env, "algorithm": "sarsa",
                         "setting": setting, "seed": k, "ratio_reaching": r,
-                        "ratio_falling": 1 - r, "ratio_cut": 0.0, "episodes_to_stable": e,
+                        "ratio_falling": 1 - r, "ratio_cut": 0.0, "episodes_to_plateau": e,
                         "final_path_length": 6.0, "shortest_path_length": 6})
     return out
 

@@ -114,3 +114,39 @@ def test_the_summary_records_the_reading_and_its_parameters():
     assert s["falls_change_point"] == metrics.falls_change_point(run.outcomes)
     assert s["episodes_to_stable"] == metrics.episodes_to_stable(run.outcomes)
 
+
+def test_a_directory_stored_before_the_plateau_reads_it_from_its_full_traces(tmp_path):
+    """Runs whose stored summaries lack the plateau keys (a directory written before them)
+    get them from their stored outcomes when the study kept full traces; runs kept as binned
+    curves have none to read them from, and the report's tables compare the report's episode
+    number with the old reading there, so labelled."""
+    from frozenlab.report.table_data import build_tables
+    from frozenlab.study.config import parse_study
+    from frozenlab.study.load import PLATEAU_KEYS
+    from frozenlab.study.runner import run_study
+    from frozenlab.study.store import RUNS, load_results, read_batch, write_batch
+
+    text = ('target = "report"\nseeds = 3\nalgorithms = ["q_learning"]\n[[lakes]]\n'
+            'map = "4x4"\nepisodes = 700\n')
+    fresh = {}
+    for traces in ("full", "binned"):
+        out = tmp_path / traces
+        run_study(parse_study(f'traces = "{traces}"\n' + text), out, workers=1, progress=False)
+        fresh[traces] = load_results(out)
+        for path in sorted((out / RUNS).glob("*.parquet")):  # as written before the plateau
+            records = read_batch(path)
+            for r in records:
+                r["summary"] = {k: v for k, v in r["summary"].items() if k not in PLATEAU_KEYS}
+            path.unlink()
+            write_batch(out, records)
+    full, binned = load_results(tmp_path / "full"), load_results(tmp_path / "binned")
+    for key in PLATEAU_KEYS:
+        assert full[key].tolist() == fresh["full"][key].tolist(), key
+    assert binned["episodes_to_plateau"].isna().all()
+    tables = build_tables(binned)
+    compared = tables[tables["report"].notna() & tables["metric"].str.startswith("episodes")]
+    assert set(compared["metric"]) == {"episodes_to_stable"}
+    assert compared["label"].str.contains("old reading").all()
+    tables = build_tables(full)
+    compared = tables[tables["report"].notna() & tables["metric"].str.startswith("episodes")]
+    assert set(compared["metric"]) == {"episodes_to_plateau"}

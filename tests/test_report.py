@@ -89,7 +89,7 @@ def test_reference_numbers_are_exactly_the_json():
     shipped = json.loads(resources.files("frozenlab").joinpath("data/report_tables.json")
                          .read_text("utf-8"))
     assert load_reference() == shipped
-    names = {"ratio_reaching": 0, "ratio_falling": 1, "episodes_to_stable": 2,
+    names = {"ratio_reaching": 0, "ratio_falling": 1, "episodes_to_plateau": 2,
              "final_path_length": 3}
     for algorithm in ALGORITHMS:
         for lake in LAKES:
@@ -103,8 +103,8 @@ def test_reference_numbers_are_exactly_the_json():
                         assert cell[key] == raw[i]
     # a few read off the report's text by hand
     assert reference_cell("mc", "10x10", "reshaped")["ratio_reaching"] == 0.83518
-    assert reference_cell("q_learning", "4x4", "valid")["episodes_to_stable"] == 900
-    assert math.isnan(reference_cell("mc", "10x10", "original")["episodes_to_stable"])
+    assert reference_cell("q_learning", "4x4", "valid")["episodes_to_plateau"] == 900
+    assert math.isnan(reference_cell("mc", "10x10", "original")["episodes_to_plateau"])
     assert [table_number(a, lk) for a in ALGORITHMS for lk in LAKES] == [1, 2, 3, 4, 5, 6]
 
 
@@ -161,14 +161,14 @@ def test_tables_are_the_means_recomputed_with_numpy(built, results):
         else:
             assert math.isnan(cell.loc["episodes_to_correct", "mean"])
         # the report's numbers, each on the one row it is compared with: its falling on
-        # falling + cut where a run of the table was cut, its episode number on the stable
+        # falling + cut where a run of the table was cut, its episode number on the plateau
         # reading (not gated: every seed that had one)
         ref = reference_cell(algorithm, lake, env)
         table = results[(results["algorithm"] == algorithm) & (results["lake"] == lake)]
         cut = bool((table["ratio_cut"] > 0).any())
         falling = "ratio_falling_cut" if cut else "ratio_falling"
         for metric, key in (("ratio_reaching", "ratio_reaching"), (falling, "ratio_falling"),
-                            ("episodes_to_stable", "episodes_to_stable"),
+                            ("episodes_to_plateau", "episodes_to_plateau"),
                             ("final_path_length", "final_path_length")):
             a, b = cell.loc[metric, "report"], ref[key]
             assert (math.isnan(a) and math.isnan(b)) or a == b
@@ -176,10 +176,10 @@ def test_tables_are_the_means_recomputed_with_numpy(built, results):
         assert math.isnan(cell.loc[other, "report"]) and cell.loc[other, "report_trivial"] is None
         both = (rows["ratio_falling"] + rows["ratio_cut"]).to_numpy(dtype=float)
         assert cell.loc["ratio_falling_cut", "mean"] == pytest.approx(both.mean(), abs=1e-12)
-        stable = rows["episodes_to_stable"].to_numpy(dtype=float)
-        assert cell.loc["episodes_to_stable", "n"] == np.isfinite(stable).sum()
-        if np.isfinite(stable).any():
-            assert cell.loc["episodes_to_stable", "mean"] == pytest.approx(np.nanmean(stable))
+        onset = rows["episodes_to_plateau"].to_numpy(dtype=float)
+        assert cell.loc["episodes_to_plateau", "n"] == np.isfinite(onset).sum()
+        if np.isfinite(onset).any():
+            assert cell.loc["episodes_to_plateau", "mean"] == pytest.approx(np.nanmean(onset))
 
 
 def test_one_cell_by_hand(results):
@@ -209,7 +209,7 @@ def test_tables_csv_and_markdown(built):
     for label in ("reshape reward", "valid action", "ratio of reaching (ours)", "(report)",
                   "ratio of cut episodes", "first success",
                   "final success probability", "seeds with a correct policy",
-                  "episodes to stable reaching (W=100, q=0.8) (ours)",
+                  "episodes to the plateau (W=100, q′=0.9) (ours)",
                   "first correct greedy policy", "correct to the end"):
         assert label in text
     # left out of the printed tables (they fit a window), kept in tables.csv

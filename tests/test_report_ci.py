@@ -31,7 +31,7 @@ from frozenlab.report.tables import (
 from independent import numpy_interval
 
 NAN = math.nan
-MAIN = ("ratio_reaching", "ratio_falling", "episodes_to_stable", "final_path_length")
+MAIN = ("ratio_reaching", "ratio_falling", "episodes_to_plateau", "final_path_length")
 SHORTEST = {"4x4": 6, "10x10": 18}
 
 
@@ -54,8 +54,9 @@ def runs(algorithm="sarsa", lake="4x4", environment="original", *, reach, fall=N
                "seed": start + i, "episodes": 1000, "ratio_reaching": reach[i],
                "ratio_falling": fall[i], "episodes_to_correct": episodes[i],
                "final_path_length": length[i], "found_correct": bool(found[i]),
-               "episodes_to_stable": episodes[i], "first_correct": episodes[i] / 10,
-               "stable_window": 100, "stable_level": 0.8,
+               "episodes_to_plateau": episodes[i], "first_correct": episodes[i] / 10,
+               "stable_window": 100, "stable_level": 0.8, "plateau_window": 100,
+               "plateau_level": 0.9,
                "shortest_path_length": SHORTEST.get(lake, 6)}
         if setting is not None:
             row["setting"] = setting
@@ -132,7 +133,7 @@ def test_clear_cut_cells():
     assert list(tables.columns) == list(TABLE_COLUMNS_OUT)
     assert cell(tables, "ratio_reaching")["report_within_ci"] is True
     assert cell(tables, "ratio_falling")["report_within_ci"] is False   # 0.072 vs 0.5
-    assert cell(tables, "episodes_to_stable")["report_within_ci"] is True
+    assert cell(tables, "episodes_to_plateau")["report_within_ci"] is True
     assert cell(tables, "final_path_length")["report_within_ci"] is False  # 6 vs 8
     for metric in ("ratio_timeout", "first_success", "episodes_to_optimal", "first_correct",
                    "episodes_to_correct", "ratio_falling_cut",
@@ -154,7 +155,7 @@ def test_marks_against_numpy_bootstrap():
         reach = np.clip(ref["ratio_reaching"] + gen.normal(gen.uniform(-0.05, 0.05), spread, n),
                         0, 1)
         fall = np.clip(1 - reach + gen.normal(0, 0.01, n), 0, 1)
-        episodes = np.round(ref["episodes_to_stable"] * gen.lognormal(0, 0.4, n))
+        episodes = np.round(ref["episodes_to_plateau"] * gen.lognormal(0, 0.4, n))
         found = gen.random(n) < 0.8
         found[0] = True
         length = gen.integers(18, 21, n).astype(float)
@@ -164,7 +165,7 @@ def test_marks_against_numpy_bootstrap():
             length=[float(v) if f else NAN for v, f in zip(length, found, strict=True)]))
         tables = build_tables(results)
         for metric, x in (("ratio_reaching", reach), ("ratio_falling", fall),
-                          ("episodes_to_stable", np.where(found, episodes, NAN)),
+                          ("episodes_to_plateau", np.where(found, episodes, NAN)),
                           ("final_path_length", np.where(found, length, NAN))):
             lo, hi = numpy_interval(x)
             row = cell(tables, metric, "q_learning", "10x10", "original")
@@ -190,7 +191,7 @@ def test_episode_columns_only_over_seeds_that_found_a_correct_policy():
         assert row["low"] == row["high"] == row["mean"]
     assert cell(tables, "final_path_length")["report_within_ci"] is True
     assert cell(tables, "episodes_to_correct")["report_within_ci"] is None  # shown beside
-    stable = cell(tables, "episodes_to_stable")
+    stable = cell(tables, "episodes_to_plateau")
     assert (stable["n"], stable["of"]) == (6, 6)
     assert stable["mean"] == pytest.approx((4 * 1000 + 2 * 5) / 6)
 
@@ -207,7 +208,7 @@ def test_the_reports_never():
             length=[18.0 if f else NAN for f in found]))
         tables = build_tables(results)
         rows = [cell(tables, m, "mc", "10x10", "original")
-                for m in ("episodes_to_stable", "final_path_length")]
+                for m in ("episodes_to_plateau", "final_path_length")]
         assert all(r["report_never"] is True or r["report_never"] == True for r in rows)  # noqa: E712
         assert all(math.isnan(r["report"]) for r in rows)
         return rows[0]["report_within_ci"], rows[1]["report_within_ci"]
@@ -253,9 +254,9 @@ def test_tables_and_calibrate_agree():
             for env in ENVIRONMENTS:
                 ref = reference_cell(algorithm, lake, env)
                 n = 8
-                found = gen.random(n) < (0.1 if math.isnan(ref["episodes_to_stable"]) else 0.8)
-                base = 1000.0 if math.isnan(ref["episodes_to_stable"]) else \
-                    ref["episodes_to_stable"]
+                found = gen.random(n) < (0.1 if math.isnan(ref["episodes_to_plateau"]) else 0.8)
+                base = 1000.0 if math.isnan(ref["episodes_to_plateau"]) else \
+                    ref["episodes_to_plateau"]
                 reach = np.clip(ref["ratio_reaching"] + gen.normal(0, 0.03, n), 0, 1)
                 rows += runs(algorithm, lake, env, reach=reach.tolist(),
                              fall=np.clip(1 - reach + gen.normal(0, 0.02, n), 0, 1).tolist(),
@@ -290,7 +291,7 @@ def full_study(seeds: int = 3) -> pd.DataFrame:
                 fall = ref["ratio_falling"] + (0.2 if lake == "4x4" else 0.0)
                 rows += runs(algorithm, lake, env, reach=[ref["ratio_reaching"]] * seeds,
                              fall=[fall] * seeds,
-                             episodes=[ref["episodes_to_stable"]] * seeds,
+                             episodes=[ref["episodes_to_plateau"]] * seeds,
                              length=[ref["final_path_length"]] * seeds)
     return pd.DataFrame(rows)
 
@@ -515,14 +516,14 @@ def test_within_runs_against_numpy_percentiles():
     assert not cell.loc["ratio_reaching", "report_within_ci"]
     finite = [e for e in episodes if not math.isnan(e)]
     lo, hi = np.percentile(finite, [2.5, 97.5])
-    assert lo <= 1000 <= hi and cell.loc["episodes_to_stable", "report_within_runs"]
+    assert lo <= 1000 <= hi and cell.loc["episodes_to_plateau", "report_within_runs"]
     # the report's never (MC 10x10 original): one of our 8 seeds never found one either
     mc = build_tables(pd.DataFrame(runs("mc", "10x10", "original", reach=[0.0] * 8,
                                         episodes=episodes))).set_index("metric")
-    assert mc.loc["episodes_to_stable", "report_never"]
-    assert mc.loc["episodes_to_stable", "report_within_runs"]
+    assert mc.loc["episodes_to_plateau", "report_never"]
+    assert mc.loc["episodes_to_plateau", "report_within_runs"]
     every = build_tables(pd.DataFrame(runs("mc", "10x10", "original", reach=[0.0] * 8,
                                            episodes=finite + [700]))).set_index("metric")
-    assert every.loc["episodes_to_stable", "report_within_runs"] is False
+    assert every.loc["episodes_to_plateau", "report_within_runs"] is False
     # the other metrics have no report number, so no mark
     assert cell.loc["first_success", "report_within_runs"] is None

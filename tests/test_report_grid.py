@@ -134,7 +134,7 @@ def test_every_setting_is_in_the_report_and_in_tables_csv(built):
     csv = pd.read_csv(build.tables_csv)
     others = csv[~csv["shown"]]
     assert set(others["metric"]) == {"found_correct", "ratio_reaching", "ratio_falling",
-                                     "ratio_timeout", "episodes_to_stable",
+                                     "ratio_timeout", "episodes_to_plateau",
                                      "episodes_to_correct", "final_path_length"}
     assert len(others) == (2 * 3 * 3 * 4 - 2 * 3 * 3) * 7 and others["report"].isna().all()
     shown = {(r.lake, r.algorithm, r.setting) for r in csv[csv["shown"]].itertuples()}

@@ -5,7 +5,7 @@
   moves; a start with a leak of ε/2 a move), and on the 4x4 lake against a simulation of the
   same ε-greedy policy in NumPy.
 - The stable reading's sensitivity (``report.stable``): every cell is
-  ``metrics.episodes_to_stable`` of constructed traces, medians and nevers counted by hand.
+  ``metrics.episodes_to_plateau`` of constructed traces, medians and nevers counted by hand.
 - The fitting's checks (``report.fitting``): every number of a constructed calibration dict
   appears in the section's text; no section without a file; a wrong format is one line.
 """
@@ -18,7 +18,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from frozenlab.metrics import episodes_to_stable
+from frozenlab.metrics import episodes_to_plateau
 from frozenlab.model import CONTINUE, FAIL, GOAL, TabularModel
 from frozenlab.report import fitting, long_episodes, stable
 
@@ -146,7 +146,7 @@ def _trace(pattern: str) -> np.ndarray:
     return np.array([{"g": GOAL, "h": FAIL, "c": CONTINUE}[ch] for ch in pattern], np.int8)
 
 
-def test_the_sensitivity_table_is_episodes_to_stable_per_seed():
+def test_the_sensitivity_table_is_episodes_to_plateau_per_seed():
     rng = np.random.default_rng(0)
     runs, outcomes = [], {}
     for algorithm in ("mc", "q_learning"):
@@ -161,8 +161,8 @@ def test_the_sensitivity_table_is_episodes_to_stable_per_seed():
     table = stable.sensitivity(results, outcomes)
     assert len(table) == 2 * len(stable.WINDOWS) * len(stable.LEVELS)
     for row in table.to_dict("records"):
-        values = [episodes_to_stable(outcomes[f"{row['algorithm']}-{s}"], row["window"],
-                                     row["level"]) for s in range(3)]
+        values = [episodes_to_plateau(outcomes[f"{row['algorithm']}-{s}"], row["window"],
+                                      row["level"]) for s in range(3)]
         reached = [v for v in values if v is not None]
         assert row["never"] == 3 - len(reached)
         if reached:
@@ -174,16 +174,18 @@ def test_the_sensitivity_table_is_episodes_to_stable_per_seed():
 
 
 def test_a_trace_worked_out_by_hand():
-    # 50 holes, then goals only: the window of 50 ending at episode i holds i - 50 goals, so
-    # it reaches a share q from i = 50 + 50 q on (episode 85 for q 0.7, 90 for 0.8, 95 for 0.9)
-    t = _trace("h" * 50 + "g" * 250)
+    # 50 holes, then 950 goals: the plateau (the last 500 episodes) is 1; the window of 50
+    # ending at episode i holds i - 50 goals, so it reaches q' × 50 from i = 50 + ceil(50 q')
+    # on (episode 90 for q' 0.8, 95 for 0.9, 98 for 0.95); the falls bend at episode 50
+    t = _trace("h" * 50 + "g" * 950)
     results = pd.DataFrame([{"run_id": "a", "lake": "4x4", "algorithm": "sarsa",
                              "environment": "valid", "seed": 0}])
-    table = stable.sensitivity(results, {"a": t}, windows=(50,), levels=(0.7, 0.8, 0.9))
-    assert list(table["median"]) == [85.0, 90.0, 95.0]
+    table = stable.sensitivity(results, {"a": t}, windows=(50,), levels=(0.8, 0.9, 0.95))
+    assert list(table["median"]) == [90.0, 95.0, 98.0]
     assert list(table["never"]) == [0, 0, 0]
+    assert list(table["change_point"]) == [50.0] * 3
     section = stable.section(table)
-    assert section is not None and "85" in section.text() and "95" in section.text()
+    assert section is not None and "90" in section.text() and "98" in section.text()
 
 
 def test_no_stored_outcomes_no_section():

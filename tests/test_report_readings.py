@@ -283,11 +283,13 @@ def test_reading_on_constructed_tables():
         "report's 92.5%).")
     assert sentences[1] == (
         "The report's 6 episode numbers, read off its training plots, are compared with "
-        "episodes to stable reaching (W=100, q=0.8): 2 of 6 lie within our single runs.")
+        "episodes to stable reaching (old reading, W=100, q=0.8): 2 of 6 lie within our single "
+        "runs.")
     # stable / first: SARSA 300/100 = 3, Q 1000/50 = 20; end / first: 1200/100 = 12 to 30
     assert sentences[2] == (
         "The readings differ on the same runs: in the 6 rows where our seeds have all three, "
-        "the mean episodes to stable reaching is 3.0 to 20.0 times the mean first correct "
+        "the mean episodes to stable reaching (old reading, W=100, q=0.8) is 3.0 to 20.0 times "
+        "the mean first correct "
         "greedy policy, and the mean correct to the end 12.0 to 30.0 times it.")
     # between first correct and correct to the end: all but SARSA valid (1250 > 1200)
     assert sentences[3] == (

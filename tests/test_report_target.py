@@ -102,7 +102,7 @@ def test_the_report_as_target_and_a_target_file(study, tmp_path):
     got = t[(t["algorithm"] == "q_learning") & (t["environment"] == "original")].set_index(
         "metric")
     assert got.loc["ratio_reaching", "report"] == 0.25
-    assert bool(got.loc["episodes_to_stable", "report_never"])
+    assert bool(got.loc["episodes_to_plateau", "report_never"])
     assert t[t["environment"] == "valid"]["report"].isna().all()  # the file has no valid row
     text = mine.markdown.read_text()
     assert "my published table" in text and "beside the target's number" in text

@@ -22,9 +22,9 @@ setting, never against a mean:
 - ratio of falling: our per-seed ``ratio_falling + ratio_cut``: the report's episodes end only
   at the goal or in a hole, so its falling is everything that did not reach; ours may be cut
   by the safety cap, and a cut episode did not reach either;
-- episode number: our per-seed ``episodes_to_stable``, the report's own reading (of its
-  training plots: the episode after which the share of reaching stays high;
-  :func:`frozenlab.metrics.episodes_to_stable`), never where a seed has none;
+- episode number: our per-seed ``episodes_to_plateau``, the report's own reading (of its
+  training plots: the onset of the plateau of reaching;
+  :func:`frozenlab.metrics.episodes_to_plateau`), never where a seed has none;
 - episode length: our per-seed ``final_path_length``, never where the final greedy policy
   does not reach the goal.
 
@@ -50,6 +50,7 @@ import numpy as np
 
 from .calibration_target import (
     COLUMNS,
+    EPISODE_NUMBER,
     TARGET_COLUMNS,
     Row,
     Target,
@@ -87,10 +88,10 @@ __all__ = [
 ]
 
 LABELS = {"ratio_reaching": "ratio of reaching", "ratio_falling": "ratio of falling (+ cut)",
-          "episodes_to_stable": "episode number", "final_path_length": "episode length"}
+          EPISODE_NUMBER: "episode number", "final_path_length": "episode length"}
 
 #: The target numbers the score sums (per environment); falling is reaching's complement.
-FIT_COLUMNS = ("ratio_reaching", "episodes_to_stable", "final_path_length")
+FIT_COLUMNS = ("ratio_reaching", EPISODE_NUMBER, "final_path_length")
 
 #: What a grid keeps per setting, environment and seed: the target's columns and the cut share.
 VALUE_KEYS = (*COLUMNS, "ratio_cut")
@@ -99,7 +100,7 @@ VALUE_KEYS = (*COLUMNS, "ratio_cut")
 SCORE: dict[str, Any] = {
     "definition": (
         "sum over the environments of the lake in both study and target of runs_score(target, "
-        "our seeds) for the ratio of reaching, the episode number (our episodes_to_stable) and "
+        "our seeds) for the ratio of reaching, the episode number (our episodes_to_plateau) and "
         "the episode length (our final_path_length): |2p - 1| for the target's mid-rank "
         "percentile p among our single runs, 0 at their median, 1 beyond them all; never ranks "
         "above every number. Falling (ours: falling + cut) is reaching's complement and is not "
@@ -430,7 +431,7 @@ def _fmt(key: str, x: float | None, exact: bool = False) -> str:
         return f"{round(100 * x, 4):g}%" if exact else f"{100 * x:.1f}%"
     if exact:
         return f"{x:g}"
-    return f"{x:.0f}" if key == "episodes_to_stable" else f"{x:g}"
+    return f"{x:.0f}" if key == EPISODE_NUMBER else f"{x:g}"
 
 
 def _ours(key: str, e: dict[str, Any]) -> str:

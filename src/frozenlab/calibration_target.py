@@ -8,8 +8,8 @@ A JSON object with the schema of the shipped ``frozenlab/data/report_tables.json
         [ratio_reaching, ratio_falling, episode_number, episode_length]}}}}
 
 ``ratio_reaching`` and ``ratio_falling`` are shares in [0, 1]; ``episode_number`` (read as
-:func:`frozenlab.metrics.episodes_to_stable`, the report's own reading of its plots: episodes
-until the share of reaching holds, >= 1) and ``episode_length`` (moves of the final greedy
+:func:`frozenlab.metrics.episodes_to_plateau`, the report's own reading of its plots: the
+onset of the plateau of reaching, >= 1) and ``episode_length`` (moves of the final greedy
 path, >= 0) are numbers or ``null``, meaning never (no correct policy, no path). Other
 top-level keys (``source``, ``columns``, ``notes``, ``claims``) are optional; ``columns``, if
 given, must be those four names in that order. Algorithm names may be aliases
@@ -30,13 +30,16 @@ from typing import Any, NoReturn
 
 from .algorithms import canonical
 
-__all__ = ["COLUMNS", "TARGET_COLUMNS", "SHIPPED", "TargetError", "Row", "Target",
+__all__ = ["COLUMNS", "EPISODE_NUMBER", "TARGET_COLUMNS", "SHIPPED", "TargetError", "Row", "Target",
            "parse_target", "shipped_target", "read_target"]
 
 #: The four numbers of a row, as the summary keys they are compared with, in the target's
 #: column order (the report's falling is compared with our falling + cut, see
 #: :mod:`frozenlab.calibrate`).
-COLUMNS = ("ratio_reaching", "ratio_falling", "episodes_to_stable", "final_path_length")
+COLUMNS = ("ratio_reaching", "ratio_falling", "episodes_to_plateau", "final_path_length")
+#: The summary key the report's "episode number" is compared with: the onset of the plateau
+#: of reaching (:func:`frozenlab.metrics.episodes_to_plateau`).
+EPISODE_NUMBER = COLUMNS[2]
 #: The same four as the target file names them (``columns`` of report_tables.json).
 TARGET_COLUMNS = ("ratio_reaching", "ratio_falling", "episode_number", "episode_length")
 

@@ -73,7 +73,7 @@ def calibrate(
     Each target number is placed among our seeds' values of a setting: its score is |2p - 1|
     for its mid-rank percentile p, 0 at our median, 1 beyond every seed (the report's never
     ranks above every number). A setting's score sums, over the environments, the ratio of
-    reaching, the episode number (our episodes_to_stable) and the episode length; the report's
+    reaching, the episode number (our episodes_to_plateau) and the episode length; the report's
     falling is compared with our falling + cut. Compatible: at most 1% of episodes cut at a cap
     of 10^4 (--check-protocol trains candidates at that cap; without it, at most 1% at the
     sweep's own cap). See frozenlab.calibrate, frozenlab.calibration_protocol and

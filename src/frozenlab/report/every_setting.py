@@ -26,10 +26,10 @@ __all__ = ["SETTING_METRICS", "every_setting", "setting_rows", "every_setting_ma
            "every_setting_html", "SORT_SCRIPT"]
 
 #: The numbers of each setting: seeds with a correct policy, then the report's columns
-#: (reaching, falling, the episode number as episodes to stable reaching, the path length) and
+#: (reaching, falling, the episode number as the episodes to the plateau, the path length) and
 #: the episodes to a correct policy; cut episodes where the study cuts any.
 SETTING_METRICS = ("found_correct", "ratio_reaching", "ratio_falling", "ratio_timeout",
-                   "episodes_to_stable", "episodes_to_correct", "final_path_length")
+                   "episodes_to_plateau", "episodes_to_correct", "final_path_length")
 
 
 def every_setting(results: pd.DataFrame, shown: dict[tuple[str, str], str] | None = None

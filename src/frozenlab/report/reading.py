@@ -17,7 +17,7 @@ from ..algorithms import LABELS
 from .calibration_file import kept_calibration, not_comparable
 from .columns import ordered
 from .reference import ALGORITHMS, ENVIRONMENTS, LAKES, ROW_LABELS
-from .table_data import RATIOS, READINGS, parse_value_counts, within_value
+from .table_data import OLD_READING, RATIOS, READINGS, parse_value_counts, within_value
 
 __all__ = ["NEAR_POINTS", "FAR_POINTS", "reading"]
 
@@ -72,9 +72,9 @@ def _ratio_sentence(targets: list[dict]) -> str:
 
 
 def _readings_sentences(tables: pd.DataFrame, targets: list[dict]) -> list[str]:
-    """The report's episode numbers against the stable reading, and the three readings of the
-    same runs against each other (ratios of the row means)."""
-    numbers = [r for r in targets if r["metric"] == READINGS[0]]
+    """The report's episode numbers against the plateau reading, and the readings of the same
+    runs against each other (ratios of the row means)."""
+    numbers = [r for r in targets if r["metric"] in (READINGS[0], OLD_READING)]
     if not numbers:
         return []
     label = numbers[0]["label"]
@@ -90,20 +90,22 @@ def _readings_sentences(tables: pd.DataFrame, targets: list[dict]) -> list[str]:
     means: dict[tuple, dict[str, float]] = {}
     for r in tables[tables["metric"].isin(READINGS)].to_dict("records"):
         means.setdefault((r["table"], r["environment"]), {})[r["metric"]] = float(r["mean"])
-    rows = [[m.get(k, math.nan) for k in READINGS] for m in means.values()]
-    stable, first, end = np.array(rows, dtype=float).reshape(-1, 3).T
-    ok = np.isfinite(stable) & np.isfinite(first) & np.isfinite(end) & (first > 0)
+    episode = numbers[0]["metric"]
+    keys = (episode, "first_correct", "episodes_to_correct")
+    rows = [[m.get(k, math.nan) for k in keys] for m in means.values()]
+    onset, first, end = np.array(rows, dtype=float).reshape(-1, 3).T
+    ok = np.isfinite(onset) & np.isfinite(first) & np.isfinite(end) & (first > 0)
     if ok.any():
-        a, b = stable[ok] / first[ok], end[ok] / first[ok]
+        a, b = onset[ok] / first[ok], end[ok] / first[ok]
         out.append(f"The readings differ on the same runs: in the {int(ok.sum())} rows where "
-                   "our seeds have all three, the mean episodes to stable reaching is "
-                   f"{a.min():.1f} to {a.max():.1f} times the mean first correct greedy policy, "
-                   f"and the mean correct to the end {b.min():.1f} to {b.max():.1f} times it.")
+                   f"our seeds have all three, the mean {label} is {a.min():.1f} to "
+                   f"{a.max():.1f} times the mean first correct greedy policy, and the mean "
+                   f"correct to the end {b.min():.1f} to {b.max():.1f} times it.")
     spans = [(means.get((r["table"], r["environment"]), {}), float(r["report"]))
              for r in numbers if math.isfinite(float(r["report"]))]
-    spans = [(m[READINGS[1]], m[READINGS[2]], v) for m, v in spans
-             if math.isfinite(m.get(READINGS[1], math.nan))
-             and math.isfinite(m.get(READINGS[2], math.nan))]
+    spans = [(m[keys[1]], m[keys[2]], v) for m, v in spans
+             if math.isfinite(m.get(keys[1], math.nan))
+             and math.isfinite(m.get(keys[2], math.nan))]
     if spans:
         between = sum(low <= v <= high for low, high, v in spans)
         out.append("The report's episode number lies between our mean first correct greedy "

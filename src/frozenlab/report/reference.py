@@ -13,7 +13,7 @@ import json
 import math
 from importlib import resources
 
-from ..calibration_target import Target, read_target, shipped_target
+from ..calibration_target import EPISODE_NUMBER, Target, read_target, shipped_target
 
 __all__ = [
     "ALGORITHMS",
@@ -38,19 +38,19 @@ ENVIRONMENTS = ("original", "reshaped", "valid")
 #: Row names as the report's tables print them.
 ROW_LABELS = {"original": "original", "reshaped": "reshape reward", "valid": "valid action"}
 #: The report's four columns and the summary key each one is compared with. Its "episode
-#: number" is read off training plots ("the number of falls stabilizes at about 1500 steps"), a
-#: plateau of training behaviour: :func:`frozenlab.metrics.episodes_to_stable`, not the
-#: episode after which the greedy policy stays correct (``episodes_to_correct``), which comes
-#: 10 to 30 times later on the same runs. Its ratio of falling is compared with our falling +
-#: cut where episodes are cut (:mod:`frozenlab.report.table_data`).
+#: number" is read off training plots ("the number of falls stabilizes at about 1500 steps"),
+#: the onset of a plateau of training behaviour: :func:`frozenlab.metrics.episodes_to_plateau`,
+#: not the episode after which the greedy policy stays correct (``episodes_to_correct``).
+#: Its ratio of falling is compared with our falling + cut where episodes are cut
+#: (:mod:`frozenlab.report.table_data`).
 TABLE_COLUMNS = {
     "ratio_reaching": "ratio of reaching",
     "ratio_falling": "ratio of falling",
-    "episodes_to_stable": "episode number",
+    EPISODE_NUMBER: "episode number",
     "final_path_length": "episode length",
 }
 _JSON_COLUMNS = {"ratio_reaching": "ratio_reaching", "ratio_falling": "ratio_falling",
-                 "episode_number": "episodes_to_stable", "episode_length": "final_path_length"}
+                 "episode_number": EPISODE_NUMBER, "episode_length": "final_path_length"}
 
 
 def table_number(algorithm: str, lake: str) -> int | None:
@@ -71,7 +71,7 @@ def load_reference() -> dict:
 def reference_cell(algorithm: str, lake: str, environment: str, *,
                    reference: dict | None = None) -> dict[str, float]:
     """The report's numbers for one row, keyed by the summary key each is compared with
-    (``ratio_reaching``, ``ratio_falling``, ``episodes_to_stable``, ``final_path_length``);
+    (``ratio_reaching``, ``ratio_falling``, ``episodes_to_plateau``, ``final_path_length``);
     NaN where the report says None (never) or has no such cell. ``reference``:
     :func:`load_reference`'s JSON, if already read."""
     ref = load_reference() if reference is None else reference

@@ -1,13 +1,15 @@
 """The behavioural reading of the report's "episode number", and how much it depends on its two
-choices: :func:`frozenlab.metrics.episodes_to_stable` (the first episode count from which the
-share of reaching over the last W episodes stays at least q to the end of training) for every
-W in :data:`WINDOWS` and q in :data:`LEVELS`, per (lake, algorithm, environment), from the
-stored per-episode outcomes of a study that keeps full traces (``traces = "full"``).
+choices: :func:`frozenlab.metrics.episodes_to_plateau` (the first episode e >= W at which the
+share of reaching over the last W episodes reaches q' × the run's plateau) for every W in
+:data:`WINDOWS` and q' in :data:`LEVELS`, per (lake, algorithm, environment), with beside it
+the change point of the cumulative falls (:func:`frozenlab.metrics.falls_change_point`, the
+cross-check, which has no parameter), from the stored per-episode outcomes of a study that
+keeps full traces (``traces = "full"``).
 
 - :func:`run_outcomes`: the stored outcomes of the runs that keep them.
 - :func:`sensitivity`: the tidy table (one row per cell, window and level: the median over the
-  seeds that reach it, how many never do, the report's episode number).
-- :func:`section`: the report's section (a cell per row, a column per (W, q)).
+  seeds that reach it, how many never do, the median change point, the report's number).
+- :func:`section`: the report's section (a cell per row, a column per (W, q')).
 """
 
 from __future__ import annotations
@@ -17,8 +19,8 @@ import math
 import numpy as np
 import pandas as pd
 
-from ..calibration_target import Target
-from ..metrics import STABLE_LEVEL, STABLE_WINDOW, episodes_to_stable
+from ..calibration_target import EPISODE_NUMBER, Target
+from ..metrics import PLATEAU_LEVEL, PLATEAU_WINDOW, episodes_to_plateau, falls_change_point
 from .columns import ordered
 from .reference import ALGORITHMS, ENVIRONMENTS, LAKES, resolve_target, target_row
 from .sections import Section, Table
@@ -27,9 +29,9 @@ from .style import algorithm_label
 __all__ = ["WINDOWS", "LEVELS", "SECTION", "run_outcomes", "report_episode_number",
            "sensitivity", "section"]
 
-#: The windows (episodes) and levels (shares of reaching) the sensitivity table crosses.
+#: The windows (episodes) and levels (shares of the plateau) the sensitivity table crosses.
 WINDOWS = (50, 100, 200)
-LEVELS = (0.7, 0.8, 0.9)
+LEVELS = (0.8, 0.9, 0.95)
 #: The section's heading.
 SECTION = "The episode number read from behaviour: its sensitivity to the window and level"
 
@@ -55,7 +57,7 @@ def report_episode_number(algorithm: str, lake: str, environment: str,
     row = target_row(resolve_target(target), algorithm, lake, environment)
     if row is None:
         return False, None
-    value = row["episodes_to_stable"]
+    value = row[EPISODE_NUMBER]
     return True, None if math.isnan(value) else value
 
 
@@ -64,13 +66,15 @@ def sensitivity(results: pd.DataFrame, outcomes: dict[str, np.ndarray],
                 target: Target | str | None = "report") -> pd.DataFrame:
     """One row per (lake, algorithm, environment, window, level) over the runs of ``results``
     whose ``outcomes`` are given: ``seeds`` (runs), ``median`` (of
-    :func:`~frozenlab.metrics.episodes_to_stable` over the seeds that reach it; NaN if none
-    does), ``never`` (seeds that do not), and the report's episode number (``report``: NaN where
+    :func:`~frozenlab.metrics.episodes_to_plateau` over the seeds that reach it; NaN if none
+    does), ``never`` (seeds that do not), ``change_point`` (the median
+    :func:`~frozenlab.metrics.falls_change_point` of the seeds that have one; NaN if none), and
+    the report's episode number (``report``: NaN where
     the report has no such row or says never; ``report_never`` True where it says never;
     ``target``: whose episode number, as for :func:`report_episode_number`, "none" for none).
     Empty when no run's outcomes are given."""
     columns = ["lake", "algorithm", "environment", "window", "level", "seeds", "median",
-               "never", "report", "report_never"]
+               "never", "change_point", "report", "report_never"]
     rows = results[results["run_id"].isin(list(outcomes))]
     if rows.empty:
         return pd.DataFrame(columns=columns)
@@ -85,15 +89,18 @@ def sensitivity(results: pd.DataFrame, outcomes: dict[str, np.ndarray],
                     continue
                 has, number = report_episode_number(algorithm, lake, env, target)
                 traces = [outcomes[rid] for rid in cell["run_id"]]
+                points = [p for p in map(falls_change_point, traces) if p is not None]
+                change = float(np.median(points)) if points else math.nan
                 for window in windows:
                     for level in levels:
-                        found = [episodes_to_stable(t, window, level) for t in traces]
+                        found = [episodes_to_plateau(t, window, level) for t in traces]
                         values = [v for v in found if v is not None]
                         out.append({"lake": lake, "algorithm": algorithm, "environment": env,
                                     "window": int(window), "level": float(level),
                                     "seeds": len(found),
                                     "median": float(np.median(values)) if values else math.nan,
                                     "never": len(found) - len(values),
+                                    "change_point": change,
                                     "report": math.nan if number is None else number,
                                     "report_never": bool(has and number is None)})
     return pd.DataFrame(out, columns=columns)
@@ -112,8 +119,8 @@ def section(table: pd.DataFrame) -> Section | None:
     combos = list(dict.fromkeys(zip(table["window"], table["level"], strict=True)))
     compared = bool(table["report_never"].any() or table["report"].notna().any())
     head = ["lake", "algorithm", "environment"] + (["report"] if compared else []) + [
-        f"W {w}, q {q:g}" + (" (default)" if (w, q) == (STABLE_WINDOW, STABLE_LEVEL) else "")
-        for w, q in combos]
+        f"W {w}, q′ {q:g}" + (" (default)" if (w, q) == (PLATEAU_WINDOW, PLATEAU_LEVEL) else "")
+        for w, q in combos] + ["change point of the falls"]
     rows = []
     cells: dict[tuple, dict] = {}
     for r in table.to_dict("records"):
@@ -123,17 +130,24 @@ def section(table: pd.DataFrame) -> Section | None:
         first = next(iter(by.values()))
         report = ("never" if first["report_never"] else "—" if not math.isfinite(
             first["report"]) else f"{first['report']:,.0f}")
+        change = first["change_point"]
         rows.append([lake, algorithm_label(algorithm), env] + ([report] if compared else []) + [
-            _cell(by[c]["median"], int(by[c]["never"]), int(by[c]["seeds"])) for c in combos])
+            _cell(by[c]["median"], int(by[c]["never"]), int(by[c]["seeds"])) for c in combos]
+            + ["none" if not math.isfinite(change) else f"{change:,.0f}"])
     text = [
         "The report reads its episode number off training plots, where \"the number of falls "
-        "stabilizes\". Its behavioural reading here: the smallest episode count e ≥ W such "
-        "that, for every episode i ≥ e, at least a share q of episodes i−W+1 … i reached the "
-        "goal; never when the last window falls short. The tables use W = "
-        f"{STABLE_WINDOW} and q = {STABLE_LEVEL:g}; this table shows the same reading for "
+        "stabilizes\": the onset of a plateau. Its behavioural reading here: the first "
+        "episode e ≥ W at which the share of reaching over episodes e−W+1 … e reaches q′ × "
+        "the run's plateau (its share of reaching over its last max(10% of training, 500) "
+        "episodes); never when the plateau is below 5%. A first passage, so training longer "
+        "does not move it unless it moves the plateau. The tables use W = "
+        f"{PLATEAU_WINDOW} and q′ = {PLATEAU_LEVEL:g}; this table shows the same reading for "
         f"W ∈ {{{', '.join(map(str, WINDOWS))}}} and "
-        f"q ∈ {{{', '.join(f'{q:g}' for q in LEVELS)}}}: "
-        "each cell the median over the seeds that reach it, and how many seeds never do.",
+        f"q′ ∈ {{{', '.join(f'{q:g}' for q in LEVELS)}}}: "
+        "each cell the median over the seeds that reach it, and how many seeds never do. The "
+        "last column is a cross-check with no parameter: the median over the seeds of the "
+        "single change point of the cumulative-falls curve (where it lies farthest above its "
+        "chord: the kink a reader sees when falls become rare).",
     ]
     return Section(SECTION, "stable_sensitivity", [*text, Table("", head, rows)],
                    data=table.replace({math.nan: None}).to_dict("records"))

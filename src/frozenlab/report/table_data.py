@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 
 from .. import metrics
-from ..calibration_target import Target
+from ..calibration_target import EPISODE_NUMBER, Target
 from ..metrics import RUNS_SHARE, aggregate, bootstrap_ci, within_interval, within_runs
 from ..study.groups import gated_values
 from .calibration_file import keep, not_comparable
@@ -44,6 +44,7 @@ __all__ = [
     "MAIN_METRICS",
     "EXTRA_METRICS",
     "READINGS",
+    "OLD_READING",
     "METRIC_LABELS",
     "RATIOS",
     "CONDITIONAL",
@@ -59,13 +60,18 @@ __all__ = [
     "parse_value_counts",
 ]
 
-#: The three readings of the report's "episode number" (docs/design.md, "Metrics"): the
-#: behavioural one the report's numbers are compared with, then the two greedy ones shown
-#: beside it.
-READINGS = ("episodes_to_stable", "first_correct", "episodes_to_correct")
+#: The readings of the report's "episode number" (docs/design.md, "Metrics"): the onset of the
+#: plateau of reaching, the one the report's numbers are compared with, then shown beside it
+#: the change point of the cumulative falls (its cross-check), the two greedy readings and the
+#: old last-passage reading, episodes to stable reaching.
+READINGS = ("episodes_to_plateau", "falls_change_point", "first_correct",
+            "episodes_to_correct", "episodes_to_stable")
+#: The old reading, compared with the report's episode number where the runs lack the plateau
+#: (stored before it, with binned curves only: nothing to read it from).
+OLD_READING = "episodes_to_stable"
 #: The rows of the report's layout, in its order: the report's four numbers are compared with
 #: ``ratio_reaching``, ``ratio_falling`` (or ``ratio_falling_cut`` in a table where episodes
-#: are cut, :func:`falling_compared`), ``episodes_to_stable`` and ``final_path_length``.
+#: are cut, :func:`falling_compared`), ``episodes_to_plateau`` and ``final_path_length``.
 MAIN_METRICS = ("ratio_reaching", "ratio_falling", "ratio_falling_cut", *READINGS,
                 "final_path_length")
 #: The columns the report lacked.
@@ -74,7 +80,9 @@ EXTRA_METRICS = ("ratio_timeout", "ratio_reaching_late", "first_success", "episo
 METRIC_LABELS = {
     **TABLE_COLUMNS,
     "ratio_falling_cut": "ratio of falling + cut",
-    "episodes_to_stable": "episodes to stable reaching",
+    "episodes_to_plateau": "episodes to the plateau",
+    "falls_change_point": "change point of the falls",
+    "episodes_to_stable": "episodes to stable reaching (old reading)",
     "first_correct": "first correct greedy policy",
     "episodes_to_correct": "correct to the end",
     "ratio_timeout": "ratio of cut episodes",
@@ -91,9 +99,12 @@ RATIOS = {"ratio_reaching", "ratio_falling", "ratio_falling_cut", "ratio_timeout
 #: Metrics a seed may lack (a never): the table shows how many seeds have one ("k/n seeds");
 #: each is kept only for the runs its gate says (:data:`frozenlab.metrics.CONDITIONAL`).
 CONDITIONAL = metrics.CONDITIONAL
-#: Summary keys added together (issue 18): a run whose summary has ``stable_window`` has them
-#: all; a run made before has none, and its cell shows "no data" for them, not "never".
-_NEW_KEYS = {"first_correct", "episodes_to_stable", "ratio_reaching_late"}
+#: Summary keys added together, each set with the key that marks it: a run whose summary has
+#: the marker has them all; a run made before has none, and its cell shows "no data" for them,
+#: not "never".
+_NEW_KEYS = {"first_correct": "stable_window", "episodes_to_stable": "stable_window",
+             "ratio_reaching_late": "stable_window", "episodes_to_plateau": "plateau_window",
+             "falls_change_point": "plateau_window"}
 _NEW_MARKER = "stable_window"
 #: The cut share of a run: ``ratio_cut``, or in studies made before it, ``ratio_timeout``.
 _CUT_COLUMNS = ("ratio_cut", "ratio_timeout")
@@ -145,7 +156,8 @@ def _has_data(rows: pd.DataFrame, metric: str) -> bool:
     if metric not in rows.columns:
         return False
     if metric in _NEW_KEYS:
-        return _NEW_MARKER in rows.columns and not rows[_NEW_MARKER].isna().any()
+        marker = _NEW_KEYS[metric]
+        return marker in rows.columns and not rows[marker].isna().any()
     return True
 
 
@@ -204,7 +216,12 @@ def _labels(rows: pd.DataFrame) -> dict[str, str]:
     if _NEW_MARKER in rows.columns and "stable_level" in rows.columns:
         w, q = _shown(rows[_NEW_MARKER]), _shown(rows["stable_level"])
         if w and q:
-            labels["episodes_to_stable"] += f" (W={w}, q={q})"
+            labels["episodes_to_stable"] = (f"episodes to stable reaching (old reading, W={w}, "
+                                            f"q={q})")
+    if "plateau_window" in rows.columns and "plateau_level" in rows.columns:
+        w, q = _shown(rows["plateau_window"]), _shown(rows["plateau_level"])
+        if w and q:
+            labels["episodes_to_plateau"] += f" (W={w}, q′={q})"
     for column, what in (("step_cap", "cap"), ("max_steps", "limit")):
         bound = _shown(rows[column]) if column in rows.columns else ""
         if bound:
@@ -302,7 +319,7 @@ def build_tables(results: pd.DataFrame, calibration: dict | None = None, *,
     target = resolve_target(target)
     shipped = is_shipped(target)
     no_row: dict[str, float] = dict.fromkeys(
-        ("ratio_reaching", "ratio_falling", "episodes_to_stable", "final_path_length"), math.nan)
+        ("ratio_reaching", "ratio_falling", EPISODE_NUMBER, "final_path_length"), math.nan)
     rows = []
     cells = {key: group for key, group in
              results.groupby(["algorithm", "lake", "environment"], sort=False)}
@@ -310,9 +327,11 @@ def build_tables(results: pd.DataFrame, calibration: dict | None = None, *,
         table_runs = results[(results["algorithm"] == algorithm) & (results["lake"] == lake)]
         cut = _cut_column(table_runs)
         falling = falling_compared([] if cut is None else _numbers(table_runs, cut))
+        # the report's episode number: the plateau's onset, or the old reading where these
+        # runs cannot give it
+        episode = READINGS[0] if _has_data(table_runs, READINGS[0]) else OLD_READING
         compared = {"ratio_reaching": "ratio_reaching", falling: "ratio_falling",
-                    "episodes_to_stable": "episodes_to_stable",
-                    "final_path_length": "final_path_length"}
+                    episode: EPISODE_NUMBER, "final_path_length": "final_path_length"}
         labels = _labels(table_runs)
         for environment in ordered(table_runs["environment"], ENVIRONMENTS):
             found = target_row(target, algorithm, lake, environment)

@@ -33,6 +33,7 @@ from .table_data import (
     EXTRA_METRICS,
     MAIN_METRICS,
     METRIC_LABELS,
+    OLD_READING,
     RATIOS,
     READINGS,
     headline_counts,
@@ -102,7 +103,8 @@ def headline(tables: pd.DataFrame) -> str:
 
 def _metric_name(metric: str) -> str:
     return {"ratio_reaching": "ratio of reaching", "ratio_falling": "ratio of falling",
-            "episodes_to_stable": "episode number", "episode_number": "episode number",
+            "episodes_to_plateau": "episode number", "episodes_to_stable": "episode number",
+            "episode_number": "episode number",
             "final_path_length": "episode length"}.get(metric, metric)
 
 
@@ -150,12 +152,16 @@ def within_ci_legend() -> str:
             "(report_within_ci): narrow over many seeds, while the report's numbers are single "
             "runs. An episode length equal to the shortest path is trivial (report_trivial): "
             "any converged policy gives it, so it is counted apart. The report's episode "
-            "number, read off its training plots, is compared with episodes to stable "
-            "reaching: the smallest episode count e ≥ W from which the share of the last W "
-            "episodes that reached the goal stays at least q to the end; beside it, the first "
-            "correct greedy policy and correct to the end (the greedy policy correct after "
-            "every later episode), on the same runs. Where episodes are cut, the report's "
-            "ratio of falling (its reaching + falling = 1) is compared with our falling + cut.")
+            "number, read off its training plots (\"the number of falls stabilizes at about "
+            "1500\"), is compared with the episodes to the plateau: the first episode e ≥ W at "
+            "which the share of reaching over the last W episodes reaches q′ × the run's "
+            "plateau (its share of reaching over its last max(10% of training, 500) "
+            "episodes; never below a plateau of 5%); beside it, the change point of the "
+            "cumulative falls (its cross-check), the first correct greedy policy, correct to "
+            "the end (the greedy policy correct after every later episode) and the old "
+            "reading, episodes to stable reaching (from e on every window keeps a share q), "
+            "on the same runs. Where episodes are cut, the report's ratio of falling (its "
+            "reaching + falling = 1) is compared with our falling + cut.")
 
 
 # ---------------------------------------------------------------------------- formatting
@@ -291,21 +297,26 @@ def table_blocks(tables: pd.DataFrame, calibration: dict | None = None) -> list[
             records.setdefault((record["environment"], record["metric"]), record)
         falling = falling_row(block)
         other = "ratio_falling" if falling == "ratio_falling_cut" else None
-        # the other two readings of the episode number lead the extra columns, right under
-        # the stable one: in the main table they would make it wider than a window
+        # the reading compared with the report's episode number: the plateau's onset, or the
+        # old reading where these runs lack it; the others are shown beside it in the readings
+        # table (in the main table they would make it wider than a window)
+        onset = block[block["metric"] == READINGS[0]]
+        episode = (READINGS[0] if len(onset) and onset["has_data"].astype(bool).all()
+                   else OLD_READING)
+        others = [m for m in READINGS if m != episode]
         main_metrics = [m for m in MAIN_METRICS if m not in ("ratio_falling",
-                                                             "ratio_falling_cut",
-                                                             *READINGS[1:])]
+                                                             "ratio_falling_cut", *others)]
         main_metrics.insert(1, falling)
         extra_metrics = ([other] if other else []) + [m for m in EXTRA_METRICS
                                                        if m not in CSV_ONLY]
 
-        def cell(row: dict, env: str, records=records) -> dict:
+        def cell(row: dict, env: str, records=records, others=others,
+                 episode=episode) -> dict:
             within, mark = _mark(row)
             value, seeds = _ours_parts(row)
             report = format_report(row)
-            if row["metric"] in READINGS[1:]:  # beside the stable reading: its report number
-                report = format_report(records[(env, READINGS[0])])
+            if row["metric"] in others:  # beside the compared reading: its report number
+                report = format_report(records[(env, episode)])
             return {"metric": row["metric"],
                     "label": row.get("label") or METRIC_LABELS.get(row["metric"],
                                                                    row["metric"]),
@@ -324,13 +335,13 @@ def table_blocks(tables: pd.DataFrame, calibration: dict | None = None) -> list[
         main_head = [""]
         for c in cells[0][1]:
             main_head += ([f"{c['label']} (ours)", "(report)"] if beside and c["metric"] not in
-                          READINGS[1:] else [c["label"]])
+                          others else [c["label"]])
         main_rows = []
         for label, row_cells in cells:
             flat = [label]
             for c in row_cells:
                 flat.append(f"{c['ours']} {c['mark']}" if c["mark"] else c["ours"])
-                if beside and c["metric"] not in READINGS[1:]:
+                if beside and c["metric"] not in others:
                     flat.append(c["report"])
             main_rows.append(flat)
         where = ""

@@ -16,6 +16,7 @@ from collections.abc import Iterable, Mapping
 
 import numpy as np
 
+from .. import metrics
 from ..maps import LakeMap
 from ..model import TabularModel, resolve_rewards
 from ..schedules import Schedule
@@ -220,6 +221,31 @@ def _flatten(prefix: str, value, out: dict) -> None:
 IDENTITY = ("run_id", "lake", "environment", "algorithm", "setting", "seed", "episodes")
 
 
+#: The summary keys of the plateau reading of the report's episode number, added to the
+#: summary after some studies were stored (``plateau_window`` last: a run that has it has all).
+PLATEAU_KEYS = ("episodes_to_plateau", "plateau", "falls_change_point", "plateau_level",
+                "plateau_window")
+
+
+def _read_plateaus(out, rows: list[dict]) -> tuple[str, ...]:
+    """Give the rows of runs stored before the plateau reading existed its keys, read from
+    their stored per-episode outcomes (a study with ``traces = "full"``); a run kept as binned
+    curves has none to read them from, and keeps them absent (its report shows the old
+    reading, ``episodes_to_stable``, so labelled)."""
+    old = [row for row in rows if PLATEAU_KEYS[-1] not in row]
+    arrays = load_arrays(out, [row["run_id"] for row in old], ["trace.outcome"], verify=False)
+    for row in old:
+        outcomes = arrays[row["run_id"]]["trace.outcome"]
+        if outcomes is None:
+            continue
+        row.update({"episodes_to_plateau": metrics.episodes_to_plateau(outcomes),
+                    "plateau": metrics.plateau_share(outcomes),
+                    "falls_change_point": metrics.falls_change_point(outcomes),
+                    "plateau_level": metrics.PLATEAU_LEVEL,
+                    "plateau_window": metrics.PLATEAU_WINDOW})
+    return PLATEAU_KEYS
+
+
 def load_results(out, verify: bool = False):
     """One row per finished run in the study directory ``out``, as a :class:`pandas.DataFrame`.
 
@@ -231,7 +257,8 @@ def load_results(out, verify: bool = False):
     ``df.groupby(["lake", "environment", "algorithm", "setting"])`` groups the seeds of each.
     Rows follow the study's grid order. Only ids, configs and summaries are read unless
     ``verify`` (read everything and check the checksums); damaged files are skipped with a
-    warning.
+    warning. A run stored before the plateau reading existed gets its keys
+    (:data:`PLATEAU_KEYS`) from its stored outcomes where it kept them (``traces = "full"``).
     """
     import pandas as pd
 
@@ -272,6 +299,8 @@ def load_results(out, verify: bool = False):
             summaries.update(dict.fromkeys(record["summary"]))
             rows.append(row)
     rows.sort(key=lambda r: (order.get(r["run_id"], len(order)), r["run_id"]))
+    if any(PLATEAU_KEYS[-1] not in row for row in rows):
+        summaries.update(dict.fromkeys(_read_plateaus(out, rows)))
     columns: list[str] = list(IDENTITY)
     for group in (settings, summaries):  # settings, then the summary; each in first-seen order
         for key in group:
