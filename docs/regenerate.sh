@@ -25,8 +25,11 @@ mkdir -p docs/study
 cp "$report/tables.md" docs/study/tables.md
 cp "$report/tables.csv" docs/study/tables.csv
 cp "$report/claims.json" docs/study/claims.json
+# the headline object (measurements.json's "headline"), which the README's headline is made of
+python -c 'import json, sys; json.dump(json.load(open(sys.argv[1]))["headline"], open(sys.argv[2], "w"), indent=1); open(sys.argv[2], "a").write("\n")' \
+  "$report/measurements.json" docs/study/headline.json
 for f in paths_10x10_original paths_10x10_reshaped curves_10x10_reshaped fig11_mc_4x4_original \
-         episodes_to_correct_10x10 values_10x10_reshaped; do
+         episodes_to_correct_10x10 values_10x10_reshaped pit_histogram; do
   cp "$report/figures/$f.png" "docs/study/$f.png"
 done
 # The calibration sweep (resumed if OUT/calibration holds part of it) and its grid report:

@@ -110,14 +110,15 @@ def report_layout_tables(tables_md: str) -> str:
     return "\n".join(out)
 
 
-def headline(tables_md: str) -> str:
-    """The first line of the report's tables: how many of the report's informative numbers lie
-    within the middle 95% of our single runs, then inside our intervals."""
-    first = tables_md.strip().splitlines()[0]
-    if "informative report numbers within the middle 95% of our single runs" not in first:
-        raise SystemExit(f"tables.md: expected the headline first, got {first!r}")
-    return (f"**{first}** (✓ and ✗ below mark the first count, on 20 seeds none of which "
-            "chose a setting)")
+def headline(docs_study: Path) -> str:
+    """The report's headline, the count with its null, from the headline object the report
+    wrote (docs/study/headline.json, measurements.json's "headline"), and the link to it."""
+    from frozenlab.calibration.headline import sentence
+
+    return (f"**{sentence(read_json(docs_study / 'headline.json'))}** (✓ and ✗ below mark "
+            "each number, on 20 seeds none of which chose a setting; every number with its "
+            "marks, the null and the rank histogram: [the study's tables]"
+            "(docs/study/tables.md))")
 
 
 def reading_block(tables_csv: Path) -> str:
@@ -250,8 +251,7 @@ def update(text: str, out: Path, docs_study: Path) -> str:
         read_json(out / "reproduce.json"), read_json(out / "reproduce_wall.json")))
     text = replace_block(text, "study-tables", report_layout_tables(
         (docs_study / "tables.md").read_text()))
-    tables_md = (docs_study / "tables.md").read_text()
-    text = replace_block(text, "study-headline", headline(tables_md))
+    text = replace_block(text, "study-headline", headline(docs_study))
     text = replace_block(text, "study-reading", reading_block(docs_study / "tables.csv"))
     text = replace_block(text, "study-fitted", fitted_table(
         read_json(ROOT / "src" / "frozenlab" / "data" / "calibration.json")))

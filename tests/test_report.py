@@ -397,8 +397,8 @@ def test_every_png_and_gif_opens(built):
     figures = sorted((built.out / "figures").glob("*.png"))
     assert figures == sorted(built.figures)
     # Figure 11 per algorithm × lake × environment; paths, curves, values per lake ×
-    # environment; one distribution per lake
-    assert len(figures) == 18 + 6 + 6 + 6 + 2
+    # environment; one distribution per lake; the headline's rank histogram
+    assert len(figures) == 18 + 6 + 6 + 6 + 2 + 1
     for path in figures:
         with Image.open(path) as img:
             img.verify()
@@ -456,7 +456,7 @@ FIGURE_NAMES = sorted(
     [f"fig11_{a}_{lake}_{e}.png" for a in ALGORITHMS for lake in LAKES for e in ENVIRONMENTS]
     + [f"{kind}_{lake}_{e}.png" for kind in ("paths", "curves", "values") for lake in LAKES
        for e in ENVIRONMENTS]
-    + [f"episodes_to_correct_{lake}.png" for lake in LAKES])
+    + [f"episodes_to_correct_{lake}.png" for lake in LAKES] + ["pit_histogram.png"])
 GIF_NAMES = sorted(f"{a}_{lake}_{e}.gif" for a in ALGORITHMS for lake in LAKES
                    for e in ENVIRONMENTS)
 
@@ -651,7 +651,7 @@ def test_report_command_on_a_stored_study(study_dir, capsys):
     cell = results[(results["algorithm"] == "sarsa") & (results["environment"] == "valid")]
     assert row["mean"] == pytest.approx(cell["ratio_reaching"].mean(), rel=1e-9)
     assert row["report"] == 0.925
-    assert len(list((out / "figures").glob("*.png"))) == 9 + 3 + 3 + 3 + 1
+    assert len(list((out / "figures").glob("*.png"))) == 9 + 3 + 3 + 3 + 1 + 1
 
 
 def test_ctrl_c_in_the_report_says_interrupted(study_dir, tmp_path, capsys, monkeypatch):

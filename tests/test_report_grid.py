@@ -97,7 +97,8 @@ def test_the_grid_sections_use_every_setting(built):
     assert "Best setting per lake, environment and algorithm" in md
     assert "216 finished runs from" in md and "A grid study: 4 settings per lake and " in md
     assert "one setting (54 of the 216 runs), the one closest to the target's tables" in md
-    assert "informative report numbers within the middle 95% of our single runs" in md
+    assert "informative report numbers lie within the middle 95% of our single runs" in md
+    assert "if the report's numbers were single runs of our settings" in md
     claims = json.loads(build.claims_json.read_text())
     across = {c["number"]: c["across_settings"] for c in claims}
     assert across[1]["settings"] == 4  # the 4 grid points all three algorithms share, on 4x4

@@ -234,10 +234,13 @@ def test_headline_counts_by_hand():
 
 def test_headline_context_from_the_calibration():
     text = headline_context(CALIBRATION)
-    assert text.startswith("On the calibration sweep (seeds 1000–1003), by the same count: one "
-                           "grid setting per lake and algorithm drawn at random matches 4 of 54 "
-                           "(median; 1 to 9 over 1000 draws), and the best one setting per "
-                           "lake and algorithm matches 27 of 54.")
+    assert text.startswith("On the calibration sweep (seeds 1000–1003), in-sample and by the "
+                           "count before the headline above (reaching and falling apart, the "
+                           "episode number as episodes to stable reaching), so not on its "
+                           "footing: one grid setting per lake and algorithm drawn at random "
+                           "matches 4 of 54 (median; 1 to 9 over 1000 draws), and the best one "
+                           "setting per lake and algorithm matches 27 of 54 on the seeds that "
+                           "chose it.")
     assert text.endswith("No setting of the grid matches 1 of them: Q-learning on 10x10, "
                          "reshape reward: ratio of reaching.")
     assert headline_context(None) == ""

@@ -21,6 +21,7 @@ from .._ctrl_c import result_of
 from .._files import atomic_write_bytes, jsonable
 from .._system import available_cores
 from ..calibrate import TargetError, calibrate
+from ..calibration.headline import sentence
 from ..calibration_target import Target
 from ..rollout import policy_path
 from .best import BEST_RULE_SHORT, best_settings, best_settings_by_cell, is_grid
@@ -32,6 +33,7 @@ from .drawing import Drawer
 from .every_setting import every_setting, setting_rows
 from .fitting import is_builtin_report
 from .fitting import section as fitting_section
+from .headline import headline_section, pit_figure, secondary_line
 from .html import FigureEntry, render_html, render_markdown
 from .long_episodes import measure as measure_long_episodes
 from .long_episodes import section as long_episodes_section
@@ -172,6 +174,10 @@ def _build(dir, out: Path, final: Path, everything: pd.DataFrame, source: Result
                    and is_shipped(goal) else None)
     tables = build_tables(results, calibration=calibration, target=goal)
     blocks, preamble = table_blocks(tables), tables_preamble(tables)
+    head = headline_section(results, resolve_target(goal), calibration)
+    if head is not None:  # the count with its null opens the comparison
+        preamble = [sentence(head.data), secondary_line(head.data), *preamble[1:]]
+        grid_figures.append(pit_figure(head.data, drawer.submit))
     attach_train_lines(blocks, results, source, dir)
     every = every_setting(everything, chosen) if chosen else None
     csv = tables.assign(shown=True)
@@ -193,7 +199,8 @@ def _build(dir, out: Path, final: Path, everything: pd.DataFrame, source: Result
                                        all_results=everything if chosen else None))
     writer.text(out / "claims.json",
                 json.dumps([c.to_dict() for c in claims], indent=2) + "\n")
-    sections = measured_sections(results, source, dir, calibration, goal)
+    sections = [*([head] if head else []),
+                *measured_sections(results, source, dir, calibration, goal)]
     writer.text(out / "measurements.json",
                 json.dumps(jsonable({s.key: s.data for s in sections}), indent=2) + "\n")
 

@@ -10,7 +10,12 @@ from concurrent.futures import Future
 from .._pool import process_pool
 from .grid_plots import heatmap_figure, sensitivity_figure
 from .pictures import path_gif, paths_figure, value_figure
-from .plots import Figure11, episodes_distribution_figure, learning_curves_figure
+from .plots import (
+    Figure11,
+    episodes_distribution_figure,
+    learning_curves_figure,
+    rank_histogram_figure,
+)
 from .style import DPI, figure_png, image_png
 
 __all__ = ["BUILDERS", "KINDS", "PRELOAD", "render_job", "Drawer"]
@@ -18,7 +23,8 @@ __all__ = ["BUILDERS", "KINDS", "PRELOAD", "render_job", "Drawer"]
 #: What a job may draw: a kind name for each figure function (and ``"gif"``, ``"figure11"``).
 BUILDERS = {"curves": learning_curves_figure,
             "episodes": episodes_distribution_figure,
-            "sensitivity": sensitivity_figure, "heatmap": heatmap_figure}
+            "sensitivity": sensitivity_figure, "heatmap": heatmap_figure,
+            "pit": rank_histogram_figure}
 
 #: Every kind of job :func:`render_job` draws.
 KINDS = (*BUILDERS, "figure11", "paths", "values", "gif")

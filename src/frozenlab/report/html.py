@@ -58,10 +58,20 @@ def metric_notes(compared: bool = True) -> tuple[tuple[str, str], ...]:
          "share of training episodes that ended at the goal, in a hole, or cut by the step "
          f"limit ({protocol})."),
         ("first success", "the first training episode that reached the goal."),
-        ("episode number (episodes to stable reaching)",
-         f"{reading}: the smallest episode count e ≥ W from which the share of the last W "
-         "episodes that reached the goal stays at least q to the end (W and q under each "
-         "table)." + (" Compared with the report's episode number." if compared else "")),
+        ("episode number (episodes to the plateau)",
+         f"{reading}, the onset of a plateau: the first episode e ≥ W at which the share of "
+         "reaching over the last W episodes reaches q′ × the run's plateau, its share of "
+         "reaching over its last max(10% of training, 500) episodes; never below a plateau of "
+         "5% (W and q′ under each table)."
+         + (" Compared with the report's episode number." if compared else "")),
+        ("change point of the falls",
+         "the episode where the curve of cumulative falls lies farthest above its chord: the "
+         "kink where falls become rare, a cross-check of the episode number with no "
+         "parameter."),
+        ("episodes to stable reaching (old reading)",
+         "the smallest episode count e ≥ W from which every window of the last W episodes "
+         "keeps a share q of reaching to the end: a last passage, which grows with the "
+         "training length; kept for studies stored before the plateau."),
         ("first correct greedy policy",
          "the first episode after which the greedy policy reaches the goal, whatever came "
          "later."),

@@ -34,7 +34,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 __all__ = ["moving_ratio", "band", "figure11", "Figure11", "learning_curves_figure",
-           "episodes_distribution_figure"]
+           "episodes_distribution_figure", "rank_histogram_figure"]
 
 
 def moving_ratio(hits: np.ndarray, window: int, at: np.ndarray | None = None) -> np.ndarray:
@@ -244,4 +244,32 @@ def episodes_distribution_figure(groups: list[tuple[str, str, np.ndarray, int]],
     labels = [ax.yaxis.get_major_formatter()(v) for v in ax.yaxis.get_major_locator()()
               if low <= v <= high]
     set_margins(fig, 0.4 + text_inches(max(labels, key=len, default=""), 10), 0.15, 0.53, 0.7)
+    return fig
+
+
+def rank_histogram_figure(counts: list[int], title: str) -> Figure:
+    """The rank histogram of the target's numbers among our single runs: how many PITs fall in
+    each tenth of [0, 1] (``counts``), with the count each bar would have if the PITs were
+    uniform (the target's numbers single runs of ours). Tall bars at the ends: the target lies
+    beyond our runs (below them on the left, above on the right)."""
+    fig = new_figure(figsize=(6.4, 3.8))
+    ax = fig.subplots()
+    bins = len(counts)
+    edges = np.linspace(0.0, 1.0, bins + 1)
+    ax.bar(edges[:-1], counts, width=1.0 / bins, align="edge", color="#4c72b0",
+           edgecolor="white")
+    expected = sum(counts) / bins if bins else 0.0
+    ax.axhline(expected, color="black", lw=1, ls="--",
+               label=f"uniform: {expected:.1f} a bar")
+    ax.set_xlim(0.0, 1.0)
+    ax.set_xticks(edges[::2])
+    ax.set_xlabel("the report's number among our seeds (PIT: 0 below all, 1 above all)")
+    ax.set_ylabel("report numbers")
+    from matplotlib.ticker import MaxNLocator
+
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.legend(loc="upper center", fontsize=8, frameon=False)
+    ax.grid(alpha=0.3, axis="y")
+    fixed_title(ax, title, fontsize=10)
+    set_margins(fig, 0.7, 0.2, 0.6, 0.45)
     return fig

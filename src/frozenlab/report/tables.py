@@ -123,12 +123,14 @@ def headline_context(calibration: dict | None) -> str:
     if isinstance(seeds, list) and seeds:
         where += f" (seeds {min(seeds)}–{max(seeds)})"
     n, base = head["informative"], head["baseline"]
-    text = (f"On {where}, by the same count: one grid setting per lake and algorithm drawn at "
+    text = (f"On {where}, in-sample and by the count before the headline above (reaching "
+            "and falling apart, the episode number as episodes to stable reaching), so not "
+            "on its footing: one grid setting per lake and algorithm drawn at "
             f"random matches {base['median']:g} of {n} (median; {base['low']:g} to "
             f"{base['high']:g} over {base['draws']} draws), and the best one setting per lake "
-            f"and algorithm matches {head['ceiling']} of {n}. The first is what a setting "
-            "chosen without the report gives, the second the most this grid allows: what "
-            "fitting adds lies between them.")
+            f"and algorithm matches {head['ceiling']} of {n} on the seeds that chose it. The "
+            "first is what a setting chosen without the report gives, the second the most "
+            "this grid allows: what fitting adds lies between them.")
     missing = head.get("unreachable", [])
     if missing:
         items = [f"{LABELS.get(u['algorithm'], u['algorithm'])} on {u['lake']}, "
