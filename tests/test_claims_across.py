@@ -13,10 +13,20 @@ import pytest
 
 import frozenlab
 from frozenlab.report.best import best_settings, best_settings_by_cell
-from frozenlab.report.claim_checks import CLAIM_CHECKS, NO_DATA, SUPPORTED, Evidence, hole_adjacency
+from frozenlab.report.claim_checks import (
+    CLAIM_CHECKS,
+    NO_DATA,
+    NOT_SUPPORTED,
+    PARTLY,
+    SUPPORTED,
+    Evidence,
+    claim_5,
+    hole_adjacency,
+)
 from frozenlab.report.claims import check_claims
 from frozenlab.report.reference import claims as reference_claims
 from frozenlab.report.robustness import (
+    DOES_NOT_HOLD,
     FRAGILE,
     REVERSED,
     ROBUST,
@@ -68,7 +78,9 @@ def test_claim_about_one_algorithm_counts_its_settings():
     s = claim.across_settings
     assert s is not None
     assert (s["settings"], s["holds"], s["reversed"], s["no_data"]) == (10, 8, 1, 0)
-    assert s["verdicts"] == {"supported": 8, "not supported": 1, "partly": 1}
+    # "none" holds only the premise (no seed on the original lake), which a setting that
+    # learns nothing gives: not supported, as "low"
+    assert s["verdicts"] == {"supported": 8, "not supported": 2}
     assert claim.robustness == s["robustness"] == ROBUST  # 8/10 >= 75%
     # ranked: holding first, then the margin min(reshaped, valid) - original (first on ties)
     assert s["most_favourable"] == {"lake": "10x10", "algorithm": "mc", "setting": "alpha=0",
@@ -92,6 +104,9 @@ def test_claim_about_one_algorithm_counts_its_settings():
     (["rev", "low", "hold", "none"], REVERSED),       # 2/4 = half reversed
     (["rev", "hold", "hold", "none", "none"], FRAGILE),   # 1/5 reversed, 2/5 hold
     (["hold", "rev"], REVERSED),                      # 1/2 hold < 75%, 1/2 reversed
+    (["none", "none", "none"], DOES_NOT_HOLD),        # holds nowhere, reversed nowhere
+    (["low", "none", "none"], DOES_NOT_HOLD),         # 1/3 reversed < half, holds nowhere
+    (["hold", "none", "none", "none"], FRAGILE),      # holds in some units, fails in others
 ])
 def test_robustness_thresholds(kinds, expected):
     s = across_settings(Evidence(c5_frame(kinds)), 5)
@@ -323,7 +338,8 @@ def test_random_lakes_by_model_size_and_calibrated_setting():
     assert across_lakes(evidence, 1) is None and across_lakes(evidence, 4) is None
     claim = check_claims(evidence)[4]
     assert claim.across_lakes == lk
-    assert claim.details[-1].endswith("across 4 random 10x10 lakes: holds in 3, reversed in 1")
+    assert claim.details[-1].endswith("across 4 random 10x10 lakes: holds in 3, reversed in 1 "
+                                      "(robust)")
 
 
 def corridor_lake() -> frozenlab.LakeMap:
@@ -362,7 +378,7 @@ def test_random_lakes_by_lake_maps_for_a_path_claim():
     claim = check_claims(evidence)[1]
     assert claim.verdict == NO_DATA  # no lake is named 10x10
     assert claim.across_settings is None and claim.robustness is None
-    assert claim.details[-1] == "Across 3 random 10x10 lakes: holds in 2, reversed in 1"
+    assert claim.details[-1] == "Across 3 random 10x10 lakes: holds in 2, reversed in 1 (fragile)"
 
 
 # ---------------------------------------------------------------------------- one setting
@@ -421,3 +437,16 @@ def test_bad_inputs():
         Evidence(frame, all_results=frame.drop(columns="environment"))
     with pytest.raises(ValueError, match="number: expected a claim number from 1 to 5, got 9"):
         across_settings(Evidence(frame), 9)
+
+
+@pytest.mark.parametrize(("shares", "verdict"), [
+    ((0.0, 1.0, 1.0), SUPPORTED),
+    ((0.0, 1.0, 0.0), PARTLY),        # one part beyond the premise holds
+    ((0.0, 0.0, 0.25), NOT_SUPPORTED),  # only the premise, which learning nothing gives
+    ((1.0, 0.0, 0.0), NOT_SUPPORTED),
+])
+def test_partly_needs_a_part_that_learning_nothing_does_not_give(shares, verdict):
+    rows = [row("10x10", env, "mc", "default", seed, found=seed < round(share * SEEDS))
+            for env, share in zip(ENVS, shares, strict=True) for seed in range(SEEDS)]
+    claim = claim_5(Evidence(pd.DataFrame(rows)), "text")
+    assert claim.verdict == verdict

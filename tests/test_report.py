@@ -321,7 +321,11 @@ def test_claim_1_known_answers():
     assert claim.verdict == SUPPORTED
     assert claim.numbers["sarsa"]["share_6_step_path"] == 1.0
     differ = {rid: (down if rid.startswith("mc") else right) for rid in frame["run_id"]}
-    assert claim_1(Evidence(frame, differ, {"4x4": lake}), "c1").verdict == PARTLY
+    # every run on a 6-step path but Monte Carlo on another one: only the first part holds,
+    # which any converged policy gives (the shortest path), so not "partly"
+    differed = claim_1(Evidence(frame, differ, {"4x4": lake}), "c1")
+    assert [h for _, h in differed.parts] == [True, False, False]
+    assert differed.verdict == NOT_SUPPORTED
     holes = {rid: [0, 4, 5] for rid in frame["run_id"]}  # every run falls into the hole at 5
     assert claim_1(Evidence(frame, holes, {"4x4": lake}), "c1").verdict == NOT_SUPPORTED
     assert claim_1(Evidence(frame), "c1").verdict == NO_DATA

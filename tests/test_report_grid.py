@@ -106,7 +106,7 @@ def test_the_grid_sections_use_every_setting(built):
     # seeds (claim 4 asks for significance after Holm's correction, out of reach of 3 seeds)
     assert across[4]["settings"] + across[4]["no_data"] == 2 * 3 * 4
     assert 0 <= across[1]["holds"] <= 4 and across[1]["robustness"] in (
-        "robust", "fragile", "reversed")
+        "robust", "fragile", "reversed", "does not hold")
     html = build.html.read_text()
     assert "Sensitivity to the hyperparameters" in html and "Best setting per lake" in html
 

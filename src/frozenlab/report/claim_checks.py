@@ -63,15 +63,19 @@ class Claim:
     across_settings: dict | None = None
     #: the claim on every random 10x10 lake, or None
     across_lakes: dict | None = None
-    #: ``robust``, ``reversed`` or ``fragile`` across settings; None with fewer than 2
+    #: ``robust``, ``reversed``, ``fragile`` or ``does not hold`` across settings; None with
+    #: fewer than 2
     robustness: str | None = None
+    #: the claim's verdict at the common setting (from a shipped summary), or None
+    at_common: dict | None = None
 
     def to_dict(self) -> dict:
         return {"number": self.number, "text": self.text, "verdict": self.verdict,
                 "parts": [{"statement": s, "holds": h} for s, h in self.parts],
                 "numbers": jsonable(self.numbers), "details": list(self.details),
                 "across_settings": jsonable(self.across_settings),
-                "across_lakes": jsonable(self.across_lakes), "robustness": self.robustness}
+                "across_lakes": jsonable(self.across_lakes), "robustness": self.robustness,
+                "at_common": jsonable(self.at_common)}
 
 
 @dataclass
@@ -116,13 +120,17 @@ class Evidence:
         return r[mask]
 
 
-def _verdict(parts) -> str:
+def _verdict(parts, trivial: tuple[int, ...] = ()) -> str:
+    """``supported`` when every part holds, ``partly`` when some do and one of them is not
+    ``trivial`` (the indexes of the parts that a setting learning nothing or any converged
+    policy would also give), ``not supported`` otherwise; ``no data`` when a part could not be
+    checked."""
     held = [h for _, h in parts]
     if any(h is None for h in held):
         return NO_DATA
     if all(held):
         return SUPPORTED
-    if not any(held):
+    if not any(h for i, h in enumerate(held) if i not in trivial):
         return NOT_SUPPORTED
     return PARTLY
 
@@ -220,7 +228,8 @@ def claim_1(evidence: Evidence, text: str) -> Claim:
               same["rate"] > 0.5),
              ("they end on the same path more often than chance (paired rate's 95% interval "
               "above the chance rate)", same["above_chance"])]
-    return Claim(1, text, _verdict(parts), parts, numbers, details)
+    # a 6-step path is the shortest: any converged policy gives the first part
+    return Claim(1, text, _verdict(parts, trivial=(0,)), parts, numbers, details)
 
 
 def _fmt_path(path) -> str:
@@ -482,7 +491,8 @@ def claim_5(evidence: Evidence, text: str) -> Claim:
               share["original"][0] == 0.0),
              ("most seeds do with the reshaped reward", share["reshaped"][0] > 0.5),
              ("most seeds do with valid actions only", share["valid"][0] > 0.5)]
-    return Claim(5, text, _verdict(parts), parts, numbers, details)
+    # a setting that learns nothing gives the first part (its premise)
+    return Claim(5, text, _verdict(parts, trivial=(0,)), parts, numbers, details)
 
 
 CLAIM_CHECKS = (claim_1, claim_2, claim_3, claim_4, claim_5)

@@ -50,7 +50,8 @@ claim holds:
   correct policy minus the original's).
 - **Robustness** (over the units of (a), or of the per-setting claims): ``robust`` when the
   claim holds in at least 75% of them, ``reversed`` when its reversal holds in at least half,
-  ``fragile`` otherwise; None with fewer than 2 units evaluated.
+  ``does not hold`` when it holds in none (and is not reversed), ``fragile`` otherwise: where
+  it holds in some units and fails in others; None with fewer than 2 units evaluated.
 - **Random lakes.** The claims about the 10x10 lake (2, 3 and 5; claim 3 keeps its 4x4 rows)
   are also evaluated with the 10x10 lake replaced by each lake ``<base>-<k>`` of size 10x10
   (from :attr:`Evidence.lakes`, else the ``model`` column, ``lake 10x10``): ``across_lakes``.
@@ -79,10 +80,12 @@ from .claim_checks import CLAIM_CHECKS, NO_DATA, SUPPORTED, Claim, Evidence
 from .claim_stats import ANY_ENVIRONMENT, COMPETENT_SHARE, competent
 from .reference import claims as reference_claims
 
-__all__ = ["ROBUST", "REVERSED", "FRAGILE", "ROBUST_SHARE", "REVERSED_SHARE", "CLAIM_COLUMNS",
-           "SettingsGrid", "across_settings", "across_lakes", "random_lakes", "add_robustness"]
+__all__ = ["ROBUST", "REVERSED", "FRAGILE", "DOES_NOT_HOLD", "ROBUST_SHARE", "REVERSED_SHARE",
+           "CLAIM_COLUMNS", "SettingsGrid", "across_settings", "across_lakes", "random_lakes",
+           "add_robustness", "robustness_word", "across_line"]
 
 ROBUST, REVERSED, FRAGILE = "robust", "reversed", "fragile"
+DOES_NOT_HOLD = "does not hold"
 #: share of the units evaluated in which a claim holds for it to be robust
 ROBUST_SHARE = 0.75
 #: share of the units evaluated in which its reversal holds for a claim to be reversed
@@ -219,13 +222,17 @@ def _record(claim: Claim, scope: _Scope, label: dict) -> dict:
             "reversed": bool(scope.reversed(claim)), scope.key: value}
 
 
-def _robustness(n: int, holds: int, reversed_: int) -> str | None:
+def robustness_word(n: int, holds: int, reversed_: int) -> str | None:
+    """The robustness of a claim evaluated in ``n`` units, holding in ``holds`` and reversed in
+    ``reversed_`` of them (see the module docstring)."""
     if n < 2:
         return None
     if holds >= ROBUST_SHARE * n:
         return ROBUST
     if reversed_ >= REVERSED_SHARE * n:
         return REVERSED
+    if holds == 0:
+        return DOES_NOT_HOLD
     return FRAGILE
 
 
@@ -243,7 +250,7 @@ def _summarise(records: list[dict], scope: _Scope, count: str) -> dict:
         return {k: v for k, v in r.items() if k not in ("holds", "reversed")}
 
     return {count: n, "holds": holds, "reversed": reversed_,
-            "robustness": _robustness(n, holds, reversed_),
+            "robustness": robustness_word(n, holds, reversed_),
             "verdicts": dict(Counter(r["verdict"] for r in records)),
             "most_favourable": public(max(records, key=rank)) if records else None,
             "least_favourable": public(min(records, key=rank)) if records else None}
@@ -427,7 +434,7 @@ def _claim(number: int) -> tuple[_Scope, Callable[[Evidence, str], Claim], str]:
     return _SCOPES[number], CLAIM_CHECKS[number - 1], texts[number - 1]
 
 
-def _across_line(claim: Claim) -> str:
+def across_line(claim: Claim) -> str:
     """The one line the report shows of a claim across settings and lakes."""
     out = []
     s, lk = claim.across_settings, claim.across_lakes
@@ -463,6 +470,8 @@ def _across_line(claim: Claim) -> str:
             text = f"across {lk['lakes']} random 10x10 lakes: holds in {lk['holds']}"
             if lk["reversed"]:
                 text += f", reversed in {lk['reversed']}"
+            if lk.get("robustness"):
+                text += f" ({lk['robustness']})"
             extra = [f"no data in {lk['no_data']}"] if lk["no_data"] else []
             if lk.get("incompetent"):
                 extra.append(_incompetent_note(lk["incompetent"]))
@@ -495,5 +504,5 @@ def add_robustness(claim: Claim, evidence: Evidence, grid: SettingsGrid | None =
     if claim.across_settings is not None:
         claim.robustness = claim.across_settings["robustness"]
     if claim.across_settings is not None or claim.across_lakes is not None:
-        claim.details.append(_across_line(claim))
+        claim.details.append(across_line(claim))
     return claim
