@@ -39,6 +39,7 @@ exclude_docs: |
   hooks/
   regenerate.sh
   update_readme.py
+  claims_summary.py
 
 hooks:
   - docs/hooks/readme.py

@@ -2,7 +2,7 @@
 # Regenerate every number and picture the README shows, from scratch:
 #   bash docs/regenerate.sh [OUT]
 # Runs the built-in studies: `frozenlab reproduce` (the report's 360 runs at the fitted
-# settings), the calibration sweep the settings were fitted on (8352 runs, tens of minutes on 2
+# settings), the common study (one setting for every method), the calibration sweep the settings were fitted on (8352 runs, tens of minutes on 2
 # cores; an OUT/calibration left by an earlier call is resumed, so only missing runs are
 # computed) and the lakes study (the fitted settings on 20 random 10x10 lakes). Copies their
 # tables, claims and key figures into docs/study/, draws the lakes and a training run's path,
@@ -41,6 +41,14 @@ cp "$out/calibration/report/figures/sensitivity_10x10_reshaped.png" docs/study/
 # The fitted settings on other maps: the claims across random lakes.
 frozenlab reproduce --study lakes --out "$out/lakes" --quiet
 cp "$out/lakes/report/claims.json" docs/study/claims_lakes.json
+# The common setting (one setting for every method): its claims, and with the sweep's and the
+# lakes' the shipped summary the built-in report shows beside its own claims; the report study
+# is reported again to show it.
+frozenlab reproduce --study common --out "$out/common" --quiet
+python docs/claims_summary.py "$out"
+frozenlab report "$out/study" > /dev/null
+cp "$report/tables.md" docs/study/tables.md
+cp "$report/claims.json" docs/study/claims.json
 frozenlab show --map 4x4 --out docs/lake-4x4.png >/dev/null
 frozenlab show --map 10x10 --out docs/lake-10x10.png >/dev/null
 frozenlab train --algorithm q-learning --map 10x10 --episodes 20000 --seed 1 \

@@ -195,8 +195,11 @@ def claims_list(claims: list[dict], grid: list[dict] | None = None,
     out = []
     for c in claims:
         out.append(f"{c['number']}. *{c['text']}* — **{c['verdict']}**")
-        for d in c.get("details", []):
+        details = c.get("details", [])
+        for d in details:
             out.append(f"   - {d}")
+        if any(d.endswith("(shipped summary)") for d in details):
+            continue  # the report study's own claims carry the lines below already
         extra = [_across_line("across the calibration sweep's settings",
                               grid_by.get(c["number"], {}).get("across_settings"), "settings"),
                  _across_line("across 20 random 10x10 lakes (fitted settings)",

@@ -42,6 +42,7 @@ from .reference import ALGORITHMS, LAKES, TARGET_KEYWORDS, is_shipped, resolve_t
 from .reproduce import attach_train_lines
 from .runs import RunReader
 from .sections import Section
+from .shipped_claims import attach_shipped
 from .source import MemorySource, ResultsSource, StoreSource, open_source
 from .stable import run_outcomes, sensitivity
 from .stable import section as stable_section
@@ -197,6 +198,8 @@ def _build(dir, out: Path, final: Path, everything: pd.DataFrame, source: Result
                     paths[row["run_id"]] = policy_path(runs.model(row), runs.policy(row))
         claims = check_claims(Evidence(results, paths, lake_maps, optimal_paths,
                                        all_results=everything if chosen else None))
+        if builtin:  # the verdicts at the common setting, across settings and lakes
+            attach_shipped(claims)
     writer.text(out / "claims.json",
                 json.dumps([c.to_dict() for c in claims], indent=2) + "\n")
     sections = [*([head] if head else []),
