@@ -874,3 +874,28 @@ def test_slippery_lake_and_free_environment_names(tmp_path):
     for path in built.figures:
         with Image.open(path) as img:
             img.verify()
+
+
+def test_the_headline_opens_the_comparison_and_its_object_is_in_measurements(built):
+    """The count with its null opens the tables (report.md and tables.md), inside_ci is the
+    line under it, tables.md carries the headline section, and measurements.json's headline
+    object has every key the report's sentence is made of and one row per number."""
+    from frozenlab.calibration.headline import sentence
+
+    head = json.loads(built.measurements_json.read_text())["headline"]
+    assert {"numbers", "within_runs", "inside_ci", "free", "untestable", "vacuous",
+            "null_within_runs", "null_inside_ci", "pit", "baseline", "per_number"} <= set(head)
+    assert {"algorithm", "lake", "environment", "metric", "report", "low", "high", "width",
+            "pit", "within_runs", "inside_ci", "free", "untestable", "vacuous"} <= set(
+                head["per_number"][0])
+    assert head["null_within_runs"]["draws"] >= 1000
+    line = sentence(head)
+    md = built.markdown.read_text()
+    tables = built.tables_md.read_text()
+    assert md.split("## Tables\n\n", 1)[1].startswith(f"**{line}**\n\nInside our 95% intervals")
+    assert tables.startswith(line + "\n\nInside our 95% intervals")
+    assert "## The headline and its null" in tables and "| row | number | report |" in tables
+    # the count, recounted from the per-number rows
+    testable = [r for r in head["per_number"] if not r["trivial"] and not r["untestable"]]
+    assert head["within_runs"] == sum(r["within_runs"] for r in testable)
+    assert head["numbers"]["testable"] == len(testable)

@@ -90,6 +90,7 @@ SUMMARY_ROWS = [
     ("ratio_cut", "ratio of cut episodes"), ("episodes_cut", "cut episodes"),
     ("first_success", "first success (episode)"),
     ("episodes_to_correct", "episodes to correct policy"),
+    ("episodes_to_plateau", "episodes to the plateau of reaching"),
     ("episodes_to_optimal", "episodes to optimal policy"),
     ("final_path_length", "final path length"), ("shortest_path_length", "shortest path"),
     ("success_probability", "final policy: success probability"),

@@ -34,7 +34,7 @@ from .every_setting import every_setting, setting_rows
 from .fitting import is_builtin_report
 from .fitting import section as fitting_section
 from .headline import headline_section, pit_figure, secondary_line
-from .html import FigureEntry, render_html, render_markdown
+from .html import FigureEntry, markdown_section, render_html, render_markdown
 from .long_episodes import measure as measure_long_episodes
 from .long_episodes import section as long_episodes_section
 from .plan import plan_figures, sensitivity_figures
@@ -185,7 +185,8 @@ def _build(dir, out: Path, final: Path, everything: pd.DataFrame, source: Result
     if every is not None:
         csv = pd.concat([csv, setting_rows(every, everything, is_shipped(goal))],
                         ignore_index=True)
-    writer.text(out / "tables.md", tables_markdown(tables, blocks=blocks, preamble=preamble))
+    writer.text(out / "tables.md", tables_markdown(tables, blocks=blocks, preamble=preamble)
+                + ("" if head is None else "\n".join(["", *markdown_section(head)])))
     writer.text(out / "tables.csv", tables_csv(csv))
     best = best_settings(everything) if chosen else None
     claims: list[Claim] = []

@@ -35,7 +35,7 @@ from .tables import (
 )
 
 __all__ = ["FigureEntry", "METRIC_NOTES", "metric_notes", "BEST_TITLE", "render_markdown",
-           "render_html"]
+           "render_html", "markdown_section"]
 
 #: The heading of the best-setting section (a grid study's report).
 BEST_TITLE = "Best setting per lake, environment and algorithm"
@@ -131,7 +131,7 @@ def _md_row(cells) -> str:
     return "| " + " | ".join(str(c).replace("|", "\\|") for c in cells) + " |"
 
 
-def _md_section(section: Section) -> list[str]:
+def markdown_section(section: Section) -> list[str]:
     """A :class:`~frozenlab.report.sections.Section` as Markdown lines."""
     out = [f"## {section.title}", ""]
     for block in section.blocks:
@@ -179,7 +179,7 @@ def render_markdown(*, title: str, intro: list[str], tables, claims: list[Claim]
             out.append("")
         out += train_lines_markdown(block)
     for section in sections or []:
-        out += _md_section(section)
+        out += markdown_section(section)
     if every is not None:
         out += [f"## {EVERY_TITLE}", "", EVERY_TEXT, ""]
         out += every_setting_markdown(every)
