@@ -233,3 +233,14 @@ def test_an_old_study_file_into_its_old_directory_resumes_if_pinned_else_is_refu
     report = run_study(parse_study("defaults = 1\nseeds = 2\n" + old_file.replace(
         "seeds = 1\n", "")), out, workers=1, progress=False)
     assert report.computed == 1 and report.skipped == 1
+
+
+@pytest.mark.parametrize("value", ["3", "'1'", "true", "0"])
+def test_a_bad_defaults_key_is_named_in_one_line(value):
+    from frozenlab.study.checker import StudyError
+
+    with pytest.raises(StudyError) as info:
+        parse_study(f"defaults = {value}\n" + TWO_VALUES.format(protocol=""))
+    (error,) = info.value.errors
+    assert error.startswith("defaults: expected 1 or 2 (the rule that fills what the file "
+                            "leaves out") and "\n" not in error
