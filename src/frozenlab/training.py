@@ -235,12 +235,14 @@ def train(
         algorithm, model, Q, episodes=episodes, cut_length=cut_length, gamma=gamma,
         epsilon=eps_s, alpha=alpha_s, check_every=0 if check_every is None else check_every,
         first_visit=first_visit, learn_truncated=learn_truncated)
-    # numba comes with the kernels, here and not with the package (docs/design.md).
-    from .algorithms.kernels import run
-
-    # A call with zero episodes loads (or compiles) the kernel for these argument types, so the
-    # timed calls below measure learning only; a Ctrl-C while numba compiles comes after it.
+    # numba comes with the kernels, here and not with the package (docs/design.md). Importing
+    # them and a call with zero episodes load (or compile) the kernel for these argument types,
+    # so the timed calls below measure learning only; a Ctrl-C while numba imports or compiles
+    # comes after it (raised inside an import, it can land in importlib's module-lock callback,
+    # where Python prints it as ignored and drops it: seen once in CI, a study run to its end).
     with held():
+        from .algorithms.kernels import run
+
         run(algorithm, kernel_env, params._replace(episodes=0), Q, st, books, work)
     elapsed = _run_chunks(run, algorithm, kernel_env, params, Q, st, books, work, progress)
     if algorithm == "double_q":
