@@ -115,3 +115,26 @@ def test_builtin_8x8_is_gymnasiums():
     env = gym.make("FrozenLake-v1", map_name="8x8", is_slippery=False)
     desc = ["".join(c.decode() for c in row) for row in env.unwrapped.desc]
     assert list(lake.rows) == desc
+
+
+def test_random_lakes_like_the_reports():
+    """Conditioned like the report's 10x10 lake: 25 holes, start and goal in the corners, a
+    shortest path of 18 moves, start and goal each with two open neighbours."""
+    lakes = [LakeMap.random(10, 0.25, seed=s, shortest=18, open_corners=True) for s in range(6)]
+    assert len(set(lakes)) == 6
+    for lake in lakes:
+        grid = lake.grid
+        assert lake.n_holes == 25 and lake.start == (0, 0) and lake.goal == (9, 9)
+        assert lake.shortest_path_length() == 18
+        assert grid[0, 1] != "H" and grid[1, 0] != "H"
+        assert grid[9, 8] != "H" and grid[8, 9] != "H"
+    # the built-in lake is one of them: it meets the conditions of its own recipe
+    builtin = LakeMap.builtin("10x10")
+    assert builtin.shortest_path_length() == 18
+    assert builtin.grid[0, 1] != "H" and builtin.grid[1, 0] != "H"
+    # without conditions the draws are those of before (the built-in map's seed gives it)
+    assert LakeMap.random(10, 0.25, seed=BUILTIN_10X10_SEED) == builtin
+    with pytest.raises(MapError, match="of 2 moves found in 50 draws"):
+        LakeMap.random(3, 0.2, seed=0, shortest=2, max_tries=50)
+    with pytest.raises(MapError, match="shortest: expected a number of moves >= 1"):
+        LakeMap.random(10, 0.25, seed=0, shortest=0)

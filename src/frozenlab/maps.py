@@ -139,15 +139,24 @@ class LakeMap:
         seed: int | np.random.SeedSequence | None = None,
         *,
         max_tries: int = 10_000,
+        shortest: int | None = None,
+        open_corners: bool = False,
     ) -> LakeMap:
         """A random lake with exactly ``round(hole_fraction * cells)`` holes and a path S→G.
 
         ``S`` is top-left and ``G`` bottom-right; holes are never placed on either. The map is a
         pure function of ``(size, hole_fraction, seed)`` (its own ``SeedSequence``, independent of
         any episode seed): holes are drawn uniformly without replacement and the draw is repeated
-        (rejection sampling) until the goal is reachable.
+        (rejection sampling) until the goal is reachable, and, when asked, until the shortest
+        path is ``shortest`` moves and (``open_corners``) the start and the goal each have two
+        open neighbours: ``LakeMap.random(10, 0.25, seed, shortest=18, open_corners=True)`` is
+        a lake like the report's 10x10 one (:data:`BUILTIN_10X10_RECIPE` without its seed).
+        Without them the draws are those of before, so the same seed gives the same map.
         """
         nrows, ncols = _shape_arg(size)
+        if shortest is not None and (isinstance(shortest, bool) or not isinstance(shortest, int)
+                                     or shortest < 1):
+            raise MapError(f"shortest: expected a number of moves >= 1, got {shortest!r}")
         if isinstance(hole_fraction, bool) or not isinstance(hole_fraction, int | float):
             raise MapError(f"hole_fraction: expected a number in [0, 1), got {hole_fraction!r}")
         if not 0.0 <= float(hole_fraction) < 1.0:
@@ -168,11 +177,19 @@ class LakeMap:
             grid[0], grid[-1] = "S", "G"
             grid[rng.choice(free, size=n_holes, replace=False)] = "H"
             grid = grid.reshape(nrows, ncols)
-            if _bfs_distance(grid) is not None:
-                return cls(["".join(row) for row in grid])
+            moves = _bfs_distance(grid)
+            if moves is None or (shortest is not None and moves != shortest):
+                continue
+            if open_corners and not (_open_neighbours(grid, 0, 0) == 2
+                                     and _open_neighbours(grid, nrows - 1, ncols - 1) == 2):
+                continue
+            return cls(["".join(row) for row in grid])
+        wanted = (f" of {shortest} moves" if shortest is not None else "") + (
+            " and two open neighbours of S and of G" if open_corners else "")
         raise MapError(
-            f"hole_fraction: no map with a path from S to G found in {max_tries} draws "
+            f"hole_fraction: no map with a path from S to G{wanted} found in {max_tries} draws "
             f"({n_holes} holes on {nrows}x{ncols}); use fewer holes"
+            + (" or other conditions" if wanted else "")
         )
 
     # ----------------------------------------------------------------- properties
@@ -299,6 +316,12 @@ def _validate(rows: tuple[str, ...]) -> None:
     if _bfs_distance(grid) is None:
         gr, gc = (int(v) for v in np.argwhere(grid == "G")[0])
         raise MapError(f"map: goal at row {gr}, column {gc} is unreachable from the start")
+
+
+def _open_neighbours(grid: np.ndarray, r: int, c: int) -> int:
+    """How many of the cell's 4-neighbours on the grid are not holes."""
+    nrows, ncols = grid.shape
+    return sum(grid[nr, nc] != "H" for nr, nc in _neighbours(r, c, nrows, ncols))
 
 
 def _bfs_distance(grid: np.ndarray) -> int | None:
