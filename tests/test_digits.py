@@ -88,3 +88,22 @@ def test_the_episode_numbers_bound_the_length_and_the_fit_is_compared():
     # 3000 cannot print 87.85% without cuts: far less likely
     assert free["log10_bf_fitted"] is None or free["log10_bf_fitted"] > 2
     assert not math.isnan(free["log10_bf_runner_up"])
+
+
+def test_the_report_section_shows_the_lengths_beside_the_studys():
+    import pandas as pd
+
+    from frozenlab.report.digits_section import digits_section
+
+    rows = [(1757, 243), (1869, 131), (1843, 157)]
+    target = table(rows, 2000, "truncation")
+    results = pd.DataFrame([{"algorithm": "sarsa", "lake": "4x4", "environment": "env0",
+                             "seed": s, "episodes": 3000} for s in range(3)])
+    section = digits_section(results, target)
+    assert section is not None and section.key == "digits"
+    (row,) = section.blocks[-1].rows
+    assert row[:3] == ["4x4", "SARSA and Q-learning", "2,000"]
+    assert row[5].startswith("3,000 (")  # this study's N, and how much less likely it is
+    # exact shares print alike under both rules: the rule is the data's, whichever it is
+    assert section.data["rule"] in ("truncation", "rounding")
+    assert digits_section(results, None) is None

@@ -29,6 +29,7 @@ from .calibration_file import load_calibration
 from .claim_checks import NO_DATA, Claim, Evidence
 from .claims import check_claims
 from .columns import ordered
+from .digits_section import digits_section
 from .drawing import Drawer
 from .every_setting import every_setting, setting_rows
 from .fitting import is_builtin_report
@@ -421,19 +422,17 @@ def _description(dir) -> str:
 def measured_sections(results: pd.DataFrame, source: ResultsSource, dir,
                       calibration: dict | None = None,
                       target: Target | str | None = "report") -> list[Section]:
-    """The report's measured sections, in order, those that have something to show: the long
-    episodes (:mod:`.long_episodes`: the cells whose training cut episodes), the episode
-    number's sensitivity to its window and level (:mod:`.stable`: runs with stored traces) and,
-    for the built-in ``report`` study only (:func:`.fitting.is_builtin_report`), the fitting's
+    """The report's measured sections that have something to show, in order: the long episodes
+    (:mod:`.long_episodes`), the episode number's sensitivity (:mod:`.stable`), the target's
+    digits (:mod:`.digits_section`) and, for the built-in ``report`` study only, the fitting's
     checks from the shipped calibration file (:mod:`.fitting`; ``calibration``, None when it is
-    absent or the study is another). ``target``: whose episode numbers the sensitivity shows
-    (as for :func:`~frozenlab.report.stable.sensitivity`); the long episodes' text names the
-    ME5406 report's protocol only beside the report's own tables."""
+    absent or the study is another). ``target``: whose numbers the sensitivity and the digits
+    read; the long episodes name the ME5406 report's protocol only beside its own tables."""
     target = resolve_target(target)
     found = [long_episodes_section(measure_long_episodes(results, source, dir),
                                    report=is_shipped(target)),
              stable_section(sensitivity(results, run_outcomes(results, source, dir),
-                                        target=target))]
+                                        target=target)), digits_section(results, target)]
     if calibration is not None:
         found.append(fitting_section(calibration))
     return [s for s in found if s is not None]
