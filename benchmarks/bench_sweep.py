@@ -43,6 +43,8 @@ valid    = {{ rewards = "original", actions = "valid" }}
 gamma = 0.99
 epsilon = {{ kind = "linear", start = 1.0, end = 0.01, episodes = "50%" }}
 alpha = {{ kind = "linear", start = 0.5, end = 0.05, episodes = "100%" }}
+q_init = 0.0    # every key given: the runs of before, whatever the defaults
+check_every = 1
 """
 
 
