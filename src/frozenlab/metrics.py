@@ -167,6 +167,20 @@ def first_episode(ok: np.ndarray) -> int | None:
     return int(hits[0]) + 1 if hits.size else None
 
 
+def _check_window(window) -> int:
+    """A window of episodes, checked: a whole number >= 1."""
+    if isinstance(window, bool) or not isinstance(window, int | np.integer) or window < 1:
+        raise ValueError(f"window: expected a whole number of episodes >= 1, got {window!r}")
+    return int(window)
+
+
+def _window_counts(reached: np.ndarray, window: int) -> np.ndarray:
+    """Episodes that reached the goal in each window of ``window`` episodes, the windows ending
+    at episodes ``window`` .. n (1-based)."""
+    counts = np.concatenate(([0], np.cumsum(reached, dtype=np.int64)))
+    return counts[window:] - counts[:-window]
+
+
 def episodes_to_stable(outcomes: np.ndarray, window: int = STABLE_WINDOW,
                        level: float = STABLE_LEVEL) -> int | None:
     """The report's behavioural reading of its "episode number": the smallest episode count
@@ -174,16 +188,13 @@ def episodes_to_stable(outcomes: np.ndarray, window: int = STABLE_WINDOW,
     ``i - window + 1 .. i`` that reached the goal is at least ``level``; None (never) when the
     last window falls short, or training has fewer than ``window`` episodes. Raises
     ``ValueError`` for a window < 1 or a level outside [0, 1]."""
-    if isinstance(window, bool) or not isinstance(window, int | np.integer) or window < 1:
-        raise ValueError(f"window: expected a whole number of episodes >= 1, got {window!r}")
+    window = _check_window(window)
     if not 0.0 <= float(level) <= 1.0:
         raise ValueError(f"level: expected a share from 0 to 1, got {level!r}")
     reached = np.asarray(outcomes).ravel() == GOAL
-    n, window = reached.size, int(window)
-    if n < window:
+    if reached.size < window:
         return None
-    counts = np.concatenate(([0], np.cumsum(reached, dtype=np.int64)))
-    in_window = counts[window:] - counts[:-window]          # windows ending at episodes W..n
+    in_window = _window_counts(reached, window)
     need = math.ceil(float(level) * window - ROUNDING * window)  # reached episodes a window needs
     short = np.flatnonzero(in_window < need)
     if short.size == 0:
@@ -217,17 +228,14 @@ def episodes_to_plateau(outcomes: np.ndarray, window: int = PLATEAU_WINDOW,
     episodes. Unlike :func:`episodes_to_stable`, a first passage: training longer does not move
     it unless it moves the plateau. Raises ``ValueError`` for a window < 1 or a level outside
     (0, 1]."""
-    if isinstance(window, bool) or not isinstance(window, int | np.integer) or window < 1:
-        raise ValueError(f"window: expected a whole number of episodes >= 1, got {window!r}")
+    window = _check_window(window)
     if not 0.0 < float(level) <= 1.0:
         raise ValueError(f"level: expected a share above 0, at most 1, got {level!r}")
     reached = np.asarray(outcomes).ravel() == GOAL
-    n, window = reached.size, int(window)
     plateau = _plateau(reached)
-    if n < window or plateau is None or plateau < PLATEAU_FLOOR:
+    if reached.size < window or plateau is None or plateau < PLATEAU_FLOOR:
         return None
-    counts = np.concatenate(([0], np.cumsum(reached, dtype=np.int64)))
-    in_window = counts[window:] - counts[:-window]          # windows ending at episodes W..n
+    in_window = _window_counts(reached, window)
     need = float(level) * plateau * window - ROUNDING * window
     hits = np.flatnonzero(in_window >= need)
     return window + int(hits[0]) if hits.size else None
