@@ -181,12 +181,6 @@ def printed(value: float, number: Number, grain: int = GRAIN) -> float | None:
     return value
 
 
-def _counted(numbers: list[Number]) -> list[Number]:
-    """The numbers a headline counts: informative (not trivial) and testable."""
-    return [n for n, m in ((n, mark(n)) for n in numbers)
-            if not n.trivial and not m["untestable"]]
-
-
 def null_counts(numbers: list[Number], draws: int = DRAWS, seed: int = NULL_SEED,
                 grain: int = GRAIN, ci: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """The counts ``within_runs`` and ``inside_ci`` of ``draws`` pseudo-reports over
@@ -254,13 +248,16 @@ def headline(results: pd.DataFrame, target: Target, *, draws: int = DRAWS,
     rows = [mark(n) for n in numbers]
     informative = [r for r in rows if not r["trivial"]]
     testable = [r for r in informative if not r["untestable"]]
-    counted = _counted(numbers)
+    # the numbers counted: informative (not trivial) and testable
+    counted = [n for n, r in zip(numbers, rows, strict=True)
+               if not r["trivial"] and not r["untestable"]]
     runs = sum(r["within_runs"] for r in testable)
     ci = sum(r["inside_ci"] for r in testable)
     free = [r for r in testable if r["free"]]
     vacuous = [r for r in testable if r["vacuous"] and not r["free"]]
     null_runs, null_ci = null_counts(counted, draws)
-    sensitivity = {str(g): _summary(null_counts(counted, draws, grain=g, ci=False)[0], runs)
+    sensitivity = {str(g): _summary(null_runs if g == GRAIN else
+                                    null_counts(counted, draws, grain=g, ci=False)[0], runs)
                    for g in GRAINS}
     pits = [r["pit"] for r in testable]
 
