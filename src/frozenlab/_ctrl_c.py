@@ -4,9 +4,11 @@ that does not raise, here one that holds the Ctrl-C until a block is done (:func
 Python's own SIGINT handler raises ``KeyboardInterrupt`` in the main thread at the next bytecode
 it runs, which goes wrong in three places of the package, each run under :func:`held`:
 
-- a numba compile (``train()``'s first kernel call, the report's chain powers): llvmlite calls
-  Python from C as numba caches what it compiled, and an exception raised in that call is
-  printed by ctypes and dropped, so a Ctrl-C was lost (seen: a study that ran to its end);
+- importing and compiling the kernels (``train()``'s import of them and its first kernel call,
+  the report's chain powers): llvmlite calls Python from C as numba caches what it compiled,
+  and an exception raised in that call is printed by ctypes and dropped; one raised during an
+  import can land in importlib's module-lock callback, printed as ignored and dropped too. Both
+  lost a Ctrl-C (seen: a study that ran to its end);
 - :mod:`concurrent.futures`: one raised between a lock's acquire and the ``with`` that would
   release it leaves the lock held, and the pool's manager thread then waits for it for ever
   (seen: a second Ctrl-C hung the runner). :func:`wait` and :func:`result_of` wait in steps of

@@ -176,7 +176,7 @@ def _build(dir, out: Path, final: Path, everything: pd.DataFrame, source: Result
                    and is_shipped(goal) else None)
     tables = build_tables(results, calibration=calibration, target=goal)
     blocks, preamble = table_blocks(tables), tables_preamble(tables)
-    head = headline_section(results, resolve_target(goal), calibration)
+    head = headline_section(results, goal, calibration)
     if head is not None:  # the count with its null opens the comparison
         preamble = [sentence(head.data), secondary_line(head.data), *preamble[1:]]
         grid_figures.append(pit_figure(head.data, drawer.submit))

@@ -227,7 +227,7 @@ PLATEAU_KEYS = ("episodes_to_plateau", "plateau", "falls_change_point", "plateau
                 "plateau_window")
 
 
-def _read_plateaus(out, rows: list[dict]) -> tuple[str, ...]:
+def _read_plateaus(out, rows: list[dict]) -> None:
     """Give the rows of runs stored before the plateau reading existed its keys, read from
     their stored per-episode outcomes (a study with ``traces = "full"``); a run kept as binned
     curves has none to read them from, and keeps them absent (its report shows the old
@@ -243,7 +243,6 @@ def _read_plateaus(out, rows: list[dict]) -> tuple[str, ...]:
                     "falls_change_point": metrics.falls_change_point(outcomes),
                     "plateau_level": metrics.PLATEAU_LEVEL,
                     "plateau_window": metrics.PLATEAU_WINDOW})
-    return PLATEAU_KEYS
 
 
 def load_results(out, verify: bool = False):
@@ -300,7 +299,8 @@ def load_results(out, verify: bool = False):
             rows.append(row)
     rows.sort(key=lambda r: (order.get(r["run_id"], len(order)), r["run_id"]))
     if any(PLATEAU_KEYS[-1] not in row for row in rows):
-        summaries.update(dict.fromkeys(_read_plateaus(out, rows)))
+        _read_plateaus(out, rows)
+        summaries.update(dict.fromkeys(PLATEAU_KEYS))
     columns: list[str] = list(IDENTITY)
     for group in (settings, summaries):  # settings, then the summary; each in first-seen order
         for key in group:
