@@ -42,7 +42,7 @@ def test_attach_puts_the_common_verdict_and_the_recounted_robustness_on_the_clai
     common_line, across = claim.details
     assert common_line.startswith("at the common setting (the built-in common study, one "
                                   "setting for every method")
-    assert "partly" in common_line and "10x10 -0.70 points" in common_line
+    assert "partly" in common_line and "10x10 -0.7 points [-1.7, +0.3] (40 pairs)" in common_line
     assert "final greedy policies' success (exploration removed)" in common_line
     assert "Across 52 grid points shared by the algorithms: holds in 0, reversed in 50 " \
            "(reversed)" in across

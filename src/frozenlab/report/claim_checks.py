@@ -42,7 +42,7 @@ from .columns import flags
 
 __all__ = ["Claim", "Evidence", "CLAIM_CHECKS", "claim_1", "claim_2", "claim_3", "claim_4",
            "claim_5", "hole_adjacency", "SUPPORTED", "NOT_SUPPORTED", "PARTLY", "NO_DATA",
-           "SIMILAR", "CONFOUNDS"]
+           "SIMILAR", "CONFOUNDS", "points_text"]
 
 SUPPORTED, NOT_SUPPORTED, PARTLY, NO_DATA = "supported", "not supported", "partly", "no data"
 #: |difference| of two ratios below which they count as similar.
@@ -295,7 +295,9 @@ def _paired(evidence: Evidence, lake: str, a: str, b: str, metric: str) -> dict 
     return paired_metric(evidence.rows(a, lake), evidence.rows(b, lake), metric)
 
 
-def _points(d: dict | None) -> str:
+def points_text(d: dict | None) -> str:
+    """A paired difference of shares (``metrics.paired_difference``) in points, with its
+    interval and its number of pairs; "no data" without pairs."""
     if d is None or d["n"] == 0:
         return "no data"
     return (f"{100 * d['mean']:+.1f} points [{100 * d['low']:+.1f}, {100 * d['high']:+.1f}] "
@@ -347,19 +349,19 @@ def claim_3(evidence: Evidence, text: str, *, cell_intervals: bool = True) -> Cl
     beats = d10["n"] > 0 and d10["low"] > 0.0
     numbers["sarsa_minus_q_4x4"] = d4
     numbers["sarsa_minus_q_10x10"] = d10
-    details.append(f"Monte Carlo − SARSA, paired: 4x4 {_points(numbers['mc_minus_sarsa_4x4'])}"
-                   f", 10x10 {_points(numbers['mc_minus_sarsa_10x10'])}; Monte Carlo − "
-                   f"Q-learning: 4x4 {_points(numbers['mc_minus_q_learning_4x4'])}, 10x10 "
-                   f"{_points(numbers['mc_minus_q_learning_10x10'])}")
-    details.append(f"SARSA − Q-learning, paired by seed: 4x4 {_points(d4)}, 10x10 "
-                   f"{_points(d10)}")
+    details.append(f"Monte Carlo − SARSA, paired: 4x4 {points_text(numbers['mc_minus_sarsa_4x4'])}"
+                   f", 10x10 {points_text(numbers['mc_minus_sarsa_10x10'])}; Monte Carlo − "
+                   f"Q-learning: 4x4 {points_text(numbers['mc_minus_q_learning_4x4'])}, 10x10 "
+                   f"{points_text(numbers['mc_minus_q_learning_10x10'])}")
+    details.append(f"SARSA − Q-learning, paired by seed: 4x4 {points_text(d4)}, 10x10 "
+                   f"{points_text(d10)}")
     if cell_intervals:
         numbers["confounds"] = {
             metric: {lake: _paired(evidence, lake, "sarsa", "q_learning", metric)
                      for lake in ("4x4", "10x10")} for metric in CONFOUNDS}
         details.append("exploration confound, SARSA − Q-learning: " + "; ".join(
-            f"{label}: 4x4 {_points(numbers['confounds'][m]['4x4'])}, 10x10 "
-            f"{_points(numbers['confounds'][m]['10x10'])}" for m, label in CONFOUNDS.items()))
+            f"{label}: 4x4 {points_text(numbers['confounds'][m]['4x4'])}, 10x10 "
+            f"{points_text(numbers['confounds'][m]['10x10'])}" for m, label in CONFOUNDS.items()))
     parts: list[tuple[str, bool | None]]
     parts = [("Monte Carlo's ratio of reaching is below SARSA's and Q-learning's on both lakes "
               "(paired intervals below 0)", bool(worst)),

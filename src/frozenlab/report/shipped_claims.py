@@ -14,7 +14,7 @@ from __future__ import annotations
 import json
 from importlib import resources
 
-from .claim_checks import Claim
+from .claim_checks import Claim, points_text
 from .robustness import across_line, robustness_word
 
 __all__ = ["SHIPPED", "summary", "load_summary", "attach", "attach_shipped", "common_line"]
@@ -59,12 +59,6 @@ def load_summary() -> dict | None:
     return json.loads(path.read_text("utf-8"))
 
 
-def _points(d: dict | None) -> str:
-    if not d or not d.get("n"):
-        return "no data"
-    return (f"{100 * d['mean']:+.2f} points [{100 * d['low']:+.2f}, {100 * d['high']:+.2f}]")
-
-
 def common_line(entry: dict) -> str:
     """The line of a claim's verdict at the common setting (and for claim 3 its numbers)."""
     text = (f"at the common setting ({SOURCES['common']}; from the shipped summary): "
@@ -72,12 +66,13 @@ def common_line(entry: dict) -> str:
     numbers = entry.get("numbers") or {}
     if "sarsa_minus_q_10x10" in numbers:
         text += (f"; SARSA − Q-learning ratio of reaching at the common ε, paired by seed: "
-                 f"4x4 {_points(numbers.get('sarsa_minus_q_4x4'))}, 10x10 "
-                 f"{_points(numbers['sarsa_minus_q_10x10'])}")
+                 f"4x4 {points_text(numbers.get('sarsa_minus_q_4x4'))}, 10x10 "
+                 f"{points_text(numbers['sarsa_minus_q_10x10'])}")
         success = (numbers.get("confounds") or {}).get("success_probability") or {}
         if success:
             text += (f"; their final greedy policies' success (exploration removed): 4x4 "
-                     f"{_points(success.get('4x4'))}, 10x10 {_points(success.get('10x10'))}")
+                     f"{points_text(success.get('4x4'))}, 10x10 "
+                     f"{points_text(success.get('10x10'))}")
     return text
 
 
