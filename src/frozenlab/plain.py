@@ -47,7 +47,7 @@ import numpy as np
 from .algorithms import canonical
 from .defaults import default_value
 from .model import CONTINUE, FAIL, GOAL, TabularModel, resolve_model
-from .schedules import Schedule
+from .schedules import Schedule, parse_number
 from .validate import check_finite, check_int, check_unit
 
 __all__ = ["Random", "Lake", "Run", "monte_carlo", "sarsa", "q_learning", "expected_sarsa",
@@ -212,7 +212,7 @@ class _Setup:
 
     def _rates(self, name, value, check) -> list[float]:
         if isinstance(value, Schedule | dict) or (isinstance(value, str) and
-                                                   _number(value) is None):
+                                                   parse_number(value) is None):
             # a schedule, or its string or table form: its value at each episode
             value = Schedule.coerce(value, name, episodes=self.episodes).values(self.episodes)
         if isinstance(value, Sequence | np.ndarray) and not isinstance(value, str):
@@ -258,16 +258,9 @@ class _Setup:
                                    if self.model.is_deterministic else None))
 
 
-def _number(text: str) -> float | None:
-    try:
-        return float(text)
-    except ValueError:
-        return None
-
-
 def _is_visit_count(alpha) -> bool:
     """Whether ``alpha`` is 1/n(s, a): ``"visit_count"`` or its schedule of power 1."""
-    if isinstance(alpha, str | dict) and not (isinstance(alpha, str) and _number(alpha)):
+    if isinstance(alpha, str | dict) and not (isinstance(alpha, str) and parse_number(alpha)):
         alpha = Schedule.coerce(alpha, "alpha")
     if isinstance(alpha, Schedule) and alpha.kind == "visit_count":
         if alpha.power not in (None, 1.0):

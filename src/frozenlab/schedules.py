@@ -24,8 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Schedule", "schedule_value", "has_share", "number_label", "CONSTANT", "LINEAR",
-           "EXPONENTIAL", "VISIT_COUNT", "FIELDS", "SHARE"]
+__all__ = ["Schedule", "schedule_value", "has_share", "number_label", "parse_number", "CONSTANT",
+           "LINEAR", "EXPONENTIAL", "VISIT_COUNT", "FIELDS", "SHARE"]
 
 CONSTANT, LINEAR, EXPONENTIAL, VISIT_COUNT = 0, 1, 2, 3
 KIND_NAMES = {"constant": CONSTANT, "linear": LINEAR, "exponential": EXPONENTIAL,
@@ -282,7 +282,8 @@ def _show(value) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-def _number(text: str) -> float | None:
+def parse_number(text: str) -> float | None:
+    """The number ``text`` spells, or None when it spells none."""
     try:
         return float(text)
     except ValueError:
@@ -295,7 +296,7 @@ def _read_label(text: str, name: str) -> dict:
     parts = [p.strip() for p in text.strip().split(":")]
     kind = parts[0].replace("-", "_")  # "visit-count"; a number keeps its "-" ("1e-05")
     if len(parts) == 1 and kind not in FIELDS:
-        value = _number(parts[0])
+        value = parse_number(parts[0])
         if value is None:
             raise ValueError(f"{name}: cannot read schedule {text!r}; {_EXAMPLES}")
         return {"kind": "constant", "start": value}
@@ -311,7 +312,7 @@ def _read_label(text: str, name: str) -> dict:
         if key == "episodes" and "%" in part:
             out[key] = part  # a share, resolved (or refused) with the table's fields
             continue
-        value = _number(part)
+        value = parse_number(part)
         if value is None:
             raise ValueError(f"{name}: cannot read schedule {text!r} ({key} {part!r} is not a "
                              f"number); {_EXAMPLES}")
